@@ -1,0 +1,14 @@
+"""The `gyre` command line: headless work on the simulated or real rig."""
+
+from __future__ import annotations
+
+import typer
+
+from app.commands.sim import sim
+
+cli = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
+cli.command()(sim)
+
+
+def main() -> None:
+    cli()

@@ -1,0 +1,322 @@
+"""The control loop: frame → detection → revolution bookkeeping → decision → servo targets."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.control.actions import Action, Hold
+from app.control.clock import Clock
+from app.control.events import FrameEvent, LoopEvent, ProgramEnded, ProgramStatus, RevolutionEvent
+from app.control.programs import Mode, Program
+from app.vision.detect import Detection, detect
+from app.vision.features import RevolutionFeatures, revolution_features
+from app.vision.thresholds import VisionThresholds
+from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, Frame, ServoBus, Targets
+
+log = logging.getLogger(__name__)
+
+Listener = Callable[[LoopEvent], None]
+SECTIONS = ("read", "detect", "decide", "command")
+
+
+class LoopConflict(RuntimeError):
+    """A command that the loop's current state does not allow (a run is on, or e-stop)."""
+
+
+@dataclass(frozen=True)
+class LoopStats:
+    """Timing and health of the loop, as shown on the rig's status."""
+
+    ticks: int
+    overruns: int
+    detection_failures: int
+    clamped_targets: int
+    tick_p50_ms: float
+    tick_p99_ms: float
+    section_p99_ms: dict[str, float]
+    lateness_ms: float
+
+
+class ControlLoop:
+    """Runs a rig one tick per camera frame; decides once per revolution.
+
+    Commands from other threads (start, stop, e-stop, reset) only set state under a lock; a new
+    program begins at the next revolution boundary, so a revolution is never split between two
+    actions. Listeners are called on the loop thread and must not block (hand off to a queue).
+    """
+
+    def __init__(
+        self,
+        servo: ServoBus,
+        camera: Camera,
+        clock: Clock,
+        actions: Mapping[str, Action],
+        thresholds: VisionThresholds | None = None,
+        home_targets: Targets = (NEUTRAL_NOTCH, NEUTRAL_NOTCH),
+    ) -> None:
+        self.servo = servo
+        self.camera = camera
+        self.clock = clock
+        self.actions = dict(actions)
+        self.thresholds = thresholds or VisionThresholds()
+        self.hold = Hold(frames=next(iter(self.actions.values())).frames)
+        self._listeners: list[Listener] = []
+        self._lock = threading.RLock()
+        self._thread: threading.Thread | None = None
+        self._stop_thread = threading.Event()
+        self._program: Program | None = None
+        self._pending: Program | None = None
+        self._stop_requested = False
+        self._estop_reason: str | None = None
+        self.faults: deque[str] = deque(maxlen=20)
+        self.last_frame: Frame | None = None
+        self.last_detection: Detection | None = None
+        self.last_revolution: RevolutionEvent | None = None
+        self._targets = home_targets
+        self._schedule: list[Targets] = []
+        self._action: Action = self.hold
+        self._frames: list[FrameEvent] = []
+        self._revolution = 0
+        self._program_revolutions = 0
+        self._previous = RevolutionFeatures(float("nan"), float("nan"), 0, 0, valid=False)
+        self._tick_ms: deque[float] = deque(maxlen=2000)
+        self._section_ms = {name: deque(maxlen=2000) for name in SECTIONS}
+        self.detection_failures = 0
+        self.ticks = 0
+
+    # ----- commands (any thread) -----
+    def subscribe(self, listener: Listener) -> None:
+        self._listeners.append(listener)
+
+    @property
+    def mode(self) -> Mode:
+        with self._lock:
+            if self._estop_reason is not None:
+                return Mode.ESTOP
+            program = self._program or self._pending
+            return program.mode if program is not None else Mode.IDLE
+
+    @property
+    def program(self) -> Program | None:
+        with self._lock:
+            return self._program or self._pending
+
+    @property
+    def estop_reason(self) -> str | None:
+        return self._estop_reason
+
+    def start_program(self, program: Program) -> None:
+        """Queue a program to begin at the next revolution boundary."""
+        with self._lock:
+            if self._estop_reason is not None:
+                raise LoopConflict(f"the rig is in e-stop ({self._estop_reason}); reset it first")
+            if self._program is not None or self._pending is not None:
+                raise LoopConflict("a run is in progress; stop it first")
+            self._pending = program
+            self._stop_requested = False
+
+    def stop_program(self) -> None:
+        """End the current program at the next revolution boundary (status aborted)."""
+        with self._lock:
+            if self._pending is not None:
+                pending, self._pending = self._pending, None
+                self._emit(ProgramEnded(pending, ProgramStatus.ABORTED, 0, "stopped"))
+            self._stop_requested = self._program is not None
+
+    def estop(self, reason: str = "emergency stop") -> None:
+        """Hold at once, end any program, refuse motion until `reset`."""
+        with self._lock:
+            if self._estop_reason is None:
+                self._estop_reason = reason
+                self.faults.append(reason)
+                self._end_program(
+                    ProgramStatus.FAILED if reason != "emergency stop" else ProgramStatus.ABORTED,
+                    reason,
+                )
+                self._frames = []
+                self._schedule = []
+
+    def reset(self) -> None:
+        """Leave e-stop after re-opening the drivers; raises DriverFault if they are still lost."""
+        with self._lock:
+            self.servo.reconnect()
+            self.camera.reconnect()
+            self._estop_reason = None
+            self.clock.reset()
+
+    # ----- running -----
+    def start(self) -> None:
+        """Run ticks on a background thread until `close`."""
+        self._stop_thread.clear()
+        self._thread = threading.Thread(target=self._run_forever, name="control-loop", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop_thread.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+
+    def run_until_idle(self, max_ticks: int | None = None) -> None:
+        """Tick on the caller's thread until no program is running or pending (CLI, tests)."""
+        while self.program is not None and (max_ticks is None or self.ticks < max_ticks):
+            self.tick()
+            self.clock.wait_next()
+
+    def run_revolutions(self, revolutions: int) -> None:
+        """Tick on the caller's thread for a number of revolutions (e.g. idle settling)."""
+        target = self._revolution + revolutions
+        while self._revolution < target:
+            self.tick()
+            self.clock.wait_next()
+
+    def _run_forever(self) -> None:
+        while not self._stop_thread.is_set():
+            try:
+                self.tick()
+            except Exception as error:  # the loop must outlive any bug in one tick
+                log.exception("control loop tick failed")
+                self.estop(f"loop error: {error}")
+            self.clock.wait_next()
+
+    def tick(self) -> None:
+        """One frame: read, detect, account the revolution, decide, command."""
+        started = time.perf_counter()
+        with self._lock:
+            if self._estop_reason is not None:
+                self._tick_in_estop()
+            else:
+                self._tick_running()
+        self.ticks += 1
+        self._tick_ms.append(1000.0 * (time.perf_counter() - started))
+
+    def _timed(self, section: str, since: float) -> float:
+        now = time.perf_counter()
+        self._section_ms[section].append(1000.0 * (now - since))
+        return now
+
+    def _tick_in_estop(self) -> None:
+        """In e-stop nothing is commanded; frames are still read for the operator to watch."""
+        try:
+            frame = self.camera.read_latest()
+        except DriverFault:
+            return
+        self.last_frame = frame
+        self.last_detection = detect(frame.image, self.thresholds)
+
+    def _tick_running(self) -> None:
+        t = time.perf_counter()
+        try:
+            frame = self.camera.read_latest()
+        except DriverFault as fault:
+            self.estop(f"camera fault: {fault}")
+            return
+        t = self._timed("read", t)
+        detection = detect(frame.image, self.thresholds)
+        self.last_frame, self.last_detection = frame, detection
+        if not detection.ok:
+            self.detection_failures += 1
+        t = self._timed("detect", t)
+        if self._schedule:
+            self._frames.append(self._frame_event(frame, detection))
+        if not self._schedule:
+            if self._frames:
+                self._finish_revolution()
+            self._begin_revolution()
+        t = self._timed("decide", t)
+        targets = self._schedule.pop(0)
+        try:
+            self._targets = self.servo.write(targets)
+        except DriverFault as fault:
+            self.estop(f"servo fault: {fault}")
+            return
+        self._timed("command", t)
+
+    def _frame_event(self, frame: Frame, detection: Detection) -> FrameEvent:
+        event = FrameEvent(
+            tick=self.ticks,
+            t_s=frame.t_s,
+            detection=detection,
+            targets=self._targets,
+            action=self._action.name,
+            mode=self.mode,
+            program=self._program,
+            revolution=self._revolution,
+            frame_in_revolution=len(self._frames),
+        )
+        self._emit(event)
+        return event
+
+    def _finish_revolution(self) -> None:
+        features = revolution_features([f.detection.h_px for f in self._frames])
+        event = RevolutionEvent(
+            program=self._program,
+            index=self._program_revolutions if self._program is not None else self._revolution,
+            action=self._action.name,
+            cost=self._action.cost,
+            start=self._previous,
+            features=features,
+            frames=tuple(self._frames),
+        )
+        self._frames = []
+        self._previous = features
+        self._revolution += 1
+        self.last_revolution = event
+        if self._program is not None:
+            self._program_revolutions += 1
+        self._emit(event)
+
+    def _begin_revolution(self) -> None:
+        """Pick the next revolution's action: the program's, or hold."""
+        if self._program is not None and self._stop_requested:
+            self._end_program(ProgramStatus.ABORTED, "stopped")
+        if self._program is None and self._pending is not None:
+            self._program, self._pending = self._pending, None
+            self._program_revolutions = 0
+        name = None
+        if self._program is not None:
+            name = self._program.next_action(self._previous)
+            if name is None:
+                self._end_program(ProgramStatus.COMPLETED)
+        self._action = self.actions[name] if name is not None else self.hold
+        self._schedule = self._action.schedule(self._targets)
+
+    def _end_program(self, status: ProgramStatus, reason: str | None = None) -> None:
+        program = self._program or self._pending
+        self._program = self._pending = None
+        self._stop_requested = False
+        if program is not None:
+            self._emit(ProgramEnded(program, status, self._program_revolutions, reason))
+        self._program_revolutions = 0
+
+    def _emit(self, event: LoopEvent) -> None:
+        for listener in self._listeners:
+            try:
+                listener(event)
+            except Exception:
+                log.exception("loop listener failed")
+
+    # ----- status -----
+    def stats(self) -> LoopStats:
+        ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
+        sections = {
+            name: float(np.percentile(values, 99)) if values else 0.0
+            for name, values in self._section_ms.items()
+        }
+        return LoopStats(
+            ticks=self.ticks,
+            overruns=self.clock.overruns,
+            detection_failures=self.detection_failures,
+            clamped_targets=self.servo.clamped_count,
+            tick_p50_ms=float(np.percentile(ticks, 50)),
+            tick_p99_ms=float(np.percentile(ticks, 99)),
+            section_p99_ms=sections,
+            lateness_ms=1000.0 * self.clock.last_lateness_s,
+        )

@@ -1,0 +1,1 @@
+"""Drivers behind two small interfaces (servo bus, camera): real devices and the simulated rig."""
