@@ -15,11 +15,12 @@ SUBPIXEL = 1 << SUBPIXEL_BITS
 NOISE_BANK_SIZE = 16
 
 BGR = tuple[int, int, int]
+_SQUARE = ((1, 1), (1, -1), (-1, -1), (-1, 1))
 
 
 @dataclass(frozen=True)
 class SceneStyle:
-    """Colours (BGR) and sizes of what the camera sees; the ball and patch as painted in the paper."""
+    """Colours (BGR) and sizes of what the camera sees; ball and patch painted as in the paper."""
 
     ball_bgr: BGR = (40, 230, 190)  # bright yellow, green a little above red
     patch_bgr: BGR = (200, 90, 250)  # bright pink, red well above green
@@ -90,7 +91,7 @@ class SimCameraRenderer:
             cv2.circle(
                 image,
                 tuple(int(v) for v in self._fixed(c)),
-                int(round(shrink * radius * SUBPIXEL)),
+                round(shrink * radius * SUBPIXEL),
                 tuple(int(v) for v in base * scale),
                 thickness=-1,
                 lineType=cv2.LINE_AA,
@@ -104,7 +105,7 @@ class SimCameraRenderer:
     def _draw_bar(
         self, image: np.ndarray, start_m: np.ndarray, end_m: np.ndarray, width_m: float, bgr: BGR
     ) -> None:
-        """A straight bar of `width_m` between two points, widened across its horizontal direction."""
+        """A bar of `width_m` between two points, widened across its horizontal direction."""
         axis = np.asarray(end_m, float) - np.asarray(start_m, float)
         across = np.array([-axis[1], axis[0], 0.0])
         norm = np.linalg.norm(across)
@@ -120,8 +121,5 @@ class SimCameraRenderer:
         across = np.array([-along[1], along[0], 0.0])
         h = 0.5 * self.style.patch_side_m
         c = pose.attachment_m
-        corners = np.array(
-            [c + h * (along + across), c + h * (along - across), c - h * (along + across)]
-            + [c - h * (along - across)]
-        )
+        corners = np.array([c + h * (s1 * along + s2 * across) for s1, s2 in _SQUARE])
         self._draw_polygon(image, corners, self.style.patch_bgr)

@@ -17,7 +17,7 @@ DEFAULT_FOCAL_PX = 160.0
 
 @dataclass(frozen=True)
 class PinholeCamera:
-    """A camera looking straight down (−z) from `position_m`; image x = world x, image y = −world y."""
+    """A camera looking straight down (−z) from `position_m`; image x = world x, y = −world y."""
 
     position_m: tuple[float, float, float]
     focal_px: float = DEFAULT_FOCAL_PX
