@@ -1,0 +1,5 @@
+"""Real cameras behind the Camera interface."""
+
+from hardware.camera.opencv import OpenCVCamera, OpenCVCameraConfig
+
+__all__ = ["OpenCVCamera", "OpenCVCameraConfig"]

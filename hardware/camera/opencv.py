@@ -1,0 +1,203 @@
+"""An OpenCV camera: a device read by a thread that keeps only the newest frame, or a replay."""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import cv2
+import numpy as np
+
+from hardware.interfaces import Camera, DriverFault, Frame
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class OpenCVCameraConfig:
+    """A device index, a device path or URL, or a video file to replay.
+
+    `replay` applies to files: "realtime" paces frames at the file's frame rate on a reader
+    thread, as a camera would; "on_demand" hands out the next frame on every `read_latest`, so a
+    loop running as fast as the CPU allows sees every frame once. Resolution, fps and exposure
+    are requested from live devices only; `exposure_raw` is in the backend's units (V4L2: 100 µs)
+    and switches auto-exposure off.
+    """
+
+    source: int | str = 0
+    width_px: int | None = None
+    height_px: int | None = None
+    fps: float | None = None
+    exposure_raw: float | None = None
+    replay: Literal["realtime", "on_demand"] = "realtime"
+    frame_timeout_s: float = 1.0
+
+
+class OpenCVCamera(Camera):
+    """`read_latest` returns each frame at most once: the newest one not yet returned.
+
+    It waits up to `frame_timeout_s` for a new frame, so the loop ticks with the camera, and
+    raises DriverFault when none comes. The end of a video file is a DriverFault too, not a loop
+    back to the start: a replay that jumped back would feed the recorder a discontinuity as if
+    the ball had moved, so the rig holds instead. `Frame.t_s` is time.monotonic() at capture,
+    except in on-demand replay, where it is the frame's time in the file.
+    """
+
+    def __init__(self, config: OpenCVCameraConfig) -> None:
+        self.config = config
+        source = config.source
+        self.is_file = isinstance(source, str) and Path(source).is_file()
+        self._source: int | str = (
+            int(source) if isinstance(source, str) and source.isdigit() else source
+        )
+        self._lock = threading.Lock()
+        self._new_frame = threading.Event()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._capture: cv2.VideoCapture | None = None
+        self._open()
+
+    @property
+    def on_demand(self) -> bool:
+        return self.is_file and self.config.replay == "on_demand"
+
+    @property
+    def frame_age_s(self) -> float:
+        """Seconds since the newest frame was captured (inf before the first one)."""
+        with self._lock:
+            captured_s = self._captured_s
+        return math.inf if captured_s is None else time.monotonic() - captured_s
+
+    def _open(self) -> None:
+        """Open the source and, unless replaying on demand, start the reader thread."""
+        capture = cv2.VideoCapture(self._source)
+        if not capture.isOpened():
+            raise DriverFault(f"cannot open camera {self.config.source!r}")
+        if not self.is_file:
+            self._request_settings(capture)
+        self.width_px = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
+        self.height_px = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        self.fps = float(capture.get(cv2.CAP_PROP_FPS))
+        if self.is_file and not self.on_demand and not self.fps > 0:
+            capture.release()
+            raise DriverFault(f"video file {self.config.source!r} has no frame rate to replay at")
+        self.dropped_frames = 0
+        self._latest: Frame | None = None
+        self._latest_returned = False
+        self._captured_s: float | None = None
+        self._ended = False
+        self._next_index = 0
+        self._new_frame.clear()
+        if self.on_demand:
+            self._capture = capture
+            return
+        self._stop = threading.Event()
+        self._thread = threading.Thread(
+            target=self._read_continuously,
+            args=(capture, self._stop),
+            name=f"camera-{self.config.source}",
+            daemon=True,
+        )
+        self._thread.start()
+
+    def read_latest(self) -> Frame:
+        if self.on_demand:
+            return self._read_next_from_file()
+        if self._thread is None:
+            raise DriverFault(f"camera {self.config.source!r} is closed")
+        if not self._new_frame.wait(self.config.frame_timeout_s):
+            raise DriverFault(
+                f"camera {self.config.source!r} delivered no frame for "
+                f"{self.config.frame_timeout_s} s"
+            )
+        with self._lock:
+            if self._latest is None or self._latest_returned:
+                raise DriverFault(f"end of video file {self.config.source!r}")
+            self._latest_returned = True
+            if not self._ended:
+                self._new_frame.clear()
+            return self._latest
+
+    def reconnect(self) -> None:
+        self.close()
+        self._open()
+
+    def close(self) -> None:
+        """Stop the reader; a thread stuck in the driver releases the device when it returns."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            if self._thread.is_alive():
+                log.warning("camera %r reader did not stop within 2 s", self.config.source)
+            self._thread = None
+        if self._capture is not None:
+            self._capture.release()
+            self._capture = None
+
+    def _request_settings(self, capture: cv2.VideoCapture) -> None:
+        capture.set(cv2.CAP_PROP_BUFFERSIZE, 1)
+        requests = [
+            (cv2.CAP_PROP_FRAME_WIDTH, self.config.width_px),
+            (cv2.CAP_PROP_FRAME_HEIGHT, self.config.height_px),
+            (cv2.CAP_PROP_FPS, self.config.fps),
+        ]
+        if self.config.exposure_raw is not None:
+            requests += [
+                (cv2.CAP_PROP_AUTO_EXPOSURE, 1),
+                (cv2.CAP_PROP_EXPOSURE, self.config.exposure_raw),
+            ]
+        for prop, value in requests:
+            if value is not None and not capture.set(prop, value):
+                log.warning("camera %r refused property %d = %s", self.config.source, prop, value)
+
+    def _read_next_from_file(self) -> Frame:
+        with self._lock:
+            if self._capture is None:
+                raise DriverFault(f"camera {self.config.source!r} is closed")
+            ok, image = self._capture.read()
+            if not ok:
+                raise DriverFault(f"end of video file {self.config.source!r}")
+            index = self._next_index
+            self._next_index += 1
+            self._captured_s = time.monotonic()
+            return Frame(image=image, t_s=index / self.fps if self.fps > 0 else 0.0, index=index)
+
+    def _read_continuously(self, capture: cv2.VideoCapture, stop: threading.Event) -> None:
+        """Drain the driver so its buffer never holds a stale frame; pace files at their fps."""
+        start_s = time.monotonic()
+        period_s = 1.0 / self.fps if self.is_file else 0.0
+        index = 0
+        try:
+            while not stop.is_set():
+                ok, image = capture.read()
+                if not ok:
+                    if self.is_file:
+                        with self._lock:
+                            self._ended = True
+                            self._new_frame.set()
+                        return
+                    stop.wait(0.01)
+                    continue
+                if stop.wait(max(0.0, start_s + index * period_s - time.monotonic())):
+                    return
+                self._publish(image, index, stop)
+                index += 1
+        finally:
+            capture.release()
+
+    def _publish(self, image: np.ndarray, index: int, stop: threading.Event) -> None:
+        now_s = time.monotonic()
+        with self._lock:
+            if stop.is_set():
+                return
+            if self._latest is not None and not self._latest_returned:
+                self.dropped_frames += 1
+            self._latest = Frame(image=image, t_s=now_s, index=index)
+            self._latest_returned = False
+            self._captured_s = now_s
+            self._new_frame.set()

@@ -1,0 +1,154 @@
+"""Pololu Maestro compact-protocol driver: notch targets become pulse widths in quarter-µs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hardware.interfaces import NEUTRAL_NOTCH, JointLimits, Targets
+from hardware.servo.serial_port import SerialConfig, SerialServoBus
+
+SET_TARGET = 0x84
+SET_SPEED = 0x87
+SET_ACCELERATION = 0x89
+GET_POSITION = 0x90
+GET_ERRORS = 0xA1
+MAX_CHANNEL = 23
+MAX_14_BIT = 0x3FFF
+
+ERROR_NAMES = (
+    "serial signal",
+    "serial overrun",
+    "serial buffer full",
+    "serial CRC",
+    "serial protocol",
+    "serial timeout",
+    "script stack",
+    "script call stack",
+    "script program counter",
+)
+
+
+def encode_14_bit(command: int, channel: int, value: int) -> bytes:
+    """A compact-protocol command with a 14-bit argument split low 7 bits, then high 7 bits."""
+    if not 0 <= channel <= MAX_CHANNEL:
+        raise ValueError(f"Maestro channel must be 0–{MAX_CHANNEL}, got {channel}")
+    if not 0 <= value <= MAX_14_BIT:
+        raise ValueError(f"Maestro command argument must be 0–{MAX_14_BIT}, got {value}")
+    return bytes((command, channel, value & 0x7F, value >> 7))
+
+
+def describe_errors(error_bits: int) -> list[str]:
+    """Names of the errors set in a Get Errors reply, for the rig's status."""
+    return [name for bit, name in enumerate(ERROR_NAMES) if error_bits & (1 << bit)]
+
+
+@dataclass(frozen=True)
+class ServoCalibration:
+    """Pulse width of one servo as a function of notches: neutral_us + (notch − 127)·us_per_notch.
+
+    The default 2000/254 µs per notch maps notches 0–254 onto 500–2500 µs, the pulse range of a
+    Mini SSC II in its 180° mode, so a rig moves the same on either controller and one notch stays
+    180/254°. The Maestro clamps to each channel's saved min/max (factory 992–2000 µs), which
+    the default joint limits (67–187 → 1028–1972 µs) fit inside; widen them for wider limits.
+    """
+
+    neutral_us: float = 1500.0
+    us_per_notch: float = 2000.0 / 254.0
+
+    def __post_init__(self) -> None:
+        if self.us_per_notch <= 0:
+            raise ValueError(f"us_per_notch must be positive, got {self.us_per_notch}")
+
+    def quarter_us(self, notches: int) -> int:
+        """The Maestro target for a notch position; zero (pulses off) is never produced."""
+        target = round(4.0 * (self.neutral_us + (notches - NEUTRAL_NOTCH) * self.us_per_notch))
+        if not 1 <= target <= MAX_14_BIT:
+            raise ValueError(f"notch {notches} maps to {target / 4} µs, outside the Maestro range")
+        return target
+
+    def notches(self, quarter_us: int) -> int:
+        """The nearest notch position for a pulse width read back from the Maestro."""
+        return round((quarter_us / 4.0 - self.neutral_us) / self.us_per_notch) + NEUTRAL_NOTCH
+
+
+@dataclass(frozen=True)
+class MaestroConfig:
+    """A Maestro rig. Speed and acceleration are left as saved on the device when None; 0 means
+    unlimited; units are the Maestro's (0.25 µs per 10 ms, and per 10 ms per 80 ms)."""
+
+    port: str
+    baud: int = 9600
+    channels: tuple[int, int] = (0, 1)
+    limits: JointLimits = field(default_factory=JointLimits)
+    calibration: tuple[ServoCalibration, ServoCalibration] = (
+        ServoCalibration(),
+        ServoCalibration(),
+    )
+    speed_quarter_us_per_10ms: int | None = None
+    acceleration_quarter_us_per_10ms_per_80ms: int | None = None
+    write_timeout_s: float = 0.2
+    read_timeout_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        for channel in self.channels:
+            if not 0 <= channel <= MAX_CHANNEL:
+                raise ValueError(f"Maestro channel must be 0–{MAX_CHANNEL}, got {channel}")
+        for joint, calibration in enumerate(self.calibration):
+            calibration.quarter_us(self.limits.lower_notches[joint])
+            calibration.quarter_us(self.limits.upper_notches[joint])
+        acceleration = self.acceleration_quarter_us_per_10ms_per_80ms
+        if acceleration is not None and not 0 <= acceleration <= 255:
+            raise ValueError(f"Maestro acceleration must be 0–255, got {acceleration}")
+
+
+class Maestro(SerialServoBus):
+    """Two joints on a Pololu Maestro (USB command port or TTL serial), compact protocol."""
+
+    def __init__(self, config: MaestroConfig) -> None:
+        self.config = config
+        link = SerialConfig(
+            config.port,
+            config.baud,
+            write_timeout_s=config.write_timeout_s,
+            read_timeout_s=config.read_timeout_s,
+        )
+        super().__init__(link, config.channels, config.limits)
+
+    def _encode(self, targets: Targets) -> bytes:
+        return b"".join(
+            encode_14_bit(SET_TARGET, channel, calibration.quarter_us(target))
+            for channel, calibration, target in zip(
+                self.channels, self.config.calibration, targets, strict=True
+            )
+        )
+
+    def _configure(self) -> None:
+        settings = (
+            (SET_SPEED, self.config.speed_quarter_us_per_10ms),
+            (SET_ACCELERATION, self.config.acceleration_quarter_us_per_10ms_per_80ms),
+        )
+        packet = b"".join(
+            encode_14_bit(command, channel, value)
+            for command, value in settings
+            if value is not None
+            for channel in self.channels
+        )
+        if packet:
+            self._link.write(packet)
+
+    def read_positions_notches(self) -> Targets:
+        """Where the Maestro is driving each joint now (lags the target under speed limits)."""
+        with self._lock:
+            replies = [
+                self._link.query(bytes((GET_POSITION, channel)), 2) for channel in self.channels
+            ]
+        positions = [
+            calibration.notches(int.from_bytes(reply, "little"))
+            for calibration, reply in zip(self.config.calibration, replies, strict=True)
+        ]
+        return positions[0], positions[1]
+
+    def read_errors(self) -> int:
+        """The Maestro's error bits (cleared by reading); see `describe_errors`."""
+        with self._lock:
+            return int.from_bytes(self._link.query(bytes((GET_ERRORS,)), 2), "little")

@@ -1,0 +1,53 @@
+"""Mini SSC II protocol driver (also a Pololu Maestro in Mini SSC mode): 0xFF, channel, 0–254."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hardware.interfaces import JointLimits, Targets
+from hardware.servo.serial_port import SerialConfig, SerialServoBus
+
+SYNC_BYTE = 0xFF
+MAX_POSITION = 254
+
+
+def encode_move(channel_byte: int, position_notches: int) -> bytes:
+    """One Mini SSC move; the position is the notch itself (127 = neutral)."""
+    if not 0 <= channel_byte < SYNC_BYTE:
+        raise ValueError(f"Mini SSC channel byte must be 0–254, got {channel_byte}")
+    if not 0 <= position_notches <= MAX_POSITION:
+        raise ValueError(f"Mini SSC position must be 0–254 notches, got {position_notches}")
+    return bytes((SYNC_BYTE, channel_byte, position_notches))
+
+
+@dataclass(frozen=True)
+class MiniSSCConfig:
+    """A Mini SSC rig. `channel_offset` is the board's range jumper (8 for channels 8–15) or the
+    Maestro's "Mini SSC offset" setting; it is added to each channel on the wire."""
+
+    port: str
+    baud: int = 9600
+    channels: tuple[int, int] = (0, 1)
+    channel_offset: int = 0
+    limits: JointLimits = field(default_factory=JointLimits)
+    write_timeout_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        for channel in self.channels:
+            if not 0 <= channel + self.channel_offset < SYNC_BYTE:
+                raise ValueError(f"channel {channel} + offset {self.channel_offset} exceeds 254")
+
+
+class MiniSSC(SerialServoBus):
+    """Two joints on a Mini SSC-compatible controller; notches go on the wire unchanged."""
+
+    def __init__(self, config: MiniSSCConfig) -> None:
+        self.config = config
+        link = SerialConfig(config.port, config.baud, write_timeout_s=config.write_timeout_s)
+        super().__init__(link, config.channels, config.limits)
+
+    def _encode(self, targets: Targets) -> bytes:
+        return b"".join(
+            encode_move(channel + self.config.channel_offset, target)
+            for channel, target in zip(self.channels, targets, strict=True)
+        )

@@ -1,0 +1,133 @@
+"""The serial plumbing both servo controllers share: open by URL, timeouts, faults, reconnect."""
+
+from __future__ import annotations
+
+import logging
+from abc import abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NoReturn
+
+import serial
+
+from hardware.interfaces import DriverFault, JointLimits, ServoBus, Targets
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SerialConfig:
+    """Where and how to reach a controller; `port` is any pyserial URL (/dev/ttyUSB0, socket://…)."""
+
+    port: str
+    baud: int = 9600
+    write_timeout_s: float = 0.2
+    read_timeout_s: float = 0.2
+
+
+class SerialLink:
+    """A pyserial port whose every failure becomes a DriverFault, and which can be re-opened."""
+
+    def __init__(self, config: SerialConfig) -> None:
+        self.config = config
+        self._port: serial.SerialBase | None = None
+        self.open()
+
+    @property
+    def is_open(self) -> bool:
+        return self._port is not None
+
+    def open(self) -> None:
+        """(Re-)open the port; a missing device raises DriverFault rather than SerialException."""
+        self.close()
+        try:
+            self._port = serial.serial_for_url(
+                self.config.port,
+                baudrate=self.config.baud,
+                timeout=self.config.read_timeout_s,
+                write_timeout=self.config.write_timeout_s,
+            )
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise DriverFault(f"cannot open servo port {self.config.port}: {exc}") from exc
+
+    def write(self, packet: bytes) -> None:
+        """Send the whole packet or fault; after a fault the port stays closed until `open`."""
+        port = self._require_open()
+        try:
+            written = port.write(packet)
+            port.flush()
+        except (serial.SerialException, OSError) as exc:
+            self._fail(f"write failed: {exc}")
+        if written is not None and written != len(packet):
+            self._fail(f"short write: {written} of {len(packet)} bytes")
+
+    def query(self, request: bytes, reply_size: int) -> bytes:
+        """Send a request and read exactly `reply_size` bytes, dropping any stale input first."""
+        port = self._require_open()
+        try:
+            port.reset_input_buffer()
+        except (serial.SerialException, OSError) as exc:
+            self._fail(f"reset failed: {exc}")
+        self.write(request)
+        try:
+            reply = port.read(reply_size)
+        except (serial.SerialException, OSError) as exc:
+            self._fail(f"read failed: {exc}")
+        if len(reply) != reply_size:
+            self._fail(
+                f"no reply: got {len(reply)} of {reply_size} bytes "
+                f"within {self.config.read_timeout_s} s"
+            )
+        return reply
+
+    def close(self) -> None:
+        if self._port is None:
+            return
+        try:
+            self._port.close()
+        except (serial.SerialException, OSError) as exc:
+            log.debug("closing %s: %s", self.config.port, exc)
+        self._port = None
+
+    def _require_open(self) -> serial.SerialBase:
+        if self._port is None:
+            raise DriverFault(f"servo port {self.config.port} is closed after a fault; reconnect")
+        return self._port
+
+    def _fail(self, reason: str) -> NoReturn:
+        self.close()
+        raise DriverFault(f"servo port {self.config.port}: {reason}")
+
+
+class SerialServoBus(ServoBus):
+    """A ServoBus on a SerialLink: subclasses only encode clamped targets into bytes."""
+
+    def __init__(self, link: SerialConfig, channels: Sequence[int], limits: JointLimits) -> None:
+        super().__init__(limits)
+        if len(channels) != 2:
+            raise ValueError(f"need one channel per joint (2), got {channels!r}")
+        self.channels: tuple[int, int] = (int(channels[0]), int(channels[1]))
+        self.last_packet = b""
+        self._link = SerialLink(link)
+        self._configure()
+
+    @abstractmethod
+    def _encode(self, targets: Targets) -> bytes:
+        """The bytes that move both joints to already-clamped targets (notches)."""
+
+    def _configure(self) -> None:
+        """Send whatever settings the controller needs after each (re-)open."""
+
+    def _send(self, targets: Targets) -> None:
+        packet = self._encode(targets)
+        self._link.write(packet)
+        self.last_packet = packet
+
+    def reconnect(self) -> None:
+        with self._lock:
+            self._link.open()
+            self._configure()
+
+    def close(self) -> None:
+        with self._lock:
+            self._link.close()

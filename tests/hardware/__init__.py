@@ -1,0 +1,1 @@
+"""Tests for the real-hardware drivers, run against emulated devices."""

@@ -1,0 +1,131 @@
+"""Servo drivers against an emulated controller: exact bytes, clamping, unplug and reconnect."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from hardware.interfaces import DriverFault, JointLimits
+from hardware.servo import Maestro, MaestroConfig, MiniSSC, MiniSSCConfig
+from hardware.servo.maestro import describe_errors
+from tests.hardware.servo_emulator import Move, ServoEmulator
+
+FULL_RANGE = JointLimits(lower_notches=(0, 0), upper_notches=(254, 254))
+
+pytestmark = pytest.mark.timeout(20)
+
+
+@pytest.fixture
+def emulator(tmp_path: Path) -> Iterator[ServoEmulator]:
+    device = ServoEmulator(tmp_path / "ttyGYRE")
+    yield device
+    device.unplug()
+
+
+def test_minissc_sends_notches_unchanged(emulator: ServoEmulator) -> None:
+    bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path), limits=FULL_RANGE))
+    bus.write((127, 200))
+    bus.write((0, 254))
+    bus.close()
+    expected = bytes.fromhex("ff 00 7f ff 01 c8 ff 00 00 ff 01 fe")
+    assert emulator.wait_for_bytes(len(expected)) == expected
+    assert bus.last_packet == bytes.fromhex("ff 00 00 ff 01 fe")
+
+
+def test_minissc_channel_offset_goes_on_the_wire(emulator: ServoEmulator) -> None:
+    config = MiniSSCConfig(port=str(emulator.link_path), channels=(2, 5), channel_offset=8)
+    bus = MiniSSC(config)
+    bus.write((127, 130))
+    bus.close()
+    assert emulator.wait_for_bytes(6) == bytes.fromhex("ff 0a 7f ff 0d 82")
+
+
+def test_maestro_sends_quarter_microseconds(emulator: ServoEmulator) -> None:
+    bus = Maestro(MaestroConfig(port=str(emulator.link_path), limits=FULL_RANGE))
+    bus.write((127, 254))
+    bus.write((0, 127))
+    bus.close()
+    # 1500 µs = 6000 = 0x70 + 0x2E·128; 2500 µs = 10000 = 0x10 + 0x4E·128; 500 µs = 2000.
+    expected = bytes.fromhex("84 00 70 2e 84 01 10 4e 84 00 50 0f 84 01 70 2e")
+    assert emulator.wait_for_bytes(len(expected)) == expected
+
+
+def test_maestro_sends_speed_and_acceleration_on_open(emulator: ServoEmulator) -> None:
+    config = MaestroConfig(
+        port=str(emulator.link_path),
+        speed_quarter_us_per_10ms=200,
+        acceleration_quarter_us_per_10ms_per_80ms=10,
+    )
+    Maestro(config).close()
+    expected = bytes.fromhex("87 00 48 01 87 01 48 01 89 00 0a 00 89 01 0a 00")
+    assert emulator.wait_for_bytes(len(expected)) == expected
+
+
+def test_maestro_reads_positions_and_errors(emulator: ServoEmulator) -> None:
+    emulator.error_bits = 0b1_0001_0000
+    bus = Maestro(MaestroConfig(port=str(emulator.link_path)))
+    bus.write((100, 150))
+    assert bus.read_positions_notches() == (100, 150)
+    assert bus.read_errors() == 0b1_0001_0000
+    assert describe_errors(0b1_0001_0000) == ["serial protocol", "script program counter"]
+    bus.close()
+
+
+@pytest.mark.parametrize("driver", ["minissc", "maestro"])
+def test_targets_beyond_limits_arrive_clamped(emulator: ServoEmulator, driver: str) -> None:
+    limits = JointLimits(lower_notches=(67, 90), upper_notches=(187, 160))
+    port = str(emulator.link_path)
+    bus = (
+        MiniSSC(MiniSSCConfig(port=port, limits=limits))
+        if driver == "minissc"
+        else Maestro(MaestroConfig(port=port, limits=limits))
+    )
+    assert bus.write((120, 130)) == (120, 130)
+    assert bus.clamped_count == 0
+    assert bus.write((250, 10)) == (187, 90)
+    assert bus.write((-40, 999)) == (67, 160)
+    assert bus.clamped_count == 2
+    bus.close()
+    emulator.wait_for_bytes(len(bus.last_packet) * 3)
+    values = [move.value for move in emulator.moves]
+    if driver == "maestro":
+        values = [bus.config.calibration[0].notches(value) for value in values]
+    assert values == [120, 130, 187, 90, 67, 160]
+
+
+def test_unplugged_port_faults_and_reconnect_recovers(emulator: ServoEmulator) -> None:
+    bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path)))
+    bus.write((127, 127))
+    emulator.wait_for_bytes(6)
+    emulator.unplug()
+    with pytest.raises(DriverFault, match="ttyGYRE"):
+        bus.write((130, 130))
+    with pytest.raises(DriverFault, match="reconnect"):
+        bus.write((130, 130))
+    with pytest.raises(DriverFault, match="cannot open"):
+        bus.reconnect()
+
+    emulator.received.clear()
+    emulator.moves.clear()
+    emulator.plug_in()
+    bus.reconnect()
+    bus.write((140, 110))
+    bus.close()
+    assert emulator.wait_for_bytes(6) == bytes.fromhex("ff 00 8c ff 01 6e")
+    assert emulator.moves == [Move("minissc", 0, 140), Move("minissc", 1, 110)]
+
+
+def test_silent_maestro_faults_instead_of_hanging(emulator: ServoEmulator) -> None:
+    bus = Maestro(MaestroConfig(port=str(emulator.link_path), read_timeout_s=0.1))
+    emulator.answers_queries = False
+    with pytest.raises(DriverFault, match="no reply"):
+        bus.read_errors()
+
+
+def test_config_rejects_impossible_channels() -> None:
+    with pytest.raises(ValueError, match="exceeds 254"):
+        MiniSSCConfig(port="loop://", channels=(0, 250), channel_offset=8)
+    with pytest.raises(DriverFault, match="cannot open"):
+        MiniSSC(MiniSSCConfig(port="/nonexistent/ttyUSB9"))
