@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import typer
 
+from app.commands.evaluate import evaluate
+from app.commands.explore import explore
+from app.commands.fit import fit
 from app.commands.jog import jog_command
+from app.commands.reproduce import reproduce
 from app.commands.sim import sim
 
 cli = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
-cli.command()(sim)
+for command in (sim, explore, fit, evaluate, reproduce):
+    cli.command()(command)
 cli.command("jog")(jog_command)
 
 

@@ -36,25 +36,36 @@ def classify(frame_bgr: np.ndarray, thresholds: VisionThresholds) -> Masks:
     if frame_bgr.ndim != 3 or frame_bgr.shape[2] != 3 or frame_bgr.dtype != np.uint8:
         raise ValueError(f"expected a BGR uint8 image (rows, cols, 3), got {frame_bgr.shape}")
     b, g, r = cv2.split(frame_bgr)
-    r16 = r.astype(np.int16)
-    g16 = g.astype(np.int16)
-    bright = (r16 + g16) >= 2 * thresholds.min_brightness
-    ball = bright & ((g16 - r16) >= thresholds.ball_margin) & (b <= thresholds.max_ball_blue)
-    patch = bright & ((r16 - g16) >= thresholds.patch_margin)
-    return Masks(ball=ball.view(np.uint8) * 255, patch=patch.view(np.uint8) * 255)
+    bright = cv2.compare(
+        cv2.addWeighted(r, 0.5, g, 0.5, 0.0), thresholds.min_brightness, cv2.CMP_GE
+    )
+    ball = cv2.compare(cv2.subtract(g, r), thresholds.ball_margin, cv2.CMP_GE)
+    ball &= cv2.compare(b, thresholds.max_ball_blue, cv2.CMP_LE)
+    ball &= bright
+    patch = cv2.compare(cv2.subtract(r, g), thresholds.patch_margin, cv2.CMP_GE)
+    patch &= bright
+    return Masks(ball=ball, patch=patch)
 
 
 def largest_blob_centroid(mask: np.ndarray, min_blob_px: int) -> Point | None:
-    """Centroid (x, y) of the largest 8-connected blob of a 0/255 mask, or None if too small."""
-    count, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    if count <= 1:
-        return None
-    areas = stats[1:, cv2.CC_STAT_AREA]
-    best = int(np.argmax(areas))
-    if areas[best] < min_blob_px:
-        return None
-    x, y = centroids[best + 1]
-    return float(x), float(y)
+    """Centroid (x, y) of the largest 8-connected blob of a 0/255 mask, or None if too small.
+
+    Each external contour outlines one 8-connected blob; its pixels are counted within the
+    blob's bounding box (mask ∧ filled contour), which is far cheaper than labelling the frame.
+    """
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    best: tuple[float, float, float] | None = None
+    for contour in contours:
+        x, y, w, h = cv2.boundingRect(contour)
+        if w * h < min_blob_px or (best is not None and w * h <= best[0]):
+            continue
+        blob = np.zeros((h, w), np.uint8)
+        cv2.drawContours(blob, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+        blob &= mask[y : y + h, x : x + w]
+        m = cv2.moments(blob, binaryImage=True)
+        if m["m00"] >= min_blob_px and (best is None or m["m00"] > best[0]):
+            best = (m["m00"], x + m["m10"] / m["m00"], y + m["m01"] / m["m00"])
+    return None if best is None else (best[1], best[2])
 
 
 def detect(frame_bgr: np.ndarray, thresholds: VisionThresholds) -> Detection:

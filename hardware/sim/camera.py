@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -58,6 +59,12 @@ class SimCameraRenderer:
         noise = self._rng.normal(0.0, self.style.noise_std, size=shape)
         self._noise_up = np.clip(noise, 0, 255).astype(np.uint8)
         self._noise_down = np.clip(-noise, 0, 255).astype(np.uint8)
+        self._principal = camera.principal_point_px
+        base = np.array(self.style.ball_bgr, dtype=float)
+        self._ball_shades = [
+            (tuple(int(c) for c in base * scale), shrink, shift)
+            for scale, shrink, shift in ((0.82, 1.0, 0.0), (0.92, 0.72, 0.15), (1.0, 0.42, 0.28))
+        ]
 
     def render(self, pose: RigPose) -> np.ndarray:
         """A BGR uint8 frame of the rig in `pose`, with sensor noise."""
@@ -77,49 +84,58 @@ class SimCameraRenderer:
         cv2.subtract(image, self._noise_down[k], dst=image)
         return image
 
-    def _fixed(self, points_px: np.ndarray) -> np.ndarray:
-        return np.round(points_px * SUBPIXEL).astype(np.int32)
+    def _to_px(self, point_m) -> tuple[float, float, float]:
+        """(u, v, depth) of one point; plain floats, since numpy is slow on 3-vectors."""
+        cx, cy = self._principal
+        px, py, pz = self.camera.position_m
+        depth = pz - float(point_m[2])
+        scale = self.camera.focal_px / depth
+        return cx + scale * (float(point_m[0]) - px), cy - scale * (float(point_m[1]) - py), depth
 
     def _draw_ball(self, image: np.ndarray, ball_m: np.ndarray) -> None:
         """A shaded disc: darker rim, lighter towards the light (upper left); all shades stay
         within the ball's colour class so the mask is the whole visible disc."""
-        center = self.camera.project(ball_m)
-        radius = float(self.camera.radius_px(self.style.ball_radius_m, ball_m))
-        base = np.array(self.style.ball_bgr, dtype=float)
-        for scale, shrink, shift in ((0.82, 1.0, 0.0), (0.92, 0.72, 0.15), (1.0, 0.42, 0.28)):
-            c = center - shift * radius
+        u, v, depth = self._to_px(ball_m)
+        radius = self.camera.focal_px * self.style.ball_radius_m / depth
+        for bgr, shrink, shift in self._ball_shades:
             cv2.circle(
                 image,
-                tuple(int(v) for v in self._fixed(c)),
+                (round((u - shift * radius) * SUBPIXEL), round((v - shift * radius) * SUBPIXEL)),
                 round(shrink * radius * SUBPIXEL),
-                tuple(int(v) for v in base * scale),
+                bgr,
                 thickness=-1,
                 lineType=cv2.LINE_AA,
                 shift=SUBPIXEL_BITS,
             )
 
-    def _draw_polygon(self, image: np.ndarray, corners_m: np.ndarray, bgr: BGR) -> None:
-        pts = self._fixed(self.camera.project(corners_m))
+    def _draw_polygon(self, image: np.ndarray, corners_m, bgr: BGR) -> None:
+        pts = np.array(
+            [[round(c * SUBPIXEL) for c in self._to_px(corner)[:2]] for corner in corners_m],
+            dtype=np.int32,
+        )
         cv2.fillConvexPoly(image, pts, bgr, lineType=cv2.LINE_AA, shift=SUBPIXEL_BITS)
 
-    def _draw_bar(
-        self, image: np.ndarray, start_m: np.ndarray, end_m: np.ndarray, width_m: float, bgr: BGR
-    ) -> None:
+    def _draw_bar(self, image: np.ndarray, start_m, end_m, width_m: float, bgr: BGR) -> None:
         """A bar of `width_m` between two points, widened across its horizontal direction."""
-        axis = np.asarray(end_m, float) - np.asarray(start_m, float)
-        across = np.array([-axis[1], axis[0], 0.0])
-        norm = np.linalg.norm(across)
-        across = np.array([1.0, 0.0, 0.0]) if norm < 1e-9 else across / norm
-        half = 0.5 * width_m * across
-        corners = np.array([start_m + half, end_m + half, end_m - half, start_m - half])
+        sx, sy, sz = (float(c) for c in start_m)
+        ex, ey, ez = (float(c) for c in end_m)
+        length = math.hypot(ex - sx, ey - sy)
+        ax, ay = ((sy - ey) / length, (ex - sx) / length) if length > 1e-9 else (1.0, 0.0)
+        hx, hy = 0.5 * width_m * ax, 0.5 * width_m * ay
+        corners = (
+            (sx + hx, sy + hy, sz),
+            (ex + hx, ey + hy, ez),
+            (ex - hx, ey - hy, ez),
+            (sx - hx, sy - hy, sz),
+        )
         self._draw_polygon(image, corners, bgr)
 
     def _draw_patch(self, image: np.ndarray, pose: RigPose) -> None:
         """A square patch centred at the attachment point, aligned with link 2."""
-        along = pose.attachment_m - pose.elbow_low_m
-        along = np.array([along[0], along[1], 0.0]) / max(np.hypot(along[0], along[1]), 1e-9)
-        across = np.array([-along[1], along[0], 0.0])
+        cx, cy, cz = (float(c) for c in pose.attachment_m)
+        dx, dy = cx - float(pose.elbow_low_m[0]), cy - float(pose.elbow_low_m[1])
+        norm = max(math.hypot(dx, dy), 1e-9)
         h = 0.5 * self.style.patch_side_m
-        c = pose.attachment_m
-        corners = np.array([c + h * (s1 * along + s2 * across) for s1, s2 in _SQUARE])
+        ax, ay = h * dx / norm, h * dy / norm
+        corners = [(cx + s1 * ax - s2 * ay, cy + s1 * ay + s2 * ax, cz) for s1, s2 in _SQUARE]
         self._draw_polygon(image, corners, self.style.patch_bgr)

@@ -1,0 +1,49 @@
+"""`gyre fit`: ground states, estimate the MDP and solve it for a cost multiplier α."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Literal
+
+import typer
+
+from app.dataset import read_transitions_csv
+from app.learning import fit_model
+
+
+def fit(
+    data: Annotated[Path, typer.Argument(help="Transitions CSV from `gyre explore`.")],
+    alpha: Annotated[float, typer.Option(min=0.0, help="Relative cost of control α.")] = 1.0,
+    states: Annotated[int, typer.Option(min=1, help="Number of grounded states N_s.")] = 10,
+    seeds: Annotated[int, typer.Option(min=1, help="k-means seeds to average θ over.")] = 5,
+    method: Annotated[str, typer.Option(help="kmeans or uniform.")] = "kmeans",
+    n_init: Annotated[int, typer.Option(min=1, help="k-means restarts per seed.")] = 10,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the whole model as JSON.")] = False,
+    out: Annotated[Path | None, typer.Option(help="Also write the model JSON here.")] = None,
+) -> None:
+    """Fit the paper's model to recorded transitions and print θ, R̂ and the policy."""
+    if method not in ("kmeans", "uniform"):
+        raise typer.BadParameter("must be kmeans or uniform", param_hint="--method")
+    grounding: Literal["kmeans", "uniform"] = method  # type: ignore[assignment]
+    try:
+        transitions = read_transitions_csv(data)
+        model = fit_model(transitions, alpha, states, grounding, tuple(range(seeds)), n_init=n_init)
+    except (OSError, ValueError) as error:
+        typer.echo(f"fit failed: {error}", err=True)
+        raise typer.Exit(1) from None
+    document = model.to_dict()
+    if out is not None:
+        out.write_text(json.dumps(document))
+    if as_json:
+        typer.echo(json.dumps(document))
+        return
+    typer.echo(f"α = {alpha:g}, N_s = {states}, {model.n_transitions} transitions")
+    for m in model.seed_models:
+        centers = " ".join(f"{c:.1f}" for c in m.grounding.centers[:, 0])
+        policy = "".join(str(a) if a >= 0 else "-" for a in m.solution.policy)
+        typer.echo(
+            f"  seed {m.seed}: θ {m.threshold.theta:.2f}  gain {m.solution.gain:.2f}  "
+            f"policy {policy}  centres {centers}"
+        )
+    typer.echo(f"θ = {model.theta:.2f} px, R̂ = {model.r_hat:.2f}")

@@ -1,0 +1,22 @@
+"""`gyre reproduce`: the paper's experiment end to end on the simulated rig."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from app.reproduce import QUICK, ReproduceSettings
+from app.reproduce import reproduce as run_reproduce
+
+
+def reproduce(
+    out: Annotated[Path, typer.Option(help="Directory for results.json, table1.md, figures.")],
+    seed: Annotated[int, typer.Option(help="Seed of the whole experiment.")] = 0,
+    quick: Annotated[bool, typer.Option(help="Few revolutions: a smoke run.")] = False,
+) -> None:
+    """Explore, fit α = 0, 1, 2, evaluate each policy and a threshold sweep; write Table 1."""
+    results = run_reproduce(out, seed, QUICK if quick else ReproduceSettings())
+    typer.echo((out / "table1.md").read_text())
+    typer.echo(f"wrote {out}/results.json and figures in {results['seconds']} s")

@@ -1,0 +1,95 @@
+"""The paper's experiment on the simulated rig: explore, fit, evaluate (section 4, Table 1)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.control.programs import Mode, PolicyProgram, ScheduleProgram
+from app.dataset import transitions_from_revolutions
+from app.learning import EvaluationSummary, Policy, TransitionSet, summarize
+from app.simulate import sim_session
+
+EVALUATION_REVOLUTIONS = 1000
+
+
+def run_seed(seed: int, run: int) -> int:
+    """The rig seed of one run of an experiment, so runs differ but repeat for a seed."""
+    return 1000 * seed + run
+
+
+def explore(runs: Sequence[Sequence[str]], seed: int = 0) -> TransitionSet:
+    """Record each run of a schedule on a fresh rig from rest; run ids are run positions."""
+    recorded = []
+    for run, actions in enumerate(runs):
+        session = sim_session(seed=run_seed(seed, run))
+        recorded.append(session.run(ScheduleProgram(list(actions), label=f"run {run}")))
+    return transitions_from_revolutions(recorded)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """A policy run from rest: per-revolution H̄ (NaN where invalid), action, cost, and frames."""
+
+    h_bars: np.ndarray
+    actions: np.ndarray
+    costs: np.ndarray
+    frame_h: np.ndarray
+    frame_targets: np.ndarray
+
+    def summary(self, alpha: float) -> EvaluationSummary:
+        """H̄, C̄ and R̄ = H̄ − α·C̄ over the valid revolutions."""
+        valid = np.isfinite(self.h_bars)
+        return summarize(self.h_bars[valid], self.costs[valid], alpha)
+
+
+Controller = Policy | Sequence[str]
+
+
+def evaluate(
+    controller: Controller,
+    revolutions: int = EVALUATION_REVOLUTIONS,
+    seed: int = 0,
+    keep_frames: int = 0,
+) -> Evaluation:
+    """Run a policy (or a schedule, cycled) from rest; keep the first `keep_frames` frames."""
+    if revolutions < 1:
+        raise ValueError("revolutions must be at least 1")
+    session = sim_session(seed=seed)
+    if isinstance(controller, Sequence):
+        cycled = [controller[i % len(controller)] for i in range(revolutions)]
+        program = ScheduleProgram(cycled, label="schedule", mode=Mode.EVALUATION)
+    else:
+        program = PolicyProgram(controller, revolutions=revolutions, mode=Mode.EVALUATION)
+    done = session.run(program)
+    frames = session.recording.frames[:keep_frames]
+    return Evaluation(
+        h_bars=np.array([r.features.h_bar if r.features.valid else math.nan for r in done]),
+        actions=np.array([1 if r.action == "a1" else 0 for r in done]),
+        costs=np.array([r.cost for r in done]),
+        frame_h=np.array(
+            [math.nan if f.detection.h_px is None else f.detection.h_px for f in frames]
+        ),
+        frame_targets=np.array([f.targets for f in frames]).reshape(-1, 2),
+    )
+
+
+def evaluate_many(
+    controllers: Sequence[Controller],
+    revolutions: int = EVALUATION_REVOLUTIONS,
+    seed: int = 0,
+    workers: int = 2,
+    keep_frames: int = 0,
+) -> list[Evaluation]:
+    """Independent evaluations in parallel processes, each on its own rig seeded by position."""
+    jobs = [
+        (c, revolutions, run_seed(seed, 100 + i), keep_frames) for i, c in enumerate(controllers)
+    ]
+    if workers <= 1 or len(jobs) <= 1:
+        return [evaluate(*job) for job in jobs]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return [f.result() for f in [pool.submit(evaluate, *job) for job in jobs]]

@@ -1,0 +1,181 @@
+"""`gyre reproduce`: the paper's experiment end to end, Table 1 and Figures 2–4 side by side."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.control.schedules import paper_schedule
+from app.experiments import Evaluation, evaluate_many, explore
+from app.figures import performance_figure, trace_figure, transitions_figure
+from app.learning import FittedModel, Policy, ThresholdPolicy, fit_model
+from app.simulate import LOOP_PERIOD_S
+
+ALPHAS = (0.0, 1.0, 2.0)
+TRACE_REVOLUTIONS = 60
+# Table 1 of the paper: θ, H̄, C̄, R̄ and R̂ for each α.
+PAPER_TABLE1 = {
+    0.0: (math.inf, 28.36, 5.00, 28.36, 28.43),
+    1.0: (27.86, 26.54, 3.05, 23.49, 24.77),
+    2.0: (27.18, 25.13, 2.28, 20.09, 21.44),
+}
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Sizes of the experiment; the defaults are the paper's, `QUICK` a smoke run."""
+
+    runs: int = 2
+    k_min: int = 1
+    k_max: int = 10
+    revolutions: int = 1000
+    oracle_thresholds: int = 30
+    n_states: int = 10
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    workers: int = 2
+
+
+QUICK = ReproduceSettings(runs=1, k_max=6, revolutions=60, oracle_thresholds=30)
+
+
+def fitted_policy(model: FittedModel) -> Policy:
+    """The paper's controller: the threshold rule at the seeds' mean θ, or, where no seed's
+    policy is a single threshold, the first seed's state table."""
+    if math.isnan(model.theta):
+        return model.seed_models[0].table_policy()
+    return ThresholdPolicy(model.theta)
+
+
+def _number(value: float) -> float | str:
+    return "inf" if value == math.inf else ("-inf" if value == -math.inf else value)
+
+
+def _model_json(model: FittedModel) -> list[dict]:
+    return [
+        {
+            "seed": m.seed,
+            "centers": m.grounding.centers.tolist(),
+            "policy": m.solution.policy.tolist(),
+            "P": np.nan_to_num(m.estimate.transition).tolist(),
+            "R": [
+                [None if math.isnan(v) else v for v in row] for row in m.estimate.reward.tolist()
+            ],
+            "counts": m.estimate.counts.tolist(),
+            "gain": m.solution.gain,
+            "initial_state": m.estimate.initial_state,
+            "theta": _number(m.threshold.theta),
+            "is_threshold": m.threshold.is_threshold,
+        }
+        for m in model.seed_models
+    ]
+
+
+def reproduce(out: Path, seed: int = 0, settings: ReproduceSettings | None = None) -> dict:
+    """Run everything and write results.json, table1.md and the three figures into `out`."""
+    settings = settings or ReproduceSettings()
+    started = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    schedule = paper_schedule(settings.runs, settings.k_min, settings.k_max)
+    transitions = explore(schedule, seed=seed)
+    models = {a: fit_model(transitions, a, settings.n_states, seeds=settings.seeds) for a in ALPHAS}
+
+    usable = transitions.usable()
+    low, high = np.percentile(transitions.start[usable, 0], [1, 99])
+    thresholds = [*np.linspace(low, high, settings.oracle_thresholds), math.inf]
+    controllers = [fitted_policy(models[a]) for a in ALPHAS]
+    controllers += [schedule[0], *(ThresholdPolicy(t) for t in thresholds)]
+    evaluations = evaluate_many(
+        controllers,
+        settings.revolutions,
+        seed=seed,
+        workers=settings.workers,
+        keep_frames=8 * TRACE_REVOLUTIONS,
+    )
+    fitted, exploration, oracle = (
+        evaluations[: len(ALPHAS)],
+        evaluations[len(ALPHAS)],
+        evaluations[len(ALPHAS) + 1 :],
+    )
+    results = {
+        "seed": seed,
+        "settings": asdict(settings),
+        "transitions": int(usable.sum()),
+        "alphas": [
+            _alpha_result(a, models[a], evaluation, oracle, thresholds)
+            for a, evaluation in zip(ALPHAS, fitted, strict=True)
+        ],
+        "exploration": asdict(exploration.summary(0.0)) | {"r_bar": None},
+    }
+    results["seconds"] = round(time.perf_counter() - started, 1)
+    _write_outputs(out, results, transitions, fitted, exploration)
+    return results
+
+
+def _alpha_result(
+    alpha: float,
+    model: FittedModel,
+    evaluation: Evaluation,
+    oracle: list[Evaluation],
+    thresholds: list[float],
+) -> dict:
+    summary = evaluation.summary(alpha)
+    oracle_r = [e.summary(alpha).r_bar for e in oracle]
+    best = int(np.argmax(oracle_r))
+    return {
+        "alpha": alpha,
+        "theta": _number(model.theta),
+        "h_bar": summary.h_bar,
+        "c_bar": summary.c_bar,
+        "r_bar": summary.r_bar,
+        "r_hat": model.r_hat,
+        "oracle_theta": _number(thresholds[best]),
+        "oracle_r_bar": oracle_r[best],
+        "models": _model_json(model),
+    }
+
+
+def _write_outputs(out, results, transitions, fitted, exploration) -> None:
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    (out / "table1.md").write_text(table1_markdown(results))
+    transitions_figure(transitions, out / "fig2_transitions.png")
+    measured = {"exploration π_E": (exploration.summary(0).h_bar, exploration.summary(0).c_bar)}
+    for alpha, evaluation in zip(ALPHAS, fitted, strict=True):
+        s = evaluation.summary(0.0)
+        measured[f"π*{alpha:g} (α = {alpha:g})"] = (s.h_bar, s.c_bar)
+    performance_figure(measured, out / "fig3_performance_vs_alpha.png")
+    trace = fitted[ALPHAS.index(1.0)]
+    action_of_frame = np.repeat(trace.actions[:TRACE_REVOLUTIONS], 8)[: len(trace.frame_h)]
+    trace_figure(trace.frame_h, action_of_frame, LOOP_PERIOD_S, out / "fig4_trace.png")
+
+
+def _fmt(value) -> str:
+    if value in ("inf", math.inf):
+        return "∞"
+    return f"{value:.2f}"
+
+
+def table1_markdown(results: dict) -> str:
+    """Our Table 1 beside the paper's, with the best fixed threshold found by the sweep."""
+    lines = [
+        "| α | θ | H̄ | C̄ | R̄ | R̂ | paper θ | paper H̄ | paper C̄ | paper R̄ | paper R̂ "
+        "| oracle θ | oracle R̄ |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in results["alphas"]:
+        paper = PAPER_TABLE1[row["alpha"]]
+        ours = [row[k] for k in ("theta", "h_bar", "c_bar", "r_bar", "r_hat")]
+        cells = [f"{row['alpha']:g}", *map(_fmt, ours), *map(_fmt, paper)]
+        cells += [_fmt(row["oracle_theta"]), _fmt(row["oracle_r_bar"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    e = results["exploration"]
+    lines.append("")
+    lines.append(
+        f"Exploration policy: H̄ {e['h_bar']:.2f}, C̄ {e['c_bar']:.2f}; "
+        f"{results['transitions']} transitions; {results['seconds']} s."
+    )
+    return "\n".join(lines) + "\n"
