@@ -83,6 +83,7 @@ class ControlLoop:
         self._schedule: list[Targets] = []
         self._action: Action = self.hold
         self._frames: list[FrameEvent] = []
+        self._revolution_open = False  # frames after a revolution's commands belong to it
         self._revolution = 0
         self._program_revolutions = 0
         self._previous = RevolutionFeatures(float("nan"), float("nan"), 0, 0, valid=False)
@@ -142,6 +143,7 @@ class ControlLoop:
                 )
                 self._frames = []
                 self._schedule = []
+                self._revolution_open = False
 
     def reset(self) -> None:
         """Leave e-stop after re-opening the drivers; raises DriverFault if they are still lost."""
@@ -224,10 +226,10 @@ class ControlLoop:
         if not detection.ok:
             self.detection_failures += 1
         t = self._timed("detect", t)
-        if self._schedule:
+        if self._revolution_open:
             self._frames.append(self._frame_event(frame, detection))
         if not self._schedule:
-            if self._frames:
+            if self._revolution_open:
                 self._finish_revolution()
             self._begin_revolution()
         t = self._timed("decide", t)
@@ -287,6 +289,7 @@ class ControlLoop:
                 self._end_program(ProgramStatus.COMPLETED)
         self._action = self.actions[name] if name is not None else self.hold
         self._schedule = self._action.schedule(self._targets)
+        self._revolution_open = True
 
     def _end_program(self, status: ProgramStatus, reason: str | None = None) -> None:
         program = self._program or self._pending

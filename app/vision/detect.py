@@ -36,9 +36,7 @@ def classify(frame_bgr: np.ndarray, thresholds: VisionThresholds) -> Masks:
     if frame_bgr.ndim != 3 or frame_bgr.shape[2] != 3 or frame_bgr.dtype != np.uint8:
         raise ValueError(f"expected a BGR uint8 image (rows, cols, 3), got {frame_bgr.shape}")
     b, g, r = cv2.split(frame_bgr)
-    bright = cv2.compare(
-        cv2.addWeighted(r, 0.5, g, 0.5, 0.0), thresholds.min_brightness, cv2.CMP_GE
-    )
+    bright = cv2.compare(cv2.max(r, g), thresholds.min_brightness, cv2.CMP_GE)
     ball = cv2.compare(cv2.subtract(g, r), thresholds.ball_margin, cv2.CMP_GE)
     ball &= cv2.compare(b, thresholds.max_ball_blue, cv2.CMP_LE)
     ball &= bright
@@ -59,9 +57,11 @@ def largest_blob_centroid(mask: np.ndarray, min_blob_px: int) -> Point | None:
         x, y, w, h = cv2.boundingRect(contour)
         if w * h < min_blob_px or (best is not None and w * h <= best[0]):
             continue
-        blob = np.zeros((h, w), np.uint8)
-        cv2.drawContours(blob, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
-        blob &= mask[y : y + h, x : x + w]
+        blob = mask[y : y + h, x : x + w]
+        if len(contours) > 1:  # other blobs may reach into this one's bounding box
+            blob = np.zeros((h, w), np.uint8)
+            cv2.drawContours(blob, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+            blob &= mask[y : y + h, x : x + w]
         m = cv2.moments(blob, binaryImage=True)
         if m["m00"] >= min_blob_px and (best is None or m["m00"] > best[0]):
             best = (m["m00"], x + m["m10"] / m["m00"], y + m["m01"] / m["m00"])

@@ -8,8 +8,8 @@ import numpy as np
 
 # Height of the camera above the plane of the attachment point (paper, section 2).
 CAMERA_HEIGHT_M = 1.380
-DEFAULT_WIDTH_PX = 320
-DEFAULT_HEIGHT_PX = 240
+DEFAULT_WIDTH_PX = 160
+DEFAULT_HEIGHT_PX = 120
 # Calibrated so that the high steady orbit under a1 reads about 28 px, the scale of the
 # paper's Table 1 (see hardware/sim/params.py for the orbit it was measured on).
 DEFAULT_FOCAL_PX = 160.0

@@ -1,0 +1,124 @@
+"""The control loop on the simulated rig: revolution bookkeeping, programs, e-stop and faults."""
+
+import itertools
+import math
+
+import pytest
+
+from app.control.actions import paper_actions
+from app.control.clock import SimulatedClock
+from app.control.events import ProgramEnded, ProgramStatus
+from app.control.loop import ControlLoop, LoopConflict
+from app.control.programs import Mode, PolicyProgram, ScheduleProgram
+from app.learning import ConstantPolicy
+from app.simulate import Recording
+from hardware.interfaces import Camera, DriverFault, Frame
+from hardware.sim.camera import SceneStyle
+from hardware.sim.rig import SimCameraSettings, build_sim_rig
+
+
+class UnpluggableCamera(Camera):
+    """Wraps a camera; while unplugged every read fails as a lost USB camera would."""
+
+    def __init__(self, inner: Camera) -> None:
+        self.inner = inner
+        self.plugged = True
+
+    def read_latest(self) -> Frame:
+        if not self.plugged:
+            raise DriverFault("no frame for 1.0 s")
+        return self.inner.read_latest()
+
+    def reconnect(self) -> None:
+        if not self.plugged:
+            raise DriverFault("camera not found")
+
+
+def make_loop(camera_wrapper=None, style: SceneStyle | None = None):
+    rig = build_sim_rig(seed=5, camera=SimCameraSettings(style=style or SceneStyle()))
+    camera = camera_wrapper(rig.camera) if camera_wrapper else rig.camera
+    clock = SimulatedClock(0.09, rig.advance, speed=math.inf)
+    loop = ControlLoop(rig.servo, camera, clock, paper_actions())
+    recording = Recording()
+    loop.subscribe(recording)
+    return loop, recording, rig, camera
+
+
+def test_each_revolution_is_eight_frames_of_one_action_and_chains_to_the_next():
+    loop, recording, _, _ = make_loop()
+    loop.run_revolutions(1)
+    program = ScheduleProgram(["a1", "a1", "a0", "a1"])
+    loop.start_program(program)
+    loop.run_until_idle()
+    revolutions = recording.of(program)
+    assert [r.action for r in revolutions] == ["a1", "a1", "a0", "a1"]
+    assert [r.index for r in revolutions] == [0, 1, 2, 3]
+    for r in revolutions:
+        assert len(r.frames) == 8 and {f.action for f in r.frames} == {r.action}
+    for before, after in itertools.pairwise(revolutions):
+        assert after.start == before.features
+    assert recording.endings[-1].status is ProgramStatus.COMPLETED
+    assert loop.mode is Mode.IDLE
+
+
+def test_a_second_run_is_refused_while_one_is_on_and_stop_aborts_it():
+    loop, recording, _, _ = make_loop()
+    program = ScheduleProgram(["a1"] * 50)
+    loop.start_program(program)
+    with pytest.raises(LoopConflict, match="in progress"):
+        loop.start_program(ScheduleProgram(["a0"]))
+    loop.run_revolutions(3)
+    loop.stop_program()
+    loop.run_revolutions(2)
+    ended = [e for e in recording.endings if e.program is program]
+    assert ended and ended[0].status is ProgramStatus.ABORTED
+    assert loop.mode is Mode.IDLE and ended[0].revolutions < 50
+
+
+def test_estop_holds_the_arm_and_refuses_motion_until_reset():
+    loop, _, rig, _ = make_loop()
+    loop.start_program(ScheduleProgram(["a1"] * 50))
+    loop.run_revolutions(3)
+    loop.estop()
+    held = rig.servo.last_targets
+    for _ in range(20):
+        loop.tick()
+        loop.clock.wait_next()
+    assert rig.servo.last_targets == held and loop.mode is Mode.ESTOP
+    with pytest.raises(LoopConflict, match="e-stop"):
+        loop.start_program(ScheduleProgram(["a1"]))
+    loop.reset()
+    assert loop.mode is Mode.IDLE
+    loop.start_program(ScheduleProgram(["a1"]))
+
+
+def test_a_camera_fault_puts_the_rig_into_estop_without_raising():
+    loop, recording, rig, camera = make_loop(UnpluggableCamera)
+    program = ScheduleProgram(["a1"] * 50)
+    loop.start_program(program)
+    loop.run_revolutions(2)
+    camera.plugged = False
+    loop.tick()
+    assert loop.mode is Mode.ESTOP and "camera fault" in loop.estop_reason
+    failed = [e for e in recording.endings if isinstance(e, ProgramEnded)]
+    assert failed[-1].status is ProgramStatus.FAILED
+    targets = rig.servo.last_targets
+    loop.tick()
+    assert rig.servo.last_targets == targets
+    with pytest.raises(DriverFault):
+        loop.reset()
+    camera.plugged = True
+    loop.reset()
+    assert loop.mode is Mode.IDLE
+
+
+def test_a_policy_holds_when_the_ball_is_lost():
+    """A revolution without a valid H̄ gives the policy nothing to decide on: hold (a0)."""
+    desk = SceneStyle().desk_bgr
+    loop, recording, _, _ = make_loop(style=SceneStyle(ball_bgr=desk))
+    program = PolicyProgram(ConstantPolicy(1), revolutions=3)
+    loop.start_program(program)
+    loop.run_until_idle()
+    assert all(not r.features.valid for r in recording.of(program))
+    assert [r.action for r in recording.of(program)] == ["a0", "a0", "a0"]
+    assert program.lost_ball_revolutions == 3
