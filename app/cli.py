@@ -19,3 +19,7 @@ cli.command("jog")(jog_command)
 
 def main() -> None:
     cli()
+
+
+if __name__ == "__main__":
+    main()

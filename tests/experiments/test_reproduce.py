@@ -1,0 +1,105 @@
+"""The paper's learning result on the simulated rig (section 4, Table 1 and Figure 3).
+
+One full-size experiment per seed (exploration with the paper's schedule, fits for α = 0, 1, 2,
+1000-revolution evaluations, and the threshold sweep); the claims must hold for each seed.
+"""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from app.reproduce import ReproduceSettings, reproduce
+
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory) -> dict[int, dict]:
+    tmp = tmp_path_factory.mktemp("reproduce")
+    return {seed: reproduce(tmp / f"seed{seed}", seed, ReproduceSettings()) for seed in SEEDS}
+
+
+def by_alpha(result: dict) -> dict[float, dict]:
+    return {row["alpha"]: row for row in result["alphas"]}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_learned_policies_are_the_papers(results, seed):
+    rows = by_alpha(results[seed])
+    print(
+        json.dumps(
+            {
+                a: {
+                    k: r[k]
+                    for k in (
+                        "theta",
+                        "h_bar",
+                        "c_bar",
+                        "r_bar",
+                        "r_hat",
+                        "oracle_theta",
+                        "oracle_r_bar",
+                    )
+                }
+                for a, r in rows.items()
+            }
+        )
+    )
+    # No cost of control: a1 everywhere.
+    assert rows[0.0]["theta"] == "inf" and rows[0.0]["c_bar"] == pytest.approx(5.0)
+    # With a cost, a single threshold that falls as the cost rises; height and effort fall too.
+    for alpha in (1.0, 2.0):
+        assert all(m["is_threshold"] for m in rows[alpha]["models"])
+        assert rows[alpha]["theta"] != "inf"
+    assert rows[2.0]["theta"] <= rows[1.0]["theta"]
+    assert rows[0.0]["h_bar"] > rows[1.0]["h_bar"] > rows[2.0]["h_bar"]
+    assert rows[0.0]["c_bar"] > rows[1.0]["c_bar"] > rows[2.0]["c_bar"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SEEDS)
+def test_predicted_performance_matches_the_measured(results, seed):
+    for alpha, row in by_alpha(results[seed]).items():
+        error = abs(row["r_hat"] - row["r_bar"]) / row["r_bar"]
+        assert error <= 0.05, (alpha, row["r_hat"], row["r_bar"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SEEDS)
+def test_each_policy_is_best_at_its_own_cost_and_close_to_the_best_threshold(results, seed):
+    """Figure 3: at its own α no other fitted policy nor the exploration policy does better."""
+    rows = by_alpha(results[seed])
+    exploration = results[seed]["exploration"]
+    for alpha, row in rows.items():
+        rivals = [o["h_bar"] - alpha * o["c_bar"] for a, o in rows.items() if a != alpha]
+        rivals.append(exploration["h_bar"] - alpha * exploration["c_bar"])
+        assert max(rivals) <= row["r_bar"] * 1.01, (alpha, rivals, row["r_bar"])
+    for alpha in (1.0, 2.0):
+        assert rows[alpha]["r_bar"] >= 0.97 * rows[alpha]["oracle_r_bar"]
+
+
+@pytest.mark.slow
+def test_reproduce_quick_writes_parseable_outputs(tmp_path):
+    out = tmp_path / "quick"
+    subprocess.run(
+        [sys.executable, "-m", "app.cli", "reproduce", "--out", str(out), "--quick"],
+        check=True,
+        capture_output=True,
+    )
+    results = json.loads((out / "results.json").read_text())
+    assert [row["alpha"] for row in results["alphas"]] == [0.0, 1.0, 2.0]
+    for row in results["alphas"]:
+        assert {"theta", "h_bar", "c_bar", "r_bar", "r_hat", "oracle_theta", "oracle_r_bar"} <= set(
+            row
+        )
+        model = row["models"][0]
+        n = len(model["centers"])
+        assert len(model["P"]) == 2 and len(model["P"][0]) == n and len(model["R"]) == n
+        assert not math.isnan(row["h_bar"])
+    assert "| α |" in (out / "table1.md").read_text()
+    for figure in ("fig2_transitions.png", "fig3_performance_vs_alpha.png", "fig4_trace.png"):
+        assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
