@@ -1,0 +1,194 @@
+"""The rig configuration file (TOML): which drivers, camera, vision thresholds, loop and actions.
+
+A bad file is refused on load with the offending key and the reason, before any device is opened.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from app.control.actions import Action, Ellipse, Hold
+from app.control.clock import Clock, SimulatedClock, WallClock
+from app.vision.thresholds import VisionThresholds
+from hardware.interfaces import Camera, JointLimits, ServoBus
+
+Notch = Annotated[int, Field(ge=0, le=254)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ServoSection(_Section):
+    protocol: Literal["minissc", "maestro"]
+    port: str
+    baud: int = Field(9600, gt=0)
+    channels: tuple[int, int] = (0, 1)
+    channel_offset: int = Field(0, ge=0, le=254)
+    lower_notches: tuple[Notch, Notch] = (67, 67)
+    upper_notches: tuple[Notch, Notch] = (187, 187)
+    neutral_us: tuple[float, float] = (1500.0, 1500.0)
+    us_per_notch: tuple[float, float] = (2000.0 / 254.0, 2000.0 / 254.0)
+    write_timeout_s: float = Field(0.2, gt=0)
+
+    @model_validator(mode="after")
+    def _limits_ordered(self) -> ServoSection:
+        for lo, hi in zip(self.lower_notches, self.upper_notches, strict=True):
+            if lo > hi:
+                raise ValueError(f"lower_notches {self.lower_notches} exceed upper_notches")
+        return self
+
+    @property
+    def limits(self) -> JointLimits:
+        return JointLimits(self.lower_notches, self.upper_notches)
+
+
+class CameraSection(_Section):
+    source: int | str = 0
+    width_px: int | None = Field(None, gt=0)
+    height_px: int | None = Field(None, gt=0)
+    fps: float | None = Field(None, gt=0)
+    exposure_raw: float | None = None
+    replay: Literal["realtime", "on_demand"] = "realtime"
+    frame_timeout_s: float = Field(1.0, gt=0)
+
+
+class SimSection(_Section):
+    seed: int = 0
+    speed: float = Field(1.0, gt=0)
+    width_px: int = Field(160, gt=0)
+    height_px: int = Field(120, gt=0)
+    focal_px: float = Field(160.0, gt=0)
+
+
+class LoopSection(_Section):
+    period_s: float = Field(0.09, gt=0)
+
+
+class ActionsSection(_Section):
+    a1_amplitudes_notches: tuple[float, float] = (20.0, 30.0)
+    frames_per_revolution: int = Field(8, ge=3)
+    a1_cost: float = Field(5.0, ge=0)
+    center_notches: tuple[Notch, Notch] = (127, 127)
+
+    def build(self) -> dict[str, Action]:
+        return {
+            "a0": Hold(frames=self.frames_per_revolution),
+            "a1": Ellipse(
+                amplitudes_notches=self.a1_amplitudes_notches,
+                frames=self.frames_per_revolution,
+                cost=self.a1_cost,
+                center=self.center_notches,
+            ),
+        }
+
+
+class RigConfig(_Section):
+    """A whole rig: `kind = "sim"` uses [sim]; `kind = "real"` needs [servo] and [camera]."""
+
+    kind: Literal["sim", "real"] = "sim"
+    sim: SimSection = SimSection()
+    servo: ServoSection | None = None
+    camera: CameraSection | None = None
+    vision: VisionThresholds = VisionThresholds()
+    loop: LoopSection = LoopSection()
+    actions: ActionsSection = ActionsSection()
+
+    @model_validator(mode="after")
+    def _real_rig_has_drivers(self) -> RigConfig:
+        if self.kind == "real":
+            missing = [name for name in ("servo", "camera") if getattr(self, name) is None]
+            if missing:
+                raise ValueError(f"a real rig needs the section(s) {missing}")
+        return self
+
+
+class RigConfigError(ValueError):
+    """The rig file is unreadable or invalid; the message names the key and the reason."""
+
+
+def load_rig_config(path: Path) -> RigConfig:
+    """Parse and validate a rig TOML file."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise RigConfigError(f"{path}: {error}") from None
+    try:
+        return RigConfig.model_validate(data)
+    except ValidationError as error:
+        problems = "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg']}" for e in error.errors()
+        )
+        raise RigConfigError(f"{path}: {problems}") from None
+
+
+@dataclass
+class Rig:
+    """Opened drivers and the loop's clock, ready for a ControlLoop."""
+
+    kind: str
+    servo: ServoBus
+    camera: Camera
+    clock: Clock
+    actions: dict[str, Action]
+    thresholds: VisionThresholds
+
+    def close(self) -> None:
+        self.servo.close()
+        self.camera.close()
+
+
+def open_rig(config: RigConfig, sim_speed: float | None = None) -> Rig:
+    """Open the configured drivers. A real rig always runs at real time."""
+    period = config.loop.period_s
+    if config.kind == "sim":
+        from hardware.sim.rig import SimCameraSettings, build_sim_rig
+
+        sim = config.sim
+        camera = SimCameraSettings(sim.width_px, sim.height_px, sim.focal_px)
+        rig = build_sim_rig(seed=sim.seed, camera=camera)
+        clock: Clock = SimulatedClock(period, rig.advance, speed=sim_speed or sim.speed)
+        servo, frames = rig.servo, rig.camera
+    else:
+        servo, frames = _open_real_drivers(config)
+        clock = WallClock(period)
+    return Rig(config.kind, servo, frames, clock, config.actions.build(), config.vision)
+
+
+def _open_real_drivers(config: RigConfig) -> tuple[ServoBus, Camera]:
+    from hardware.camera.opencv import OpenCVCamera, OpenCVCameraConfig
+    from hardware.servo import MaestroConfig, MiniSSCConfig, ServoCalibration, open_servo_bus
+
+    s, c = config.servo, config.camera
+    if s.protocol == "minissc":
+        servo_config = MiniSSCConfig(
+            port=s.port,
+            baud=s.baud,
+            channels=s.channels,
+            channel_offset=s.channel_offset,
+            limits=s.limits,
+            write_timeout_s=s.write_timeout_s,
+        )
+    else:
+        calibration = tuple(
+            ServoCalibration(n, u) for n, u in zip(s.neutral_us, s.us_per_notch, strict=True)
+        )
+        servo_config = MaestroConfig(
+            port=s.port,
+            baud=s.baud,
+            channels=s.channels,
+            limits=s.limits,
+            calibration=calibration,
+            write_timeout_s=s.write_timeout_s,
+        )
+    servo = open_servo_bus(servo_config)
+    try:
+        return servo, OpenCVCamera(OpenCVCameraConfig(**c.model_dump()))
+    except Exception:
+        servo.close()
+        raise

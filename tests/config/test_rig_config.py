@@ -1,0 +1,41 @@
+"""Rig configuration files: the examples load, bad files are refused naming the key."""
+
+from pathlib import Path
+
+import pytest
+
+from app.rig_config import RigConfigError, load_rig_config, open_rig
+
+EXAMPLES = Path(__file__).parents[2] / "examples"
+
+
+@pytest.mark.parametrize("name", ["rig-sim.toml", "rig-minissc.toml", "rig-maestro.toml"])
+def test_the_example_rigs_load(name):
+    config = load_rig_config(EXAMPLES / name)
+    assert config.loop.period_s == pytest.approx(0.09)
+    assert config.actions.build()["a1"].amplitudes_notches == (20, 30)
+
+
+def test_the_simulated_example_opens_a_working_rig():
+    rig = open_rig(load_rig_config(EXAMPLES / "rig-sim.toml"))
+    assert rig.camera.read_latest().image.shape == (120, 160, 3)
+    assert rig.servo.write((300, -5)) == (187, 67)
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ('kind = "real"\n[camera]\nsource = 0\n', "servo"),
+        ('kind = "sim"\n[loop]\nperiod_s = -1\n', "loop.period_s"),
+        ("[vision]\nmin_brightness = 400\n", "vision.min_brightness"),
+        ('[servo]\nprotocol = "dynamixel"\nport = "x"\n', "servo.protocol"),
+        ('[servo]\nprotocol = "minissc"\nport = "x"\nlower_notches = [10, 300]\n', "lower_notches"),
+        ("[sim]\nseeed = 3\n", "sim.seeed"),
+        ("kind = \n", "rig.toml"),
+    ],
+)
+def test_a_bad_file_is_refused_with_the_key_and_the_reason(tmp_path, text, key):
+    path = tmp_path / "rig.toml"
+    path.write_text(text)
+    with pytest.raises(RigConfigError, match=key.replace(".", r"\.")):
+        load_rig_config(path)
