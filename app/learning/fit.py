@@ -1,0 +1,233 @@
+"""Fitting the paper's model: ground states, estimate and solve the MDP, average over seeds."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.learning.estimation import MDPEstimate, estimate_mdp
+from app.learning.grounding import Grounding, GroundingMethod, ground
+from app.learning.policies import TablePolicy, ThresholdPolicy
+from app.learning.solver import Solution, solve_average_reward
+from app.learning.threshold import Threshold, extract_threshold
+from app.learning.transitions import TransitionSet, as_feature_rows
+
+PAPER_COSTS = (0.0, 5.0)
+PAPER_SEEDS = (0, 1, 2, 3, 4)
+
+
+@dataclass(frozen=True, eq=False)
+class SeedModel:
+    """The model fitted with one grounding (one k-means seed; seed None for the uniform grid)."""
+
+    seed: int | None
+    grounding: Grounding
+    estimate: MDPEstimate
+    solution: Solution
+    threshold: Threshold
+
+    def table_policy(self) -> TablePolicy:
+        """The optimal action of the nearest grounded state (dead-end states left out)."""
+        acting = self.solution.policy >= 0
+        return TablePolicy(self.grounding.centers[acting], self.solution.policy[acting])
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: P as [action][state][state], R as [state][action] (see FittedModel)."""
+        return {
+            "seed": self.seed,
+            "method": self.grounding.method,
+            "centers": _json(self.grounding.centers),
+            "counts": self.estimate.counts.tolist(),
+            "transition": _json(self.estimate.transition),
+            "reward": _json(self.estimate.reward),
+            "available": self.estimate.available.tolist(),
+            "masked_pairs": [list(pair) for pair in self.estimate.masked_pairs],
+            "dead_end_states": list(self.estimate.dead_end_states),
+            "dropped_transitions": self.estimate.dropped_transitions,
+            "initial_state": self.estimate.initial_state,
+            "policy": self.solution.policy.tolist(),
+            "gain": _json(self.solution.gain),
+            "gain_by_state": _json(self.solution.gain_by_state),
+            "bias": _json(self.solution.bias),
+            "iterations": self.solution.iterations,
+            "n_recurrent_classes": self.solution.n_recurrent_classes,
+            "theta": _json(self.threshold.theta),
+            "is_threshold": self.threshold.is_threshold,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SeedModel:
+        return cls(
+            seed=data["seed"],
+            grounding=Grounding(_array(data["centers"]), data["method"], data["seed"]),
+            estimate=MDPEstimate(
+                counts=np.asarray(data["counts"], dtype=int),
+                transition=_array(data["transition"]),
+                reward=_array(data["reward"]),
+                available=np.asarray(data["available"], dtype=bool),
+                initial_state=data["initial_state"],
+                dropped_transitions=data["dropped_transitions"],
+            ),
+            solution=Solution(
+                policy=np.asarray(data["policy"], dtype=int),
+                gain=_number(data["gain"]),
+                gain_by_state=_array(data["gain_by_state"]),
+                bias=_array(data["bias"]),
+                iterations=data["iterations"],
+                n_recurrent_classes=data["n_recurrent_classes"],
+            ),
+            threshold=Threshold(_number(data["theta"]), data["is_threshold"]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class FittedModel:
+    """The fitted models for one cost multiplier α, one per grounding seed.
+
+    theta: the mean of the seeds' thresholds θ (px), as in the paper, over the seeds whose policy
+        is a single threshold; IEEE arithmetic, so θ = +∞ if any seed's is +∞ (a1 everywhere),
+        NaN if +∞ and −∞ both occur or no seed's policy is a threshold.
+    r_hat: R̂, the mean over seeds of the predicted gain from the rest state (px per revolution).
+    """
+
+    alpha: float
+    costs: tuple[float, ...] | None
+    n_transitions: int
+    seed_models: tuple[SeedModel, ...]
+    theta: float
+    r_hat: float
+
+    @property
+    def n_states(self) -> int:
+        return self.seed_models[0].grounding.n_states
+
+    @property
+    def method(self) -> GroundingMethod:
+        return self.seed_models[0].grounding.method
+
+    def threshold_policy(self) -> ThresholdPolicy:
+        """The paper's controller, a1 while H̄ < θ; ValueError if θ is NaN (no threshold found)."""
+        return ThresholdPolicy(self.theta)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: ±∞ as the strings "inf" / "-inf", NaN (and unavailable R) as null."""
+        return {
+            "alpha": self.alpha,
+            "costs": None if self.costs is None else list(self.costs),
+            "n_transitions": self.n_transitions,
+            "n_states": self.n_states,
+            "method": self.method,
+            "theta": _json(self.theta),
+            "r_hat": _json(self.r_hat),
+            "seed_models": [model.to_dict() for model in self.seed_models],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> FittedModel:
+        return cls(
+            alpha=data["alpha"],
+            costs=None if data["costs"] is None else tuple(data["costs"]),
+            n_transitions=data["n_transitions"],
+            seed_models=tuple(SeedModel.from_dict(model) for model in data["seed_models"]),
+            theta=_number(data["theta"]),
+            r_hat=_number(data["r_hat"]),
+        )
+
+
+def fit_model(
+    transitions: TransitionSet,
+    alpha: float,
+    n_states: int = 10,
+    method: GroundingMethod = "kmeans",
+    seeds: tuple[int, ...] = PAPER_SEEDS,
+    n_init: int = 10,
+    costs: tuple[float, ...] | None = PAPER_COSTS,
+    rest_features: np.ndarray | None = None,
+) -> FittedModel:
+    """Fit the average-reward MDP of the usable transitions for cost multiplier α ≥ 0.
+
+    costs: C(a) per action index (notches per revolution), the paper's (0, 5); None uses each
+        revolution's recorded cost instead. rest_features: (d,) features of the ball at rest,
+        whose state is the initial state; None takes the mean start of each run's first usable
+        transition. The uniform grid has no seed, so it yields a single SeedModel (seed None).
+    """
+    usable = transitions.usable()
+    if not usable.any():
+        raise ValueError("no usable transitions to fit")
+    if not seeds:
+        raise ValueError("need at least one seed")
+    start = transitions.start[usable]
+    features = transitions.features[usable]
+    action = transitions.action[usable]
+    n_actions = len(costs) if costs is not None else int(action.max()) + 1
+    if action.max() >= n_actions:
+        raise ValueError(f"action index {action.max()} has no cost in costs={costs}")
+    cost = np.asarray(costs, dtype=float)[action] if costs is not None else transitions.cost[usable]
+    rest = _rest_features(transitions, usable) if rest_features is None else rest_features
+    rest = as_feature_rows(np.asarray(rest, dtype=float).reshape(1, -1))
+    if rest.shape[1] != transitions.n_features:
+        raise ValueError(f"rest_features must have {transitions.n_features} features")
+
+    seed_models = []
+    for seed in seeds if method == "kmeans" else (None,):
+        grounding = ground(start, n_states, method, 0 if seed is None else seed, n_init)
+        estimate = estimate_mdp(
+            grounding.assign(start),
+            action,
+            grounding.assign(features),
+            features[:, 0],
+            cost,
+            alpha,
+            n_states,
+            n_actions,
+            int(grounding.assign(rest)[0]),
+        )
+        solution = solve_average_reward(
+            estimate.transition, estimate.reward, estimate.available, estimate.initial_state
+        )
+        threshold = extract_threshold(grounding.centers[:, 0], solution.policy)
+        seed_models.append(SeedModel(seed, grounding, estimate, solution, threshold))
+
+    thresholds = [m.threshold.theta for m in seed_models if m.threshold.is_threshold]
+    return FittedModel(
+        alpha=float(alpha),
+        costs=None if costs is None else tuple(float(c) for c in costs),
+        n_transitions=int(usable.sum()),
+        seed_models=tuple(seed_models),
+        theta=float(np.mean(thresholds)) if thresholds else math.nan,
+        r_hat=float(np.mean([m.solution.gain for m in seed_models])),
+    )
+
+
+def _rest_features(transitions: TransitionSet, usable: np.ndarray) -> np.ndarray:
+    """(d,) mean start features of each run's first usable transition: runs begin at rest."""
+    rows = np.flatnonzero(usable)
+    order = np.lexsort((transitions.index[rows], transitions.run[rows]))
+    rows = rows[order]
+    first = rows[np.r_[True, transitions.run[rows][1:] != transitions.run[rows][:-1]]]
+    return transitions.start[first].mean(axis=0)
+
+
+def _json(value: float | np.ndarray) -> Any:
+    """Floats for JSON: ±∞ as "inf" / "-inf", NaN as None; arrays as nested lists."""
+    if np.ndim(value) > 0:
+        return [_json(item) for item in value]
+    value = float(value)
+    if math.isnan(value):
+        return None
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return value
+
+
+def _number(value: Any) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _array(values: Any) -> np.ndarray:
+    if isinstance(values, list):
+        return np.array([_array(item) for item in values], dtype=float)
+    return np.asarray(_number(values))

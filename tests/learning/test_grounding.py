@@ -1,0 +1,75 @@
+"""Grounding states by k-means and by a uniform H̄ grid."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from app.learning.grounding import Grounding, ground
+
+
+@pytest.fixture
+def start() -> np.ndarray:
+    rng = np.random.default_rng(1)
+    return np.concatenate([rng.normal(5.0, 1.0, 200), rng.normal(27.0, 1.5, 300)])[:, None]
+
+
+def test_kmeans_centres_are_sorted_and_labels_follow_assign(start):
+    grounding = ground(start, n_states=6, seed=3)
+    assert grounding.method == "kmeans"
+    assert grounding.centers.shape == (6, 1)
+    assert np.all(np.diff(grounding.centers[:, 0]) > 0)
+    labels = grounding.assign(start)
+    assert set(labels.tolist()) == set(range(6))
+    members = [start[labels == state, 0] for state in range(6)]
+    for state in range(6):
+        assert grounding.centers[state, 0] == pytest.approx(members[state].mean(), abs=0.1)
+    for lower, upper in itertools.pairwise(members):
+        assert lower.max() < upper.min()
+    np.testing.assert_array_equal(grounding.assign(start[:, 0]), labels)
+
+
+def test_kmeans_is_reproducible_per_seed(start):
+    first = ground(start, n_states=8, seed=7, n_init=1)
+    again = ground(start, n_states=8, seed=7, n_init=1)
+    np.testing.assert_array_equal(first.centers, again.centers)
+
+
+def test_kmeans_uses_every_feature_column():
+    start = np.array([[0.0, 0.0], [0.0, 10.0], [1.0, 0.0], [1.0, 10.0]])
+    grounding = ground(start, n_states=2, seed=0)
+    assert grounding.centers.shape == (2, 2)
+    labels = grounding.assign(start)
+    assert labels[0] == labels[2] != labels[1] == labels[3]
+
+
+def test_uniform_grid_splits_the_h_bar_range_evenly(start):
+    grounding = ground(np.column_stack([start, start]), n_states=4, method="uniform")
+    low, high = start.min(), start.max()
+    width = (high - low) / 4
+    np.testing.assert_allclose(grounding.centers[:, 0], low + width * (np.arange(4) + 0.5))
+    assert grounding.centers.shape == (4, 1)
+    assert grounding.assign(np.array([low - 100.0, low + 1.1 * width, high + 5.0])).tolist() == [
+        0,
+        1,
+        3,
+    ]
+
+
+def test_too_many_states_for_the_data_raise():
+    with pytest.raises(ValueError, match="3 distinct start states"):
+        ground(np.array([1.0, 1.0, 2.0, 3.0]), n_states=4)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"method": "grid"}, "method"), ({"n_states": 0}, "n_states"), ({"n_init": 0}, "n_init")],
+)
+def test_invalid_arguments_raise(start, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ground(start, **({"n_states": 3} | kwargs))
+
+
+def test_unsorted_centres_are_rejected():
+    with pytest.raises(ValueError, match="sorted"):
+        Grounding(np.array([[2.0], [1.0]]), "kmeans")
