@@ -9,6 +9,7 @@ from typing import Protocol
 
 import numpy as np
 
+from app.learning.policies import Policy
 from app.vision.features import RevolutionFeatures
 
 ACTION_NAMES = ("a0", "a1")
@@ -21,12 +22,6 @@ class Mode(StrEnum):
     CONTROL = "control"
     EVALUATION = "evaluation"
     ESTOP = "estop"
-
-
-class Policy(Protocol):
-    """A decision rule on a revolution's feature vector, returning an action index (0 = a0)."""
-
-    def decide(self, features: np.ndarray) -> int: ...
 
 
 class Program(Protocol):

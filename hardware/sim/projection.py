@@ -11,8 +11,8 @@ CAMERA_HEIGHT_M = 1.380
 DEFAULT_WIDTH_PX = 160
 DEFAULT_HEIGHT_PX = 120
 # Calibrated so that the high steady orbit under a1 reads about 28 px, the scale of the
-# paper's Table 1 (see hardware/sim/params.py for the orbit it was measured on).
-DEFAULT_FOCAL_PX = 160.0
+# paper's Table 1: H_hi = 27.45 px at 160 px over 20 seeds (docs/calibration.md).
+DEFAULT_FOCAL_PX = 163.0
 
 
 @dataclass(frozen=True)
