@@ -1,0 +1,77 @@
+/** Gyre's browser UI: the header (views, rig mode, live link), the error banner, and the routed view. */
+import "uplot/dist/uPlot.min.css";
+import "./style.css";
+import type { AppContext } from "./context";
+import { h } from "./dom";
+import { ErrorBanner } from "./errors";
+import { LiveSocket } from "./live-socket";
+import { RigStatus } from "./rig-status";
+import { type Route, startRouter } from "./router";
+import { TraceBuffer } from "./trace-buffer";
+import { dataView } from "./views/data";
+import { liveView } from "./views/live";
+import { modelsView } from "./views/models";
+import { policiesView } from "./views/policies";
+
+const routes: Route[] = [
+  { name: "live", title: "Live", view: liveView },
+  { name: "data", title: "Data", view: dataView },
+  { name: "models", title: "Models", view: modelsView },
+  { name: "policies", title: "Policies", view: policiesView },
+];
+
+const TRACE_WINDOW_S = 30;
+
+const live = new LiveSocket();
+const ctx: AppContext = {
+  live,
+  rig: new RigStatus(live),
+  errors: new ErrorBanner(),
+  trace: new TraceBuffer(TRACE_WINDOW_S),
+};
+live.subscribe((message) => {
+  if (message.type === "frame") ctx.trace.addFrame(message);
+  else if (message.type === "revolution") ctx.trace.addRevolution(message);
+});
+
+const links = routes.map((route) =>
+  h("a", { href: `#/${route.name}`, testid: `nav-${route.name}` }, route.title),
+);
+const mode = h("span", { class: "mode", testid: "mode" }, "…");
+const estopReason = h("span", { class: "estop-reason", testid: "estop-reason" });
+const socketState = h("span", { class: "socket", testid: "live-connection" }, "live: connecting");
+const viewRoot = h("main", { id: "view" });
+
+document
+  .getElementById("app")!
+  .append(
+    h(
+      "header",
+      {},
+      h("span", { class: "brand" }, "Gyre"),
+      h("nav", {}, ...links),
+      h("span", { class: "spacer" }),
+      h("span", { class: "muted" }, "mode"),
+      mode,
+      estopReason,
+      socketState,
+    ),
+    ctx.errors.element,
+    viewRoot,
+  );
+
+ctx.rig.subscribe((rig) => {
+  mode.textContent = rig.mode;
+  mode.dataset.mode = rig.mode;
+  estopReason.textContent = rig.estop_reason ?? "";
+});
+live.onStatus((connected) => {
+  socketState.textContent = connected ? "live ●" : "live: disconnected";
+  socketState.classList.toggle("down", !connected);
+});
+
+live.start();
+ctx.rig.start();
+startRouter(routes, viewRoot, ctx, (name) => {
+  for (const link of links) link.classList.toggle("active", link.dataset.testid === `nav-${name}`);
+});
