@@ -89,6 +89,8 @@ def test_a1_is_more_uncertain_than_a0_from_the_same_mid_heights():
             if r.valid and low <= r.start.h_bar <= high:
                 after[r.action].append(r.features.h_bar - r.start.h_bar)
     spread = {a: float(np.std(v)) for a, v in after.items()}
-    print(f"spread of the next H̄ from mid heights: a0 {spread['a0']:.2f} px, a1 {spread['a1']:.2f} px")
+    print(
+        f"spread of the next H̄ from mid heights: a0 {spread['a0']:.2f} px, a1 {spread['a1']:.2f} px"
+    )
     assert min(map(len, after.values())) >= 10
     assert spread["a1"] > 1.5 * spread["a0"]

@@ -1,0 +1,75 @@
+"""Every free parameter of the simulated rig, with what it was calibrated against.
+
+Calibration numbers: docs/calibration.md, from `.venv/bin/python benchmarks/calibrate_sim.py`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """The rig's physics; override fields with dataclasses.replace."""
+
+    # Geometry, paper section 2 (fixed, not calibrated).
+    link1_m: float = 0.265
+    link2_m: float = 0.115
+    link_offset_m: float = 0.025
+    tube_m: float = 0.215
+    ball_radius_m: float = 0.075
+
+    # The ball: a light hollow plastic ball (thin shell, I = 2/3 m r²). Its mass against the
+    # air drag sets how fast coasting drains the orbit (criterion 3) and how hard the ball
+    # pulls the servos: 40 g and more drags the arm so that a1 no longer climbs (criterion 1).
+    ball_mass_kg: float = 0.025
+    # The tube with its two universal-joint fittings. It sets the pendulum's period (0.99 s
+    # here, 1.07 s with a 10 g tube) and so how far the 720 ms drive sits above resonance:
+    # with 10 g a1 stays on the low branch; 40–50 g makes a1 climb in 4 revolutions (crit. 1).
+    tube_mass_kg: float = 0.05
+    # Link 1 with servo 2 riding on its end, and link 2 (estimates of a light arm with a
+    # standard and a micro servo; they set how much the ball's pull deflects the arm).
+    link1_mass_kg: float = 0.06
+    link2_mass_kg: float = 0.015
+
+    # Servos, paper section 2: stall torque 44.4 and 19 oz·in, no-load speed 60° per 230 and
+    # 90 ms (fixed). Commands: angle = rest + (notch − 127)·π/254.
+    stall_torque_nm: tuple[float, float] = (0.3135, 0.1342)
+    rated_speed_rad_s: tuple[float, float] = (math.pi / 3 / 0.230, math.pi / 3 / 0.090)
+    # P gain: the stall torque is reached at ~3° of error (a stiff hobby servo). Not tuned:
+    # a third of it gives the same criteria 1–3, the slew limit and stall torque dominate.
+    servo_kp_nm_per_rad: tuple[float, float] = (6.0, 2.6)
+    # D gain: the motor's back-EMF, stall torque / no-load speed, so that an unloaded servo
+    # tends to exactly its rated speed (test_physics); it leaves the servos underdamped.
+    servo_kv_nms_per_rad: tuple[float, float] = (
+        0.3135 / (math.pi / 3 / 0.230),
+        0.1342 / (math.pi / 3 / 0.090),
+    )
+    # Joint angles at notch 127 (link 1 from +x, link 2 relative to link 1). The elbow angle
+    # shapes the attachment point's ellipse: at 90° the orbit survives a coasting revolution
+    # and is regained fastest, so threshold policies pay (criterion 5; 60° and 80° pay less).
+    rest_angles_rad: tuple[float, float] = (0.0, math.pi / 2)
+
+    # Viscous friction in each hinge of both universal joints: with the quadratic air drag it
+    # sets the a0 decay (criterion 3: 8–14 revolutions, 10–14 at 2e-4); at 1e-3 the high
+    # orbit is lost, at 6e-4 the α = 1 policy's gain over always-a1 shrinks to 0.1 (crit. 5).
+    ujoint_damping_nms_per_rad: float = 5e-4
+
+    # Random force on the ball centre, each axis normal with this std (8 % of its weight),
+    # redrawn every interval (draughts, cable twitches): keeps the resting ball stirring
+    # (H_rest ≈ 1 px) and spreads the a0 transitions (criterion 4); 0.03 N lets one seed in
+    # eight coast for 15 revolutions (criterion 3).
+    disturbance_force_n: float = 0.02
+    disturbance_interval_s: float = 0.045
+
+    # RK4 step (rig.xml); must divide the 90 ms tick. 9 ms keeps advance(0.72) under 2 ms of
+    # CPU and drifts no energy (test_physics); semi-implicit Euler at 3 ms cost as much and
+    # gained 2 % of the swing energy a minute.
+    timestep_s: float = 0.009
+
+    # Switches for the conservation tests: air drag and universal-joint friction; random
+    # forces; the arm welded at its rest pose (its joints and servos removed).
+    damping: bool = True
+    disturbances: bool = True
+    arm_fixed: bool = False
