@@ -9,10 +9,11 @@ from app.commands.explore import explore
 from app.commands.fit import fit
 from app.commands.jog import jog_command
 from app.commands.reproduce import reproduce
+from app.commands.serve import serve
 from app.commands.sim import sim
 
 cli = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
-for command in (sim, explore, fit, evaluate, reproduce):
+for command in (serve, sim, explore, fit, evaluate, reproduce):
     cli.command()(command)
 cli.command("jog")(jog_command)
 

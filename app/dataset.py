@@ -13,26 +13,21 @@ from app.control.programs import ACTION_NAMES
 from app.learning.transitions import TransitionSet
 from app.vision.features import FEATURE_NAMES
 
-CSV_COLUMNS = (
-    "run",
-    "index",
-    "action",
-    "cost",
-    "valid",
-    *(f"start_{name}" for name in FEATURE_NAMES),
-    *FEATURE_NAMES,
-)
+BOOKKEEPING_COLUMNS = ("run", "index", "action", "cost", "valid")
 
 
-def transitions_from_revolutions(runs: Sequence[Sequence[RevolutionEvent]]) -> TransitionSet:
-    """One transition per revolution; run ids are positions in `runs`."""
+def transitions_from_revolutions(
+    runs: Sequence[Sequence[RevolutionEvent]], feature_names: Sequence[str] = ("h_bar",)
+) -> TransitionSet:
+    """One transition per revolution with the named features (the paper's: H̄ alone); run ids
+    are positions in `runs`."""
     rows = [(run_id, r) for run_id, revolutions in enumerate(runs) for r in revolutions]
     if not rows:
         raise ValueError("no revolutions recorded")
     return TransitionSet(
-        start=np.array([r.start.vector(FEATURE_NAMES) for _, r in rows]),
+        start=np.array([r.start.vector(feature_names) for _, r in rows]),
         action=np.array([ACTION_NAMES.index(r.action) for _, r in rows]),
-        features=np.array([r.features.vector(FEATURE_NAMES) for _, r in rows]),
+        features=np.array([r.features.vector(feature_names) for _, r in rows]),
         cost=np.array([r.cost for _, r in rows]),
         run=np.array([run_id for run_id, _ in rows]),
         index=np.array([r.index for _, r in rows]),
@@ -40,11 +35,17 @@ def transitions_from_revolutions(runs: Sequence[Sequence[RevolutionEvent]]) -> T
     )
 
 
-def write_transitions_csv(transitions: TransitionSet, path: Path) -> None:
-    """Write one row per transition with a header (see CSV_COLUMNS)."""
+def write_transitions_csv(
+    transitions: TransitionSet, path: Path, feature_names: Sequence[str] = FEATURE_NAMES
+) -> None:
+    """Write one row per transition: bookkeeping, then start_<feature>…, then <feature>…."""
+    if transitions.n_features != len(feature_names):
+        raise ValueError(f"{transitions.n_features} features but names {tuple(feature_names)}")
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(CSV_COLUMNS)
+        writer.writerow(
+            [*BOOKKEEPING_COLUMNS, *(f"start_{n}" for n in feature_names), *feature_names]
+        )
         for i in range(len(transitions)):
             writer.writerow(
                 [
@@ -64,11 +65,11 @@ def read_transitions_csv(path: Path, feature_names: Iterable[str] = ("h_bar",)) 
     names = tuple(feature_names)
     with path.open(newline="") as handle:
         reader = csv.DictReader(handle)
-        missing = {"run", "index", "action", "cost", "valid"} - set(reader.fieldnames or ())
+        missing = set(BOOKKEEPING_COLUMNS) - set(reader.fieldnames or ())
         missing |= {c for n in names for c in (n, f"start_{n}")} - set(reader.fieldnames or ())
         if missing:
             raise ValueError(f"{path}: missing columns {sorted(missing)}")
-        columns: dict[str, list] = {k: [] for k in ("run", "index", "action", "cost", "valid")}
+        columns: dict[str, list] = {k: [] for k in BOOKKEEPING_COLUMNS}
         start, features = [], []
         for line, row in enumerate(reader, start=2):
             try:

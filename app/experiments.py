@@ -22,13 +22,15 @@ def run_seed(seed: int, run: int) -> int:
     return 1000 * seed + run
 
 
-def explore(runs: Sequence[Sequence[str]], seed: int = 0) -> TransitionSet:
+def explore(
+    runs: Sequence[Sequence[str]], seed: int = 0, feature_names: Sequence[str] = ("h_bar",)
+) -> TransitionSet:
     """Record each run of a schedule on a fresh rig from rest; run ids are run positions."""
     recorded = []
     for run, actions in enumerate(runs):
         session = sim_session(seed=run_seed(seed, run))
         recorded.append(session.run(ScheduleProgram(list(actions), label=f"run {run}")))
-    return transitions_from_revolutions(recorded)
+    return transitions_from_revolutions(recorded, feature_names)
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,6 @@ class CameraSection(_Section):
 
 class SimSection(_Section):
     seed: int = 0
-    speed: float = Field(1.0, gt=0)
     width_px: int = Field(160, gt=0)
     height_px: int = Field(120, gt=0)
     focal_px: float = Field(160.0, gt=0)
@@ -143,8 +142,9 @@ class Rig:
         self.camera.close()
 
 
-def open_rig(config: RigConfig, sim_speed: float | None = None) -> Rig:
-    """Open the configured drivers. A real rig always runs at real time."""
+def open_rig(config: RigConfig, sim_speed: float = 1.0) -> Rig:
+    """Open the configured drivers; `sim_speed` is how many times faster than real time a
+    simulated rig runs (math.inf: as fast as possible). A real rig always runs at real time."""
     period = config.loop.period_s
     if config.kind == "sim":
         from hardware.sim.rig import SimCameraSettings, build_sim_rig
@@ -152,7 +152,7 @@ def open_rig(config: RigConfig, sim_speed: float | None = None) -> Rig:
         sim = config.sim
         camera = SimCameraSettings(sim.width_px, sim.height_px, sim.focal_px)
         rig = build_sim_rig(seed=sim.seed, camera=camera)
-        clock: Clock = SimulatedClock(period, rig.advance, speed=sim_speed or sim.speed)
+        clock: Clock = SimulatedClock(period, rig.advance, speed=sim_speed)
         servo, frames = rig.servo, rig.camera
     else:
         servo, frames = _open_real_drivers(config)

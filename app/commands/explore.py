@@ -11,6 +11,7 @@ import typer
 from app.control.schedules import constant_schedule, paper_schedule, parse_plan, random_schedule
 from app.dataset import write_transitions_csv
 from app.experiments import explore as record
+from app.vision.features import FEATURE_NAMES
 
 
 class ScheduleKind(StrEnum):
@@ -66,7 +67,7 @@ def explore(
         )
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
-    transitions = record(runs_of_actions, seed=seed)
+    transitions = record(runs_of_actions, seed=seed, feature_names=FEATURE_NAMES)
     write_transitions_csv(transitions, out)
     typer.echo(
         f"{len(transitions)} transitions ({int(transitions.usable().sum())} valid) "

@@ -1,0 +1,46 @@
+"""Dependencies of the routes: a database session, the rig service, and error helpers."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from typing import Annotated, TypeVar
+
+from fastapi import Depends, HTTPException, Request
+from sqlalchemy.orm import Session
+
+from app.rig_service import RigService
+
+T = TypeVar("T")
+
+
+def get_db(request: Request) -> Iterator[Session]:
+    with request.app.state.session_factory() as session:
+        yield session
+
+
+def get_rig(request: Request) -> RigService:
+    return request.app.state.rig
+
+
+def get_fit_pool(request: Request) -> ProcessPoolExecutor:
+    return request.app.state.fit_pool
+
+
+SessionDep = Annotated[Session, Depends(get_db)]
+RigDep = Annotated[RigService, Depends(get_rig)]
+FitPoolDep = Annotated[ProcessPoolExecutor, Depends(get_fit_pool)]
+
+
+def get_or_404(session: Session, table: type[T], id_: int, name: str) -> T:
+    row = session.get(table, id_)
+    if row is None:
+        raise HTTPException(404, f"{name} {id_} not found")
+    return row
+
+
+def unprocessable(field: str, message: str) -> HTTPException:
+    """A 422 shaped like FastAPI's validation errors, naming the field in the body."""
+    return HTTPException(
+        422, [{"loc": ["body", field], "msg": f"{field}: {message}", "type": "value_error"}]
+    )

@@ -1,0 +1,11 @@
+"""The API router: includes one router per resource under /api."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.api.routes import camera, live, models, policies, rig, runs
+
+api_router = APIRouter(prefix="/api")
+for module in (rig, runs, models, policies, camera, live):
+    api_router.include_router(module.router)

@@ -1,0 +1,116 @@
+"""Models: fit the paper's MDP to recorded runs in a worker process; list and read fits."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from collections.abc import Sequence
+from functools import partial
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
+
+from app.api.deps import FitPoolDep, SessionDep, get_or_404, unprocessable
+from app.api.schemas import ModelIn, ModelOut, SeedModelOut
+from app.learning.fit import FittedModel, fit_model
+from app.learning.transitions import TransitionSet
+from app.storage import queries
+from app.storage.models import ModelRow, Run
+
+router = APIRouter(prefix="/models", tags=["models"])
+
+
+def finite_or_none(value: Any) -> float | None:
+    """A stored number: ±∞ ("inf" / "-inf") and NaN (None) come back as None."""
+    return float(value) if isinstance(value, int | float) and math.isfinite(value) else None
+
+
+def model_out(row: ModelRow) -> ModelOut:
+    per_seed = [
+        SeedModelOut(
+            seed=seed["seed"],
+            centers=seed["centers"],
+            counts=seed["counts"],
+            P=seed["transition"],
+            R=seed["reward"],
+            available=seed["available"],
+            policy=seed["policy"],
+            gain=finite_or_none(seed["gain"]),
+            bias=seed["bias"],
+            theta=finite_or_none(seed["theta"]),
+            is_threshold=seed["is_threshold"],
+            initial_state=seed["initial_state"],
+        )
+        for seed in row.fit["seed_models"]
+    ]
+    return ModelOut(
+        id=row.id,
+        created_at=row.created_at,
+        run_ids=row.run_ids,
+        alpha=row.alpha,
+        n_states=row.n_states,
+        method=row.method,
+        seeds=row.seeds,
+        theta=row.theta,
+        theta_is_infinite=row.fit["theta"] == "inf",
+        r_hat=row.r_hat,
+        transitions_used=row.transitions_used,
+        per_seed=per_seed,
+    )
+
+
+def load_transitions(session: Session, run_ids: Sequence[int]) -> TransitionSet:
+    found = set(session.scalars(select(Run.id).where(Run.id.in_(run_ids))))
+    missing = sorted(set(run_ids) - found)
+    if missing:
+        raise HTTPException(404, f"runs {missing} not found")
+    return queries.transition_set(session, run_ids)
+
+
+def store_model(session: Session, body: ModelIn, fitted: FittedModel) -> ModelRow:
+    row = ModelRow(
+        run_ids=body.run_ids,
+        alpha=body.alpha,
+        n_states=body.n_states,
+        method=body.method,
+        seeds=body.seeds,
+        transitions_used=fitted.n_transitions,
+        theta=finite_or_none(fitted.theta),
+        r_hat=finite_or_none(fitted.r_hat),
+        fit=fitted.to_dict(),
+    )
+    session.add(row)
+    session.commit()
+    return row
+
+
+def fit_error_field(error: ValueError) -> str:
+    """The request field a fit's ValueError is about."""
+    message = str(error)
+    return "n_states" if "n_states" in message or "ground" in message else "run_ids"
+
+
+@router.post("", status_code=201)
+async def create_model(body: ModelIn, session: SessionDep, pool: FitPoolDep) -> ModelOut:
+    transitions = await run_in_threadpool(load_transitions, session, body.run_ids)
+    fit = partial(fit_model, transitions, body.alpha, body.n_states, body.method, tuple(body.seeds))
+    try:
+        fitted = await asyncio.get_running_loop().run_in_executor(pool, fit)
+    except ValueError as error:
+        raise unprocessable(fit_error_field(error), str(error)) from None
+    return model_out(await run_in_threadpool(store_model, session, body, fitted))
+
+
+@router.get("")
+def list_models(session: SessionDep) -> list[ModelOut]:
+    return [
+        model_out(row) for row in session.scalars(select(ModelRow).order_by(ModelRow.id.desc()))
+    ]
+
+
+@router.get("/{model_id}")
+def read_model(model_id: int, session: SessionDep) -> ModelOut:
+    return model_out(get_or_404(session, ModelRow, model_id, "model"))

@@ -1,0 +1,71 @@
+"""Policies: create them from a model, a threshold or a constant action; activate one."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from sqlalchemy import select, update
+from sqlalchemy.orm import Session
+
+from app.api.deps import RigDep, SessionDep, get_or_404
+from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
+from app.storage.models import ModelRow, PolicyRow
+
+router = APIRouter(prefix="/policies", tags=["policies"])
+
+
+def model_policy(session: Session, model_id: int) -> PolicyRow:
+    """The model's θ (a1 below) or, without a single threshold, its first seed's state table."""
+    model = get_or_404(session, ModelRow, model_id, "model")
+    first = model.fit["seed_models"][0]
+    infinite = model.fit["theta"] == "inf"
+    if infinite:
+        rule = "a1 everywhere"
+    elif model.theta is not None:
+        rule = f"θ = {model.theta:.2f} px"
+    else:
+        rule = "state table"
+    params = {
+        "theta": model.theta,
+        "theta_is_infinite": infinite,
+        "centers": first["centers"],
+        "actions": first["policy"],
+    }
+    return PolicyRow(
+        kind="model", params=params, model_id=model.id, label=f"model {model.id}: {rule}"
+    )
+
+
+def new_policy(session: Session, body: PolicyIn) -> PolicyRow:
+    if isinstance(body, ModelPolicyIn):
+        return model_policy(session, body.model_id)
+    if isinstance(body, ThresholdPolicyIn):
+        return PolicyRow(
+            kind="threshold", params={"theta": body.theta}, label=f"threshold θ = {body.theta:g} px"
+        )
+    return PolicyRow(
+        kind="constant", params={"action": body.action}, label=f"constant {body.action}"
+    )
+
+
+@router.get("")
+def list_policies(session: SessionDep) -> list[PolicyOut]:
+    rows = session.scalars(select(PolicyRow).order_by(PolicyRow.id.desc()))
+    return [PolicyOut.model_validate(row, from_attributes=True) for row in rows]
+
+
+@router.post("", status_code=201)
+def create_policy(body: PolicyIn, session: SessionDep) -> PolicyOut:
+    row = new_policy(session, body)
+    session.add(row)
+    session.commit()
+    return PolicyOut.model_validate(row, from_attributes=True)
+
+
+@router.post("/{policy_id}/activate")
+def activate_policy(policy_id: int, session: SessionDep, rig: RigDep) -> PolicyOut:
+    row = get_or_404(session, PolicyRow, policy_id, "policy")
+    session.execute(update(PolicyRow).where(PolicyRow.id != policy_id).values(active=False))
+    row.active = True
+    session.commit()
+    rig.active_policy_id = row.id
+    return PolicyOut.model_validate(row, from_attributes=True)

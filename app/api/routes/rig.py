@@ -1,0 +1,41 @@
+"""The rig: status, e-stop, reset, and stopping the current run."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException
+
+from app.api.deps import RigDep
+from app.api.schemas import RigOut
+from app.control.programs import Mode
+from hardware.interfaces import DriverFault
+
+router = APIRouter(prefix="/rig", tags=["rig"])
+
+
+@router.get("")
+def read_rig(rig: RigDep) -> RigOut:
+    return rig.status()
+
+
+@router.post("/estop")
+def estop(rig: RigDep) -> RigOut:
+    rig.loop.estop()
+    return rig.status()
+
+
+@router.post("/reset")
+def reset(rig: RigDep) -> RigOut:
+    """Leave e-stop once the drivers answer again; outside e-stop nothing is touched."""
+    if rig.loop.mode is not Mode.ESTOP:
+        return rig.status()
+    try:
+        rig.loop.reset()
+    except DriverFault as fault:
+        raise HTTPException(409, f"the drivers are still lost: {fault}") from None
+    return rig.status()
+
+
+@router.post("/stop")
+def stop(rig: RigDep) -> RigOut:
+    rig.loop.stop_program()
+    return rig.status()

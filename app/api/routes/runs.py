@@ -1,0 +1,152 @@
+"""Runs: start exploration, evaluation and control; list them; read their transitions and frames."""
+
+from __future__ import annotations
+
+import csv
+import io
+from typing import Literal
+
+from fastapi import APIRouter, Query, Response
+from sqlalchemy import select
+
+from app.api.deps import RigDep, SessionDep, get_or_404, unprocessable
+from app.api.schemas import (
+    ControlIn,
+    EvaluationIn,
+    ExplorationIn,
+    FrameOut,
+    FramesPage,
+    PaperExploration,
+    PlanExploration,
+    RunOut,
+    TransitionOut,
+)
+from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, ScheduleProgram
+from app.control.schedules import parse_plan, random_schedule
+from app.rig_service import policy_rule
+from app.storage import queries
+from app.storage.models import PolicyRow, Run
+
+router = APIRouter(prefix="/runs", tags=["runs"])
+CSV_COLUMNS = ("index", "start_h_bar", "action", "h_bar", "cost", "valid")
+
+
+def run_out(run: Run, summary: tuple[float, float] | None = None) -> RunOut:
+    """A stored run; an evaluation with H̄, C̄ and R̄ = H̄ − α·C̄ over its valid revolutions."""
+    out = RunOut.model_validate(run, from_attributes=True)
+    if run.kind != "evaluation" or summary is None:
+        return out
+    h_bar, c_bar = summary
+    return out.model_copy(
+        update={"h_bar": h_bar, "c_bar": c_bar, "r_bar": h_bar - run.alpha * c_bar}
+    )
+
+
+def exploration_actions(body: ExplorationIn) -> list[str]:
+    if isinstance(body, PaperExploration):
+        return body.actions()
+    if isinstance(body, PlanExploration):
+        try:
+            return parse_plan(body.plan, ACTION_NAMES)
+        except ValueError as error:
+            raise unprocessable("plan", str(error)) from None
+    return random_schedule(body.revolutions, body.p_a1, body.seed)
+
+
+@router.post("/exploration", status_code=201)
+def start_exploration(body: ExplorationIn, session: SessionDep, rig: RigDep) -> RunOut:
+    actions = exploration_actions(body)
+    run = Run(
+        kind="exploration",
+        status="running",
+        schedule=body.schedule,
+        params=body.model_dump(),
+        revolutions_planned=len(actions),
+    )
+    return rig.start_run(session, run, ScheduleProgram(actions, label=body.schedule))
+
+
+@router.post("/evaluation", status_code=201)
+def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> RunOut:
+    policy = get_or_404(session, PolicyRow, body.policy_id, "policy")
+    rule, state_of = policy_rule(policy)
+    program = PolicyProgram(rule, body.revolutions, label=policy.label, mode=Mode.EVALUATION)
+    run = Run(
+        kind="evaluation",
+        status="running",
+        params={"revolutions": body.revolutions, "policy": policy.label},
+        policy_id=policy.id,
+        alpha=body.alpha,
+        revolutions_planned=body.revolutions,
+    )
+    return rig.start_run(session, run, program, state_of)
+
+
+@router.post("/control", status_code=201)
+def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
+    policy = get_or_404(session, PolicyRow, body.policy_id, "policy")
+    rule, state_of = policy_rule(policy)
+    program = PolicyProgram(rule, label=policy.label, mode=Mode.CONTROL)
+    run = Run(
+        kind="control", status="running", params={"policy": policy.label}, policy_id=policy.id
+    )
+    return rig.start_run(session, run, program, state_of)
+
+
+@router.get("")
+def list_runs(session: SessionDep) -> list[RunOut]:
+    runs = session.scalars(select(Run).order_by(Run.id.desc())).all()
+    summaries = queries.mean_h_bar_and_cost(
+        session, [run.id for run in runs if run.kind == "evaluation"]
+    )
+    return [run_out(run, summaries.get(run.id)) for run in runs]
+
+
+@router.get("/{run_id}")
+def read_run(run_id: int, session: SessionDep) -> RunOut:
+    run = get_or_404(session, Run, run_id, "run")
+    return run_out(run, queries.mean_h_bar_and_cost(session, [run_id]).get(run_id))
+
+
+@router.get("/{run_id}/transitions", response_model=list[TransitionOut])
+def read_transitions(
+    run_id: int, session: SessionDep, format: Literal["json", "csv"] = "json"
+) -> list[TransitionOut] | Response:
+    get_or_404(session, Run, run_id, "run")
+    rows = queries.transitions_of(session, run_id)
+    if format == "json":
+        return [TransitionOut.model_validate(row, from_attributes=True) for row in rows]
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(CSV_COLUMNS)
+    writer.writerows([getattr(row, column) for column in CSV_COLUMNS] for row in rows)
+    return Response(
+        text.getvalue(),
+        media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="run_{run_id}_transitions.csv"'},
+    )
+
+
+@router.get("/{run_id}/frames")
+def read_frames(
+    run_id: int,
+    session: SessionDep,
+    offset: int = Query(0, ge=0),
+    limit: int = Query(500, ge=1, le=5000),
+) -> FramesPage:
+    get_or_404(session, Run, run_id, "run")
+    total, rows = queries.frames_page(session, run_id, offset, limit)
+    items = [
+        FrameOut(
+            index=row.index,
+            t=row.t,
+            h=row.h,
+            ball=None if row.ball_x is None else (row.ball_x, row.ball_y),
+            patch=None if row.patch_x is None else (row.patch_x, row.patch_y),
+            ok=row.ok,
+            targets=(row.target_1, row.target_2),
+            revolution=row.revolution,
+        )
+        for row in rows
+    ]
+    return FramesPage(total=total, offset=offset, items=items)

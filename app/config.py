@@ -1,0 +1,25 @@
+"""The service's settings: one `Settings` read from `GYRE_` environment variables."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Where the server listens, which rig it drives, and where it records."""
+
+    model_config = SettingsConfigDict(env_prefix="GYRE_")
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    rig: str = Field("sim", description='"sim" or the path of a rig TOML file')
+    db_url: str = "sqlite:///./data/gyre.db"
+    sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")
+    seed: int = 0
+    loop_period_s: float = Field(0.09, gt=0)
+    frontend_dir: Path = Field(
+        Path("frontend/dist"), description="built UI, served at / if present"
+    )

@@ -1,0 +1,67 @@
+"""The app factory: its lifespan migrates the database and runs the rig's loop and recorder."""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing
+from collections.abc import AsyncIterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+from sqlalchemy import select
+
+from app.api.main import api_router
+from app.broadcast import Broadcaster
+from app.config import Settings
+from app.control.loop import LoopConflict
+from app.rig_service import RigService
+from app.storage.db import make_engine, make_session_factory
+from app.storage.migrate import upgrade
+from app.storage.models import PolicyRow
+from app.storage.recorder import end_interrupted_runs
+
+
+@asynccontextmanager
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    settings: Settings = app.state.settings
+    upgrade(settings.db_url)
+    engine = make_engine(settings.db_url)
+    session_factory = make_session_factory(engine)
+    with session_factory.begin() as session:
+        end_interrupted_runs(session)
+        active_policy_id = session.scalar(select(PolicyRow.id).where(PolicyRow.active))
+    broadcaster = Broadcaster(asyncio.get_running_loop())
+    rig = RigService(settings, session_factory, broadcaster.publish)
+    rig.active_policy_id = active_policy_id
+    # Fits run in a spawned worker process: never in the event loop, never forked from threads.
+    fit_pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    app.state.session_factory = session_factory
+    app.state.broadcaster = broadcaster
+    app.state.rig = rig
+    app.state.fit_pool = fit_pool
+    rig.start()
+    try:
+        yield
+    finally:
+        rig.close()
+        broadcaster.close()
+        fit_pool.shutdown(cancel_futures=True)
+        engine.dispose()
+
+
+async def conflict(_request: Request, error: Exception) -> JSONResponse:
+    return JSONResponse({"detail": str(error)}, status_code=409)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The Gyre server for these settings (default: from GYRE_ environment variables)."""
+    app = FastAPI(title="Gyre", lifespan=lifespan)
+    app.state.settings = settings or Settings()
+    app.add_exception_handler(LoopConflict, conflict)
+    app.include_router(api_router)
+    if app.state.settings.frontend_dir.is_dir():
+        app.mount("/", StaticFiles(directory=app.state.settings.frontend_dir, html=True))
+    return app

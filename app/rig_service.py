@@ -1,0 +1,237 @@
+"""The rig as the service runs it: its control loop, the recorder, and the bookkeeping of runs."""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sqlalchemy.orm import Session, sessionmaker
+
+from app.api.schemas import DetectionOut, LoopStatsOut, RigOut, RunOut
+from app.config import Settings
+from app.control.events import FrameEvent, LoopEvent, RevolutionEvent
+from app.control.loop import ControlLoop, LoopConflict
+from app.control.programs import ACTION_NAMES, Mode, Program
+from app.learning.grounding import Grounding
+from app.learning.policies import ConstantPolicy, Policy, TablePolicy, ThresholdPolicy
+from app.rig_config import LoopSection, Rig, RigConfig, SimSection, load_rig_config, open_rig
+from app.storage.models import PolicyRow, Run, utc_now
+from app.storage.recorder import Recorder, RevolutionRecord, RunEnded
+from app.vision.features import RevolutionFeatures
+
+Publish = Callable[[dict[str, Any]], None]
+StateOf = Callable[[RevolutionFeatures], int]
+
+
+def build_rig(settings: Settings) -> Rig:
+    """The rig named by the settings: the simulated one, or the drivers of a rig TOML file."""
+    if settings.rig == "sim":
+        config = RigConfig(
+            sim=SimSection(seed=settings.seed), loop=LoopSection(period_s=settings.loop_period_s)
+        )
+    else:
+        config = load_rig_config(Path(settings.rig))
+    return open_rig(config, sim_speed=settings.sim_speed)
+
+
+def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
+    """The decision rule of a stored policy and, for a model's, its state of a revolution."""
+    params = row.params
+    if row.kind == "constant":
+        return ConstantPolicy(ACTION_NAMES.index(params["action"])), None
+    if row.kind == "threshold":
+        return ThresholdPolicy(params["theta"]), None
+    centers = np.asarray(params["centers"], dtype=float)
+    grounding = Grounding(centers, "kmeans")
+
+    def state_of(features: RevolutionFeatures) -> int:
+        return int(grounding.assign(np.array([[features.h_bar]]))[0])
+
+    if params["theta_is_infinite"]:
+        return ThresholdPolicy(math.inf), state_of
+    if params["theta"] is not None:
+        return ThresholdPolicy(params["theta"]), state_of
+    actions = np.asarray(params["actions"], dtype=int)
+    acting = actions >= 0
+    return TablePolicy(centers[acting], actions[acting]), state_of
+
+
+@dataclass
+class LiveRun:
+    """The run on the rig now, kept in memory so status and stream never wait on the database."""
+
+    id: int
+    program: Program
+    out: RunOut
+    state_of: StateOf | None = None
+    valid_revolutions: int = 0
+    sum_h_bar: float = 0.0
+    sum_cost: float = 0.0
+
+    def record(self, event: RevolutionEvent) -> None:
+        update: dict[str, Any] = {"revolutions_done": event.index + 1}
+        if event.valid:
+            self.valid_revolutions += 1
+            self.sum_h_bar += event.features.h_bar
+            self.sum_cost += event.cost
+        if self.out.kind == "evaluation" and self.valid_revolutions:
+            h_bar = self.sum_h_bar / self.valid_revolutions
+            c_bar = self.sum_cost / self.valid_revolutions
+            update |= {"h_bar": h_bar, "c_bar": c_bar, "r_bar": h_bar - self.out.alpha * c_bar}
+        self.out = self.out.model_copy(update=update)
+
+    def state(self, features: RevolutionFeatures) -> int | None:
+        return self.state_of(features) if self.state_of and features.valid else None
+
+
+class RigService:
+    """Owns the loop thread and the recorder; maps the loop's programs to stored runs.
+
+    The loop's listener only updates memory and puts to queues (recorder, broadcaster).
+    """
+
+    def __init__(self, settings: Settings, session_factory: sessionmaker, publish: Publish):
+        self.settings = settings
+        self.rig = build_rig(settings)
+        rig = self.rig
+        self.loop = ControlLoop(rig.servo, rig.camera, rig.clock, rig.actions, rig.thresholds)
+        self.recorder = Recorder(session_factory)
+        self.active_policy_id: int | None = None
+        self._publish = publish
+        self._run: LiveRun | None = None
+        self._lock = threading.Lock()
+        self.loop.subscribe(self._on_event)
+
+    def start(self) -> None:
+        self.recorder.start()
+        self.loop.start()
+
+    def close(self) -> None:
+        self.loop.close()
+        if (live := self._run) is not None:
+            self._run = None
+            self.recorder.put(RunEnded(live.id, "aborted", "server shut down", utc_now()))
+        self.recorder.close()
+        self.rig.close()
+
+    @property
+    def run(self) -> RunOut | None:
+        live = self._run
+        return live.out if live is not None else None
+
+    def start_run(
+        self, session: Session, run: Run, program: Program, state_of: StateOf | None = None
+    ) -> RunOut:
+        """Store the run and queue its program; LoopConflict (nothing stored) if the rig is busy."""
+        with self._lock:
+            if self._run is not None or self.loop.program is not None:
+                raise LoopConflict("a run is in progress; stop it first")
+            if self.loop.mode is Mode.ESTOP:
+                raise LoopConflict(f"the rig is in e-stop ({self.loop.estop_reason}); reset it")
+            session.add(run)
+            session.commit()
+            live = LiveRun(run.id, program, RunOut.model_validate(run, from_attributes=True))
+            live.state_of = state_of
+            self._run = live
+            try:
+                self.loop.start_program(program)
+            except LoopConflict:
+                self._run = None
+                session.delete(run)
+                session.commit()
+                raise
+        self._publish({"type": "run", "run": live.out})
+        return live.out
+
+    def status(self) -> RigOut:
+        stats = self.loop.stats()
+        detection = self.loop.last_detection
+        live = self._run
+        return RigOut(
+            mode=self.loop.mode,
+            run_id=live.id if live else None,
+            run=live.out if live else None,
+            active_policy_id=self.active_policy_id,
+            estop_reason=self.loop.estop_reason,
+            faults=list(self.loop.faults),
+            stats=LoopStatsOut(
+                ticks=stats.ticks,
+                overruns=stats.overruns,
+                detection_failures=stats.detection_failures,
+                clamped_targets=stats.clamped_targets,
+                tick_p50_ms=stats.tick_p50_ms,
+                tick_p99_ms=stats.tick_p99_ms,
+                lateness_ms=stats.lateness_ms,
+                section_p99_ms=stats.section_p99_ms,
+                recorder_backlog=self.recorder.backlog,
+                recorder_failures=self.recorder.failures,
+            ),
+            last_detection=None
+            if detection is None
+            else DetectionOut(
+                ball=detection.ball_px,
+                patch=detection.patch_px,
+                h=detection.h_px,
+                ok=detection.ok,
+                reason=detection.reason,
+            ),
+            rig=self.settings.rig,
+            sim_speed=self.settings.sim_speed,
+        )
+
+    # ----- the loop's listener (loop thread, or the thread of an e-stop / stop command) -----
+    def _on_event(self, event: LoopEvent) -> None:
+        live = self._run
+        mine = live is not None and event.program is live.program
+        if isinstance(event, FrameEvent):
+            self._publish(frame_message(event, live.id if mine else None))
+        elif isinstance(event, RevolutionEvent):
+            state = None
+            if mine:
+                self.recorder.put(RevolutionRecord(live.id, event))
+                live.record(event)
+                state = live.state(event.features)
+            self._publish(revolution_message(event, live.id if mine else None, state))
+            if mine:
+                self._publish({"type": "run", "run": live.out})
+        elif mine:
+            self._run = None
+            ended_at = utc_now()
+            self.recorder.put(RunEnded(live.id, event.status.value, event.reason, ended_at))
+            out = live.out.model_copy(
+                update={"status": event.status.value, "reason": event.reason, "ended_at": ended_at}
+            )
+            self._publish({"type": "run", "run": out})
+
+
+def frame_message(event: FrameEvent, run_id: int | None) -> dict[str, Any]:
+    return {
+        "type": "frame",
+        "t": event.t_s,
+        "index": event.tick,
+        "h": event.detection.h_px,
+        "ok": event.detection.ok,
+        "action": event.action,
+        "targets": event.targets,
+        "mode": event.mode.value,
+        "run_id": run_id,
+    }
+
+
+def revolution_message(
+    event: RevolutionEvent, run_id: int | None, state: int | None
+) -> dict[str, Any]:
+    return {
+        "type": "revolution",
+        "run_id": run_id,
+        "index": event.index,
+        "h_bar": event.features.h_bar if event.features.valid else None,
+        "action": event.action,
+        "state": state,
+        "valid": event.valid,
+    }

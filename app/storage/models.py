@@ -1,0 +1,103 @@
+"""Tables: runs, their frames and transitions, fitted models, and policies."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any, ClassVar
+
+from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, String
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+
+def utc_now() -> datetime:
+    return datetime.now(UTC)
+
+
+class Base(DeclarativeBase):
+    type_annotation_map: ClassVar[dict] = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class Run(Base):
+    """One program on the rig: an exploration schedule, an evaluation or a control run."""
+
+    __tablename__ = "runs"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    kind: Mapped[str] = mapped_column(String(16))
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    schedule: Mapped[str | None] = mapped_column(String(16))
+    params: Mapped[dict[str, Any]]
+    policy_id: Mapped[int | None] = mapped_column(ForeignKey("policies.id"))
+    alpha: Mapped[float | None]
+    started_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
+    ended_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    revolutions_done: Mapped[int] = mapped_column(default=0)
+    revolutions_planned: Mapped[int | None]
+    reason: Mapped[str | None] = mapped_column(String(200))
+
+
+class FrameRow(Base):
+    """One tick of a run: the detection and the targets commanded."""
+
+    __tablename__ = "frames"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), primary_key=True)
+    index: Mapped[int] = mapped_column(Integer, primary_key=True)
+    revolution: Mapped[int]
+    t: Mapped[float] = mapped_column(Float)
+    h: Mapped[float | None]
+    ball_x: Mapped[float | None]
+    ball_y: Mapped[float | None]
+    patch_x: Mapped[float | None]
+    patch_y: Mapped[float | None]
+    ok: Mapped[bool] = mapped_column(Boolean)
+    target_1: Mapped[int]
+    target_2: Mapped[int]
+
+
+class TransitionRow(Base):
+    """One revolution of a run: start features, action, features after, cost."""
+
+    __tablename__ = "transitions"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), primary_key=True)
+    index: Mapped[int] = mapped_column(Integer, primary_key=True)
+    action: Mapped[str] = mapped_column(String(8))
+    cost: Mapped[float]
+    start_h_bar: Mapped[float | None]
+    h_bar: Mapped[float | None]
+    start_features: Mapped[list[Any]]
+    features: Mapped[list[Any]]
+    valid: Mapped[bool] = mapped_column(Boolean)
+
+
+class ModelRow(Base):
+    """A fitted model: its inputs (runs, α, N_s, method, seeds) and the full fit for audit."""
+
+    __tablename__ = "models"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
+    run_ids: Mapped[list[Any]]
+    alpha: Mapped[float]
+    n_states: Mapped[int]
+    method: Mapped[str] = mapped_column(String(16))
+    seeds: Mapped[list[Any]]
+    transitions_used: Mapped[int]
+    theta: Mapped[float | None]
+    r_hat: Mapped[float | None]
+    fit: Mapped[dict[str, Any]]
+
+
+class PolicyRow(Base):
+    """A decision rule the rig can run: from a model, a threshold on H̄, or a constant action."""
+
+    __tablename__ = "policies"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    kind: Mapped[str] = mapped_column(String(16))
+    params: Mapped[dict[str, Any]]
+    model_id: Mapped[int | None] = mapped_column(ForeignKey("models.id"))
+    active: Mapped[bool] = mapped_column(Boolean, default=False)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
+    label: Mapped[str] = mapped_column(String(200))

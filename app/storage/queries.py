@@ -1,0 +1,66 @@
+"""Reads the service needs: a fit's transitions, evaluation summaries, pages of frames."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.control.programs import ACTION_NAMES
+from app.learning.transitions import TransitionSet
+from app.storage.models import FrameRow, TransitionRow
+
+
+def transition_set(session: Session, run_ids: Sequence[int]) -> TransitionSet:
+    """The transitions of the runs, H̄ as the only feature (the paper's state grounding)."""
+    rows = session.scalars(
+        select(TransitionRow)
+        .where(TransitionRow.run_id.in_(run_ids))
+        .order_by(TransitionRow.run_id, TransitionRow.index)
+    ).all()
+    return TransitionSet(
+        start=np.array([_nan(r.start_h_bar) for r in rows], dtype=float).reshape(-1, 1),
+        action=np.array([ACTION_NAMES.index(r.action) for r in rows], dtype=int),
+        features=np.array([_nan(r.h_bar) for r in rows], dtype=float).reshape(-1, 1),
+        cost=np.array([r.cost for r in rows], dtype=float),
+        run=np.array([r.run_id for r in rows], dtype=int),
+        index=np.array([r.index for r in rows], dtype=int),
+        valid=np.array([r.valid for r in rows], dtype=bool),
+    )
+
+
+def mean_h_bar_and_cost(session: Session, run_ids: Sequence[int]) -> dict[int, tuple[float, float]]:
+    """(H̄, C̄) over the valid revolutions of each run that has any."""
+    rows = session.execute(
+        select(TransitionRow.run_id, func.avg(TransitionRow.h_bar), func.avg(TransitionRow.cost))
+        .where(TransitionRow.run_id.in_(run_ids), TransitionRow.valid)
+        .group_by(TransitionRow.run_id)
+    ).all()
+    return {run_id: (float(h_bar), float(c_bar)) for run_id, h_bar, c_bar in rows}
+
+
+def transitions_of(session: Session, run_id: int) -> Sequence[TransitionRow]:
+    return session.scalars(
+        select(TransitionRow).where(TransitionRow.run_id == run_id).order_by(TransitionRow.index)
+    ).all()
+
+
+def frames_page(
+    session: Session, run_id: int, offset: int, limit: int
+) -> tuple[int, Sequence[FrameRow]]:
+    """The total number of the run's frames and one page of them in order."""
+    total = session.scalar(select(func.count()).where(FrameRow.run_id == run_id))
+    rows = session.scalars(
+        select(FrameRow)
+        .where(FrameRow.run_id == run_id)
+        .order_by(FrameRow.index)
+        .offset(offset)
+        .limit(limit)
+    ).all()
+    return int(total or 0), rows
+
+
+def _nan(value: float | None) -> float:
+    return float("nan") if value is None else value

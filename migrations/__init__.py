@@ -1,0 +1,1 @@
+"""Alembic environment and versions of the Gyre database (shipped with the package)."""

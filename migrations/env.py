@@ -1,0 +1,35 @@
+"""Alembic environment: the URL comes from the caller (app.storage.migrate) or GYRE_DB_URL."""
+
+from __future__ import annotations
+
+from alembic import context
+
+from app.config import Settings
+from app.storage.db import make_engine
+from app.storage.models import Base
+
+config = context.config
+db_url = config.attributes.get("db_url") or Settings().db_url
+
+
+def run_migrations_offline() -> None:
+    context.configure(url=db_url, target_metadata=Base.metadata, render_as_batch=True)
+    with context.begin_transaction():
+        context.run_migrations()
+
+
+def run_migrations_online() -> None:
+    engine = make_engine(db_url)
+    with engine.connect() as connection:
+        context.configure(
+            connection=connection, target_metadata=Base.metadata, render_as_batch=True
+        )
+        with context.begin_transaction():
+            context.run_migrations()
+    engine.dispose()
+
+
+if context.is_offline_mode():
+    run_migrations_offline()
+else:
+    run_migrations_online()

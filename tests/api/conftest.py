@@ -1,0 +1,35 @@
+"""Fixtures: the app with its lifespan on a fresh SQLite file and a fast simulated rig."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.config import Settings
+from app.main import create_app
+from app.rig_service import RigService
+
+FAST_SIM_SPEED = 200.0
+
+
+@pytest.fixture
+def settings(tmp_path: Path) -> Settings:
+    return Settings(
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        sim_speed=FAST_SIM_SPEED,
+        frontend_dir=tmp_path / "no-frontend",
+    )
+
+
+@pytest.fixture
+def client(settings: Settings) -> Iterator[TestClient]:
+    with TestClient(create_app(settings)) as client:
+        yield client
+
+
+@pytest.fixture
+def rig(client: TestClient) -> RigService:
+    return client.app.state.rig

@@ -1,0 +1,107 @@
+"""Models: a fit in the worker process from a run's stored transitions, and its errors."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.config import Settings
+from app.main import create_app
+from app.storage.models import Run
+from tests.api.conftest import FAST_SIM_SPEED
+from tests.api.utils import error_fields, explore, wait_for_run
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def explored(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[TestClient, int]]:
+    """One app for the module (fits share its worker process) with an exploration recorded."""
+    directory: Path = tmp_path_factory.mktemp("models")
+    settings = Settings(db_url=f"sqlite:///{directory / 'gyre.db'}", sim_speed=FAST_SIM_SPEED)
+    with TestClient(create_app(settings)) as client:
+        yield client, explore(client, "a1*15,a0*10,a1*8,a0*12")["id"]
+
+
+def test_fit_returns_the_stored_model(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 4, "seeds": [0, 1]}
+    response = client.post("/api/models", json=body)
+    assert response.status_code == 201, response.text
+    model = response.json()
+    assert model["run_ids"] == [run_id] and model["alpha"] == 1.0 and model["n_states"] == 4
+    assert model["method"] == "kmeans" and model["seeds"] == [0, 1]
+    assert model["transitions_used"] == 45 and model["r_hat"] is not None
+    assert not (model["theta_is_infinite"] and model["theta"] is not None)
+    assert [seed["seed"] for seed in model["per_seed"]] == [0, 1]
+    seed = model["per_seed"][0]
+    assert len(seed["centers"]) == 4 and len(seed["policy"]) == 4
+    assert len(seed["P"]) == 2 and len(seed["P"][0]) == 4 and len(seed["R"][0]) == 2
+    assert sum(sum(sum(row) for row in action) for action in seed["counts"]) <= 45
+    assert client.get(f"/api/models/{model['id']}").json() == model
+    assert client.get("/api/models").json()[0] == model
+
+
+def test_uniform_grid_has_one_grounding(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 0.5, "n_states": 3, "method": "uniform"}
+    model = client.post("/api/models", json=body).json()
+    assert model["method"] == "uniform" and [s["seed"] for s in model["per_seed"]] == [None]
+
+
+def test_more_states_than_the_data_allows_is_422_on_n_states(
+    explored: tuple[TestClient, int],
+) -> None:
+    client, run_id = explored
+    response = client.post("/api/models", json={"run_ids": [run_id], "alpha": 1, "n_states": 500})
+    assert response.status_code == 422 and error_fields(response) == ["n_states"]
+    assert "500" in response.json()["detail"][0]["msg"]
+
+
+def test_bad_fit_parameters(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    negative = client.post("/api/models", json={"run_ids": [run_id], "alpha": -0.1})
+    assert negative.status_code == 422 and error_fields(negative) == ["alpha"]
+    method = client.post("/api/models", json={"run_ids": [run_id], "alpha": 1, "method": "pca"})
+    assert error_fields(method) == ["method"]
+    assert error_fields(client.post("/api/models", json={"run_ids": [], "alpha": 1})) == ["run_ids"]
+
+
+def test_a_run_without_transitions_is_422_on_run_ids(explored: tuple[TestClient, int]) -> None:
+    client, _ = explored
+    with client.app.state.session_factory.begin() as session:
+        empty = Run(kind="exploration", status="aborted", params={}, revolutions_done=0)
+        session.add(empty)
+    response = client.post("/api/models", json={"run_ids": [empty.id], "alpha": 1})
+    assert response.status_code == 422 and error_fields(response) == ["run_ids"]
+
+
+def test_unknown_ids_are_404(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    response = client.post("/api/models", json={"run_ids": [run_id, 404], "alpha": 1})
+    assert response.status_code == 404 and "[404]" in response.json()["detail"]
+    assert client.get("/api/models/404").status_code == 404
+
+
+def test_a_model_policy_runs_and_reports_its_state(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 4, "seeds": [0]}
+    model = client.post("/api/models", json=body).json()
+    policy = client.post("/api/policies", json={"kind": "model", "model_id": model["id"]})
+    assert policy.status_code == 201
+    params = policy.json()["params"]
+    assert params["centers"] == model["per_seed"][0]["centers"]
+    assert params["theta"] == model["theta"]
+    evaluation = {"policy_id": policy.json()["id"], "revolutions": 5, "alpha": 1.0}
+    with client.websocket_connect("/api/live") as websocket:
+        run_id = client.post("/api/runs/evaluation", json=evaluation).json()["id"]
+        revolutions: list[dict] = []
+        while len(revolutions) < 5:
+            message = websocket.receive_json()
+            if message["type"] == "revolution" and message["run_id"] == run_id:
+                revolutions.append(message)
+    assert all(r["state"] in range(4) for r in revolutions if r["valid"])
+    assert wait_for_run(client, run_id)["r_bar"] is not None

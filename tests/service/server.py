@@ -1,0 +1,88 @@
+"""Run the server as a real uvicorn process on a free port, as a deployment would."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+
+STARTUP_TIMEOUT_S = 60.0
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@dataclass
+class Server:
+    process: subprocess.Popen
+    url: str
+    http: httpx.Client
+
+    @property
+    def ws_url(self) -> str:
+        return self.url.replace("http://", "ws://") + "/api/live"
+
+    def kill(self) -> None:
+        """SIGKILL: no lifespan shutdown, no flush; what a power cut of the process looks like."""
+        self.process.send_signal(signal.SIGKILL)
+        self.process.wait(timeout=10)
+
+
+def start_server(db_url: str, sim_speed: float, log: Path) -> Server:
+    port = free_port()
+    env = os.environ | {
+        "GYRE_DB_URL": db_url,
+        "GYRE_SIM_SPEED": str(sim_speed),
+        "GYRE_FRONTEND_DIR": str(log.parent / "no-frontend"),
+    }
+    command = [sys.executable, "-m", "uvicorn", "--factory", "app.main:create_app"]
+    command += ["--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"]
+    with log.open("ab") as output:
+        process = subprocess.Popen(command, env=env, stdout=output, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    http = httpx.Client(base_url=url, timeout=120.0)
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise RuntimeError(f"server exited with {process.returncode}: {log.read_text()}")
+        with contextlib.suppress(httpx.TransportError):
+            if http.get("/api/rig").status_code == 200:
+                return Server(process, url, http)
+        time.sleep(0.1)
+    process.kill()
+    raise TimeoutError(f"server did not answer within {STARTUP_TIMEOUT_S} s: {log.read_text()}")
+
+
+@contextlib.contextmanager
+def running_server(db_url: str, sim_speed: float, log: Path) -> Iterator[Server]:
+    """A server for the duration of the block, stopped gracefully (SIGTERM) afterwards."""
+    server = start_server(db_url, sim_speed, log)
+    try:
+        yield server
+    finally:
+        server.http.close()
+        if server.process.poll() is None:
+            server.process.terminate()
+            server.process.wait(timeout=30)
+
+
+def wait_for_run(server: Server, run_id: int, timeout_s: float = 120.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        run = server.http.get(f"/api/runs/{run_id}").json()
+        if run["status"] != "running":
+            return run
+        time.sleep(0.1)
+    raise TimeoutError(f"run {run_id} still running after {timeout_s} s")
