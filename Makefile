@@ -1,10 +1,13 @@
-# The two commands a newcomer needs: `make run` and `make test`. Both create .venv first.
+# The two commands a newcomer needs: `make run` and `make test`. Both install what they need.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+NODE_STAMP := frontend/node_modules/.installed
+DIST := frontend/dist/index.html
+FRONTEND_SOURCES := $(shell find frontend/src -type f) frontend/index.html frontend/vite.config.ts
 
-.PHONY: run test test-fast lint format bench clean
+.PHONY: run test test-fast lint chromium format bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -12,25 +15,43 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-run: $(STAMP)
-	$(BIN)/gyre sim --plan "a1*20,a0*15" --seed 3
+$(NODE_STAMP): frontend/package.json frontend/package-lock.json
+	cd frontend && npm ci --no-audit --no-fund
+	touch $(NODE_STAMP)
 
-lint: $(STAMP)
+$(DIST): $(NODE_STAMP) $(FRONTEND_SOURCES)
+	cd frontend && npm run build
+
+# The server on the simulated rig, with the UI at http://127.0.0.1:8000/
+run: $(STAMP) $(DIST)
+	$(BIN)/gyre serve
+
+lint: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	cd frontend && npm run typecheck && npm run format:check
 
-test: lint
+# Debian's Chromium for the browser tests (never a downloaded browser build).
+chromium:
+	bash .ci/chromium.sh
+
+test: lint chromium $(DIST)
 	$(BIN)/pytest
 
+# Everything but the slow statistical and end-to-end tests.
 test-fast: lint
 	$(BIN)/pytest -m "not slow"
 
-format: $(STAMP)
+format: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
+	cd frontend && npm run format
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/sim_speed.py
+	$(BIN)/python benchmarks/fit_speed.py
+	$(BIN)/python benchmarks/reproduce_time.py
+	$(BIN)/python benchmarks/service_timing.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache frontend/node_modules frontend/dist

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -160,26 +160,11 @@ class RigService:
             estop_reason=self.loop.estop_reason,
             faults=list(self.loop.faults),
             stats=LoopStatsOut(
-                ticks=stats.ticks,
-                overruns=stats.overruns,
-                detection_failures=stats.detection_failures,
-                clamped_targets=stats.clamped_targets,
-                tick_p50_ms=stats.tick_p50_ms,
-                tick_p99_ms=stats.tick_p99_ms,
-                lateness_ms=stats.lateness_ms,
-                section_p99_ms=stats.section_p99_ms,
+                **asdict(stats),
                 recorder_backlog=self.recorder.backlog,
                 recorder_failures=self.recorder.failures,
             ),
-            last_detection=None
-            if detection is None
-            else DetectionOut(
-                ball=detection.ball_px,
-                patch=detection.patch_px,
-                h=detection.h_px,
-                ok=detection.ok,
-                reason=detection.reason,
-            ),
+            last_detection=None if detection is None else DetectionOut.of(detection),
             rig=self.settings.rig,
             sim_speed=self.settings.sim_speed,
         )

@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, Field, model_validator
 
 from app.control.schedules import paper_schedule
+from app.vision.detect import Detection
 
 
 def _as_utc(value: datetime) -> datetime:
@@ -59,6 +60,11 @@ class DetectionOut(BaseModel):
     h: float | None
     ok: bool
     reason: str | None
+
+    @classmethod
+    def of(cls, detection: Detection) -> DetectionOut:
+        d = detection
+        return cls(ball=d.ball_px, patch=d.patch_px, h=d.h_px, ok=d.ok, reason=d.reason)
 
 
 class RigOut(BaseModel):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -14,13 +13,6 @@ from hardware.interfaces import JointLimits
 from tests.hardware.servo_emulator import ServoEmulator
 
 pytestmark = pytest.mark.timeout(20)
-
-
-@pytest.fixture
-def emulator(tmp_path: Path) -> Iterator[ServoEmulator]:
-    device = ServoEmulator(tmp_path / "ttyGYRE")
-    yield device
-    device.unplug()
 
 
 @pytest.fixture

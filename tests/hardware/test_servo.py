@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from pathlib import Path
-
 import pytest
 
 from hardware.interfaces import DriverFault, JointLimits
@@ -15,13 +12,6 @@ from tests.hardware.servo_emulator import Move, ServoEmulator
 FULL_RANGE = JointLimits(lower_notches=(0, 0), upper_notches=(254, 254))
 
 pytestmark = pytest.mark.timeout(20)
-
-
-@pytest.fixture
-def emulator(tmp_path: Path) -> Iterator[ServoEmulator]:
-    device = ServoEmulator(tmp_path / "ttyGYRE")
-    yield device
-    device.unplug()
 
 
 def test_minissc_sends_notches_unchanged(emulator: ServoEmulator) -> None:
