@@ -8,6 +8,7 @@ import type {
   Rig,
   Run,
   Transition,
+  VisionThresholds,
 } from "./types";
 
 export class ApiError extends Error {
@@ -88,4 +89,9 @@ export const api = {
   activatePolicy: (id: number) => request<Policy>("POST", `/api/policies/${id}/activate`),
 
   cameraUrl: () => `/api/camera.jpg?t=${Date.now()}`,
+
+  thresholds: () => request<VisionThresholds>("GET", "/api/vision/thresholds"),
+  saveThresholds: (body: VisionThresholds) =>
+    request<VisionThresholds>("PUT", "/api/vision/thresholds", body),
+  maskUrl: () => `/api/vision/mask.png?t=${Date.now()}`,
 };

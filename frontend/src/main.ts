@@ -8,6 +8,7 @@ import { LiveSocket } from "./live-socket";
 import { RigStatus } from "./rig-status";
 import { type Route, startRouter } from "./router";
 import { TraceBuffer } from "./trace-buffer";
+import { calibrationView } from "./views/calibration";
 import { dataView } from "./views/data";
 import { liveView } from "./views/live";
 import { modelsView } from "./views/models";
@@ -18,6 +19,7 @@ const routes: Route[] = [
   { name: "data", title: "Data", view: dataView },
   { name: "models", title: "Models", view: modelsView },
   { name: "policies", title: "Policies", view: policiesView },
+  { name: "calibration", title: "Calibration", view: calibrationView },
 ];
 
 const TRACE_WINDOW_S = 30;

@@ -1,4 +1,4 @@
-/** Hash routing: `#/live`, `#/data`, `#/models`, `#/models/<id>`, `#/policies`. */
+/** Hash routing: `#/live`, `#/data`, `#/models`, `#/models/<id>`, `#/policies`, `#/calibration`. */
 import type { AppContext, View } from "./context";
 
 export interface Route {

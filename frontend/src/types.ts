@@ -57,6 +57,20 @@ export interface Rig {
   sim_speed: number;
 }
 
+/** The vision thresholds the loop classifies pixels with (app/vision/thresholds.py); all integers. */
+export interface VisionThresholds {
+  /** A pixel is bright when max(R, G) ≥ this. */
+  min_brightness: number;
+  /** A bright pixel is ball when G − R ≥ this … */
+  ball_margin: number;
+  /** … and B ≤ this. */
+  max_ball_blue: number;
+  /** A bright pixel is patch when R − G ≥ this. */
+  patch_margin: number;
+  /** Blobs smaller than this many pixels are ignored as noise. */
+  min_blob_px: number;
+}
+
 export interface Transition {
   index: number;
   start_h_bar: number | null;
