@@ -22,6 +22,7 @@ from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
 from app.storage.models import PolicyRow
 from app.storage.recorder import end_interrupted_runs
+from app.storage.rig_settings import stored_thresholds
 
 
 @asynccontextmanager
@@ -33,9 +34,12 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     with session_factory.begin() as session:
         end_interrupted_runs(session)
         active_policy_id = session.scalar(select(PolicyRow.id).where(PolicyRow.active))
+        thresholds = stored_thresholds(session)
     broadcaster = Broadcaster(asyncio.get_running_loop())
     rig = RigService(settings, session_factory, broadcaster.publish)
     rig.active_policy_id = active_policy_id
+    if thresholds is not None:  # calibrated from the API: they override the rig file's [vision]
+        rig.loop.thresholds = thresholds
     # Fits run in a spawned worker process: never in the event loop, never forked from threads.
     fit_pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
     app.state.session_factory = session_factory

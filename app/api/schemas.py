@@ -5,10 +5,11 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, Field, model_validator
+from pydantic import AfterValidator, BaseModel, Field, create_model, model_validator
 
 from app.control.schedules import paper_schedule
 from app.vision.detect import Detection
+from app.vision.thresholds import VisionThresholds
 
 
 def _as_utc(value: datetime) -> datetime:
@@ -217,3 +218,14 @@ class PolicyOut(BaseModel):
     active: bool
     created_at: UtcDatetime
     label: str
+
+
+# A PUT replaces the whole set, so every field is required (with the ranges of VisionThresholds).
+VisionThresholdsIn = create_model(
+    "VisionThresholdsIn",
+    __base__=VisionThresholds,
+    **{
+        name: (Annotated[field.annotation, *field.metadata], ...)
+        for name, field in VisionThresholds.model_fields.items()
+    },
+)

@@ -189,13 +189,30 @@ class ControlLoop:
             self.clock.wait_next()
 
     def tick(self) -> None:
-        """One frame: read, detect, account the revolution, decide, command."""
+        """One frame: read, detect, account the revolution, decide, command.
+
+        The camera is read and the frame classified outside the lock: a camera may block up to its
+        timeout, and status requests and e-stops must not wait behind it.
+        """
         started = time.perf_counter()
+        frame: Frame | None = None
+        detection: Detection | None = None
+        fault: DriverFault | None = None
+        try:
+            frame = self.camera.read_latest()
+        except DriverFault as error:
+            fault = error
+        read_done = self._timed("read", started)
+        if frame is not None:
+            detection = detect(frame.image, self.thresholds)
+            self.last_frame, self.last_detection = frame, detection
+            self._timed("detect", read_done)
         with self._lock:
-            if self._estop_reason is not None:
-                self._tick_in_estop()
-            else:
-                self._tick_running()
+            if self._estop_reason is None:
+                if fault is not None:
+                    self.estop(f"camera fault: {fault}")
+                elif frame is not None and detection is not None:
+                    self._tick_running(frame, detection)
         self.ticks += 1
         self._tick_ms.append(1000.0 * (time.perf_counter() - started))
 
@@ -204,28 +221,11 @@ class ControlLoop:
         self._section_ms[section].append(1000.0 * (now - since))
         return now
 
-    def _tick_in_estop(self) -> None:
-        """In e-stop nothing is commanded; frames are still read for the operator to watch."""
-        try:
-            frame = self.camera.read_latest()
-        except DriverFault:
-            return
-        self.last_frame = frame
-        self.last_detection = detect(frame.image, self.thresholds)
-
-    def _tick_running(self) -> None:
+    def _tick_running(self, frame: Frame, detection: Detection) -> None:
+        """Account the frame to its revolution; at a boundary decide; send the next target."""
         t = time.perf_counter()
-        try:
-            frame = self.camera.read_latest()
-        except DriverFault as fault:
-            self.estop(f"camera fault: {fault}")
-            return
-        t = self._timed("read", t)
-        detection = detect(frame.image, self.thresholds)
-        self.last_frame, self.last_detection = frame, detection
         if not detection.ok:
             self.detection_failures += 1
-        t = self._timed("detect", t)
         if self._revolution_open:
             self._frames.append(self._frame_event(frame, detection))
         if not self._schedule:

@@ -1,4 +1,4 @@
-"""Tables: runs, their frames and transitions, fitted models, and policies."""
+"""Tables: runs, their frames and transitions, fitted models, policies, and rig settings."""
 
 from __future__ import annotations
 
@@ -101,3 +101,12 @@ class PolicyRow(Base):
     active: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
     label: Mapped[str] = mapped_column(String(200))
+
+
+class RigSetting(Base):
+    """A rig setting saved from the API (the vision thresholds); overrides the rig file's."""
+
+    __tablename__ = "rig_settings"
+
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    value: Mapped[dict[str, Any]]

@@ -18,7 +18,7 @@ from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
 from app.storage.models import Run
 
-TABLES = {"runs", "frames", "transitions", "models", "policies", "alembic_version"}
+TABLES = {"runs", "frames", "transitions", "models", "policies", "rig_settings", "alembic_version"}
 
 
 def test_migrations_create_every_table(settings: Settings) -> None:

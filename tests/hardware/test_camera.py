@@ -1,4 +1,4 @@
-"""OpenCVCamera replaying a synthetic video: order, size, disc position, timeouts, end of file."""
+"""OpenCVCamera replaying videos: order, size, disc position, timeouts, end of file, detections."""
 
 from __future__ import annotations
 
@@ -10,8 +10,11 @@ import cv2
 import numpy as np
 import pytest
 
+from app.vision.detect import detect
+from app.vision.thresholds import VisionThresholds
 from hardware.camera import OpenCVCamera, OpenCVCameraConfig
 from hardware.interfaces import DriverFault
+from tests.hardware.conftest import SimVideo
 
 WIDTH_PX, HEIGHT_PX, FRAME_COUNT = 320, 240, 12
 DISC_RADIUS_PX = 14
@@ -87,3 +90,24 @@ def test_camera_that_stops_delivering_faults_after_timeout(tmp_path: Path) -> No
 def test_missing_source_faults(tmp_path: Path) -> None:
     with pytest.raises(DriverFault, match="cannot open camera"):
         OpenCVCamera(OpenCVCameraConfig(source=str(tmp_path / "absent.avi")))
+
+
+def test_replay_of_the_simulated_camera_detects_as_the_original(sim_video: SimVideo) -> None:
+    thresholds = VisionThresholds()
+    expected = [detect(image, thresholds) for image in sim_video.images]
+    heights_px = [d.h_px for d in expected if d.ok]
+    assert len(heights_px) > 0.9 * len(expected)
+    assert min(heights_px) < 5.0 and max(heights_px) > 20.0  # at rest and on the orbit
+
+    camera = OpenCVCamera(OpenCVCameraConfig(source=str(sim_video.path), replay="on_demand"))
+    assert camera.fps == pytest.approx(sim_video.fps, rel=1e-3)  # mkv keeps ms
+    for index, original in enumerate(expected):
+        frame = camera.read_latest()
+        replayed = detect(frame.image, thresholds)
+        assert frame.index == index
+        assert replayed.ok == original.ok, index
+        if original.ok:
+            assert abs(replayed.h_px - original.h_px) <= 1.0, index
+    with pytest.raises(DriverFault, match="end of video file"):
+        camera.read_latest()
+    camera.close()

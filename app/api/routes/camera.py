@@ -6,6 +6,7 @@ import asyncio
 from collections.abc import AsyncIterator
 
 import cv2
+import numpy as np
 from fastapi import APIRouter, HTTPException, Response
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
@@ -23,16 +24,22 @@ PATCH_BGR = (255, 0, 255)
 H_BGR = (255, 255, 255)
 
 
+def draw_detection(image: np.ndarray, detection: Detection | None) -> None:
+    """Draw the ball, the patch and the H segment between them onto a BGR image in place."""
+    if detection is None:
+        return
+    points = {"ball": detection.ball_px, "patch": detection.patch_px}
+    for name, colour in (("ball", BALL_BGR), ("patch", PATCH_BGR)):
+        if points[name] is not None:
+            cv2.circle(image, _pixel(points[name]), 6, colour, 1, cv2.LINE_AA)
+    if detection.ok:
+        cv2.line(image, _pixel(points["ball"]), _pixel(points["patch"]), H_BGR, 1, cv2.LINE_AA)
+
+
 def annotated_jpeg(frame: Frame, detection: Detection | None) -> bytes:
     """The frame as JPEG with the ball, the patch and the H segment between them drawn."""
     image = frame.image.copy()
-    if detection is not None:
-        points = {"ball": detection.ball_px, "patch": detection.patch_px}
-        for name, colour in (("ball", BALL_BGR), ("patch", PATCH_BGR)):
-            if points[name] is not None:
-                cv2.circle(image, _pixel(points[name]), 6, colour, 1, cv2.LINE_AA)
-        if detection.ok:
-            cv2.line(image, _pixel(points["ball"]), _pixel(points["patch"]), H_BGR, 1, cv2.LINE_AA)
+    draw_detection(image, detection)
     ok, encoded = cv2.imencode(".jpg", image)
     if not ok:
         raise RuntimeError("JPEG encoding failed")
@@ -43,7 +50,7 @@ def _pixel(point: tuple[float, float]) -> tuple[int, int]:
     return round(point[0]), round(point[1])
 
 
-def _newest(rig: RigService) -> tuple[Frame, Detection | None]:
+def newest_frame(rig: RigService) -> tuple[Frame, Detection | None]:
     frame = rig.loop.last_frame
     if frame is None:
         raise HTTPException(503, "no camera frame yet")
@@ -69,12 +76,12 @@ async def _mjpeg(rig: RigService) -> AsyncIterator[bytes]:
 
 @router.get("/camera.jpg", response_class=Response)
 def camera_jpeg(rig: RigDep) -> Response:
-    return Response(annotated_jpeg(*_newest(rig)), media_type="image/jpeg")
+    return Response(annotated_jpeg(*newest_frame(rig)), media_type="image/jpeg")
 
 
 @router.get("/camera.mjpg", response_class=StreamingResponse)
 def camera_mjpeg(rig: RigDep) -> StreamingResponse:
-    _newest(rig)
+    newest_frame(rig)
     return StreamingResponse(
         _mjpeg(rig), media_type=f"multipart/x-mixed-replace; boundary={BOUNDARY}"
     )

@@ -1,0 +1,169 @@
+"""The server on a real rig: a servo emulator on a pty and a replay of the simulated camera.
+
+The same RigService and ControlLoop as the simulator, with the Mini SSC or Maestro driver, the
+OpenCV camera and a wall clock, all from a rig TOML file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.config import Settings
+from app.control.actions import Ellipse
+from app.main import create_app
+from tests.api.utils import wait_for_mode, wait_for_revolutions, wait_for_run
+from tests.hardware.conftest import SimVideo
+from tests.hardware.servo_emulator import ServoEmulator
+
+pytestmark = [pytest.mark.timeout(60)]
+
+PERIOD_S = 0.03  # a wall clock like the rig's 90 ms, only faster so the test is short
+LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (140, 160)  # a1 reaches 147 on joint 1: clamped
+PACKET_BYTES = {"minissc": 6, "maestro": 8}
+
+
+def write_rig_file(path: Path, protocol: str, port: Path, video: Path) -> Path:
+    path.write_text(
+        f"""kind = "real"
+
+[servo]
+protocol = "{protocol}"
+port = "{port}"
+channels = [0, 1]
+lower_notches = {list(LOWER_NOTCHES)}
+upper_notches = {list(UPPER_NOTCHES)}
+
+[camera]
+source = "{video}"
+replay = "on_demand"
+
+[loop]
+period_s = {PERIOD_S}
+"""
+    )
+    return path
+
+
+@pytest.fixture(params=["minissc", "maestro"])
+def protocol(request: pytest.FixtureRequest) -> str:
+    return request.param
+
+
+@pytest.fixture
+def client(
+    tmp_path: Path, protocol: str, emulator: ServoEmulator, sim_video: SimVideo
+) -> Iterator[TestClient]:
+    rig_file = write_rig_file(tmp_path / "rig.toml", protocol, emulator.link_path, sim_video.path)
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+    )
+    with TestClient(create_app(settings)) as client:
+        yield client
+
+
+def encode(protocol: str, targets: tuple[int, int]) -> bytes:
+    """The bytes a controller must receive for one move of both joints (channels 0 and 1)."""
+    if protocol == "minissc":
+        return bytes((0xFF, 0, targets[0], 0xFF, 1, targets[1]))
+    packet = b""
+    for channel, notch in enumerate(targets):
+        quarter_us = round(4 * (1500 + (notch - 127) * 2000 / 254))
+        packet += bytes((0x84, channel, quarter_us & 0x7F, quarter_us >> 7))
+    return packet
+
+
+def decode(protocol: str, packet: bytes) -> tuple[int, int]:
+    if protocol == "minissc":
+        return packet[2], packet[5]
+    notches = [
+        round((value / 4 - 1500) * 254 / 2000) + 127
+        for value in (packet[2] | packet[3] << 7, packet[6] | packet[7] << 7)
+    ]
+    return notches[0], notches[1]
+
+
+def received_targets(emulator: ServoEmulator, protocol: str) -> list[tuple[int, int]]:
+    """Every move the emulator received, each checked to be exactly the bytes of its targets."""
+    size = PACKET_BYTES[protocol]
+    received = emulator.wait_for_bytes(0)
+    received = received[: len(received) - len(received) % size]
+    targets = []
+    for start in range(0, len(received), size):
+        packet = received[start : start + size]
+        targets.append(decode(protocol, packet))
+        assert packet == encode(protocol, targets[-1]), packet.hex(" ")
+    return targets
+
+
+def clamp(targets: tuple[int, int]) -> tuple[int, int]:
+    return (
+        min(max(targets[0], LOWER_NOTCHES[0]), UPPER_NOTCHES[0]),
+        min(max(targets[1], LOWER_NOTCHES[1]), UPPER_NOTCHES[1]),
+    )
+
+
+def contains_run(sequence: list, run: list) -> bool:
+    return any(sequence[i : i + len(run)] == run for i in range(len(sequence) - len(run) + 1))
+
+
+def test_an_exploration_sends_exact_bytes_within_limits_and_records_transitions(
+    client: TestClient, emulator: ServoEmulator, protocol: str
+) -> None:
+    response = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*2,a0"})
+    assert response.status_code == 201, response.text
+    run = wait_for_run(client, response.json()["id"], timeout_s=20.0)
+    assert run["status"] == "completed" and run["revolutions_done"] == 3
+
+    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()
+    assert [t["action"] for t in transitions] == ["a1", "a1", "a0"]
+    assert [t["index"] for t in transitions] == [0, 1, 2]
+    assert all(t["valid"] and t["h_bar"] > 0 for t in transitions)
+    assert transitions[1]["start_h_bar"] == transitions[0]["h_bar"]
+
+    ellipse = [clamp(point) for point in Ellipse().schedule((127, 127))]
+    planned = ellipse * 2 + [ellipse[-1]] * 8
+    frames = client.get(f"/api/runs/{run['id']}/frames").json()
+    recorded = [tuple(frame["targets"]) for frame in frames["items"]]
+    assert recorded == planned and max(t[0] for t in recorded) == UPPER_NOTCHES[0]
+
+    sent = received_targets(emulator, protocol)
+    assert contains_run(sent, planned)
+    assert all(clamp(targets) == targets for targets in sent)
+    assert client.get("/api/rig").json()["stats"]["clamped_targets"] > 0
+
+
+def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
+    client: TestClient, emulator: ServoEmulator, protocol: str
+) -> None:
+    run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*500"}).json()
+    wait_for_revolutions(client, run["id"], 1)
+    emulator.unplug()
+
+    rig = wait_for_mode(client, "estop")
+    assert "servo fault" in rig["estop_reason"] and "ttyGYRE" in rig["estop_reason"]
+    assert rig["faults"] == [rig["estop_reason"]]
+    failed = wait_for_run(client, run["id"])
+    assert failed["status"] == "failed" and failed["reason"] == rig["estop_reason"]
+    assert len(client.get(f"/api/runs/{run['id']}/transitions").json()) >= 1
+    assert client.get("/api/vision/mask.png").status_code == 200
+
+    refused = client.post("/api/rig/reset")
+    assert refused.status_code == 409
+    assert "cannot open servo port" in refused.json()["detail"]
+    assert "ttyGYRE" in refused.json()["detail"]
+    assert client.get("/api/rig").json()["mode"] == "estop"
+
+    emulator.received.clear()
+    emulator.plug_in()
+    rig = client.post("/api/rig/reset").json()
+    assert rig["mode"] == "idle" and rig["estop_reason"] is None
+    emulator.wait_for_bytes(3 * PACKET_BYTES[protocol])  # the loop commands the servos again
+    assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))
+    again = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()
+    assert wait_for_run(client, again["id"], timeout_s=20.0)["status"] == "completed"
