@@ -14,6 +14,7 @@ COPY pyproject.toml README.md ./
 COPY app ./app
 COPY hardware ./hardware
 COPY migrations ./migrations
+COPY examples ./examples
 RUN pip install --no-cache-dir .
 COPY --from=frontend /frontend/dist ./frontend/dist
 ENV GYRE_DB_URL=sqlite:////srv/gyre/data/gyre.db \

@@ -13,5 +13,6 @@ services:
       - /dev/ttyUSB0:/dev/ttyUSB0
       - /dev/video0:/dev/video0
     environment:
+      # "sim", or a rig file such as /srv/gyre/examples/rig-minissc.toml (or one mounted in)
       GYRE_RIG: ${GYRE_RIG:-sim}
     restart: unless-stopped
