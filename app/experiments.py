@@ -15,6 +15,8 @@ from app.learning import EvaluationSummary, Policy, TransitionSet, summarize
 from app.simulate import sim_session
 
 EVALUATION_REVOLUTIONS = 1000
+# Rig seeds of exploration runs count from 0; evaluations use this one.
+EVALUATION_RUN = 100
 
 
 def run_seed(seed: int, run: int) -> int:
@@ -87,10 +89,12 @@ def evaluate_many(
     workers: int = 2,
     keep_frames: int = 0,
 ) -> list[Evaluation]:
-    """Independent evaluations in parallel processes, each on its own rig seeded by position."""
-    jobs = [
-        (c, revolutions, run_seed(seed, 100 + i), keep_frames) for i, c in enumerate(controllers)
-    ]
+    """Evaluations in parallel processes, each on a fresh rig with the same seed.
+
+    Common random numbers: every controller meets the same disturbances and sensor noise, so
+    differences between them are the controllers' own, and equal policies score equally.
+    """
+    jobs = [(c, revolutions, run_seed(seed, EVALUATION_RUN), keep_frames) for c in controllers]
     if workers <= 1 or len(jobs) <= 1:
         return [evaluate(*job) for job in jobs]
     with ProcessPoolExecutor(max_workers=workers) as pool:

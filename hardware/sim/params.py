@@ -20,13 +20,15 @@ class SimParams:
     tube_m: float = 0.215
     ball_radius_m: float = 0.075
 
-    # The ball: a light hollow plastic ball (thin shell, I = 2/3 m r²). Its mass against the
-    # air drag sets how fast coasting drains the orbit (criterion 3) and how hard the ball
-    # pulls the servos: 40 g and more drags the arm so that a1 no longer climbs (criterion 1).
-    ball_mass_kg: float = 0.025
+    # The ball: a hollow plastic ball of 150 mm, a ~0.2 mm shell (I = 2/3 m r²), 15–20 g. Its
+    # mass against the air drag sets how fast coasting drains the orbit (criterion 3) and how
+    # hard it pulls the servos: 40 g and more drags the arm so that a1 no longer climbs
+    # (criterion 1). At 15 g, medium-high orbits can be held with less effort (Table 1's
+    # trade-off): θ = 0.94·H_hi holds H̄ 26.2 px with C̄ 2.96 where 25 g collapsed.
+    ball_mass_kg: float = 0.015
     # The tube with its two universal-joint fittings. It sets the pendulum's period (0.99 s
     # here, 1.07 s with a 10 g tube) and so how far the 720 ms drive sits above resonance:
-    # with 10 g a1 stays on the low branch; 40–50 g makes a1 climb in 4 revolutions (crit. 1).
+    # with 10 g a1 stays on the low branch; with 50 g a1 climbs in 3 revolutions (crit. 1).
     tube_mass_kg: float = 0.05
     # Link 1 with servo 2 riding on its end, and link 2 (estimates of a light arm with a
     # standard and a micro servo; they set how much the ball's pull deflects the arm).
@@ -37,9 +39,10 @@ class SimParams:
     # 90 ms (fixed). Commands: angle = rest + (notch − 127)·π/254.
     stall_torque_nm: tuple[float, float] = (0.3135, 0.1342)
     rated_speed_rad_s: tuple[float, float] = (math.pi / 3 / 0.230, math.pi / 3 / 0.090)
-    # P gain: the stall torque is reached at ~3° of error (a stiff hobby servo). Not tuned:
-    # a third of it gives the same criteria 1–3, the slew limit and stall torque dominate.
-    servo_kp_nm_per_rad: tuple[float, float] = (6.0, 2.6)
+    # P gain: the stall torque is reached at ~9° of error (a soft hobby servo, which the
+    # swinging ball pushes to and fro by about a notch). Stiffer servos (stall at 3°) make the
+    # top orbit cheaper to hold than the paper found (C̄ 3.3 against its 3.05 at α = 1).
+    servo_kp_nm_per_rad: tuple[float, float] = (2.0, 0.9)
     # D gain: the motor's back-EMF, stall torque / no-load speed, so that an unloaded servo
     # tends to exactly its rated speed (test_physics); it leaves the servos underdamped.
     servo_kv_nms_per_rad: tuple[float, float] = (
@@ -55,12 +58,16 @@ class SimParams:
     # sets the a0 decay (criterion 3: 8–14 revolutions, 10–14 at 2e-4); at 1e-3 the high
     # orbit is lost, at 6e-4 the α = 1 policy's gain over always-a1 shrinks to 0.1 (crit. 5).
     ujoint_damping_nms_per_rad: float = 5e-4
+    # Drag coefficient of the ball, F = ½ ρ C_D A v²: 0.47, a smooth sphere at Re ≈ 10⁴–10⁵
+    # (the ball at 2 m/s: Re ≈ 2·10⁴). Physics, not calibration: MuJoCo's ellipsoid model with
+    # its default blunt coefficient would give C_D = 1.0, twice the drag of a real ball.
+    ball_drag_coefficient: float = 0.47
 
     # Random force on the ball centre, each axis normal with this std (8 % of its weight),
     # redrawn every interval (draughts, cable twitches): keeps the resting ball stirring
-    # (H_rest ≈ 1 px) and spreads the a0 transitions (criterion 4); 0.03 N lets one seed in
-    # eight coast for 15 revolutions (criterion 3).
-    disturbance_force_n: float = 0.02
+    # (H_rest ≈ 1 px) and spreads the a0 transitions (criterion 4: spread after a1 4.0× that
+    # after a0); at 0.015 N some seeds coast 15 revolutions, outside criterion 3.
+    disturbance_force_n: float = 0.012
     disturbance_interval_s: float = 0.045
 
     # RK4 step (rig.xml); must divide the 90 ms tick. 9 ms keeps advance(0.72) under 2 ms of

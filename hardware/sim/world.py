@@ -69,6 +69,8 @@ def build_model(params: SimParams) -> mujoco.MjModel:
     ball.inertia = [shell_inertia] * 3
     spec.geom("ball").size = [p.ball_radius_m, 0.0, 0.0]
     spec.geom("ball").pos = [0.0, 0.0, -p.ball_radius_m]
+    # Blunt-drag coefficient of MuJoCo's ellipsoid model: F = C_blunt ρ A v², so C_D / 2.
+    spec.geom("ball").fluid_coefs = [p.ball_drag_coefficient / 2, 0.25, 1.5, 1.0, 1.0]
     spec.geom("tube").fromto = [0.0, 0.0, 0.0, 0.0, 0.0, -p.tube_m]
 
     for name in ("u1x", "u1y", "u2x", "u2y"):

@@ -122,12 +122,18 @@ def test_notches_convert_at_180_over_254_degrees() -> None:
     world = SimWorld(replace(SimParams(), disturbances=False), seed=0)
     world.set_targets((167, 97))
     world.advance(2.0)
+    # The ball set swinging by the step pushes the servos to and fro about their targets;
+    # their mean position over two seconds is where the command put them.
+    angles = []
+    for _ in range(100):
+        world.advance(0.02)
+        angles.append(world.pose().joint_angles_rad)
     rest = world.params.rest_angles_rad
     expected = (
         rest[0] + math.radians(40 * DEGREES_PER_NOTCH),
         rest[1] - math.radians(30 * DEGREES_PER_NOTCH),
     )
-    np.testing.assert_allclose(world.pose().joint_angles_rad, expected, atol=0.01)
+    np.testing.assert_allclose(np.mean(angles, axis=0), expected, atol=0.1 * math.pi / 254)
 
 
 @pytest.mark.parametrize("joint", [0, 1])
