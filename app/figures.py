@@ -11,6 +11,8 @@ from matplotlib.figure import Figure
 from app.learning import TransitionSet
 
 ALPHA_AXIS = np.linspace(0.0, 2.5, 26)
+# Distinct dashes, so that two policies that coincide both stay visible.
+LINE_STYLES = ("-", "--", "-.", ":", "-", "--")
 
 
 def transitions_figure(transitions: TransitionSet, path: Path) -> None:
@@ -48,8 +50,8 @@ def performance_figure(measured: Mapping[str, tuple[float, float]], path: Path) 
     """Figure 3: R̄ = H̄ − α·C̄ against α for each policy, from its measured (H̄, C̄)."""
     fig = Figure(figsize=(6, 4.5))
     ax = fig.subplots()
-    for label, (h_bar, c_bar) in measured.items():
-        ax.plot(ALPHA_AXIS, h_bar - ALPHA_AXIS * c_bar, label=label)
+    for (label, (h_bar, c_bar)), style in zip(measured.items(), LINE_STYLES, strict=False):
+        ax.plot(ALPHA_AXIS, h_bar - ALPHA_AXIS * c_bar, style, label=label)
     ax.set(
         xlabel="cost multiplier α",
         ylabel="R̄ = H̄ − αC̄ (px)",
