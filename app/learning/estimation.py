@@ -16,10 +16,11 @@ class MDPEstimate:
         (s, a) is unavailable.
     reward: (S, A) float, R[s, a] = mean of H̄ − α·C over the revolutions started in s under a
         (px per revolution); NaN where unavailable.
-    available: (S, A) bool, True where (s, a) has data. An action is never available without data.
+    available: (S, A) bool, True where (s, a) has at least `min_count` transitions. An action is
+        never available without data.
     initial_state: the state of the ball at rest.
-    dropped_transitions: transitions removed because they led into a dead-end state (one with no
-        available action), repeated until no transition leads into one.
+    dropped_transitions: transitions not counted: those of masked (s, a) pairs and those that led
+        into a dead-end state (one with no available action), repeated until none is left.
     """
 
     counts: np.ndarray
@@ -35,7 +36,7 @@ class MDPEstimate:
 
     @property
     def masked_pairs(self) -> tuple[tuple[int, int], ...]:
-        """(state, action) pairs without data: the action is unavailable in that state."""
+        """(state, action) pairs without (enough) data: the action is unavailable there."""
         return tuple((int(s), int(a)) for s, a in np.argwhere(~self.available))
 
     @property
@@ -54,12 +55,15 @@ def estimate_mdp(
     n_states: int,
     n_actions: int,
     initial_state: int,
+    min_count: int = 1,
 ) -> MDPEstimate:
     """Count the n labelled transitions (start_state, action, successor_state), all (n,) int.
 
     h_bar: (n,) H̄ measured over each revolution (px); cost: (n,) its control cost C (notches);
-    alpha: the cost multiplier α ≥ 0. Transitions into dead-end states are pruned (see
-    MDPEstimate). Raises ValueError if the initial state is left without any available action.
+    alpha: the cost multiplier α ≥ 0. min_count: fewest transitions from which (s, a) is
+    estimated; rarer pairs are masked like those without data, their transitions not counted.
+    Transitions into dead-end states are pruned (see MDPEstimate). Raises ValueError if the
+    initial state is left without any available action.
     """
     start_state, action, successor_state = (
         np.asarray(x) for x in (start_state, action, successor_state)
@@ -90,10 +94,13 @@ def estimate_mdp(
     if not 0 <= initial_state < n_states:
         raise ValueError(f"initial_state must lie in [0, {n_states}), got {initial_state}")
 
+    if min_count < 1:
+        raise ValueError(f"min_count must be at least 1, got {min_count}")
     pair = start_state * n_actions + action
     keep = np.ones(n, dtype=bool)
     while True:
-        has_data = np.bincount(pair[keep], minlength=n_states * n_actions) > 0
+        has_data = np.bincount(pair[keep], minlength=n_states * n_actions) >= min_count
+        keep &= has_data[pair]
         live = has_data.reshape(n_states, n_actions).any(axis=1)
         into_dead_end = keep & ~live[successor_state]
         if not into_dead_end.any():

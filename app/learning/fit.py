@@ -17,6 +17,10 @@ from app.learning.transitions import TransitionSet, as_feature_rows
 
 PAPER_COSTS = (0.0, 5.0)
 PAPER_SEEDS = (0, 1, 2, 3, 4)
+# An action tried fewer times in a state is not offered there: one or two samples make a
+# transition "probability" of 0 or 1 by chance, and the solver would exploit the luck (the
+# paper is silent; 3 is also where the UI starts warning of low counts).
+MIN_COUNT = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,6 +150,7 @@ def fit_model(
     n_init: int = 10,
     costs: tuple[float, ...] | None = PAPER_COSTS,
     rest_features: np.ndarray | None = None,
+    min_count: int = MIN_COUNT,
 ) -> FittedModel:
     """Fit the average-reward MDP of the usable transitions for cost multiplier α ≥ 0.
 
@@ -153,6 +158,7 @@ def fit_model(
         revolution's recorded cost instead. rest_features: (d,) features of the ball at rest,
         whose state is the initial state; None takes the mean start of each run's first usable
         transition. The uniform grid has no seed, so it yields a single SeedModel (seed None).
+        min_count: fewest transitions from which an (s, a) pair is estimated (see MIN_COUNT).
     """
     usable = transitions.usable()
     if not usable.any():
@@ -184,6 +190,7 @@ def fit_model(
             n_states,
             n_actions,
             int(grounding.assign(rest)[0]),
+            min_count,
         )
         solution = solve_average_reward(
             estimate.transition, estimate.reward, estimate.available, estimate.initial_state

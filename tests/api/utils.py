@@ -51,3 +51,12 @@ def explore(client: TestClient, plan: str = "a1*20,a0*15") -> dict:
 def error_fields(response) -> list[str]:
     """The body fields named by a 422's validation errors."""
     return [str(item["loc"][-1]) for item in response.json()["detail"]]
+
+
+def wait_for_first_frame(client: TestClient, timeout_s: float = 10.0) -> None:
+    """Wait until the loop has read a frame (the camera endpoints answer 503 before)."""
+    deadline = time.monotonic() + timeout_s
+    while client.app.state.rig.loop.last_frame is None:
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no camera frame after {timeout_s} s")
+        time.sleep(0.01)

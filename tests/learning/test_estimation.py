@@ -95,3 +95,17 @@ def test_invalid_inputs_raise(change, match):
     }
     with pytest.raises(ValueError, match=match):
         estimate_mdp(**(arguments | change))
+
+
+def test_pairs_tried_too_rarely_are_masked_and_not_counted():
+    """One lucky a0 sample must not become a certain transition the solver can exploit."""
+    start = np.array([0, 0, 0, 1, 1, 1, 1])
+    action = np.array([1, 1, 1, 1, 1, 1, 0])
+    successor = np.array([1, 1, 1, 1, 0, 1, 1])
+    h_bar = np.array([20.0, 21.0, 19.0, 27.0, 12.0, 28.0, 28.0])
+    estimate = estimate_mdp(start, action, successor, h_bar, np.full(7, 5.0), 1.0, 2, 2, 0, 3)
+    assert (1, 0) in estimate.masked_pairs and not estimate.available[1, 0]
+    assert estimate.counts[0].sum() == 0 and estimate.dropped_transitions == 1
+    assert estimate.available[1, 1] and estimate.counts[1, 1].sum() == 3
+    with pytest.raises(ValueError, match="min_count"):
+        estimate_mdp(start, action, successor, h_bar, np.full(7, 5.0), 1.0, 2, 2, 0, 0)

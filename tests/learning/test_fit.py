@@ -104,7 +104,7 @@ def test_kmeans_grounding_spreads_samples_more_evenly_than_a_uniform_grid():
         test = paper_like_transitions([probing_schedule()] * 6, random_state=100 + data_set)
         row = []
         for method in ("kmeans", "uniform"):
-            model = fit_model(train, 1.0, method=method)
+            model = fit_model(train, 1.0, method=method, min_count=1)
             per_pair = model.seed_models[0].estimate.counts.sum(axis=2)
             per_state = per_pair.sum(axis=0)
             row.append(
