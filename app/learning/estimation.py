@@ -16,8 +16,8 @@ class MDPEstimate:
         (s, a) is unavailable.
     reward: (S, A) float, R[s, a] = mean of H̄ − α·C over the revolutions started in s under a
         (px per revolution); NaN where unavailable.
-    available: (S, A) bool, True where (s, a) has at least `min_count` transitions. An action is
-        never available without data.
+    available: (S, A) bool, True where (s, a) has at least `min_count` transitions, or has data
+        and s has no action tried that often. An action is never available without data.
     initial_state: the state of the ball at rest.
     dropped_transitions: transitions not counted: those of masked (s, a) pairs and those that led
         into a dead-end state (one with no available action), repeated until none is left.
@@ -61,7 +61,8 @@ def estimate_mdp(
 
     h_bar: (n,) H̄ measured over each revolution (px); cost: (n,) its control cost C (notches);
     alpha: the cost multiplier α ≥ 0. min_count: fewest transitions from which (s, a) is
-    estimated; rarer pairs are masked like those without data, their transitions not counted.
+    estimated where s has an action tried that often; rarer pairs there are masked like those
+    without data, their transitions not counted.
     Transitions into dead-end states are pruned (see MDPEstimate). Raises ValueError if the
     initial state is left without any available action.
     """
@@ -99,7 +100,10 @@ def estimate_mdp(
     pair = start_state * n_actions + action
     keep = np.ones(n, dtype=bool)
     while True:
-        has_data = np.bincount(pair[keep], minlength=n_states * n_actions) >= min_count
+        tried = np.bincount(pair[keep], minlength=n_states * n_actions).reshape(n_states, -1)
+        enough = tried >= min_count
+        # A rare action is masked only where the state has a better-tried one to fall back on.
+        has_data = (enough | ((tried > 0) & ~enough.any(axis=1, keepdims=True))).reshape(-1)
         keep &= has_data[pair]
         live = has_data.reshape(n_states, n_actions).any(axis=1)
         into_dead_end = keep & ~live[successor_state]

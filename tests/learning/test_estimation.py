@@ -107,5 +107,11 @@ def test_pairs_tried_too_rarely_are_masked_and_not_counted():
     assert (1, 0) in estimate.masked_pairs and not estimate.available[1, 0]
     assert estimate.counts[0].sum() == 0 and estimate.dropped_transitions == 1
     assert estimate.available[1, 1] and estimate.counts[1, 1].sum() == 3
+    # Where no action was tried often enough, what data there are still count.
+    sparse = estimate_mdp(
+        start[3:], action[3:], successor[3:], h_bar[3:], np.full(4, 5.0), 1.0, 2, 2, 1, 5
+    )
+    assert sparse.available[1].all() and sparse.counts[:, 1].sum() == 3
+    assert sparse.dropped_transitions == 1  # the one into state 0, which has no data
     with pytest.raises(ValueError, match="min_count"):
         estimate_mdp(start, action, successor, h_bar, np.full(7, 5.0), 1.0, 2, 2, 0, 0)
