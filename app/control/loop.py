@@ -75,6 +75,7 @@ class ControlLoop:
         self._pending: Program | None = None
         self._stop_requested = False
         self._estop_reason: str | None = None
+        self._drivers_opened = 0
         self.faults: deque[str] = deque(maxlen=20)
         self.last_frame: Frame | None = None
         self.last_detection: Detection | None = None
@@ -150,6 +151,7 @@ class ControlLoop:
         with self._lock:
             self.servo.reconnect()
             self.camera.reconnect()
+            self._drivers_opened += 1  # a read that raced with the reconnect is not a fault
             self._estop_reason = None
             self.clock.reset()
 
@@ -198,6 +200,7 @@ class ControlLoop:
         frame: Frame | None = None
         detection: Detection | None = None
         fault: DriverFault | None = None
+        drivers_opened = self._drivers_opened
         try:
             frame = self.camera.read_latest()
         except DriverFault as error:
@@ -209,7 +212,7 @@ class ControlLoop:
             self._timed("detect", read_done)
         with self._lock:
             if self._estop_reason is None:
-                if fault is not None:
+                if fault is not None and drivers_opened == self._drivers_opened:
                     self.estop(f"camera fault: {fault}")
                 elif frame is not None and detection is not None:
                     self._tick_running(frame, detection)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import termios
 from abc import abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -13,6 +14,10 @@ import serial
 from hardware.interfaces import DriverFault, JointLimits, ServoBus, Targets
 
 log = logging.getLogger(__name__)
+
+# What a vanished device raises: pyserial's own error, the OS's, and termios' (tcdrain on a
+# closed pseudo-terminal raises termios.error, which is not an OSError).
+PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 
 
 @dataclass(frozen=True)
@@ -47,7 +52,7 @@ class SerialLink:
                 timeout=self.config.read_timeout_s,
                 write_timeout=self.config.write_timeout_s,
             )
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except (*PORT_ERRORS, ValueError) as exc:
             raise DriverFault(f"cannot open servo port {self.config.port}: {exc}") from exc
 
     def write(self, packet: bytes) -> None:
@@ -56,7 +61,7 @@ class SerialLink:
         try:
             written = port.write(packet)
             port.flush()
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             self._fail(f"write failed: {exc}")
         if written is not None and written != len(packet):
             self._fail(f"short write: {written} of {len(packet)} bytes")
@@ -66,12 +71,12 @@ class SerialLink:
         port = self._require_open()
         try:
             port.reset_input_buffer()
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             self._fail(f"reset failed: {exc}")
         self.write(request)
         try:
             reply = port.read(reply_size)
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             self._fail(f"read failed: {exc}")
         if len(reply) != reply_size:
             self._fail(
@@ -85,7 +90,7 @@ class SerialLink:
             return
         try:
             self._port.close()
-        except (serial.SerialException, OSError) as exc:
+        except PORT_ERRORS as exc:
             log.debug("closing %s: %s", self.config.port, exc)
         self._port = None
 

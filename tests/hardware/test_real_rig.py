@@ -162,7 +162,7 @@ def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
     emulator.received.clear()
     emulator.plug_in()
     rig = client.post("/api/rig/reset").json()
-    assert rig["mode"] == "idle" and rig["estop_reason"] is None
+    assert rig["mode"] == "idle" and rig["estop_reason"] is None, rig["estop_reason"]
     emulator.wait_for_bytes(3 * PACKET_BYTES[protocol])  # the loop commands the servos again
     assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))
     again = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()
