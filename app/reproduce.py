@@ -13,7 +13,7 @@ import numpy as np
 from app.control.schedules import paper_schedule
 from app.experiments import Evaluation, evaluate_many, explore
 from app.figures import performance_figure, trace_figure, transitions_figure
-from app.learning import FittedModel, Policy, ThresholdPolicy, fit_model
+from app.learning import FittedModel, Policy, ThresholdPolicy, TransitionSet, fit_model
 from app.simulate import LOOP_PERIOD_S
 
 ALPHAS = (0.0, 1.0, 2.0)
@@ -139,7 +139,13 @@ def _alpha_result(
     }
 
 
-def _write_outputs(out, results, transitions, fitted, exploration) -> None:
+def _write_outputs(
+    out: Path,
+    results: dict,
+    transitions: TransitionSet,
+    fitted: list[Evaluation],
+    exploration: Evaluation,
+) -> None:
     (out / "results.json").write_text(json.dumps(results, indent=2))
     (out / "table1.md").write_text(table1_markdown(results))
     transitions_figure(transitions, out / "fig2_transitions.png")

@@ -168,9 +168,9 @@ class ControlLoop:
             self._thread.join(timeout=5.0)
             self._thread = None
 
-    def run_until_idle(self, max_ticks: int | None = None) -> None:
+    def run_until_idle(self) -> None:
         """Tick on the caller's thread until no program is running or pending (CLI, tests)."""
-        while self.program is not None and (max_ticks is None or self.ticks < max_ticks):
+        while self.program is not None:
             self.tick()
             self.clock.wait_next()
 
