@@ -30,6 +30,11 @@ CLIMB_REVOLUTIONS = 40
 WEAK_REVOLUTIONS = 50
 DECAY_REVOLUTIONS = 30
 POLICY_REVOLUTIONS = 300
+# Table 1 rows α = 1, 2 over the paper's H_hi (28.36 px, α = 0): θ, H̄ and the C̄ its rig spent.
+PAPER_THRESHOLD_ROWS = {
+    1: (27.86 / 28.36, 26.54 / 28.36, 3.05),
+    2: (27.18 / 28.36, 25.13 / 28.36, 2.28),
+}
 
 
 @dataclass
@@ -218,6 +223,17 @@ def main() -> None:
         print(
             f"   {fraction:6.2f}  {h_bar:6.2f}  {cost:5.2f}  {h_bar - cost:6.2f}  "
             f"{h_bar - 2 * cost:6.2f}"
+        )
+    print("6. the paper's thresholds, as fractions of its H_hi, against what its rig measured")
+    for alpha, (fraction, paper_h, paper_c) in PAPER_THRESHOLD_ROWS.items():
+        results = [
+            threshold_policy(params, s, fraction * h_hi, POLICY_REVOLUTIONS)
+            for s in range(args.policy_seeds)
+        ]
+        h_bar, cost = np.mean(results, axis=0)
+        print(
+            f"   α = {alpha}: θ = {fraction:.3f}·H_hi: H̄ {h_bar / h_hi:.3f}·H_hi, C̄ {cost:.2f} "
+            f"(paper {paper_h:.3f}·H_hi, {paper_c:.2f})"
         )
     print("   a1 revolutions to regain 0.9·H_hi after coasting k revolutions (from rest: see 1.)")
     for k in (2, 4, 6, 8):

@@ -23,8 +23,8 @@ class SimParams:
     # The ball: a hollow plastic ball of 150 mm, a ~0.2 mm shell (I = 2/3 m r²), 15–20 g. Its
     # mass against the air drag sets how fast coasting drains the orbit (criterion 3) and how
     # hard it pulls the servos: 40 g and more drags the arm so that a1 no longer climbs
-    # (criterion 1). At 15 g, medium-high orbits can be held with less effort (Table 1's
-    # trade-off): θ = 0.94·H_hi holds H̄ 26.2 px with C̄ 2.96 where 25 g collapsed.
+    # (criterion 1). At 15 g, θ = 0.96·H_hi holds H̄ 26.6 px for C̄ 2.53; at 25 g (servo gain
+    # 3.0) θ = 0.94·H_hi lets the orbit collapse to 0.81·H_hi (Table 1's trade-off).
     ball_mass_kg: float = 0.015
     # The tube with its two universal-joint fittings. It sets the pendulum's period (0.99 s
     # here, 1.07 s with a 10 g tube) and so how far the 720 ms drive sits above resonance:
@@ -39,10 +39,11 @@ class SimParams:
     # 90 ms (fixed). Commands: angle = rest + (notch − 127)·π/254.
     stall_torque_nm: tuple[float, float] = (0.3135, 0.1342)
     rated_speed_rad_s: tuple[float, float] = (math.pi / 3 / 0.230, math.pi / 3 / 0.090)
-    # P gain: the stall torque is reached at ~9° of error (a soft hobby servo, which the
-    # swinging ball pushes to and fro by about a notch). Stiffer servos (stall at 3°) make the
-    # top orbit cheaper to hold than the paper found (C̄ 3.3 against its 3.05 at α = 1).
-    servo_kp_nm_per_rad: tuple[float, float] = (2.0, 0.9)
+    # P gain: the stall torque is reached at ~6.5° of error (a soft hobby servo, which the
+    # swinging ball pushes to and fro by about a notch). Calibrated against Table 1's α = 1 row,
+    # a measurement of the rig: under the paper's threshold (0.982·H_hi) it spent C̄ = 3.05; we
+    # get 3.08. Softer servos (stall at 9°) spend 3.33 there, stiffer (stall at 4.5°) 2.72.
+    servo_kp_nm_per_rad: tuple[float, float] = (2.75, 1.2375)
     # D gain: the motor's back-EMF, stall torque / no-load speed, so that an unloaded servo
     # tends to exactly its rated speed (test_physics); it leaves the servos underdamped.
     servo_kv_nms_per_rad: tuple[float, float] = (

@@ -14,11 +14,8 @@ import pytest
 from app.reproduce import ReproduceSettings, reproduce
 
 SEEDS = (0, 1, 2)
-# |R̂ − R̄| / R̄ allowed per α. The issue asks 5 % for every α; at α = 2 the H̄-only model is
-# 6.5–7.1 % optimistic on this rig, as the paper's was (6.7 %): one coasting revolution from the
-# top shifts the ball's phase, which H̄ does not see (docs/calibration.md, "Where the
-# simulation and the paper part"). The bound there is the paper's worst case, rounded up.
-PREDICTION_TOLERANCE = {0.0: 0.05, 1.0: 0.05, 2.0: 0.075}
+# |R̂ − R̄| / R̄ allowed for every α (the paper's worst was 6.7 %).
+PREDICTION_TOLERANCE = 0.05
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +58,9 @@ def test_the_learned_policies_are_the_papers(results, seed):
         assert all(m["is_threshold"] for m in rows[alpha]["models"])
         assert rows[alpha]["theta"] != "inf"
     assert rows[2.0]["theta"] <= rows[1.0]["theta"]
-    # Every policy is evaluated on the same disturbances, so an unchanged policy scores the same.
+    # Every policy is evaluated on the same disturbances, so an unchanged policy scores the same:
+    # θ(2) = θ(1) is allowed (on this rig the best fixed threshold is the same for both), and then
+    # H̄ and C̄ are equal; they must never rise with α.
     assert rows[0.0]["h_bar"] > rows[1.0]["h_bar"] >= rows[2.0]["h_bar"]
     assert rows[0.0]["c_bar"] > rows[1.0]["c_bar"] >= rows[2.0]["c_bar"]
 
@@ -72,7 +71,7 @@ def test_predicted_performance_matches_the_measured(results, seed):
     for alpha, row in by_alpha(results[seed]).items():
         error = abs(row["r_hat"] - row["r_bar"]) / row["r_bar"]
         print(f"α = {alpha:g}: R̂ {row['r_hat']:.2f}, R̄ {row['r_bar']:.2f}, error {error:.1%}")
-        assert error <= PREDICTION_TOLERANCE[alpha], (alpha, row["r_hat"], row["r_bar"])
+        assert error <= PREDICTION_TOLERANCE, (alpha, row["r_hat"], row["r_bar"])
 
 
 @pytest.mark.slow
