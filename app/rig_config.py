@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from app.control.actions import Action, Ellipse, Hold
 from app.control.clock import Clock, SimulatedClock, WallClock
 from app.vision.thresholds import VisionThresholds
-from hardware.interfaces import Camera, JointLimits, ServoBus
+from hardware.interfaces import Camera, DriverFault, JointLimits, ServoBus
 
 Notch = Annotated[int, Field(ge=0, le=254)]
 
@@ -128,7 +128,11 @@ def load_rig_config(path: Path) -> RigConfig:
 
 @dataclass
 class Rig:
-    """Opened drivers and the loop's clock, ready for a ControlLoop."""
+    """The drivers and the loop's clock, ready for a ControlLoop.
+
+    startup_faults: why drivers could not be opened (an unplugged port or camera); those drivers
+    are closed until the loop's reset reconnects them.
+    """
 
     kind: str
     servo: ServoBus
@@ -136,6 +140,7 @@ class Rig:
     clock: Clock
     actions: dict[str, Action]
     thresholds: VisionThresholds
+    startup_faults: tuple[str, ...] = ()
 
     def close(self) -> None:
         self.servo.close()
@@ -144,7 +149,11 @@ class Rig:
 
 def open_rig(config: RigConfig, sim_speed: float = 1.0) -> Rig:
     """Open the configured drivers; `sim_speed` is how many times faster than real time a
-    simulated rig runs (math.inf: as fast as possible). A real rig always runs at real time."""
+    simulated rig runs (math.inf: as fast as possible). A real rig always runs at real time.
+
+    A real driver that cannot be opened is returned closed with its fault in `startup_faults`;
+    a config the drivers reject (ValueError) still raises.
+    """
     period = config.loop.period_s
     if config.kind == "sim":
         from hardware.sim.rig import SimCameraSettings, build_sim_rig
@@ -154,13 +163,25 @@ def open_rig(config: RigConfig, sim_speed: float = 1.0) -> Rig:
         rig = build_sim_rig(seed=sim.seed, camera=camera)
         clock: Clock = SimulatedClock(period, rig.advance, speed=sim_speed)
         servo, frames = rig.servo, rig.camera
+        faults: tuple[str, ...] = ()
     else:
-        servo, frames = _open_real_drivers(config)
+        servo, frames = _real_drivers(config)
+        faults = tuple(fault for fault in map(_connect, (servo, frames)) if fault is not None)
         clock = WallClock(period)
-    return Rig(config.kind, servo, frames, clock, config.actions.build(), config.vision)
+    return Rig(config.kind, servo, frames, clock, config.actions.build(), config.vision, faults)
 
 
-def _open_real_drivers(config: RigConfig) -> tuple[ServoBus, Camera]:
+def _connect(driver: ServoBus | Camera) -> str | None:
+    """Open a driver; the fault's message if it cannot be opened."""
+    try:
+        driver.reconnect()
+    except DriverFault as fault:
+        return str(fault)
+    return None
+
+
+def _real_drivers(config: RigConfig) -> tuple[ServoBus, Camera]:
+    """The configured servo bus and camera, both still closed."""
     from hardware.camera.opencv import OpenCVCamera, OpenCVCameraConfig
     from hardware.servo import MaestroConfig, MiniSSCConfig, ServoCalibration, open_servo_bus
 
@@ -186,9 +207,5 @@ def _open_real_drivers(config: RigConfig) -> tuple[ServoBus, Camera]:
             calibration=calibration,
             write_timeout_s=s.write_timeout_s,
         )
-    servo = open_servo_bus(servo_config)
-    try:
-        return servo, OpenCVCamera(OpenCVCameraConfig(**c.model_dump()))
-    except Exception:
-        servo.close()
-        raise
+    servo = open_servo_bus(servo_config, connect=False)
+    return servo, OpenCVCamera(OpenCVCameraConfig(**c.model_dump()), connect=False)

@@ -106,6 +106,8 @@ class RigService:
         self._run: LiveRun | None = None
         self._lock = threading.Lock()
         self.loop.subscribe(self._on_event)
+        if rig.startup_faults:
+            self.loop.estop("driver fault at start-up: " + "; ".join(rig.startup_faults))
 
     def start(self) -> None:
         self.recorder.start()

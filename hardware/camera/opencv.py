@@ -45,10 +45,11 @@ class OpenCVCamera(Camera):
     raises DriverFault when none comes. The end of a video file is a DriverFault too, not a loop
     back to the start: a replay that jumped back would feed the recorder a discontinuity as if
     the ball had moved, so the rig holds instead. `Frame.t_s` is time.monotonic() at capture,
-    except in on-demand replay, where it is the frame's time in the file.
+    except in on-demand replay, where it is the frame's time in the file. `connect=False` builds
+    it closed (every read faults) until `reconnect`.
     """
 
-    def __init__(self, config: OpenCVCameraConfig) -> None:
+    def __init__(self, config: OpenCVCameraConfig, connect: bool = True) -> None:
         self.config = config
         source = config.source
         self.is_file = isinstance(source, str) and Path(source).is_file()
@@ -60,7 +61,9 @@ class OpenCVCamera(Camera):
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._capture: cv2.VideoCapture | None = None
-        self._open()
+        self._captured_s: float | None = None
+        if connect:
+            self._open()
 
     @property
     def on_demand(self) -> bool:

@@ -16,11 +16,11 @@ CONFIGS: dict[str, type[MiniSSCConfig] | type[MaestroConfig]] = {
 }
 
 
-def open_servo_bus(config: MiniSSCConfig | MaestroConfig) -> SerialServoBus:
-    """Open the driver that matches the config's type."""
+def open_servo_bus(config: MiniSSCConfig | MaestroConfig, connect: bool = True) -> SerialServoBus:
+    """The driver that matches the config's type, opened unless `connect` is False."""
     if isinstance(config, MaestroConfig):
-        return Maestro(config)
-    return MiniSSC(config)
+        return Maestro(config, connect)
+    return MiniSSC(config, connect)
 
 
 __all__ = [

@@ -104,7 +104,7 @@ class MaestroConfig:
 class Maestro(SerialServoBus):
     """Two joints on a Pololu Maestro (USB command port or TTL serial), compact protocol."""
 
-    def __init__(self, config: MaestroConfig) -> None:
+    def __init__(self, config: MaestroConfig, connect: bool = True) -> None:
         self.config = config
         link = SerialConfig(
             config.port,
@@ -112,7 +112,7 @@ class Maestro(SerialServoBus):
             write_timeout_s=config.write_timeout_s,
             read_timeout_s=config.read_timeout_s,
         )
-        super().__init__(link, config.channels, config.limits)
+        super().__init__(link, config.channels, config.limits, connect)
 
     def _encode(self, targets: Targets) -> bytes:
         return b"".join(

@@ -41,10 +41,10 @@ class MiniSSCConfig:
 class MiniSSC(SerialServoBus):
     """Two joints on a Mini SSC-compatible controller; notches go on the wire unchanged."""
 
-    def __init__(self, config: MiniSSCConfig) -> None:
+    def __init__(self, config: MiniSSCConfig, connect: bool = True) -> None:
         self.config = config
         link = SerialConfig(config.port, config.baud, write_timeout_s=config.write_timeout_s)
-        super().__init__(link, config.channels, config.limits)
+        super().__init__(link, config.channels, config.limits, connect)
 
     def _encode(self, targets: Targets) -> bytes:
         return b"".join(

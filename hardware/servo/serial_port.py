@@ -36,7 +36,6 @@ class SerialLink:
     def __init__(self, config: SerialConfig) -> None:
         self.config = config
         self._port: serial.SerialBase | None = None
-        self.open()
 
     @property
     def is_open(self) -> bool:
@@ -105,16 +104,23 @@ class SerialLink:
 
 
 class SerialServoBus(ServoBus):
-    """A ServoBus on a SerialLink: subclasses only encode clamped targets into bytes."""
+    """A ServoBus on a SerialLink: subclasses only encode clamped targets into bytes.
 
-    def __init__(self, link: SerialConfig, channels: Sequence[int], limits: JointLimits) -> None:
+    `connect=False` builds the bus closed (every write faults) until `reconnect`, so that a
+    server can start with the port unplugged and hold in e-stop instead of refusing to start.
+    """
+
+    def __init__(
+        self, link: SerialConfig, channels: Sequence[int], limits: JointLimits, connect: bool = True
+    ) -> None:
         super().__init__(limits)
         if len(channels) != 2:
             raise ValueError(f"need one channel per joint (2), got {channels!r}")
         self.channels: tuple[int, int] = (int(channels[0]), int(channels[1]))
         self.last_packet = b""
         self._link = SerialLink(link)
-        self._configure()
+        if connect:
+            self.reconnect()
 
     @abstractmethod
     def _encode(self, targets: Targets) -> bytes:

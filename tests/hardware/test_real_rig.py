@@ -167,3 +167,30 @@ def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
     assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))
     again = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()
     assert wait_for_run(client, again["id"], timeout_s=20.0)["status"] == "completed"
+
+
+def test_a_port_unplugged_at_start_up_starts_the_server_in_estop_until_it_is_back(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo
+) -> None:
+    emulator.unplug()
+    rig_file = write_rig_file(tmp_path / "rig.toml", "minissc", emulator.link_path, sim_video.path)
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+    )
+    with TestClient(create_app(settings)) as client:
+        rig = client.get("/api/rig").json()
+        assert rig["mode"] == "estop"
+        assert rig["estop_reason"].startswith("driver fault at start-up: cannot open servo port")
+        assert "ttyGYRE" in rig["estop_reason"]
+        refused = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"})
+        assert refused.status_code == 409 and "e-stop" in refused.json()["detail"]
+        assert client.get("/api/runs").json() == []
+        assert client.post("/api/rig/reset").status_code == 409
+
+        emulator.plug_in()
+        assert client.post("/api/rig/reset").json()["mode"] == "idle"
+        run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()
+        assert wait_for_run(client, run["id"], timeout_s=20.0)["status"] == "completed"
+        assert all(clamp(targets) == targets for targets in received_targets(emulator, "minissc"))
