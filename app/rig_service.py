@@ -16,7 +16,7 @@ from app.api.schemas import DetectionOut, LoopStatsOut, RigOut, RunOut
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, RevolutionEvent
 from app.control.loop import ControlLoop, LoopConflict
-from app.control.programs import ACTION_NAMES, Mode, Program
+from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program
 from app.learning.grounding import Grounding
 from app.learning.policies import ConstantPolicy, Policy, TablePolicy, ThresholdPolicy
 from app.rig_config import LoopSection, Rig, RigConfig, SimSection, load_rig_config, open_rig
@@ -59,6 +59,16 @@ def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
     actions = np.asarray(params["actions"], dtype=int)
     acting = actions >= 0
     return TablePolicy(centers[acting], actions[acting]), state_of
+
+
+def control_run(policy: PolicyRow) -> tuple[Run, PolicyProgram, StateOf | None]:
+    """The stored run, the loop's program and the state labelling of controlling with a policy."""
+    rule, state_of = policy_rule(policy)
+    program = PolicyProgram(rule, label=policy.label, mode=Mode.CONTROL)
+    run = Run(
+        kind="control", status="running", params={"policy": policy.label}, policy_id=policy.id
+    )
+    return run, program, state_of
 
 
 @dataclass
@@ -104,6 +114,7 @@ class RigService:
         self.active_policy_id: int | None = None
         self._publish = publish
         self._run: LiveRun | None = None
+        self._next_run: LiveRun | None = None  # a control run queued to take over from _run
         self._lock = threading.Lock()
         self.loop.subscribe(self._on_event)
         if rig.startup_faults:
@@ -115,9 +126,10 @@ class RigService:
 
     def close(self) -> None:
         self.loop.close()
-        if (live := self._run) is not None:
-            self._run = None
-            self.recorder.put(RunEnded(live.id, "aborted", "server shut down", utc_now()))
+        for live in (self._run, self._next_run):
+            if live is not None:
+                self.recorder.put(RunEnded(live.id, "aborted", "server shut down", utc_now()))
+        self._run = self._next_run = None
         self.recorder.close()
         self.rig.close()
 
@@ -149,6 +161,36 @@ class RigService:
                 raise
         self._publish({"type": "run", "run": live.out})
         return live.out
+
+    def switch_control(
+        self, session: Session, run: Run, program: Program, state_of: StateOf | None = None
+    ) -> RunOut | None:
+        """Hand a running control run over to a new one at the next revolution boundary.
+
+        The rig never holds in between; the old run completes ("replaced by …"). Returns None,
+        storing nothing, when no control run is on; LoopConflict if a switch is already queued.
+        """
+        with self._lock:
+            live = self._run
+            if live is None or live.out.kind != "control":
+                return None
+            if self._next_run is not None:
+                raise LoopConflict("a policy switch is already queued; wait for it")
+            session.add(run)
+            session.commit()
+            following = LiveRun(run.id, program, RunOut.model_validate(run, from_attributes=True))
+            following.state_of = state_of
+            self._next_run = following
+            try:
+                self.loop.replace_program(program)
+            except LoopConflict:  # the old run ended meanwhile (an e-stop, a stop)
+                self._next_run = None
+                if self._run is following:
+                    self._run = None
+                session.delete(run)
+                session.commit()
+                raise
+        return following.out
 
     def status(self) -> RigOut:
         stats = self.loop.stats()
@@ -187,13 +229,15 @@ class RigService:
             if mine:
                 self._publish({"type": "run", "run": live.out})
         elif mine:
-            self._run = None
+            self._run, self._next_run = self._next_run, None
             ended_at = utc_now()
             self.recorder.put(RunEnded(live.id, event.status.value, event.reason, ended_at))
             out = live.out.model_copy(
                 update={"status": event.status.value, "reason": event.reason, "ended_at": ended_at}
             )
             self._publish({"type": "run", "run": out})
+            if self._run is not None:
+                self._publish({"type": "run", "run": self._run.out})
 
 
 def frame_message(event: FrameEvent, run_id: int | None) -> dict[str, Any]:

@@ -121,7 +121,7 @@ class EvaluationIn(BaseModel):
 
 
 class ControlIn(BaseModel):
-    policy_id: int
+    policy_id: int | None = None  # None: the active policy
 
 
 class TransitionOut(BaseModel):

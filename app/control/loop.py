@@ -124,6 +124,21 @@ class ControlLoop:
             self._pending = program
             self._stop_requested = False
 
+    def replace_program(self, program: Program) -> None:
+        """Queue `program` to take over from the running one at the next revolution boundary.
+
+        The running program ends there (completed, "replaced by …") and the new one decides that
+        same revolution, so the arm never holds in between: a control policy switched live.
+        """
+        with self._lock:
+            if self._estop_reason is not None:
+                raise LoopConflict(f"the rig is in e-stop ({self._estop_reason}); reset it first")
+            if self._program is None or self._stop_requested:
+                raise LoopConflict("no running program to replace")
+            if self._pending is not None:
+                raise LoopConflict("a replacement is already queued")
+            self._pending = program
+
     def stop_program(self) -> None:
         """End the current program at the next revolution boundary (status aborted)."""
         with self._lock:
@@ -282,6 +297,8 @@ class ControlLoop:
         """Pick the next revolution's action: the program's, or hold."""
         if self._program is not None and self._stop_requested:
             self._end_program(ProgramStatus.ABORTED, "stopped")
+        if self._program is not None and self._pending is not None:
+            self._end_running(ProgramStatus.COMPLETED, f"replaced by {self._pending.label}")
         if self._program is None and self._pending is not None:
             self._program, self._pending = self._pending, None
             self._program_revolutions = 0
@@ -295,8 +312,14 @@ class ControlLoop:
         self._revolution_open = True
 
     def _end_program(self, status: ProgramStatus, reason: str | None = None) -> None:
-        program = self._program or self._pending
-        self._program = self._pending = None
+        """End the running program, then the queued one, which will never start."""
+        self._end_running(status, reason)
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            self._emit(ProgramEnded(pending, status, 0, reason))
+
+    def _end_running(self, status: ProgramStatus, reason: str | None = None) -> None:
+        program, self._program = self._program, None
         self._stop_requested = False
         if program is not None:
             self._emit(ProgramEnded(program, status, self._program_revolutions, reason))

@@ -75,6 +75,48 @@ def test_a_second_run_is_refused_while_one_is_on_and_stop_aborts_it():
     assert loop.mode is Mode.IDLE and ended[0].revolutions < 50
 
 
+def test_a_replacement_takes_over_at_the_next_boundary_without_a_hold_between():
+    loop, recording, _, _ = make_loop()
+    loop.run_revolutions(1)  # a revolution at rest: the policy's first decision has an H̄
+    first = PolicyProgram(ConstantPolicy(1), label="always a1")
+    loop.start_program(first)
+    loop.run_revolutions(3)
+    with pytest.raises(LoopConflict, match="in progress"):
+        loop.start_program(ScheduleProgram(["a0"]))
+    second = PolicyProgram(ConstantPolicy(0), revolutions=2, label="always a0")
+    loop.replace_program(second)
+    with pytest.raises(LoopConflict, match="already queued"):
+        loop.replace_program(ScheduleProgram(["a1"]))
+    loop.run_until_idle()
+
+    assert [(e.program, e.status, e.reason) for e in recording.endings] == [
+        (first, ProgramStatus.COMPLETED, "replaced by always a0"),
+        (second, ProgramStatus.COMPLETED, None),
+    ]
+    first_ran, second_ran = recording.of(first), recording.of(second)
+    assert [r.action for r in first_ran] == ["a1"] * len(first_ran) and len(first_ran) >= 3
+    assert [r.action for r in second_ran] == ["a0", "a0"]
+    # Back to back: the revolution after the first program's last is the second's first.
+    assert second_ran[0].start == first_ran[-1].features
+    assert [r.index for r in second_ran] == [0, 1]
+
+
+def test_an_estop_ends_a_queued_replacement_too_and_nothing_is_left_to_replace():
+    loop, recording, _, _ = make_loop()
+    with pytest.raises(LoopConflict, match="no running program"):
+        loop.replace_program(ScheduleProgram(["a0"]))
+    first, second = ScheduleProgram(["a1"] * 50), ScheduleProgram(["a0"] * 5)
+    loop.start_program(first)
+    loop.run_revolutions(2)
+    loop.replace_program(second)
+    loop.estop("servo fault: test")
+    assert [(e.program, e.status) for e in recording.endings] == [
+        (first, ProgramStatus.FAILED),
+        (second, ProgramStatus.FAILED),
+    ]
+    assert recording.of(second) == []
+
+
 def test_estop_holds_the_arm_and_refuses_motion_until_reset():
     loop, _, rig, _ = make_loop()
     loop.start_program(ScheduleProgram(["a1"] * 50))

@@ -8,6 +8,7 @@ from sqlalchemy.orm import Session
 
 from app.api.deps import RigDep, SessionDep, get_or_404
 from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
+from app.rig_service import control_run
 from app.storage.models import ModelRow, PolicyRow
 
 router = APIRouter(prefix="/policies", tags=["policies"])
@@ -63,7 +64,11 @@ def create_policy(body: PolicyIn, session: SessionDep) -> PolicyOut:
 
 @router.post("/{policy_id}/activate")
 def activate_policy(policy_id: int, session: SessionDep, rig: RigDep) -> PolicyOut:
+    """Make the policy the active one; a control run going on switches to it at once."""
     row = get_or_404(session, PolicyRow, policy_id, "policy")
+    current = rig.run
+    if current is not None and current.kind == "control" and current.policy_id != row.id:
+        rig.switch_control(session, *control_run(row))
     session.execute(update(PolicyRow).where(PolicyRow.id != policy_id).values(active=False))
     row.active = True
     session.commit()

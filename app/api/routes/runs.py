@@ -23,7 +23,7 @@ from app.api.schemas import (
 )
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, ScheduleProgram
 from app.control.schedules import parse_plan, random_schedule
-from app.rig_service import policy_rule
+from app.rig_service import control_run, policy_rule
 from app.storage import queries
 from app.storage.models import PolicyRow, Run
 
@@ -84,13 +84,11 @@ def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> Ru
 
 @router.post("/control", status_code=201)
 def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
-    policy = get_or_404(session, PolicyRow, body.policy_id, "policy")
-    rule, state_of = policy_rule(policy)
-    program = PolicyProgram(rule, label=policy.label, mode=Mode.CONTROL)
-    run = Run(
-        kind="control", status="running", params={"policy": policy.label}, policy_id=policy.id
-    )
-    return rig.start_run(session, run, program, state_of)
+    """Control with the given policy, or with the active one when no policy_id is given."""
+    policy_id = body.policy_id if body.policy_id is not None else rig.active_policy_id
+    if policy_id is None:
+        raise unprocessable("policy_id", "no policy is active; give one or activate one")
+    return rig.start_run(session, *control_run(get_or_404(session, PolicyRow, policy_id, "policy")))
 
 
 @router.get("")

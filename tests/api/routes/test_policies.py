@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi.testclient import TestClient
 
-from tests.api.utils import error_fields
+from tests.api.utils import error_fields, wait_for_mode, wait_for_revolutions, wait_for_run
 
 
 def test_threshold_and_constant_policies(client: TestClient) -> None:
@@ -36,3 +36,35 @@ def test_policy_errors(client: TestClient) -> None:
     assert error_fields(bad_action) == ["action"]
     assert client.post("/api/policies/5/activate").status_code == 404
     assert client.get("/api/policies").json() == []
+
+
+def test_activating_a_policy_switches_a_running_control_run_without_a_hold(
+    client: TestClient,
+) -> None:
+    always_a1 = client.post("/api/policies", json={"kind": "constant", "action": "a1"}).json()
+    always_a0 = client.post("/api/policies", json={"kind": "constant", "action": "a0"}).json()
+    no_active = client.post("/api/runs/control", json={})
+    assert no_active.status_code == 422 and error_fields(no_active) == ["policy_id"]
+
+    client.post(f"/api/policies/{always_a1['id']}/activate")
+    first = client.post("/api/runs/control", json={}).json()  # the active policy
+    assert first["policy_id"] == always_a1["id"]
+    wait_for_revolutions(client, first["id"], 4)
+    client.post(f"/api/policies/{always_a0['id']}/activate")
+
+    first = wait_for_run(client, first["id"])
+    assert first["status"] == "completed" and first["reason"] == f"replaced by {always_a0['label']}"
+    rig = wait_for_mode(client, "control")
+    second = rig["run"]
+    assert second["policy_id"] == always_a0["id"] and second["kind"] == "control"
+    wait_for_revolutions(client, second["id"], 3)
+    client.post("/api/rig/stop")
+    assert wait_for_run(client, second["id"])["status"] == "aborted"
+
+    before = client.get(f"/api/runs/{first['id']}/transitions").json()
+    after = client.get(f"/api/runs/{second['id']}/transitions").json()
+    assert {t["action"] for t in before} == {"a1"} and {t["action"] for t in after} == {"a0"}
+    # Back to back: the second run starts where the first ended, with no hold revolution between.
+    assert after[0]["start_h_bar"] == before[-1]["h_bar"]
+    runs = client.get("/api/runs").json()
+    assert [r["id"] for r in runs] == [second["id"], first["id"]]
