@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import asyncio
-import multiprocessing
 from collections.abc import AsyncIterator
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
@@ -17,6 +15,7 @@ from app.api.main import api_router
 from app.broadcast import Broadcaster
 from app.config import Settings
 from app.control.loop import LoopConflict
+from app.fit_worker import FitWorker
 from app.rig_service import RigService
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
@@ -40,19 +39,18 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     rig.active_policy_id = active_policy_id
     if thresholds is not None:  # calibrated from the API: they override the rig file's [vision]
         rig.loop.thresholds = thresholds
-    # Fits run in a spawned worker process: never in the event loop, never forked from threads.
-    fit_pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    fit_worker = FitWorker()
     app.state.session_factory = session_factory
     app.state.broadcaster = broadcaster
     app.state.rig = rig
-    app.state.fit_pool = fit_pool
+    app.state.fit_worker = fit_worker
     rig.start()
     try:
         yield
     finally:
         rig.close()
         broadcaster.close()
-        fit_pool.shutdown(cancel_futures=True)
+        fit_worker.shutdown()
         engine.dispose()
 
 

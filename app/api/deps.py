@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
 from typing import Annotated, TypeVar
 
 from fastapi import Depends, HTTPException, Request
 from sqlalchemy.orm import Session
 
+from app.fit_worker import FitWorker
 from app.rig_service import RigService
 
 T = TypeVar("T")
@@ -23,13 +23,13 @@ def get_rig(request: Request) -> RigService:
     return request.app.state.rig
 
 
-def get_fit_pool(request: Request) -> ProcessPoolExecutor:
-    return request.app.state.fit_pool
+def get_fit_worker(request: Request) -> FitWorker:
+    return request.app.state.fit_worker
 
 
 SessionDep = Annotated[Session, Depends(get_db)]
 RigDep = Annotated[RigService, Depends(get_rig)]
-FitPoolDep = Annotated[ProcessPoolExecutor, Depends(get_fit_pool)]
+FitWorkerDep = Annotated[FitWorker, Depends(get_fit_worker)]
 
 
 def get_or_404(session: Session, table: type[T], id_: int, name: str) -> T:

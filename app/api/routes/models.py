@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import asyncio
 import math
 from collections.abc import Sequence
 from functools import partial
@@ -13,8 +12,9 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
-from app.api.deps import FitPoolDep, SessionDep, get_or_404, unprocessable
+from app.api.deps import FitWorkerDep, SessionDep, get_or_404, unprocessable
 from app.api.schemas import ModelIn, ModelOut, SeedModelOut
+from app.fit_worker import FitWorkerCrashed
 from app.learning.fit import FittedModel, fit_model
 from app.learning.transitions import TransitionSet
 from app.storage import queries
@@ -94,13 +94,15 @@ def fit_error_field(error: ValueError) -> str:
 
 
 @router.post("", status_code=201)
-async def create_model(body: ModelIn, session: SessionDep, pool: FitPoolDep) -> ModelOut:
+async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep) -> ModelOut:
     transitions = await run_in_threadpool(load_transitions, session, body.run_ids)
     fit = partial(fit_model, transitions, body.alpha, body.n_states, body.method, tuple(body.seeds))
     try:
-        fitted = await asyncio.get_running_loop().run_in_executor(pool, fit)
+        fitted = await worker.run(fit)
     except ValueError as error:
         raise unprocessable(fit_error_field(error), str(error)) from None
+    except FitWorkerCrashed as error:
+        raise HTTPException(503, str(error)) from None
     return model_out(await run_in_threadpool(store_model, session, body, fitted))
 
 

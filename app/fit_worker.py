@@ -1,0 +1,50 @@
+"""The process that runs model fits, away from the event loop and the control-loop thread."""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing
+import threading
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import TypeVar
+
+T = TypeVar("T")
+
+
+class FitWorkerCrashed(RuntimeError):
+    """The worker process died during a job (killed, out of memory); a new one is ready."""
+
+
+class FitWorker:
+    """One spawned worker process (never forked from the server's threads), started again if it
+    dies, so that one crashed fit does not break every fit after it."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool = self._new_pool()
+
+    @staticmethod
+    def _new_pool() -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+
+    async def run(self, job: Callable[[], T]) -> T:
+        """The job's result; its own exceptions propagate, a dead worker is FitWorkerCrashed."""
+        pool = self._pool
+        try:
+            return await asyncio.get_running_loop().run_in_executor(pool, job)
+        except BrokenProcessPool as error:
+            self._replace(pool)
+            raise FitWorkerCrashed(
+                "the fit worker process died during the fit; it was restarted, try again"
+            ) from error
+
+    def _replace(self, broken: ProcessPoolExecutor) -> None:
+        with self._lock:
+            if self._pool is broken:  # concurrent failures restart it once
+                broken.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new_pool()
+
+    def shutdown(self) -> None:
+        self._pool.shutdown(cancel_futures=True)

@@ -1,0 +1,28 @@
+"""The fit worker: a job's errors reach the caller; a dead worker is replaced for the next job."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+from functools import partial
+
+import pytest
+
+from app.fit_worker import FitWorker, FitWorkerCrashed
+
+
+async def crash_then_fit(worker: FitWorker) -> float:
+    with pytest.raises(FitWorkerCrashed, match="restarted"):
+        await worker.run(partial(os._exit, 1))  # the worker process dies mid-job
+    return await worker.run(partial(math.sqrt, 16.0))
+
+
+def test_a_crashed_worker_is_replaced_and_the_next_fit_runs() -> None:
+    worker = FitWorker()
+    try:
+        assert asyncio.run(crash_then_fit(worker)) == 4.0
+        with pytest.raises(ValueError, match="math domain error"):
+            asyncio.run(worker.run(partial(math.sqrt, -1.0)))
+    finally:
+        worker.shutdown()
