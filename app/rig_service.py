@@ -147,17 +147,13 @@ class RigService:
                 raise LoopConflict("a run is in progress; stop it first")
             if self.loop.mode is Mode.ESTOP:
                 raise LoopConflict(f"the rig is in e-stop ({self.loop.estop_reason}); reset it")
-            session.add(run)
-            session.commit()
-            live = LiveRun(run.id, program, RunOut.model_validate(run, from_attributes=True))
-            live.state_of = state_of
+            live = self._store(session, run, program, state_of)
             self._run = live
             try:
                 self.loop.start_program(program)
             except LoopConflict:
                 self._run = None
-                session.delete(run)
-                session.commit()
+                _discard(session, run)
                 raise
         self._publish({"type": "run", "run": live.out})
         return live.out
@@ -176,10 +172,7 @@ class RigService:
                 return None
             if self._next_run is not None:
                 raise LoopConflict("a policy switch is already queued; wait for it")
-            session.add(run)
-            session.commit()
-            following = LiveRun(run.id, program, RunOut.model_validate(run, from_attributes=True))
-            following.state_of = state_of
+            following = self._store(session, run, program, state_of)
             self._next_run = following
             try:
                 self.loop.replace_program(program)
@@ -187,10 +180,16 @@ class RigService:
                 self._next_run = None
                 if self._run is following:
                     self._run = None
-                session.delete(run)
-                session.commit()
+                _discard(session, run)
                 raise
         return following.out
+
+    @staticmethod
+    def _store(session: Session, run: Run, program: Program, state_of: StateOf | None) -> LiveRun:
+        session.add(run)
+        session.commit()
+        out = RunOut.model_validate(run, from_attributes=True)
+        return LiveRun(run.id, program, out, state_of=state_of)
 
     def status(self) -> RigOut:
         stats = self.loop.stats()
@@ -238,6 +237,12 @@ class RigService:
             self._publish({"type": "run", "run": out})
             if self._run is not None:
                 self._publish({"type": "run", "run": self._run.out})
+
+
+def _discard(session: Session, run: Run) -> None:
+    """Delete a run whose program the loop refused: it never ran."""
+    session.delete(run)
+    session.commit()
 
 
 def frame_message(event: FrameEvent, run_id: int | None) -> dict[str, Any]:

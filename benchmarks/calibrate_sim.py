@@ -104,6 +104,13 @@ def threshold_policy(
     return float(np.mean(h_bars)), float(np.mean(costs))
 
 
+def mean_over_seeds(params: SimParams, seeds: int, threshold_px: float) -> tuple[float, float]:
+    """Mean H̄ and cost of a threshold policy over rig seeds 0…seeds−1."""
+    results = [threshold_policy(params, s, threshold_px, POLICY_REVOLUTIONS) for s in range(seeds)]
+    h_bar, cost = np.mean(results, axis=0)
+    return float(h_bar), float(cost)
+
+
 def recovery(params: SimParams, seed: int, coast_revolutions: int) -> tuple[float, int | None]:
     """H̄ after coasting k revolutions from the high orbit, and the a1 revolutions to regain it."""
     run = RigRun(params, seed)
@@ -215,22 +222,14 @@ def main() -> None:
     )
     print("   θ/H_hi   H̄      C̄     R(α=1)  R(α=2)")
     for fraction in (np.inf, 0.98, 0.96, 0.94, 0.92, 0.9, 0.85, 0.8, 0.7):
-        results = [
-            threshold_policy(params, s, fraction * h_hi, POLICY_REVOLUTIONS)
-            for s in range(args.policy_seeds)
-        ]
-        h_bar, cost = np.mean(results, axis=0)
+        h_bar, cost = mean_over_seeds(params, args.policy_seeds, fraction * h_hi)
         print(
             f"   {fraction:6.2f}  {h_bar:6.2f}  {cost:5.2f}  {h_bar - cost:6.2f}  "
             f"{h_bar - 2 * cost:6.2f}"
         )
     print("6. the paper's thresholds, as fractions of its H_hi, against what its rig measured")
     for alpha, (fraction, paper_h, paper_c) in PAPER_THRESHOLD_ROWS.items():
-        results = [
-            threshold_policy(params, s, fraction * h_hi, POLICY_REVOLUTIONS)
-            for s in range(args.policy_seeds)
-        ]
-        h_bar, cost = np.mean(results, axis=0)
+        h_bar, cost = mean_over_seeds(params, args.policy_seeds, fraction * h_hi)
         print(
             f"   α = {alpha}: θ = {fraction:.3f}·H_hi: H̄ {h_bar / h_hi:.3f}·H_hi, C̄ {cost:.2f} "
             f"(paper {paper_h:.3f}·H_hi, {paper_c:.2f})"
