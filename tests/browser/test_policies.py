@@ -57,3 +57,24 @@ def test_policy_from_the_model_is_activated_evaluated_and_plotted(
     expect(plot).to_have_attribute("data-measured", str(measured))
     row = page.get_by_test_id("evaluations-table").locator("tr", has_text=f"{run['r_bar']:.2f}")
     expect(row.first).to_be_visible()
+
+
+def test_activating_a_policy_switches_the_running_control_run(page: Page, rest: Rest) -> None:
+    holding = rest.post("/api/policies", {"kind": "constant", "action": "a0"})
+    driving = rest.post("/api/policies", {"kind": "constant", "action": "a1"})
+    page.goto("/#/policies")
+    page.get_by_test_id("select-eval-policy").select_option(str(driving["id"]))
+    page.get_by_test_id("start-control").click()
+    status = page.get_by_test_id("control-status")
+    expect(status).to_contain_text(f"with {driving['label']}: ")
+    first = rest.get("/api/rig")["run"]
+
+    page.get_by_test_id(f"activate-{holding['id']}").click()
+    expect(status).to_contain_text(f"with {holding['label']}: ")
+    expect(page.get_by_test_id("error-message")).to_be_hidden()
+    ended = rest.wait_run(first["id"])
+    assert ended["status"] == "completed" and ended["reason"] == f"replaced by {holding['label']}"
+    second = rest.get("/api/rig")["run"]
+    assert second["policy_id"] == holding["id"] and second["status"] == "running"
+    rest.post("/api/rig/stop")
+    expect(status).to_contain_text("aborted (stopped)")

@@ -20,6 +20,11 @@ export const policiesView: View = (root, ctx) => {
   const evalButton = h("button", { class: "primary", testid: "start-evaluation" }, "Run evaluation");
   const controlButton = h("button", { testid: "start-control" }, "Run control (until stopped)");
   const progress = new ProgressBar("eval-progress");
+  const controlStatus = h(
+    "p",
+    { class: "muted small", testid: "control-status" },
+    "Activating a policy while control runs switches the rig to it at the next revolution.",
+  );
   const policyList = h("div", { class: "table-wrap", testid: "policies-table" });
   const evalList = h("div", { class: "table-wrap", testid: "evaluations-table" });
   const plotBox = h("div", { class: "chart", testid: "fig3-plot", "data-policies": 0 });
@@ -37,6 +42,7 @@ export const policiesView: View = (root, ctx) => {
         evalForm.element,
         h("div", { class: "row buttons" }, evalButton, controlButton),
         progress.element,
+        controlStatus,
       ),
     ),
     h(
@@ -138,6 +144,14 @@ export const policiesView: View = (root, ctx) => {
     renderEvaluations();
   }
 
+  function showControl(run: Run): void {
+    const policy = String(run.params.policy);
+    controlStatus.textContent =
+      run.status === "running"
+        ? `Control run ${run.id} with ${policy}: ${run.revolutions_done} revolutions`
+        : `Control run ${run.id} with ${policy} ${run.status}${run.reason ? ` (${run.reason})` : ""}`;
+  }
+
   async function activate(id: number): Promise<void> {
     const policy = await ctx.errors.guard(`Activate policy ${id}`, () => api.activatePolicy(id));
     if (policy) await load();
@@ -160,6 +174,7 @@ export const policiesView: View = (root, ctx) => {
   });
 
   const unsubscribe = ctx.rig.onRun((run) => {
+    if (run.kind === "control") showControl(run);
     if (run.kind !== "evaluation") return;
     evaluations.set(run.id, run);
     scheduleRender();
