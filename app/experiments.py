@@ -92,10 +92,17 @@ def evaluate_many(
     """Evaluations in parallel processes, each on a fresh rig with the same seed.
 
     Common random numbers: every controller meets the same disturbances and sensor noise, so
-    differences between them are the controllers' own, and equal policies score equally.
+    differences between them are the controllers' own, and equal policies score equally — so
+    equal controllers (the same θ fitted for two α, say) are run once.
     """
-    jobs = [(c, revolutions, run_seed(seed, EVALUATION_RUN), keep_frames) for c in controllers]
+    distinct: list[Controller] = []
+    for controller in controllers:
+        if controller not in distinct:
+            distinct.append(controller)
+    jobs = [(c, revolutions, run_seed(seed, EVALUATION_RUN), keep_frames) for c in distinct]
     if workers <= 1 or len(jobs) <= 1:
-        return [evaluate(*job) for job in jobs]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return [f.result() for f in [pool.submit(evaluate, *job) for job in jobs]]
+        results = [evaluate(*job) for job in jobs]
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            results = [f.result() for f in [pool.submit(evaluate, *job) for job in jobs]]
+    return [results[distinct.index(c)] for c in controllers]

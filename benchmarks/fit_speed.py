@@ -38,7 +38,7 @@ def banded_mdp(n_states: int, random_state: int = 0) -> tuple[np.ndarray, np.nda
 def main() -> None:
     paper = paper_like_transitions([probing_schedule()[:252]] * 2, random_state=0)
     seconds = best_of(5, lambda: fit_model(paper, 1.0))
-    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=10: {seconds:.3f} s (≤ 0.2 s)")
+    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=3: {seconds:.3f} s (≤ 0.2 s)")
 
     transition, reward = banded_mdp(1000)
     available = np.ones((1000, 2), dtype=bool)
@@ -51,7 +51,7 @@ def main() -> None:
 
     runs = [np.random.default_rng(run).integers(0, 2, 100_000) for run in range(10)]
     large = paper_like_transitions(runs, random_state=1)
-    # k-means++ with n_init=10 costs ~4 s per seed on 10⁶ points, so the large fit uses n_init=1.
+    # Each k-means restart costs ~0.6 s on 10⁶ points, so the large fit makes one per seed.
     seconds = best_of(1, lambda: fit_model(large, 1.0, n_init=1))
     print(f"fit, {len(large):,} transitions, N_s=10, 5 seeds, n_init=1: {seconds:.2f} s (≤ 10 s)")
 

@@ -17,6 +17,11 @@ from app.learning.transitions import TransitionSet, as_feature_rows
 
 PAPER_COSTS = (0.0, 5.0)
 PAPER_SEEDS = (0, 1, 2, 3, 4)
+# k-means restarts per seed. The paper averages θ over five k-means runs "to minimize the effect
+# of the random cluster initialization", so few restarts: with one, one k-means seed in 15 of the
+# reproduction (seeds 0–2) fell into a clustering whose policy was not a threshold; with 3 none
+# did, and a 504-transition fit takes half the time it took with 10.
+PAPER_N_INIT = 3
 # An action tried fewer times in a state is not offered there: one or two samples make a
 # transition "probability" of 0 or 1 by chance, and the solver would exploit the luck (the
 # paper is silent; 3 is also where the UI starts warning of low counts).
@@ -147,7 +152,7 @@ def fit_model(
     n_states: int = 10,
     method: GroundingMethod = "kmeans",
     seeds: tuple[int, ...] = PAPER_SEEDS,
-    n_init: int = 10,
+    n_init: int = PAPER_N_INIT,
     costs: tuple[float, ...] | None = PAPER_COSTS,
     rest_features: np.ndarray | None = None,
     min_count: int = MIN_COUNT,

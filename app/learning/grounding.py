@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 from sklearn.cluster import KMeans
 from sklearn.metrics import pairwise_distances_argmin
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from app.learning.transitions import as_feature_rows
 
@@ -16,6 +16,8 @@ GroundingMethod = Literal["kmeans", "uniform"]
 # Below this many samples k-means runs on one OpenMP thread: threads gain nothing there, and on a
 # busy machine their spin-waits made a 500-sample fit 20x slower.
 SINGLE_THREAD_MAX_SAMPLES = 100_000
+# Finding the loaded thread pools costs ~3 ms, more than a small fit: do it once.
+THREADPOOLS = ThreadpoolController()
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,7 +70,7 @@ def ground(
     n_states: int = 10,
     method: GroundingMethod = "kmeans",
     seed: int = 0,
-    n_init: int = 10,
+    n_init: int = 3,
 ) -> Grounding:
     """Ground n_states states in the start features `start` (n, d), H̄ in column 0.
 
@@ -97,7 +99,7 @@ def ground(
             raise ValueError(f"n_init must be >= 1, got {n_init}")
         kmeans = KMeans(n_states, n_init=n_init, random_state=seed, algorithm="lloyd")
         threads = 1 if start.shape[0] <= SINGLE_THREAD_MAX_SAMPLES else None
-        with threadpool_limits(threads, user_api="openmp"):
+        with THREADPOOLS.limit(limits=threads, user_api="openmp"):
             centers = kmeans.fit(start).cluster_centers_
         return Grounding(centers[np.argsort(centers[:, 0], kind="stable")], "kmeans", seed)
     edges = np.linspace(columns.min(), columns.max(), n_states + 1)
