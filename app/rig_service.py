@@ -14,7 +14,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.api.schemas import DetectionOut, LoopStatsOut, RigOut, RunOut
 from app.config import Settings
-from app.control.events import FrameEvent, LoopEvent, RevolutionEvent
+from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import ControlLoop, LoopConflict
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program
 from app.learning.grounding import Grounding
@@ -229,14 +229,20 @@ class RigService:
                 self._publish({"type": "run", "run": live.out})
         elif mine:
             self._run, self._next_run = self._next_run, None
-            ended_at = utc_now()
-            self.recorder.put(RunEnded(live.id, event.status.value, event.reason, ended_at))
-            out = live.out.model_copy(
-                update={"status": event.status.value, "reason": event.reason, "ended_at": ended_at}
-            )
-            self._publish({"type": "run", "run": out})
+            self._record_end(live, event)
             if self._run is not None:
                 self._publish({"type": "run", "run": self._run.out})
+        elif (following := self._next_run) is not None and event.program is following.program:
+            self._next_run = None  # a queued switch dropped by a stop: it never ran
+            self._record_end(following, event)
+
+    def _record_end(self, live: LiveRun, event: ProgramEnded) -> None:
+        ended_at = utc_now()
+        self.recorder.put(RunEnded(live.id, event.status.value, event.reason, ended_at))
+        out = live.out.model_copy(
+            update={"status": event.status.value, "reason": event.reason, "ended_at": ended_at}
+        )
+        self._publish({"type": "run", "run": out})
 
 
 def _discard(session: Session, run: Run) -> None:

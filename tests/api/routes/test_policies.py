@@ -68,3 +68,21 @@ def test_activating_a_policy_switches_a_running_control_run_without_a_hold(
     assert after[0]["start_h_bar"] == before[-1]["h_bar"]
     runs = client.get("/api/runs").json()
     assert [r["id"] for r in runs] == [second["id"], first["id"]]
+
+
+def test_a_stop_while_a_switch_is_queued_ends_both_runs(client: TestClient) -> None:
+    always_a1 = client.post("/api/policies", json={"kind": "constant", "action": "a1"}).json()
+    always_a0 = client.post("/api/policies", json={"kind": "constant", "action": "a0"}).json()
+    first = client.post("/api/runs/control", json={"policy_id": always_a1["id"]}).json()
+    rig = client.app.state.rig
+    rig.loop.close()  # from here the test ticks the loop, so the switch stays queued
+    rig.loop.run_revolutions(2)
+    client.post(f"/api/policies/{always_a0['id']}/activate")
+    queued = next(r for r in client.get("/api/runs").json() if r["policy_id"] == always_a0["id"])
+    client.post("/api/rig/stop")
+    rig.loop.run_revolutions(2)
+
+    assert wait_for_run(client, queued["id"])["status"] == "aborted"
+    assert wait_for_run(client, first["id"])["status"] == "aborted"
+    assert client.get("/api/rig").json()["mode"] == "idle" and rig.run is None
+    assert client.get(f"/api/runs/{queued['id']}/transitions").json() == []
