@@ -38,7 +38,7 @@ def banded_mdp(n_states: int, random_state: int = 0) -> tuple[np.ndarray, np.nda
 def main() -> None:
     paper = paper_like_transitions([probing_schedule()[:252]] * 2, random_state=0)
     seconds = best_of(5, lambda: fit_model(paper, 1.0))
-    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=3: {seconds:.3f} s (≤ 0.2 s)")
+    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=10: {seconds:.3f} s (≤ 0.2 s)")
 
     transition, reward = banded_mdp(1000)
     available = np.ones((1000, 2), dtype=bool)

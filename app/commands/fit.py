@@ -18,7 +18,7 @@ def fit(
     states: Annotated[int, typer.Option(min=1, help="Number of grounded states N_s.")] = 10,
     seeds: Annotated[int, typer.Option(min=1, help="k-means seeds to average θ over.")] = 5,
     method: Annotated[str, typer.Option(help="kmeans or uniform.")] = "kmeans",
-    n_init: Annotated[int, typer.Option(min=1, help="k-means restarts per seed.")] = 3,
+    n_init: Annotated[int, typer.Option(min=1, help="k-means restarts per seed.")] = 10,
     as_json: Annotated[bool, typer.Option("--json", help="Print the whole model as JSON.")] = False,
     out: Annotated[Path | None, typer.Option(help="Also write the model JSON here.")] = None,
 ) -> None:

@@ -17,11 +17,10 @@ from app.learning.transitions import TransitionSet, as_feature_rows
 
 PAPER_COSTS = (0.0, 5.0)
 PAPER_SEEDS = (0, 1, 2, 3, 4)
-# k-means restarts per seed. The paper averages θ over five k-means runs "to minimize the effect
-# of the random cluster initialization", so few restarts: with one, one k-means seed in 15 of the
-# reproduction (seeds 0–2) fell into a clustering whose policy was not a threshold; with 3 none
-# did, and a 504-transition fit takes half the time it took with 10.
-PAPER_N_INIT = 3
+# k-means restarts per seed. Fewer would be faster and closer to the paper's five single runs, but
+# with 1 or 3 a k-means seed of the reproduction (1 in 15 over its seeds 0–2) fell into a
+# clustering where a rarely tried a1 is masked mid-orbit, and its policy was not a threshold.
+PAPER_N_INIT = 10
 # An action tried fewer times in a state is not offered there: one or two samples make a
 # transition "probability" of 0 or 1 by chance, and the solver would exploit the luck (the
 # paper is silent; 3 is also where the UI starts warning of low counts).

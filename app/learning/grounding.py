@@ -70,7 +70,7 @@ def ground(
     n_states: int = 10,
     method: GroundingMethod = "kmeans",
     seed: int = 0,
-    n_init: int = 3,
+    n_init: int = 10,
 ) -> Grounding:
     """Ground n_states states in the start features `start` (n, d), H̄ in column 0.
 

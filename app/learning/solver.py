@@ -132,6 +132,7 @@ def _evaluate(p: scipy.sparse.csr_matrix, r: np.ndarray) -> tuple[np.ndarray, np
     Solves (I − P) g = 0 and g + (I − P) h = r with h = 0 at the first (reference) state of each
     recurrent class: one block-diagonal system for all recurrent classes, where the reference
     state's column carries its class's gain instead of its bias, then one for the transient states.
+    Both systems are assembled from P's nonzero entries, which keeps a small chain cheap.
     """
     n = r.size
     _, component = scipy.sparse.csgraph.connected_components(p, directed=True, connection="strong")
@@ -143,21 +144,24 @@ def _evaluate(p: scipy.sparse.csr_matrix, r: np.ndarray) -> tuple[np.ndarray, np
         component[recurrent], return_index=True, return_inverse=True
     )
     m = recurrent.size
+    position = np.empty(n, dtype=np.intp)  # index within its own group (recurrent or transient)
+    position[recurrent] = np.arange(m)
+    position[transient] = np.arange(transient.size)
     reference = first[class_of]
     is_reference = np.zeros(m, dtype=bool)
     is_reference[first] = True
-    within = (p if m == n else p[recurrent][:, recurrent]).tocoo()
-    kept = ~is_reference[within.col]
+
+    from_recurrent = ~is_transient[edges.row]  # a recurrent class has no edge leaving it
+    row = position[edges.row[from_recurrent]]
+    col = position[edges.col[from_recurrent]]
+    data = edges.data[from_recurrent]
+    kept = ~is_reference[col]
     diagonal = np.flatnonzero(~is_reference)
-    system = scipy.sparse.csc_matrix(
-        (
-            np.concatenate([-within.data[kept], np.ones(diagonal.size), np.ones(m)]),
-            (
-                np.concatenate([within.row[kept], diagonal, np.arange(m)]),
-                np.concatenate([within.col[kept], diagonal, reference]),
-            ),
-        ),
-        shape=(m, m),
+    system = _square(
+        np.concatenate([-data[kept], np.ones(diagonal.size), np.ones(m)]),
+        np.concatenate([row[kept], diagonal, np.arange(m)]),
+        np.concatenate([col[kept], diagonal, reference]),
+        m,
     )
     solution = scipy.sparse.linalg.splu(system).solve(r[recurrent])
     gain = np.zeros(n)
@@ -165,11 +169,29 @@ def _evaluate(p: scipy.sparse.csr_matrix, r: np.ndarray) -> tuple[np.ndarray, np
     gain[recurrent] = solution[reference]
     bias[recurrent] = np.where(is_reference, 0.0, solution)
     if transient.size:
-        into_recurrent = p[transient][:, recurrent]
-        leaving = scipy.sparse.identity(transient.size) - p[transient][:, transient]
-        factor = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(leaving))
-        gain[transient] = factor.solve(into_recurrent @ gain[recurrent])
-        bias[transient] = factor.solve(
-            r[transient] - gain[transient] + into_recurrent @ bias[recurrent]
+        t = transient.size
+        from_transient = is_transient[edges.row]
+        row = position[edges.row[from_transient]]
+        target = edges.col[from_transient]
+        data = edges.data[from_transient]
+        to_transient = is_transient[target]
+        leaving = _square(  # I − P restricted to the transient states
+            np.concatenate([-data[to_transient], np.ones(t)]),
+            np.concatenate([row[to_transient], np.arange(t)]),
+            np.concatenate([position[target[to_transient]], np.arange(t)]),
+            t,
         )
+        factor = scipy.sparse.linalg.splu(leaving)
+        into, weight = row[~to_transient], data[~to_transient]
+        entering = target[~to_transient]
+        gain[transient] = factor.solve(np.bincount(into, weight * gain[entering], minlength=t))
+        bias_in = np.bincount(into, weight * bias[entering], minlength=t)
+        bias[transient] = factor.solve(r[transient] - gain[transient] + bias_in)
     return gain, bias, classes.size
+
+
+def _square(
+    data: np.ndarray, rows: np.ndarray, cols: np.ndarray, size: int
+) -> scipy.sparse.csc_matrix:
+    """A (size, size) CSC matrix from triplets; repeated entries add up."""
+    return scipy.sparse.csc_matrix((data, (rows, cols)), shape=(size, size))

@@ -5,11 +5,20 @@ from __future__ import annotations
 import asyncio
 import math
 import os
+from collections.abc import Coroutine
+from concurrent.futures import ThreadPoolExecutor
 from functools import partial
+from typing import Any
 
 import pytest
 
 from app.fit_worker import FitWorker, FitWorkerCrashed
+
+
+def run_async(coroutine: Coroutine[Any, Any, Any]) -> Any:
+    """Run a coroutine on its own event loop, in a thread: other tests' loops may be running."""
+    with ThreadPoolExecutor(max_workers=1) as thread:
+        return thread.submit(asyncio.run, coroutine).result()
 
 
 async def crash_then_fit(worker: FitWorker) -> float:
@@ -21,8 +30,8 @@ async def crash_then_fit(worker: FitWorker) -> float:
 def test_a_crashed_worker_is_replaced_and_the_next_fit_runs() -> None:
     worker = FitWorker()
     try:
-        assert asyncio.run(crash_then_fit(worker)) == 4.0
+        assert run_async(crash_then_fit(worker)) == 4.0
         with pytest.raises(ValueError, match="math domain error"):
-            asyncio.run(worker.run(partial(math.sqrt, -1.0)))
+            run_async(worker.run(partial(math.sqrt, -1.0)))
     finally:
         worker.shutdown()
