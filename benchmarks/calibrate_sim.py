@@ -18,6 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.control.actions import Action, Ellipse, Hold
+from app.reproduce import PAPER_TABLE1
 from hardware.interfaces import NEUTRAL_NOTCH, Targets
 from hardware.sim.params import SimParams
 from hardware.sim.projection import CAMERA_HEIGHT_M, PinholeCamera
@@ -30,10 +31,12 @@ CLIMB_REVOLUTIONS = 40
 WEAK_REVOLUTIONS = 50
 DECAY_REVOLUTIONS = 30
 POLICY_REVOLUTIONS = 300
-# Table 1 rows α = 1, 2 over the paper's H_hi (28.36 px, α = 0): θ, H̄ and the C̄ its rig spent.
+# Table 1 rows α = 1, 2 over the paper's H_hi (its α = 0 row): θ, H̄ and the C̄ its rig spent.
+PAPER_H_HI = PAPER_TABLE1[0.0][1]
 PAPER_THRESHOLD_ROWS = {
-    1: (27.86 / 28.36, 26.54 / 28.36, 3.05),
-    2: (27.18 / 28.36, 25.13 / 28.36, 2.28),
+    alpha: (theta / PAPER_H_HI, h_bar / PAPER_H_HI, c_bar)
+    for alpha, (theta, h_bar, c_bar, _, _) in PAPER_TABLE1.items()
+    if alpha > 0
 }
 
 
@@ -231,7 +234,7 @@ def main() -> None:
     for alpha, (fraction, paper_h, paper_c) in PAPER_THRESHOLD_ROWS.items():
         h_bar, cost = mean_over_seeds(params, args.policy_seeds, fraction * h_hi)
         print(
-            f"   α = {alpha}: θ = {fraction:.3f}·H_hi: H̄ {h_bar / h_hi:.3f}·H_hi, C̄ {cost:.2f} "
+            f"   α = {alpha:g}: θ = {fraction:.3f}·H_hi: H̄ {h_bar / h_hi:.3f}·H_hi, C̄ {cost:.2f} "
             f"(paper {paper_h:.3f}·H_hi, {paper_c:.2f})"
         )
     print("   a1 revolutions to regain 0.9·H_hi after coasting k revolutions (from rest: see 1.)")
