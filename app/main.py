@@ -12,11 +12,11 @@ from fastapi.staticfiles import StaticFiles
 from sqlalchemy import select
 
 from app.api.main import api_router
-from app.broadcast import Broadcaster
 from app.config import Settings
 from app.control.loop import LoopConflict
-from app.fit_worker import FitWorker
-from app.rig_service import RigService
+from app.service.broadcast import Broadcaster
+from app.service.fit_worker import FitWorker
+from app.service.rig_service import RigService
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
 from app.storage.models import PolicyRow

@@ -18,7 +18,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.control.actions import Action, Ellipse, Hold
-from app.reproduce import PAPER_TABLE1
+from app.experiments.reproduce import PAPER_TABLE1
 from hardware.interfaces import NEUTRAL_NOTCH, Targets
 from hardware.sim.params import SimParams
 from hardware.sim.projection import CAMERA_HEIGHT_M, PinholeCamera

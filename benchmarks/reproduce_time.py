@@ -7,7 +7,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.reproduce import ReproduceSettings, reproduce
+from app.experiments.reproduce import ReproduceSettings, reproduce
 
 
 def main() -> None:

@@ -23,7 +23,7 @@ from websockets.asyncio.client import connect
 
 from app.config import Settings
 from app.main import create_app
-from app.rig_service import RigService
+from app.service.rig_service import RigService
 
 TARGET_P99_MS = 2.0
 

@@ -11,7 +11,7 @@ import time
 import cv2
 
 from app.control.programs import ScheduleProgram
-from app.simulate import sim_session
+from app.rig.simulate import sim_session
 from app.vision.detect import detect
 from app.vision.thresholds import VisionThresholds
 from hardware.sim.rig import build_sim_rig

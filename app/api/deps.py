@@ -8,8 +8,8 @@ from typing import Annotated, TypeVar
 from fastapi import Depends, HTTPException, Request
 from sqlalchemy.orm import Session
 
-from app.fit_worker import FitWorker
-from app.rig_service import RigService
+from app.service.fit_worker import FitWorker
+from app.service.rig_service import RigService
 
 T = TypeVar("T")
 

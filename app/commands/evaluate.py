@@ -9,9 +9,9 @@ from typing import Annotated
 
 import typer
 
-from app.experiments import evaluate as run_evaluation
+from app.experiments.reproduce import fitted_policy
+from app.experiments.runs import evaluate as run_evaluation
 from app.learning import ConstantPolicy, FittedModel, Policy, ThresholdPolicy
-from app.reproduce import fitted_policy
 
 
 def choose_policy(threshold: float | None, constant: str | None, model: Path | None) -> Policy:

@@ -9,8 +9,8 @@ from typing import Annotated
 import typer
 
 from app.control.schedules import constant_schedule, paper_schedule, parse_plan, random_schedule
-from app.dataset import write_transitions_csv
-from app.experiments import explore as record
+from app.experiments.dataset import write_transitions_csv
+from app.experiments.runs import explore as record
 from app.vision.features import FEATURE_NAMES
 
 

@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 
 import typer
 
-from app.dataset import read_transitions_csv
+from app.experiments.dataset import read_transitions_csv
 from app.learning import fit_model
 
 

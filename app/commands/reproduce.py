@@ -7,8 +7,8 @@ from typing import Annotated
 
 import typer
 
-from app.reproduce import QUICK, ReproduceSettings
-from app.reproduce import reproduce as run_reproduce
+from app.experiments.reproduce import QUICK, ReproduceSettings
+from app.experiments.reproduce import reproduce as run_reproduce
 
 
 def reproduce(

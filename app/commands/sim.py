@@ -14,7 +14,7 @@ from app.commands.options import parse_pair
 from app.control.events import FrameEvent, LoopEvent
 from app.control.programs import ScheduleProgram
 from app.control.schedules import parse_plan
-from app.simulate import Recording, sim_session
+from app.rig.simulate import Recording, sim_session
 
 
 def frame_json(frame: FrameEvent) -> dict:

@@ -10,7 +10,7 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
-from app.rig_service import RigService
+from app.service.rig_service import RigService
 
 FAST_SIM_SPEED = 200.0
 

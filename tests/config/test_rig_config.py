@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from app.rig_config import RigConfigError, load_rig_config, open_rig
+from app.rig.config import RigConfigError, load_rig_config, open_rig
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 

@@ -11,7 +11,7 @@ from app.control.events import ProgramEnded, ProgramStatus
 from app.control.loop import ControlLoop, LoopConflict
 from app.control.programs import Mode, PolicyProgram, ScheduleProgram
 from app.learning import ConstantPolicy
-from app.simulate import Recording
+from app.rig.simulate import Recording
 from hardware.interfaces import Camera, DriverFault, Frame
 from hardware.sim.camera import SceneStyle
 from hardware.sim.rig import SimCameraSettings, build_sim_rig

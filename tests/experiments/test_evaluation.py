@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from app.experiments import EVALUATION_RUN, evaluate, evaluate_many, run_seed
+from app.experiments.runs import EVALUATION_RUN, evaluate, evaluate_many, run_seed
 from app.learning import ThresholdPolicy
 
 

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from app.reproduce import ReproduceSettings, reproduce
+from app.experiments.reproduce import ReproduceSettings, reproduce
 
 SEEDS = (0, 1, 2)
 # |R̂ − R̄| / R̄ allowed for every α (the paper's worst was 6.7 %).

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from app.control.programs import ScheduleProgram
-from app.simulate import LOOP_PERIOD_S, sim_session
+from app.rig.simulate import LOOP_PERIOD_S, sim_session
 from hardware.interfaces import Camera, Frame
 from tests.hardware.servo_emulator import ServoEmulator
 

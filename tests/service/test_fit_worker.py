@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from app.fit_worker import FitWorker, FitWorkerCrashed
+from app.service.fit_worker import FitWorker, FitWorkerCrashed
 
 
 def run_async(coroutine: Coroutine[Any, Any, Any]) -> Any:

@@ -11,7 +11,7 @@ import pytest
 
 from app.control.programs import ScheduleProgram
 from app.control.schedules import paper_schedule
-from app.simulate import run_programs, sim_session
+from app.rig.simulate import run_programs, sim_session
 
 SEEDS = range(20)
 PAPER_HIGH_ORBIT_PX = 28.0

@@ -12,7 +12,7 @@ from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import RigDep
-from app.rig_service import RigService
+from app.service.rig_service import RigService
 from app.vision.detect import Detection
 from hardware.interfaces import Frame
 

@@ -14,9 +14,9 @@ from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import FitWorkerDep, SessionDep, get_or_404, unprocessable
 from app.api.schemas import ModelIn, ModelOut, SeedModelOut
-from app.fit_worker import FitWorkerCrashed
 from app.learning.fit import FittedModel, fit_model
 from app.learning.transitions import TransitionSet
+from app.service.fit_worker import FitWorkerCrashed
 from app.storage import queries
 from app.storage.models import ModelRow, Run
 

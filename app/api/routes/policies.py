@@ -8,7 +8,7 @@ from sqlalchemy.orm import Session
 
 from app.api.deps import RigDep, SessionDep, get_or_404
 from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
-from app.rig_service import control_run
+from app.service.rig_service import control_run
 from app.storage.models import ModelRow, PolicyRow
 
 router = APIRouter(prefix="/policies", tags=["policies"])

@@ -23,7 +23,7 @@ from app.api.schemas import (
 )
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, ScheduleProgram
 from app.control.schedules import parse_plan, random_schedule
-from app.rig_service import control_run, policy_rule
+from app.service.rig_service import control_run, policy_rule
 from app.storage import queries
 from app.storage.models import PolicyRow, Run
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from fastapi.testclient import TestClient
 
-from app.rig_service import RigService
+from app.service.rig_service import RigService
 from hardware.interfaces import DriverFault
 from tests.api.utils import wait_for_mode, wait_for_revolutions, wait_for_run
 

@@ -13,7 +13,7 @@ from fastapi.testclient import TestClient
 from app.api.routes.camera import draw_detection
 from app.config import Settings
 from app.main import create_app
-from app.rig_service import RigService
+from app.service.rig_service import RigService
 from app.vision.detect import classify, detect
 from app.vision.thresholds import VisionThresholds
 from tests.api.utils import error_fields

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.control.programs import Mode, PolicyProgram, ScheduleProgram
-from app.dataset import transitions_from_revolutions
+from app.experiments.dataset import transitions_from_revolutions
 from app.learning import EvaluationSummary, Policy, TransitionSet, summarize
-from app.simulate import sim_session
+from app.rig.simulate import sim_session
 
 EVALUATION_REVOLUTIONS = 1000
 # Rig seeds of exploration runs count from 0; evaluations use this one.

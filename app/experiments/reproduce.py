@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from app.control.schedules import paper_schedule
-from app.experiments import Evaluation, evaluate_many, explore
-from app.figures import performance_figure, trace_figure, transitions_figure
+from app.experiments.figures import performance_figure, trace_figure, transitions_figure
+from app.experiments.runs import Evaluation, evaluate_many, explore
 from app.learning import FittedModel, Policy, ThresholdPolicy, TransitionSet, fit_model
-from app.simulate import LOOP_PERIOD_S
+from app.rig.simulate import LOOP_PERIOD_S
 
 ALPHAS = (0.0, 1.0, 2.0)
 TRACE_REVOLUTIONS = 60

@@ -19,7 +19,7 @@ from app.control.loop import ControlLoop, LoopConflict
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program
 from app.learning.grounding import Grounding
 from app.learning.policies import ConstantPolicy, Policy, TablePolicy, ThresholdPolicy
-from app.rig_config import LoopSection, Rig, RigConfig, SimSection, load_rig_config, open_rig
+from app.rig.config import LoopSection, Rig, RigConfig, SimSection, load_rig_config, open_rig
 from app.storage.models import PolicyRow, Run, utc_now
 from app.storage.recorder import Recorder, RevolutionRecord, RunEnded
 from app.vision.features import RevolutionFeatures

@@ -1,0 +1,1 @@
+"""The paper's experiment on the simulated rig: runs, the reproduction, figures and CSV files."""
