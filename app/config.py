@@ -18,8 +18,9 @@ class Settings(BaseSettings):
     rig: str = Field("sim", description='"sim" or the path of a rig TOML file')
     db_url: str = "sqlite:///./data/gyre.db"
     sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")
-    seed: int = 0
-    loop_period_s: float = Field(0.09, gt=0)
+    # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).
+    seed: int | None = None
+    loop_period_s: float | None = Field(None, gt=0)
     frontend_dir: Path = Field(
         Path("frontend/dist"), description="built UI, served at / if present"
     )

@@ -105,7 +105,8 @@ def main() -> None:
         time.sleep(0.05)
     url = f"http://127.0.0.1:{args.port}"
     rig: RigService = app.state.rig
-    revolutions = int(args.duration / (8 * settings.loop_period_s)) + 10
+    period_s = rig.loop.clock.period_s
+    revolutions = int(args.duration / (8 * period_s)) + 10
     body = {"schedule": "random", "revolutions": revolutions, "p_a1": 0.5}
     httpx.post(f"{url}/api/runs/exploration", json=body).raise_for_status()
 
@@ -124,9 +125,9 @@ def main() -> None:
     ticks = np.array(starts)
     server.should_exit = True
 
-    error_ms = 1000.0 * np.abs(np.diff(ticks) - settings.loop_period_s)
+    error_ms = 1000.0 * np.abs(np.diff(ticks) - period_s)
     stats = rig.loop.stats()
-    period_ms = 1000 * settings.loop_period_s
+    period_ms = 1000 * period_s
     print(f"{len(ticks)} ticks over {args.duration:.0f} s at real time, period {period_ms:.0f} ms")
     print(
         f"tick period error: p50 {np.percentile(error_ms, 50):.3f} ms, "

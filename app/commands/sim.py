@@ -11,9 +11,11 @@ import cv2
 import typer
 
 from app.commands.options import parse_pair
+from app.control.actions import A1_AMPLITUDES_NOTCHES
 from app.control.events import FrameEvent, LoopEvent
 from app.control.programs import ScheduleProgram
 from app.control.schedules import parse_plan
+from app.rig.config import RigConfig
 from app.rig.simulate import Recording, sim_session
 
 
@@ -56,14 +58,15 @@ def sim(
     ] = None,
 ) -> None:
     """Run the simulated rig through a plan from rest; one line per revolution."""
-    a1_amplitudes = parse_pair(amplitudes, "--amplitudes") if amplitudes else (20.0, 30.0)
+    a1_amplitudes = parse_pair(amplitudes, "--amplitudes") if amplitudes else A1_AMPLITUDES_NOTCHES
     if min(a1_amplitudes) < 0:
         raise typer.BadParameter("amplitudes must be >= 0", param_hint="--amplitudes")
     try:
         actions = parse_plan(plan, ("a0", "a1"))
     except ValueError as error:
         raise typer.BadParameter(str(error), param_hint="--plan") from None
-    session = sim_session(seed=seed, amplitudes_notches=a1_amplitudes)
+    config = RigConfig().replace("actions", a1_amplitudes_notches=a1_amplitudes)
+    session = sim_session(seed=seed, config=config)
     if save_frames is not None:
         save_frames.mkdir(parents=True, exist_ok=True)
         saved = itertools.count()

@@ -61,10 +61,3 @@ class Ellipse:
 
 
 Action = Hold | Ellipse
-
-
-def paper_actions(
-    amplitudes_notches: tuple[float, float] = A1_AMPLITUDES_NOTCHES,
-) -> dict[str, Action]:
-    """The paper's two actions, a0 (hold) and a1 (ellipse), keyed by name."""
-    return {"a0": Hold(), "a1": Ellipse(amplitudes_notches=amplitudes_notches)}

@@ -14,7 +14,7 @@ from app.control.schedules import paper_schedule
 from app.experiments.figures import performance_figure, trace_figure, transitions_figure
 from app.experiments.runs import Evaluation, evaluate_many, explore
 from app.learning import FittedModel, Policy, ThresholdPolicy, TransitionSet, fit_model
-from app.rig.simulate import LOOP_PERIOD_S
+from app.rig.config import LOOP_PERIOD_S
 
 ALPHAS = (0.0, 1.0, 2.0)
 TRACE_REVOLUTIONS = 60

@@ -8,14 +8,30 @@ from __future__ import annotations
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from app.control.actions import Action, Ellipse, Hold
+from app.control.actions import (
+    A1_AMPLITUDES_NOTCHES,
+    A1_COST,
+    FRAMES_PER_REVOLUTION,
+    Action,
+    Ellipse,
+    Hold,
+)
 from app.control.clock import Clock, SimulatedClock, WallClock
 from app.vision.thresholds import VisionThresholds
-from hardware.interfaces import Camera, DriverFault, JointLimits, ServoBus
+from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, JointLimits, ServoBus
+from hardware.sim.projection import DEFAULT_FOCAL_PX, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX
+
+if TYPE_CHECKING:
+    from hardware.sim.camera import SceneStyle
+    from hardware.sim.params import SimParams
+    from hardware.sim.rig import SimRig
+
+# One camera frame and one loop tick: the paper's rig, 8 frames of 90 ms per revolution.
+LOOP_PERIOD_S = 0.090
 
 Notch = Annotated[int, Field(ge=0, le=254)]
 
@@ -59,21 +75,24 @@ class CameraSection(_Section):
 
 
 class SimSection(_Section):
+    """The simulated rig: its seed (disturbances, sensor noise) and its camera. The physics is
+    `hardware.sim.params.SimParams`, calibrated once (docs/calibration.md), not a rig-file key."""
+
     seed: int = 0
-    width_px: int = Field(160, gt=0)
-    height_px: int = Field(120, gt=0)
-    focal_px: float = Field(160.0, gt=0)
+    width_px: int = Field(DEFAULT_WIDTH_PX, gt=0)
+    height_px: int = Field(DEFAULT_HEIGHT_PX, gt=0)
+    focal_px: float = Field(DEFAULT_FOCAL_PX, gt=0)
 
 
 class LoopSection(_Section):
-    period_s: float = Field(0.09, gt=0)
+    period_s: float = Field(LOOP_PERIOD_S, gt=0)
 
 
 class ActionsSection(_Section):
-    a1_amplitudes_notches: tuple[float, float] = (20.0, 30.0)
-    frames_per_revolution: int = Field(8, ge=3)
-    a1_cost: float = Field(5.0, ge=0)
-    center_notches: tuple[Notch, Notch] = (127, 127)
+    a1_amplitudes_notches: tuple[float, float] = A1_AMPLITUDES_NOTCHES
+    frames_per_revolution: int = Field(FRAMES_PER_REVOLUTION, ge=3)
+    a1_cost: float = Field(A1_COST, ge=0)
+    center_notches: tuple[Notch, Notch] = (NEUTRAL_NOTCH, NEUTRAL_NOTCH)
 
     def build(self) -> dict[str, Action]:
         return {
@@ -105,6 +124,12 @@ class RigConfig(_Section):
             if missing:
                 raise ValueError(f"a real rig needs the section(s) {missing}")
         return self
+
+    def replace(self, section: str, **fields: Any) -> RigConfig:
+        """A copy with some keys of one section changed, validated as in a rig file."""
+        current = getattr(self, section)
+        changed = type(current).model_validate(current.model_dump() | fields)
+        return self.model_copy(update={section: changed})
 
 
 class RigConfigError(ValueError):
@@ -141,34 +166,41 @@ class Rig:
     actions: dict[str, Action]
     thresholds: VisionThresholds
     startup_faults: tuple[str, ...] = ()
+    sim: SimRig | None = None  # the simulated world behind the drivers, for a simulated rig
 
     def close(self) -> None:
         self.servo.close()
         self.camera.close()
 
 
-def open_rig(config: RigConfig, sim_speed: float = 1.0) -> Rig:
+def open_rig(
+    config: RigConfig,
+    sim_speed: float = 1.0,
+    params: SimParams | None = None,
+    style: SceneStyle | None = None,
+) -> Rig:
     """Open the configured drivers; `sim_speed` is how many times faster than real time a
     simulated rig runs (math.inf: as fast as possible). A real rig always runs at real time.
+    `params` and `style` replace the simulator's calibrated physics and scene (experiments on
+    the simulator itself only).
 
     A real driver that cannot be opened is returned closed with its fault in `startup_faults`;
     a config the drivers reject (ValueError) still raises.
     """
     period = config.loop.period_s
+    actions = config.actions.build()
     if config.kind == "sim":
+        from hardware.sim.camera import SceneStyle
         from hardware.sim.rig import SimCameraSettings, build_sim_rig
 
         sim = config.sim
-        camera = SimCameraSettings(sim.width_px, sim.height_px, sim.focal_px)
-        rig = build_sim_rig(seed=sim.seed, camera=camera)
-        clock: Clock = SimulatedClock(period, rig.advance, speed=sim_speed)
-        servo, frames = rig.servo, rig.camera
-        faults: tuple[str, ...] = ()
-    else:
-        servo, frames = _real_drivers(config)
-        faults = tuple(fault for fault in map(_connect, (servo, frames)) if fault is not None)
-        clock = WallClock(period)
-    return Rig(config.kind, servo, frames, clock, config.actions.build(), config.vision, faults)
+        camera = SimCameraSettings(sim.width_px, sim.height_px, sim.focal_px, style or SceneStyle())
+        world = build_sim_rig(seed=sim.seed, params=params, camera=camera)
+        clock: Clock = SimulatedClock(period, world.advance, speed=sim_speed)
+        return Rig("sim", world.servo, world.camera, clock, actions, config.vision, sim=world)
+    servo, frames = _real_drivers(config)
+    faults = tuple(fault for fault in map(_connect, (servo, frames)) if fault is not None)
+    return Rig("real", servo, frames, WallClock(period), actions, config.vision, faults)
 
 
 def _connect(driver: ServoBus | Camera) -> str | None:

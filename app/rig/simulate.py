@@ -1,4 +1,8 @@
-"""Runs programs on a fresh simulated rig through the real control loop, collecting what it saw."""
+"""Runs programs on a fresh simulated rig through the real control loop, collecting what it saw.
+
+Every experiment (`gyre sim`, `explore`, `evaluate`, `reproduce`, the benchmarks) builds its rig
+here from a `RigConfig`, by default `RigConfig()`, the same rig `gyre serve` drives.
+"""
 
 from __future__ import annotations
 
@@ -6,16 +10,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from app.control.actions import A1_AMPLITUDES_NOTCHES, paper_actions
-from app.control.clock import SimulatedClock
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import ControlLoop
 from app.control.programs import Program
-from app.vision.thresholds import VisionThresholds
+from app.rig.config import Rig, RigConfig, open_rig
+from hardware.sim.camera import SceneStyle
 from hardware.sim.params import SimParams
-from hardware.sim.rig import SimCameraSettings, SimRig, build_sim_rig
 
-LOOP_PERIOD_S = 0.090
 SETTLE_REVOLUTIONS = 1
 
 
@@ -46,7 +47,7 @@ class Recording:
 class SimSession:
     """A simulated rig at rest, its control loop, and a recording of everything it reports."""
 
-    rig: SimRig
+    rig: Rig
     loop: ControlLoop
     recording: Recording
 
@@ -57,17 +58,26 @@ class SimSession:
         return self.recording.of(program)
 
 
+def rig_loop(rig: Rig) -> ControlLoop:
+    """The control loop of an opened rig, as the server runs it."""
+    return ControlLoop(rig.servo, rig.camera, rig.clock, rig.actions, rig.thresholds)
+
+
 def sim_session(
-    seed: int = 0,
-    amplitudes_notches: tuple[float, float] = A1_AMPLITUDES_NOTCHES,
+    seed: int | None = None,
+    config: RigConfig | None = None,
     params: SimParams | None = None,
-    camera: SimCameraSettings | None = None,
-    thresholds: VisionThresholds | None = None,
+    style: SceneStyle | None = None,
 ) -> SimSession:
-    """A fresh rig from rest, settled for one revolution of hold so H̄ at rest is measured."""
-    rig = build_sim_rig(seed=seed, params=params, camera=camera)
-    clock = SimulatedClock(LOOP_PERIOD_S, rig.advance, speed=math.inf)
-    loop = ControlLoop(rig.servo, rig.camera, clock, paper_actions(amplitudes_notches), thresholds)
+    """A fresh simulated rig from rest, as fast as the CPU allows, settled for one revolution of
+    hold so H̄ at rest is measured. `seed` overrides the config's [sim] seed."""
+    config = config or RigConfig()
+    if config.kind != "sim":
+        raise ValueError('a simulated session needs a simulated rig (kind = "sim")')
+    if seed is not None:
+        config = config.replace("sim", seed=seed)
+    rig = open_rig(config, sim_speed=math.inf, params=params, style=style)
+    loop = rig_loop(rig)
     recording = Recording()
     loop.run_revolutions(SETTLE_REVOLUTIONS)
     loop.subscribe(recording)

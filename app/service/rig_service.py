@@ -15,11 +15,12 @@ from sqlalchemy.orm import Session, sessionmaker
 from app.api.schemas import DetectionOut, LoopStatsOut, RigOut, RunOut
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
-from app.control.loop import ControlLoop, LoopConflict
+from app.control.loop import LoopConflict
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program
 from app.learning.grounding import Grounding
 from app.learning.policies import ConstantPolicy, Policy, TablePolicy, ThresholdPolicy
-from app.rig.config import LoopSection, Rig, RigConfig, SimSection, load_rig_config, open_rig
+from app.rig.config import Rig, RigConfig, load_rig_config, open_rig
+from app.rig.simulate import rig_loop
 from app.storage.models import PolicyRow, Run, utc_now
 from app.storage.recorder import Recorder, RevolutionRecord, RunEnded
 from app.vision.features import RevolutionFeatures
@@ -28,15 +29,22 @@ Publish = Callable[[dict[str, Any]], None]
 StateOf = Callable[[RevolutionFeatures], int]
 
 
+def rig_config(settings: Settings) -> RigConfig:
+    """The rig the settings name: a rig TOML file, or the simulated rig that every experiment
+    builds (`RigConfig()`) with only the settings' seed and period, if given, changed."""
+    if settings.rig != "sim":
+        return load_rig_config(Path(settings.rig))
+    config = RigConfig()
+    if settings.seed is not None:
+        config = config.replace("sim", seed=settings.seed)
+    if settings.loop_period_s is not None:
+        config = config.replace("loop", period_s=settings.loop_period_s)
+    return config
+
+
 def build_rig(settings: Settings) -> Rig:
-    """The rig named by the settings: the simulated one, or the drivers of a rig TOML file."""
-    if settings.rig == "sim":
-        config = RigConfig(
-            sim=SimSection(seed=settings.seed), loop=LoopSection(period_s=settings.loop_period_s)
-        )
-    else:
-        config = load_rig_config(Path(settings.rig))
-    return open_rig(config, sim_speed=settings.sim_speed)
+    """The opened drivers of the rig the settings name, at the settings' simulation speed."""
+    return open_rig(rig_config(settings), sim_speed=settings.sim_speed)
 
 
 def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
@@ -109,7 +117,7 @@ class RigService:
         self.settings = settings
         self.rig = build_rig(settings)
         rig = self.rig
-        self.loop = ControlLoop(rig.servo, rig.camera, rig.clock, rig.actions, rig.thresholds)
+        self.loop = rig_loop(rig)
         self.recorder = Recorder(session_factory)
         self.active_policy_id: int | None = None
         self._publish = publish

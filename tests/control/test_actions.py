@@ -4,7 +4,8 @@ import math
 
 import pytest
 
-from app.control.actions import Ellipse, Hold, paper_actions
+from app.control.actions import Ellipse, Hold
+from app.rig.config import ActionsSection
 from hardware.interfaces import JointLimits, ServoBus, Targets
 
 
@@ -20,7 +21,7 @@ class RecordingBus(ServoBus):
 
 
 def test_a1_is_the_papers_ellipse_of_eight_points_per_revolution():
-    a1 = paper_actions()["a1"]
+    a1 = ActionsSection().build()["a1"]
     points = a1.schedule((127, 127))
     assert len(points) == 8 and a1.cost == 5.0
     j1 = [p[0] - 127 for p in points]

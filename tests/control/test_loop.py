@@ -5,12 +5,12 @@ import math
 
 import pytest
 
-from app.control.actions import paper_actions
 from app.control.clock import SimulatedClock
 from app.control.events import ProgramEnded, ProgramStatus
 from app.control.loop import ControlLoop, LoopConflict
 from app.control.programs import Mode, PolicyProgram, ScheduleProgram
 from app.learning import ConstantPolicy
+from app.rig.config import ActionsSection
 from app.rig.simulate import Recording
 from hardware.interfaces import Camera, DriverFault, Frame
 from hardware.sim.camera import SceneStyle
@@ -38,7 +38,7 @@ def make_loop(camera_wrapper=None, style: SceneStyle | None = None):
     rig = build_sim_rig(seed=5, camera=SimCameraSettings(style=style or SceneStyle()))
     camera = camera_wrapper(rig.camera) if camera_wrapper else rig.camera
     clock = SimulatedClock(0.09, rig.advance, speed=math.inf)
-    loop = ControlLoop(rig.servo, camera, clock, paper_actions())
+    loop = ControlLoop(rig.servo, camera, clock, ActionsSection().build())
     recording = Recording()
     loop.subscribe(recording)
     return loop, recording, rig, camera

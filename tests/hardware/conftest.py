@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from app.control.programs import ScheduleProgram
-from app.rig.simulate import LOOP_PERIOD_S, sim_session
+from app.rig.config import LOOP_PERIOD_S
+from app.rig.simulate import sim_session
 from hardware.interfaces import Camera, Frame
 from tests.hardware.servo_emulator import ServoEmulator
 

@@ -11,9 +11,11 @@ import pytest
 
 from app.control.programs import ScheduleProgram
 from app.control.schedules import paper_schedule
+from app.rig.config import RigConfig
 from app.rig.simulate import run_programs, sim_session
 
 SEEDS = range(20)
+WEAK_A1 = RigConfig().replace("actions", a1_amplitudes_notches=(10, 15))
 PAPER_HIGH_ORBIT_PX = 28.0
 
 pytestmark = pytest.mark.slow
@@ -61,7 +63,7 @@ def test_a1_lifts_the_ball_to_a_high_steady_orbit_of_about_28_px():
 
 def test_a_weaker_ellipse_never_reaches_the_steady_orbit():
     for seed in SEEDS:
-        weak = run_programs([ScheduleProgram(["a1"] * 50)], seed=seed, amplitudes_notches=(10, 15))
+        weak = run_programs([ScheduleProgram(["a1"] * 50)], seed=seed, config=WEAK_A1)
         peak = np.nanmax(h_bars(weak.revolutions))
         assert peak <= 0.7 * high_orbit(seed), (seed, peak, high_orbit(seed))
 

@@ -58,7 +58,7 @@ def newest_frame(rig: RigService) -> tuple[Frame, Detection | None]:
 
 
 async def _mjpeg(rig: RigService) -> AsyncIterator[bytes]:
-    interval_s = max(rig.settings.loop_period_s / rig.settings.sim_speed, 1.0 / MAX_STREAM_FPS)
+    interval_s = max(rig.loop.clock.period_s / rig.settings.sim_speed, 1.0 / MAX_STREAM_FPS)
     last_index = None
     while True:
         frame, detection = rig.loop.last_frame, rig.loop.last_detection
