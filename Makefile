@@ -7,7 +7,7 @@ NODE_STAMP := frontend/node_modules/.installed
 DIST := frontend/dist/index.html
 FRONTEND_SOURCES := $(shell find frontend/src -type f) frontend/index.html frontend/vite.config.ts
 
-.PHONY: run test test-fast lint chromium format bench clean
+.PHONY: run test test-fast lint api-types chromium format bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,7 +29,13 @@ run: $(STAMP) $(DIST)
 lint: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/python -m app.api.openapi_dump | (cd frontend && npm run --silent api-types:check) \
+		|| { echo "frontend/src/api-schema.d.ts is stale: run make api-types" >&2; exit 1; }
 	cd frontend && npm run typecheck && npm run format:check
+
+# The UI's API types (frontend/src/api-schema.d.ts), generated from the app's OpenAPI schema.
+api-types: $(STAMP) $(NODE_STAMP)
+	$(BIN)/python -m app.api.openapi_dump | (cd frontend && npm run --silent api-types)
 
 # Debian's Chromium for the browser tests (never a downloaded browser build).
 chromium:

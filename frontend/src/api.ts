@@ -1,13 +1,14 @@
-/** Typed client of Gyre's REST API; a refused request throws ApiError with the server's `detail`. */
+/**
+ * Gyre's REST API through openapi-fetch, typed by the generated api-schema.d.ts: a path, parameter or body
+ * the server does not publish fails the typecheck. A refused request throws ApiError with the `detail`.
+ */
+import createClient from "openapi-fetch";
+import type { paths } from "./api-schema";
 import type {
+  EvaluationRequest,
   ExplorationRequest,
   FitRequest,
-  Model,
-  Policy,
   PolicyRequest,
-  Rig,
-  Run,
-  Transition,
   VisionThresholds,
 } from "./types";
 
@@ -40,58 +41,72 @@ export function detailText(detail: unknown): string {
   return JSON.stringify(detail);
 }
 
-async function request<T>(method: string, path: string, body?: unknown): Promise<T> {
-  const init: RequestInit = { method, headers: { Accept: "application/json" } };
-  if (body !== undefined) {
-    init.headers = { ...init.headers, "Content-Type": "application/json" };
-    init.body = JSON.stringify(body);
-  }
-  let response: Response;
-  try {
-    response = await fetch(path, init);
-  } catch (err) {
-    throw new ApiError(0, `server unreachable (${method} ${path}): ${String(err)}`);
-  }
-  if (!response.ok) {
-    let message = `${response.status} ${response.statusText}`;
-    try {
-      const payload = (await response.json()) as { detail?: unknown };
-      if (payload.detail !== undefined) message = detailText(payload.detail);
-    } catch {
-      // The body was not JSON: keep the status line as the message.
-    }
-    throw new ApiError(response.status, message);
-  }
-  return (await response.json()) as T;
+const client = createClient<paths>({ headers: { Accept: "application/json" } });
+export type ApiClient = typeof client;
+
+interface Answer<T> {
+  data?: T;
+  error?: unknown;
+  response: Response;
 }
 
+/** The answer's body, or ApiError with the server's message (status 0: the server did not answer). */
+async function unwrap<T>(what: string, pending: Promise<Answer<T>>): Promise<T> {
+  let answer: Answer<T>;
+  try {
+    answer = await pending;
+  } catch (err) {
+    throw new ApiError(0, `server unreachable (${what}): ${String(err)}`);
+  }
+  const { data, error, response } = answer;
+  if (!response.ok) {
+    const detail = (error as { detail?: unknown } | undefined)?.detail;
+    const message = detail !== undefined ? detailText(detail) : `${response.status} ${response.statusText}`;
+    throw new ApiError(response.status, message);
+  }
+  return data as T;
+}
+
+const runPath = (id: number) => ({ params: { path: { run_id: id } } });
+
 export const api = {
-  rig: () => request<Rig>("GET", "/api/rig"),
-  estop: () => request<Rig>("POST", "/api/rig/estop"),
-  reset: () => request<Rig>("POST", "/api/rig/reset"),
-  stop: () => request<Rig>("POST", "/api/rig/stop"),
+  rig: () => unwrap("GET /api/rig", client.GET("/api/rig")),
+  estop: () => unwrap("POST /api/rig/estop", client.POST("/api/rig/estop")),
+  reset: () => unwrap("POST /api/rig/reset", client.POST("/api/rig/reset")),
+  stop: () => unwrap("POST /api/rig/stop", client.POST("/api/rig/stop")),
 
-  runs: () => request<Run[]>("GET", "/api/runs"),
-  run: (id: number) => request<Run>("GET", `/api/runs/${id}`),
-  transitions: (id: number) => request<Transition[]>("GET", `/api/runs/${id}/transitions`),
+  runs: () => unwrap("GET /api/runs", client.GET("/api/runs")),
+  run: (id: number) => unwrap(`GET /api/runs/${id}`, client.GET("/api/runs/{run_id}", runPath(id))),
+  transitions: (id: number) =>
+    unwrap(`GET /api/runs/${id}/transitions`, client.GET("/api/runs/{run_id}/transitions", runPath(id))),
   transitionsCsvUrl: (id: number) => `/api/runs/${id}/transitions?format=csv`,
-  startExploration: (body: ExplorationRequest) => request<Run>("POST", "/api/runs/exploration", body),
-  startEvaluation: (body: { policy_id: number; revolutions: number; alpha: number }) =>
-    request<Run>("POST", "/api/runs/evaluation", body),
-  startControl: (policyId: number) => request<Run>("POST", "/api/runs/control", { policy_id: policyId }),
+  startExploration: (body: ExplorationRequest) =>
+    unwrap("POST /api/runs/exploration", client.POST("/api/runs/exploration", { body })),
+  startEvaluation: (body: EvaluationRequest) =>
+    unwrap("POST /api/runs/evaluation", client.POST("/api/runs/evaluation", { body })),
+  startControl: (policyId: number) =>
+    unwrap("POST /api/runs/control", client.POST("/api/runs/control", { body: { policy_id: policyId } })),
 
-  models: () => request<Model[]>("GET", "/api/models"),
-  model: (id: number) => request<Model>("GET", `/api/models/${id}`),
-  fitModel: (body: FitRequest) => request<Model>("POST", "/api/models", body),
+  models: () => unwrap("GET /api/models", client.GET("/api/models")),
+  model: (id: number) =>
+    unwrap(
+      `GET /api/models/${id}`,
+      client.GET("/api/models/{model_id}", { params: { path: { model_id: id } } }),
+    ),
+  fitModel: (body: FitRequest) => unwrap("POST /api/models", client.POST("/api/models", { body })),
 
-  policies: () => request<Policy[]>("GET", "/api/policies"),
-  createPolicy: (body: PolicyRequest) => request<Policy>("POST", "/api/policies", body),
-  activatePolicy: (id: number) => request<Policy>("POST", `/api/policies/${id}/activate`),
+  policies: () => unwrap("GET /api/policies", client.GET("/api/policies")),
+  createPolicy: (body: PolicyRequest) => unwrap("POST /api/policies", client.POST("/api/policies", { body })),
+  activatePolicy: (id: number) =>
+    unwrap(
+      `POST /api/policies/${id}/activate`,
+      client.POST("/api/policies/{policy_id}/activate", { params: { path: { policy_id: id } } }),
+    ),
 
   cameraUrl: () => `/api/camera.jpg?t=${Date.now()}`,
 
-  thresholds: () => request<VisionThresholds>("GET", "/api/vision/thresholds"),
+  thresholds: () => unwrap("GET /api/vision/thresholds", client.GET("/api/vision/thresholds")),
   saveThresholds: (body: VisionThresholds) =>
-    request<VisionThresholds>("PUT", "/api/vision/thresholds", body),
+    unwrap("PUT /api/vision/thresholds", client.PUT("/api/vision/thresholds", { body })),
   maskUrl: () => `/api/vision/mask.png?t=${Date.now()}`,
 };

@@ -188,6 +188,6 @@ function detectionFacts(): { element: HTMLElement; update: (d: Detection | null)
   };
 }
 
-function pixel(point: [number, number] | null): string {
+function pixel(point: number[] | null): string {
   return point ? point.map((v) => v.toFixed(1)).join(", ") : "not found";
 }

@@ -101,6 +101,6 @@ function fact(label: string, value: string): HTMLElement[] {
   return [h("dt", {}, label), h("dd", {}, value)];
 }
 
-function pixel(point: [number, number] | null): string {
+function pixel(point: number[] | null): string {
   return point ? point.map((v) => v.toFixed(0)).join(", ") : "—";
 }
