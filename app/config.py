@@ -21,6 +21,12 @@ class Settings(BaseSettings):
     # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).
     seed: int | None = None
     loop_period_s: float | None = Field(None, gt=0)
+    record_max_backlog: int = Field(
+        500, ge=1, description="records waiting to be written before the rig e-stops"
+    )
+    record_give_up_s: float = Field(
+        10.0, gt=0, description="how long a write may keep failing before the rig e-stops"
+    )
     frontend_dir: Path = Field(
         Path("frontend/dist"), description="built UI, served at / if present"
     )

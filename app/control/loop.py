@@ -249,6 +249,8 @@ class ControlLoop:
         if not self._schedule:
             if self._revolution_open:
                 self._finish_revolution()
+                if self._estop_reason is not None:  # a listener e-stopped (cannot record)
+                    return
             self._begin_revolution()
         t = self._timed("decide", t)
         targets = self._schedule.pop(0)

@@ -22,7 +22,7 @@ from app.learning.policies import ConstantPolicy, Policy, TablePolicy, Threshold
 from app.rig.config import Rig, RigConfig, load_rig_config, open_rig
 from app.rig.simulate import rig_loop
 from app.storage.models import PolicyRow, Run, utc_now
-from app.storage.recorder import Recorder, RevolutionRecord, RunEnded
+from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
 from app.vision.features import RevolutionFeatures
 
 Publish = Callable[[dict[str, Any]], None]
@@ -118,7 +118,8 @@ class RigService:
         self.rig = build_rig(settings)
         rig = self.rig
         self.loop = rig_loop(rig)
-        self.recorder = Recorder(session_factory)
+        limits = RecorderLimits(settings.record_max_backlog, settings.record_give_up_s)
+        self.recorder = Recorder(session_factory, self._cannot_record, limits)
         self.active_policy_id: int | None = None
         self._publish = publish
         self._run: LiveRun | None = None
@@ -140,6 +141,17 @@ class RigService:
         self._run = self._next_run = None
         self.recorder.close()
         self.rig.close()
+
+    def reset(self) -> None:
+        """Leave e-stop: LoopConflict while the recorder cannot write, DriverFault (from the
+        loop) while the drivers are lost. No motion without recording."""
+        if (fault := self.recorder.fault) is not None:
+            raise LoopConflict(f"{fault}; {self.recorder.backlog} records still queued")
+        self.loop.reset()
+
+    def _cannot_record(self, reason: str) -> None:
+        """The recorder's fault (any thread): hold at once and end the run."""
+        self.loop.estop(reason)
 
     @property
     def run(self) -> RunOut | None:

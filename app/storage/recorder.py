@@ -6,10 +6,13 @@ import logging
 import math
 import queue
 import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
 
 from sqlalchemy import insert, update
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.control.events import RevolutionEvent
@@ -85,41 +88,124 @@ class RunEnded:
 
 
 Record = RevolutionRecord | RunEnded
+OnFault = Callable[[str], None]
 _STOP = object()
 
 
-class Recorder:
-    """Writes records in arrival order on its own thread; `put` never blocks the caller."""
+@dataclass(frozen=True)
+class RecorderLimits:
+    """How much the recorder may fall behind before the rig must stop moving.
 
-    def __init__(self, session_factory: sessionmaker) -> None:
+    max_backlog: records waiting to be written; past it the recorder reports a fault, and
+    revolutions that would exceed it are refused (run ends are always queued).
+    give_up_s: how long one record may keep failing with a transient error (database locked,
+    read-only, disk I/O) before the fault is reported; it is retried on after that, with
+    exponential backoff from first_retry_s up to max_retry_s, until it is written.
+    """
+
+    max_backlog: int = 500
+    give_up_s: float = 10.0
+    first_retry_s: float = 0.05
+    max_retry_s: float = 2.0
+
+
+class Recorder:
+    """Writes records in arrival order on its own thread; `put` never blocks the caller.
+
+    A record is never dropped for a transient error: it is retried until written, so that
+    every committed revolution is followed by the next one and a run's end always lands.
+    `on_fault` hears "cannot record: ..." (from the caller of `put` or the writer thread) when
+    the backlog reaches its bound or a write keeps failing; the rig service e-stops on it.
+    """
+
+    def __init__(
+        self,
+        session_factory: sessionmaker,
+        on_fault: OnFault | None = None,
+        limits: RecorderLimits | None = None,
+    ) -> None:
         self._session_factory = session_factory
+        self._on_fault = on_fault or (lambda reason: log.error("%s", reason))
+        self.limits = limits or RecorderLimits()
         self._queue: queue.Queue = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
+        self._abandon = threading.Event()
         self.failures = 0
+        self.refused = 0
+        self.fault: str | None = None
 
     def start(self) -> None:
         self._thread.start()
 
     def put(self, record: Record) -> None:
+        backlog = self._queue.qsize()
+        if isinstance(record, RevolutionRecord) and backlog >= self.limits.max_backlog:
+            self.refused += 1
+            self._report(
+                f"{backlog} records waiting to be written (bound {self.limits.max_backlog})"
+            )
+            return
         self._queue.put_nowait(record)
+        if backlog + 1 >= self.limits.max_backlog:
+            self._report(
+                f"{backlog + 1} records waiting to be written (bound {self.limits.max_backlog})"
+            )
 
     @property
     def backlog(self) -> int:
         return self._queue.qsize()
 
-    def close(self) -> None:
-        """Write everything queued so far, then stop the thread."""
+    def close(self, timeout_s: float = 10.0) -> None:
+        """Write everything queued so far, then stop; after `timeout_s`, give up and log it."""
         self._queue.put(_STOP)
-        self._thread.join()
+        self._thread.join(timeout_s)
+        if self._thread.is_alive():
+            self._abandon.set()
+            self._thread.join()
+
+    def _report(self, problem: str) -> None:
+        self.fault = f"cannot record: {problem}"
+        self._on_fault(self.fault)
 
     def _run(self) -> None:
+        unwritten = 0
         while (record := self._queue.get()) is not _STOP:
+            if self._abandon.is_set() or not self._write(record):
+                unwritten += 1
+        if unwritten:
+            log.error(
+                "recorder stopped with %d records unwritten; runs left running are closed as "
+                "aborted at the next start",
+                unwritten,
+            )
+
+    def _write(self, record: Record) -> bool:
+        """Write one record, retrying transient errors; False if it was given up."""
+        delay_s = self.limits.first_retry_s
+        failing_since: float | None = None
+        while True:
             try:
                 with self._session_factory.begin() as session:
                     record.write(session)
-            except Exception:
+            except OperationalError as error:  # locked, read-only, disk I/O, connection lost
+                self.failures += 1
+                now = time.monotonic()
+                failing_since = now if failing_since is None else failing_since
+                if now - failing_since >= self.limits.give_up_s and self.fault is None:
+                    log.error("recorder: %s", error)
+                    self._report(f"{error.orig} (writes failing for {now - failing_since:.0f} s)")
+                if self._abandon.wait(delay_s):
+                    return False
+                delay_s = min(2.0 * delay_s, self.limits.max_retry_s)
+            except Exception as error:  # a record the database rejects: retrying cannot help
                 self.failures += 1
                 log.exception("recorder could not write %r", type(record).__name__)
+                self._report(f"{type(record).__name__} rejected: {error}")
+                return False
+            else:
+                if self._queue.qsize() < self.limits.max_backlog:
+                    self.fault = None
+                return True
 
 
 def end_interrupted_runs(session: Session) -> int:

@@ -40,13 +40,19 @@ class Server:
         self.process.wait(timeout=10)
 
 
-def start_server(db_url: str, sim_speed: float, log: Path) -> Server:
+def start_server(
+    db_url: str, sim_speed: float, log: Path, env: dict[str, str] | None = None
+) -> Server:
     port = free_port()
-    env = os.environ | {
-        "GYRE_DB_URL": db_url,
-        "GYRE_SIM_SPEED": str(sim_speed),
-        "GYRE_FRONTEND_DIR": str(log.parent / "no-frontend"),
-    }
+    env = (
+        os.environ
+        | (env or {})
+        | {
+            "GYRE_DB_URL": db_url,
+            "GYRE_SIM_SPEED": str(sim_speed),
+            "GYRE_FRONTEND_DIR": str(log.parent / "no-frontend"),
+        }
+    )
     command = [sys.executable, "-m", "uvicorn", "--factory", "app.main:create_app"]
     command += ["--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"]
     with log.open("ab") as output:
@@ -66,9 +72,11 @@ def start_server(db_url: str, sim_speed: float, log: Path) -> Server:
 
 
 @contextlib.contextmanager
-def running_server(db_url: str, sim_speed: float, log: Path) -> Iterator[Server]:
+def running_server(
+    db_url: str, sim_speed: float, log: Path, env: dict[str, str] | None = None
+) -> Iterator[Server]:
     """A server for the duration of the block, stopped gracefully (SIGTERM) afterwards."""
-    server = start_server(db_url, sim_speed, log)
+    server = start_server(db_url, sim_speed, log, env)
     try:
         yield server
     finally:

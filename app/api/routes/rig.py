@@ -25,11 +25,12 @@ def estop(rig: RigDep) -> RigOut:
 
 @router.post("/reset")
 def reset(rig: RigDep) -> RigOut:
-    """Leave e-stop once the drivers answer again; outside e-stop nothing is touched."""
+    """Leave e-stop once the drivers answer and the recorder writes again; outside e-stop nothing
+    is touched."""
     if rig.loop.mode is not Mode.ESTOP:
         return rig.status()
     try:
-        rig.loop.reset()
+        rig.reset()
     except DriverFault as fault:
         raise HTTPException(409, f"the drivers are still lost: {fault}") from None
     return rig.status()
