@@ -27,6 +27,11 @@ class Settings(BaseSettings):
     record_give_up_s: float = Field(
         10.0, gt=0, description="how long a write may keep failing before the rig e-stops"
     )
+    max_body_bytes: int = Field(
+        1024 * 1024, ge=1, description="largest request body; more is refused with 413"
+    )
+    max_live_clients: int = Field(64, ge=1, description="WS /api/live clients at once")
+    max_mjpeg_clients: int = Field(16, ge=1, description="camera.mjpg streams at once")
     frontend_dir: Path = Field(
         Path("frontend/dist"), description="built UI, served at / if present"
     )

@@ -11,6 +11,7 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import select
 
+from app.api.body_limit import BodySizeLimit
 from app.api.main import api_router
 from app.config import Settings
 from app.control.loop import LoopConflict
@@ -60,8 +61,10 @@ async def conflict(_request: Request, error: Exception) -> JSONResponse:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The Gyre server for these settings (default: from GYRE_ environment variables)."""
+    settings = settings or Settings()
     app = FastAPI(title="Gyre", lifespan=lifespan)
-    app.state.settings = settings or Settings()
+    app.state.settings = settings
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_exception_handler(LoopConflict, conflict)
     app.include_router(api_router)
     if app.state.settings.frontend_dir.is_dir():

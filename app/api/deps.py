@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Annotated, TypeVar
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, HTTPException, Path, Request
 from sqlalchemy.orm import Session
 
+from app.api.schemas import MAX_ID
 from app.service.fit_worker import FitWorker
 from app.service.rig_service import RigService
 
@@ -30,6 +31,8 @@ def get_fit_worker(request: Request) -> FitWorker:
 SessionDep = Annotated[Session, Depends(get_db)]
 RigDep = Annotated[RigService, Depends(get_rig)]
 FitWorkerDep = Annotated[FitWorker, Depends(get_fit_worker)]
+# Every `{..._id}` path parameter: a database id, so 422 beyond int64 rather than a driver error.
+IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]
 
 
 def get_or_404(session: Session, table: type[T], id_: int, name: str) -> T:

@@ -5,9 +5,19 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, Field, create_model, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
-from app.control.schedules import paper_schedule
+from app.control.schedules import MAX_REVOLUTIONS, paper_schedule
+from app.learning.fit import MAX_SEEDS, MAX_STATE_SEEDS, MAX_STATES
 from app.vision.detect import Detection
 from app.vision.thresholds import VisionThresholds
 
@@ -18,7 +28,16 @@ def _as_utc(value: datetime) -> datetime:
 
 
 UtcDatetime = Annotated[datetime, AfterValidator(_as_utc)]
-Alpha = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+# Ids are the databases' 64-bit integers (SQLite INTEGER, PostgreSQL BIGINT); beyond, a driver
+# raises OverflowError instead of finding nothing.
+MAX_ID = 2**63 - 1
+Id = Annotated[int, Field(ge=1, le=MAX_ID)]
+# Seeds of NumPy's generators and scikit-learn's random_state: 32-bit unsigned.
+Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]
+# α beyond this makes every cost dominate H̄ by more than float precision can tell apart.
+MAX_ALPHA = 1e6
+Alpha = Annotated[float, Field(ge=0, le=MAX_ALPHA, allow_inf_nan=False)]
+MAX_FIT_RUNS = 100
 ActionName = Literal["a0", "a1"]
 RunKind = Literal["exploration", "evaluation", "control"]
 RunStatus = Literal["running", "completed", "aborted", "failed"]
@@ -81,10 +100,16 @@ class RigOut(BaseModel):
     sim_speed: float
 
 
-class PaperExploration(BaseModel):
+class StrictIn(BaseModel):
+    """A request body: a bool is not a number and a numeric string is not a number either."""
+
+    model_config = ConfigDict(strict=True)
+
+
+class PaperExploration(StrictIn):
     schedule: Literal["paper"]
     runs: int = Field(2, ge=1, le=100)
-    k_min: int = Field(1, ge=1)
+    k_min: int = Field(1, ge=1, le=100)
     k_max: int = Field(10, ge=1, le=100)
 
     @model_validator(mode="after")
@@ -94,17 +119,18 @@ class PaperExploration(BaseModel):
         return self
 
     def actions(self) -> list[str]:
+        """The runs back to back (ValueError past MAX_REVOLUTIONS, before they are built)."""
         return [a for run in paper_schedule(self.runs, self.k_min, self.k_max) for a in run]
 
 
-class RandomExploration(BaseModel):
+class RandomExploration(StrictIn):
     schedule: Literal["random"]
-    revolutions: int = Field(ge=1, le=1_000_000)
+    revolutions: int = Field(ge=1, le=MAX_REVOLUTIONS)
     p_a1: float = Field(0.5, ge=0, le=1)
-    seed: int = 0
+    seed: Seed = 0
 
 
-class PlanExploration(BaseModel):
+class PlanExploration(StrictIn):
     schedule: Literal["plan"]
     plan: str = Field(min_length=1, max_length=10_000)
 
@@ -114,14 +140,14 @@ ExplorationIn = Annotated[
 ]
 
 
-class EvaluationIn(BaseModel):
-    policy_id: int
-    revolutions: int = Field(1000, ge=1, le=1_000_000)
+class EvaluationIn(StrictIn):
+    policy_id: Id
+    revolutions: int = Field(1000, ge=1, le=MAX_REVOLUTIONS)
     alpha: Alpha
 
 
-class ControlIn(BaseModel):
-    policy_id: int | None = None  # None: the active policy
+class ControlIn(StrictIn):
+    policy_id: Id | None = None  # None: the active policy
 
 
 class TransitionOut(BaseModel):
@@ -152,12 +178,24 @@ class FramesPage(BaseModel):
     items: list[FrameOut]
 
 
-class ModelIn(BaseModel):
-    run_ids: list[int] = Field(min_length=1)
+class ModelIn(StrictIn):
+    run_ids: list[Id] = Field(min_length=1, max_length=MAX_FIT_RUNS)
     alpha: Alpha
-    n_states: int = Field(10, ge=1, le=1000)
+    n_states: int = Field(10, ge=1, le=MAX_STATES)
     method: Literal["kmeans", "uniform"] = "kmeans"
-    seeds: list[int] = Field(default_factory=lambda: [0, 1, 2, 3, 4], min_length=1, max_length=50)
+    seeds: list[Seed] = Field(
+        default_factory=lambda: [0, 1, 2, 3, 4], min_length=1, max_length=MAX_SEEDS
+    )
+
+    @field_validator("seeds")
+    @classmethod
+    def _states_times_seeds(cls, seeds: list[int], info: ValidationInfo) -> list[int]:
+        n_states = info.data.get("n_states")
+        if n_states is not None and n_states * len(seeds) > MAX_STATE_SEEDS:
+            raise ValueError(
+                f"n_states × seeds = {n_states} × {len(seeds)} is more than {MAX_STATE_SEEDS}"
+            )
+        return seeds
 
 
 class SeedModelOut(BaseModel):
@@ -190,17 +228,17 @@ class ModelOut(BaseModel):
     per_seed: list[SeedModelOut]
 
 
-class ModelPolicyIn(BaseModel):
+class ModelPolicyIn(StrictIn):
     kind: Literal["model"]
-    model_id: int
+    model_id: Id
 
 
-class ThresholdPolicyIn(BaseModel):
+class ThresholdPolicyIn(StrictIn):
     kind: Literal["threshold"]
     theta: float = Field(allow_inf_nan=False)
 
 
-class ConstantPolicyIn(BaseModel):
+class ConstantPolicyIn(StrictIn):
     kind: Literal["constant"]
     action: ActionName
 
@@ -221,9 +259,13 @@ class PolicyOut(BaseModel):
 
 
 # A PUT replaces the whole set, so every field is required (with the ranges of VisionThresholds).
+class _StrictThresholds(VisionThresholds):
+    model_config = ConfigDict(strict=True)
+
+
 VisionThresholdsIn = create_model(
     "VisionThresholdsIn",
-    __base__=VisionThresholds,
+    __base__=_StrictThresholds,
     **{
         name: (Annotated[field.annotation, *field.metadata], ...)
         for name, field in VisionThresholds.model_fields.items()

@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from app.control.schedules import MAX_REVOLUTIONS
 from app.experiments.reproduce import fitted_policy
 from app.experiments.runs import evaluate as run_evaluation
 from app.learning import ConstantPolicy, FittedModel, Policy, ThresholdPolicy
@@ -35,7 +36,9 @@ def evaluate(
     threshold: Annotated[float | None, typer.Option(help="a1 while H̄ < θ (px).")] = None,
     constant: Annotated[str | None, typer.Option(help="Always a0 or always a1.")] = None,
     model: Annotated[Path | None, typer.Option(help="Model JSON from `gyre fit --out`.")] = None,
-    revolutions: Annotated[int, typer.Option(min=1, help="Revolutions to run.")] = 1000,
+    revolutions: Annotated[
+        int, typer.Option(min=1, max=MAX_REVOLUTIONS, help="Revolutions to run.")
+    ] = 1000,
     alpha: Annotated[float, typer.Option(min=0.0, help="α for R̄ = H̄ − αC̄.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the rig.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON with the time series.")] = (

@@ -8,7 +8,13 @@ from typing import Annotated
 
 import typer
 
-from app.control.schedules import constant_schedule, paper_schedule, parse_plan, random_schedule
+from app.control.schedules import (
+    check_revolutions,
+    constant_schedule,
+    paper_schedule,
+    parse_plan,
+    random_schedule,
+)
 from app.experiments.dataset import write_transitions_csv
 from app.experiments.runs import explore as record
 from app.vision.features import FEATURE_NAMES
@@ -32,9 +38,14 @@ def build_schedule(
     plan: str | None,
     seed: int,
 ) -> list[list[str]]:
-    """The runs of a schedule, each a list of action names, one per revolution."""
+    """The runs of a schedule, each a list of action names, one per revolution.
+
+    All runs together hold at most MAX_REVOLUTIONS, checked before any run is built.
+    """
     if kind is ScheduleKind.PAPER:
         return paper_schedule(runs, k_min, k_max)
+    if kind in (ScheduleKind.RANDOM, ScheduleKind.CONSTANT):
+        check_revolutions(runs * revolutions, f"{runs} runs of {revolutions}")
     if kind is ScheduleKind.RANDOM:
         return [random_schedule(revolutions, p_a1, seed + run) for run in range(runs)]
     if kind is ScheduleKind.CONSTANT:
@@ -43,7 +54,9 @@ def build_schedule(
         return [constant_schedule(action, revolutions) for _ in range(runs)]
     if not plan:
         raise ValueError("--plan is required with --schedule plan")
-    return [parse_plan(plan, ("a0", "a1")) for _ in range(runs)]
+    actions = parse_plan(plan, ("a0", "a1"))
+    check_revolutions(runs * len(actions), f"{runs} runs of the plan")
+    return [actions] * runs
 
 
 def explore(

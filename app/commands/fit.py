@@ -10,13 +10,18 @@ import typer
 
 from app.experiments.dataset import read_transitions_csv
 from app.learning import fit_model
+from app.learning.fit import MAX_SEEDS, MAX_STATES
 
 
 def fit(
     data: Annotated[Path, typer.Argument(help="Transitions CSV from `gyre explore`.")],
     alpha: Annotated[float, typer.Option(min=0.0, help="Relative cost of control α.")] = 1.0,
-    states: Annotated[int, typer.Option(min=1, help="Number of grounded states N_s.")] = 10,
-    seeds: Annotated[int, typer.Option(min=1, help="k-means seeds to average θ over.")] = 5,
+    states: Annotated[
+        int, typer.Option(min=1, max=MAX_STATES, help="Number of grounded states N_s.")
+    ] = 10,
+    seeds: Annotated[
+        int, typer.Option(min=1, max=MAX_SEEDS, help="k-means seeds to average θ over.")
+    ] = 5,
     method: Annotated[str, typer.Option(help="kmeans or uniform.")] = "kmeans",
     n_init: Annotated[int, typer.Option(min=1, help="k-means restarts per seed.")] = 10,
     as_json: Annotated[bool, typer.Option("--json", help="Print the whole model as JSON.")] = False,

@@ -25,6 +25,26 @@ PAPER_N_INIT = 10
 # transition "probability" of 0 or 1 by chance, and the solver would exploit the luck (the
 # paper is silent; 3 is also where the UI starts warning of low counts).
 MIN_COUNT = 3
+# Bounds of one fit, checked before any work: N_s ≤ 200 states (20× the paper's 10), at most 20
+# seeds, and N_s × seeds ≤ 1000. A seed's stored model grows as N_s² (counts and P per action),
+# so the product bound keeps the stored fit at most N_s · 1000 state² ≈ 200 000 entries per
+# action (docs/api.md gives its measured size).
+MAX_STATES = 200
+MAX_SEEDS = 20
+MAX_STATE_SEEDS = 1000
+
+
+def check_fit_size(n_states: int, n_seeds: int) -> None:
+    """Refuse a fit beyond MAX_STATES, MAX_SEEDS or MAX_STATE_SEEDS (a ValueError naming it)."""
+    if not 1 <= n_states <= MAX_STATES:
+        raise ValueError(f"n_states must be within 1..{MAX_STATES}, got {n_states}")
+    if not 1 <= n_seeds <= MAX_SEEDS:
+        raise ValueError(f"seeds: need 1..{MAX_SEEDS} seeds, got {n_seeds}")
+    if n_states * n_seeds > MAX_STATE_SEEDS:
+        raise ValueError(
+            f"seeds: n_states × seeds = {n_states} × {n_seeds} = {n_states * n_seeds} is more "
+            f"than the maximum of {MAX_STATE_SEEDS}"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,11 +184,10 @@ def fit_model(
         transition. The uniform grid has no seed, so it yields a single SeedModel (seed None).
         min_count: fewest transitions from which an (s, a) pair is estimated (see MIN_COUNT).
     """
+    check_fit_size(n_states, len(seeds) if method == "kmeans" else 1)
     usable = transitions.usable()
     if not usable.any():
         raise ValueError("no usable transitions to fit")
-    if not seeds:
-        raise ValueError("need at least one seed")
     start = transitions.start[usable]
     features = transitions.features[usable]
     action = transitions.action[usable]

@@ -31,6 +31,10 @@ def transition_set(session: Session, run_ids: Sequence[int]) -> TransitionSet:
     )
 
 
+def count_transitions(session: Session, run_ids: Sequence[int]) -> int:
+    return int(session.scalar(select(func.count()).where(TransitionRow.run_id.in_(run_ids))) or 0)
+
+
 def mean_h_bar_and_cost(session: Session, run_ids: Sequence[int]) -> dict[int, tuple[float, float]]:
     """(H̄, C̄) over the valid revolutions of each run that has any."""
     rows = session.execute(

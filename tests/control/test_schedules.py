@@ -1,12 +1,16 @@
 """Exploration schedules and plan strings."""
 
+import tracemalloc
+
 import pytest
 
 from app.control.schedules import (
+    MAX_REVOLUTIONS,
     constant_schedule,
     paper_schedule,
     parse_plan,
     probing_run,
+    probing_run_length,
     random_schedule,
 )
 
@@ -40,3 +44,29 @@ def test_random_schedule_is_seeded_and_respects_probability():
     with pytest.raises(ValueError):
         random_schedule(10, p_a1=1.5)
     assert constant_schedule("a1", 3) == ["a1"] * 3
+
+
+@pytest.mark.parametrize(
+    "plan", ["a1*1000000000000", "a1*100001", "a1*99999,a0*2", "a1*50000,a0*50000,a1"]
+)
+def test_a_plan_past_the_maximum_is_refused_while_parsing_before_expanding(plan):
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError, match="maximum of 100000"):
+            parse_plan(plan, ("a0", "a1"))
+        _, peak_bytes = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak_bytes < 100_000  # the expanded list alone would be 800 kB
+
+    assert len(parse_plan("a1*60000,a0*40000", ("a0", "a1"))) == MAX_REVOLUTIONS
+
+
+def test_paper_random_and_constant_schedules_are_bounded_too():
+    with pytest.raises(ValueError, match="maximum"):
+        paper_schedule(runs=10**9)
+    with pytest.raises(ValueError, match="maximum"):
+        random_schedule(MAX_REVOLUTIONS + 1)
+    with pytest.raises(ValueError, match="maximum"):
+        constant_schedule("a0", MAX_REVOLUTIONS + 1)
+    assert sum(map(len, paper_schedule(2, 1, 10))) == 2 * probing_run_length(1, 10) == 530

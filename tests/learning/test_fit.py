@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from app.learning.fit import FittedModel, fit_model
+from app.learning.fit import MAX_SEEDS, MAX_STATES, FittedModel, fit_model
 from app.learning.synthetic import paper_like_transitions, probing_schedule
 from app.learning.transitions import TransitionSet
 
@@ -73,8 +73,25 @@ def test_invalid_fits_raise(paper_like):
         fit_model(paper_like, 1.0, costs=(0.0,))
     with pytest.raises(ValueError, match="rest_features"):
         fit_model(paper_like, 1.0, rest_features=np.array([3.0, 1.0]))
+    few = paper_like_transitions([probing_schedule(k_max=2)], random_state=0)  # 29 transitions
     with pytest.raises(ValueError, match="distinct"):
-        fit_model(paper_like, 1.0, n_states=10_000)
+        fit_model(few, 1.0, n_states=MAX_STATES)
+
+
+@pytest.mark.parametrize(
+    ("n_states", "seeds", "message"),
+    [
+        (MAX_STATES + 1, (0,), "n_states must be within 1..200"),
+        (10, tuple(range(MAX_SEEDS + 1)), "need 1..20 seeds"),
+        (101, tuple(range(10)), "1010 is more than the maximum of 1000"),
+        (10, (), "need 1..20 seeds"),
+    ],
+)
+def test_fits_past_the_size_bounds_are_refused_before_any_work(n_states, seeds, message):
+    # The check comes before the data is looked at: 13 transitions get the size error, not theirs.
+    tiny = paper_like_transitions([probing_schedule(k_max=1)], random_state=0)
+    with pytest.raises(ValueError, match=message):
+        fit_model(tiny, 1.0, n_states=n_states, seeds=seeds)
 
 
 def held_out_rmse(model: FittedModel, test: TransitionSet) -> float:

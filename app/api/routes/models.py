@@ -12,8 +12,9 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
-from app.api.deps import FitWorkerDep, SessionDep, get_or_404, unprocessable
+from app.api.deps import FitWorkerDep, IdPath, SessionDep, get_or_404, unprocessable
 from app.api.schemas import ModelIn, ModelOut, SeedModelOut
+from app.control.schedules import MAX_REVOLUTIONS
 from app.learning.fit import FittedModel, fit_model
 from app.learning.transitions import TransitionSet
 from app.service.fit_worker import FitWorkerCrashed
@@ -21,6 +22,8 @@ from app.storage import queries
 from app.storage.models import ModelRow, Run
 
 router = APIRouter(prefix="/models", tags=["models"])
+# The most transitions one fit reads into memory: two schedules of the maximum length.
+MAX_FIT_TRANSITIONS = 2 * MAX_REVOLUTIONS
 
 
 def finite_or_none(value: Any) -> float | None:
@@ -67,6 +70,11 @@ def load_transitions(session: Session, run_ids: Sequence[int]) -> TransitionSet:
     missing = sorted(set(run_ids) - found)
     if missing:
         raise HTTPException(404, f"runs {missing} not found")
+    total = queries.count_transitions(session, run_ids)
+    if total > MAX_FIT_TRANSITIONS:
+        raise unprocessable(
+            "run_ids", f"the runs hold {total} transitions, more than {MAX_FIT_TRANSITIONS}"
+        )
     return queries.transition_set(session, run_ids)
 
 
@@ -114,5 +122,5 @@ def list_models(session: SessionDep) -> list[ModelOut]:
 
 
 @router.get("/{model_id}")
-def read_model(model_id: int, session: SessionDep) -> ModelOut:
+def read_model(model_id: IdPath, session: SessionDep) -> ModelOut:
     return model_out(get_or_404(session, ModelRow, model_id, "model"))

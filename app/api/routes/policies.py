@@ -6,7 +6,7 @@ from fastapi import APIRouter
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from app.api.deps import RigDep, SessionDep, get_or_404
+from app.api.deps import IdPath, RigDep, SessionDep, get_or_404
 from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
 from app.service.rig_service import control_run
 from app.storage.models import ModelRow, PolicyRow
@@ -63,7 +63,7 @@ def create_policy(body: PolicyIn, session: SessionDep) -> PolicyOut:
 
 
 @router.post("/{policy_id}/activate")
-def activate_policy(policy_id: int, session: SessionDep, rig: RigDep) -> PolicyOut:
+def activate_policy(policy_id: IdPath, session: SessionDep, rig: RigDep) -> PolicyOut:
     """Make the policy the active one; a control run going on switches to it at once."""
     row = get_or_404(session, PolicyRow, policy_id, "policy")
     current = rig.run

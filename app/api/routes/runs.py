@@ -9,7 +9,7 @@ from typing import Literal
 from fastapi import APIRouter, Query, Response
 from sqlalchemy import select
 
-from app.api.deps import RigDep, SessionDep, get_or_404, unprocessable
+from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, unprocessable
 from app.api.schemas import (
     ControlIn,
     EvaluationIn,
@@ -29,6 +29,8 @@ from app.storage.models import PolicyRow, Run
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 CSV_COLUMNS = ("index", "start_h_bar", "action", "h_bar", "cost", "valid")
+# The body field a schedule that cannot be built is about.
+SCHEDULE_FIELD = {"paper": "runs", "plan": "plan", "random": "revolutions"}
 
 
 def run_out(run: Run, summary: tuple[float, float] | None = None) -> RunOut:
@@ -43,14 +45,15 @@ def run_out(run: Run, summary: tuple[float, float] | None = None) -> RunOut:
 
 
 def exploration_actions(body: ExplorationIn) -> list[str]:
-    if isinstance(body, PaperExploration):
-        return body.actions()
-    if isinstance(body, PlanExploration):
-        try:
+    """The schedule's actions; one too long (MAX_REVOLUTIONS) is refused before it is built."""
+    try:
+        if isinstance(body, PaperExploration):
+            return body.actions()
+        if isinstance(body, PlanExploration):
             return parse_plan(body.plan, ACTION_NAMES)
-        except ValueError as error:
-            raise unprocessable("plan", str(error)) from None
-    return random_schedule(body.revolutions, body.p_a1, body.seed)
+        return random_schedule(body.revolutions, body.p_a1, body.seed)
+    except ValueError as error:
+        raise unprocessable(SCHEDULE_FIELD[body.schedule], str(error)) from None
 
 
 @router.post("/exploration", status_code=201)
@@ -101,14 +104,14 @@ def list_runs(session: SessionDep) -> list[RunOut]:
 
 
 @router.get("/{run_id}")
-def read_run(run_id: int, session: SessionDep) -> RunOut:
+def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
     run = get_or_404(session, Run, run_id, "run")
     return run_out(run, queries.mean_h_bar_and_cost(session, [run_id]).get(run_id))
 
 
 @router.get("/{run_id}/transitions", response_model=list[TransitionOut])
 def read_transitions(
-    run_id: int, session: SessionDep, format: Literal["json", "csv"] = "json"
+    run_id: IdPath, session: SessionDep, format: Literal["json", "csv"] = "json"
 ) -> list[TransitionOut] | Response:
     get_or_404(session, Run, run_id, "run")
     rows = queries.transitions_of(session, run_id)
@@ -127,7 +130,7 @@ def read_transitions(
 
 @router.get("/{run_id}/frames")
 def read_frames(
-    run_id: int,
+    run_id: IdPath,
     session: SessionDep,
     offset: int = Query(0, ge=0),
     limit: int = Query(500, ge=1, le=5000),

@@ -56,9 +56,9 @@ def test_more_states_than_the_data_allows_is_422_on_n_states(
     explored: tuple[TestClient, int],
 ) -> None:
     client, run_id = explored
-    response = client.post("/api/models", json={"run_ids": [run_id], "alpha": 1, "n_states": 500})
+    response = client.post("/api/models", json={"run_ids": [run_id], "alpha": 1, "n_states": 100})
     assert response.status_code == 422 and error_fields(response) == ["n_states"]
-    assert "500" in response.json()["detail"][0]["msg"]
+    assert "100" in response.json()["detail"][0]["msg"]
 
 
 def test_bad_fit_parameters(explored: tuple[TestClient, int]) -> None:
