@@ -49,7 +49,8 @@ export interface paths {
         put?: never;
         /**
          * Reset
-         * @description Leave e-stop once the drivers answer again; outside e-stop nothing is touched.
+         * @description Leave e-stop once the drivers answer and the recorder writes again; outside e-stop nothing
+         *     is touched.
          */
         post: operations["reset_api_rig_reset_post"];
         delete?: never;
