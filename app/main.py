@@ -16,6 +16,7 @@ from app.api.main import api_router
 from app.config import Settings
 from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
+from app.service.camera_feed import CameraFeed
 from app.service.fit_worker import FitWorker
 from app.service.rig_service import RigService
 from app.storage.db import make_engine, make_session_factory
@@ -45,6 +46,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     app.state.broadcaster = broadcaster
     app.state.rig = rig
     app.state.fit_worker = fit_worker
+    app.state.camera_feed = CameraFeed(rig.loop)
     rig.start()
     try:
         yield

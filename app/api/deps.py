@@ -9,6 +9,7 @@ from fastapi import Depends, HTTPException, Path, Request
 from sqlalchemy.orm import Session
 
 from app.api.schemas import MAX_ID
+from app.service.camera_feed import CameraFeed
 from app.service.fit_worker import FitWorker
 from app.service.rig_service import RigService
 
@@ -24,12 +25,17 @@ def get_rig(request: Request) -> RigService:
     return request.app.state.rig
 
 
+def get_camera_feed(request: Request) -> CameraFeed:
+    return request.app.state.camera_feed
+
+
 def get_fit_worker(request: Request) -> FitWorker:
     return request.app.state.fit_worker
 
 
 SessionDep = Annotated[Session, Depends(get_db)]
 RigDep = Annotated[RigService, Depends(get_rig)]
+CameraFeedDep = Annotated[CameraFeed, Depends(get_camera_feed)]
 FitWorkerDep = Annotated[FitWorker, Depends(get_fit_worker)]
 # Every `{..._id}` path parameter: a database id, so 422 beyond int64 rather than a driver error.
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]

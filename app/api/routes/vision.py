@@ -6,8 +6,9 @@ import cv2
 from fastapi import APIRouter, Response
 
 from app.api.deps import RigDep, SessionDep
-from app.api.routes.camera import draw_detection, newest_frame
+from app.api.routes.camera import newest_frame
 from app.api.schemas import VisionThresholdsIn
+from app.service.camera_feed import draw_detection
 from app.storage.rig_settings import store_thresholds
 from app.vision.detect import classify, detect
 from app.vision.thresholds import VisionThresholds

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from app.api.routes.camera import draw_detection
 from app.config import Settings
 from app.main import create_app
+from app.service.camera_feed import draw_detection
 from app.service.rig_service import RigService
 from app.vision.detect import classify, detect
 from app.vision.thresholds import VisionThresholds
