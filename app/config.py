@@ -32,6 +32,11 @@ class Settings(BaseSettings):
     )
     max_live_clients: int = Field(64, ge=1, description="WS /api/live clients at once")
     max_mjpeg_clients: int = Field(16, ge=1, description="camera.mjpg streams at once")
+    fit_warm_up: bool = Field(
+        True,
+        description="start the fit worker and run a small fit at start-up, so that the "
+        "first fit does not pay for the process and its imports",
+    )
     frontend_dir: Path = Field(
         Path("frontend/dist"), description="built UI, served at / if present"
     )

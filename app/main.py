@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
+from contextlib import ExitStack, asynccontextmanager
 
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
@@ -29,32 +29,33 @@ from app.storage.rig_settings import stored_thresholds
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
-    upgrade(settings.db_url)
-    engine = make_engine(settings.db_url)
-    session_factory = make_session_factory(engine)
-    with session_factory.begin() as session:
-        end_interrupted_runs(session)
-        active_policy_id = session.scalar(select(PolicyRow.id).where(PolicyRow.active))
-        thresholds = stored_thresholds(session)
-    broadcaster = Broadcaster(asyncio.get_running_loop())
-    rig = RigService(settings, session_factory, broadcaster.publish)
-    rig.active_policy_id = active_policy_id
-    if thresholds is not None:  # calibrated from the API: they override the rig file's [vision]
-        rig.loop.thresholds = thresholds
-    fit_worker = FitWorker()
-    app.state.session_factory = session_factory
-    app.state.broadcaster = broadcaster
-    app.state.rig = rig
-    app.state.fit_worker = fit_worker
-    app.state.camera_feed = CameraFeed(rig.loop)
-    rig.start()
-    try:
+    with ExitStack() as cleanup:
+        fit_worker = FitWorker()
+        cleanup.callback(fit_worker.shutdown)
+        if settings.fit_warm_up:  # in its own process, while the server starts: no delay here
+            fit_worker.warm_up()
+        upgrade(settings.db_url)
+        engine = make_engine(settings.db_url)
+        cleanup.callback(engine.dispose)
+        session_factory = make_session_factory(engine)
+        with session_factory.begin() as session:
+            end_interrupted_runs(session)
+            active_policy_id = session.scalar(select(PolicyRow.id).where(PolicyRow.active))
+            thresholds = stored_thresholds(session)
+        broadcaster = Broadcaster(asyncio.get_running_loop())
+        cleanup.callback(broadcaster.close)
+        rig = RigService(settings, session_factory, broadcaster.publish)
+        cleanup.callback(rig.close)
+        rig.active_policy_id = active_policy_id
+        if thresholds is not None:  # calibrated from the API: they override the rig file's [vision]
+            rig.loop.thresholds = thresholds
+        app.state.session_factory = session_factory
+        app.state.broadcaster = broadcaster
+        app.state.rig = rig
+        app.state.fit_worker = fit_worker
+        app.state.camera_feed = CameraFeed(rig.loop)
+        rig.start()
         yield
-    finally:
-        rig.close()
-        broadcaster.close()
-        fit_worker.shutdown()
-        engine.dispose()
 
 
 async def conflict(_request: Request, error: Exception) -> JSONResponse:

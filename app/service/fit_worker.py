@@ -3,14 +3,25 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 import multiprocessing
 import threading
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import TypeVar
 
+from app.learning.fit import fit_model
+from app.learning.synthetic import paper_like_transitions, probing_schedule
+
 T = TypeVar("T")
+log = logging.getLogger(__name__)
+
+
+def warm_up_fit() -> None:
+    """A small fit: the worker imports and first runs scikit-learn and the solver here, not in the
+    first request (that cost 3.6 s of a 0.2 s fit)."""
+    fit_model(paper_like_transitions([probing_schedule()]), 1.0, seeds=(0,))
 
 
 class FitWorkerCrashed(RuntimeError):
@@ -28,6 +39,10 @@ class FitWorker:
     @staticmethod
     def _new_pool() -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+
+    def warm_up(self) -> None:
+        """Start the worker process and run `warm_up_fit` in it, without waiting for either."""
+        self._pool.submit(warm_up_fit).add_done_callback(_log_warm_up_failure)
 
     async def run(self, job: Callable[[], T]) -> T:
         """The job's result; its own exceptions propagate, a dead worker is FitWorkerCrashed."""
@@ -48,3 +63,8 @@ class FitWorker:
 
     def shutdown(self) -> None:
         self._pool.shutdown(cancel_futures=True)
+
+
+def _log_warm_up_failure(future: Future) -> None:
+    if not future.cancelled() and future.exception() is not None:
+        log.warning("the fit worker's warm-up failed: %s", future.exception())

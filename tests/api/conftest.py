@@ -20,6 +20,7 @@ def settings(tmp_path: Path) -> Settings:
     return Settings(
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         sim_speed=FAST_SIM_SPEED,
+        fit_warm_up=False,  # most tests never fit; tests/service/test_fit_worker.py warms it
         frontend_dir=tmp_path / "no-frontend",
     )
 

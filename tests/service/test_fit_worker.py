@@ -10,6 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from typing import Any
 
+import psutil
 import pytest
 
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
@@ -33,5 +34,15 @@ def test_a_crashed_worker_is_replaced_and_the_next_fit_runs() -> None:
         assert run_async(crash_then_fit(worker)) == 4.0
         with pytest.raises(ValueError, match="math domain error"):
             run_async(worker.run(partial(math.sqrt, -1.0)))
+    finally:
+        worker.shutdown()
+
+
+def test_warm_up_starts_the_worker_at_once_and_the_first_job_runs_in_it() -> None:
+    worker = FitWorker()
+    try:
+        worker.warm_up()
+        started = {child.pid for child in psutil.Process().children()}
+        assert run_async(worker.run(os.getpid)) in started
     finally:
         worker.shutdown()
