@@ -62,6 +62,7 @@ def client(
         rig=str(rig_file),
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,  # no fits here: no worker process competing with the drivers
     )
     with TestClient(create_app(settings)) as client:
         yield client
@@ -178,6 +179,7 @@ def test_a_port_unplugged_at_start_up_starts_the_server_in_estop_until_it_is_bac
         rig=str(rig_file),
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,  # no fits here: no worker process competing with the drivers
     )
     with TestClient(create_app(settings)) as client:
         rig = client.get("/api/rig").json()
