@@ -56,6 +56,7 @@ format: $(STAMP) $(NODE_STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/sim_speed.py
 	$(BIN)/python benchmarks/fit_speed.py
+	$(BIN)/python benchmarks/env_speed.py
 	$(BIN)/python benchmarks/reproduce_time.py
 	$(BIN)/python benchmarks/service_timing.py
 

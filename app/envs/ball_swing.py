@@ -14,7 +14,7 @@ import math
 import queue
 import threading
 from collections.abc import Mapping, Sequence
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import cv2
 import gymnasium as gym
@@ -22,7 +22,7 @@ import numpy as np
 
 from app.control.programs import ACTION_NAMES, Mode
 from app.rig.simulate import SimSession, sim_session
-from app.api.routes.camera import draw_detection
+from app.vision.annotate import draw_detection
 from app.vision.features import FEATURE_NAMES, RevolutionFeatures
 from hardware.sim.params import SimParams
 from hardware.sim.rig import SimCameraSettings
@@ -70,7 +70,7 @@ class BallSwingEnv(gym.Env):
     """
 
     # One rendered frame per step, and a step is a revolution of 8 × 90 ms.
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / 0.72}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1.0 / 0.72}
 
     def __init__(
         self,
@@ -188,4 +188,3 @@ class BallSwingEnv(gym.Env):
             self._program.actions.put(_END)
             self._thread.join()
         self._thread = self._program = self._session = None
-

@@ -18,8 +18,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Decay:
-    """A schedule start / (1 + t / half_life), floored at `floor`: equal to start / 2 at t =
-    half_life, summing to infinity with a square-summable tail, as stochastic approximation needs."""
+    """A schedule start / (1 + t / half_life), floored at `floor`: start / 2 at t = half_life;
+    it sums to infinity with a square-summable tail, as stochastic approximation needs."""
 
     start: float
     half_life: float
@@ -186,9 +186,7 @@ class TileCodedQLearning(_EpsilonGreedy):
     def greedy_action(self, point: np.ndarray) -> int:
         return _argmax(self.values(point), None)
 
-    def update(
-        self, point: np.ndarray, action: int, reward: float, next_point: np.ndarray
-    ) -> None:
+    def update(self, point: np.ndarray, action: int, reward: float, next_point: np.ndarray) -> None:
         tiles = self.coder.active(point)
         error = reward - self.average_reward + float(self.values(next_point).max())
         error -= float(self.weights[action, tiles].sum())

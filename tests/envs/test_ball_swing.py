@@ -38,7 +38,7 @@ def test_gymnasium_makes_it_by_id_with_its_keyword_arguments():
     ids=["features", "pixels", "h_bar-rendered"],
 )
 def test_the_gymnasium_checker_passes(kwargs):
-    env = BallSwingEnv(max_revolutions=20, **kwargs)
+    env = gym.make(MAKE_ID, max_revolutions=20, **kwargs).unwrapped
     check_env(env, skip_render_check=kwargs.get("render_mode") is None)
     env.close()
 
@@ -90,7 +90,7 @@ def test_an_async_vector_of_two_environments_runs():
     obs, _ = envs.reset(seed=[1, 2])
     assert obs.shape == (2, 2)
     for _ in range(6):
-        obs, rewards, terminated, truncated, _ = envs.step(np.array([1, 0]))
+        obs, rewards, terminated, _, _ = envs.step(np.array([1, 0]))
     assert rewards.shape == (2,) and not terminated.any()
     envs.close()
 

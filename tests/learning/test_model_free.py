@@ -57,7 +57,8 @@ def test_tabular_learners_find_the_optimal_average_reward(learner):
         transition, reward = random_unichain_mdp(seed)
         optimal = solve_average_reward(transition, reward, np.ones((4, 2), dtype=bool), 0)
         gains = [
-            policy_gain(transition, reward, np.array(p)) for p in itertools.product([0, 1], repeat=4)
+            policy_gain(transition, reward, np.array(p))
+            for p in itertools.product([0, 1], repeat=4)
         ]
         spread = max(gains) - min(gains)
         agent = learner(n_states=4, random_state=seed, epsilon=Decay(0.2, 5000, floor=0.02))

@@ -14,6 +14,7 @@ from app.config import Settings
 from app.main import create_app
 from app.service.camera_feed import draw_detection
 from app.service.rig_service import RigService
+from app.vision.annotate import draw_detection
 from app.vision.detect import classify, detect
 from app.vision.thresholds import VisionThresholds
 from tests.api.utils import error_fields
