@@ -5,27 +5,11 @@ from __future__ import annotations
 import asyncio
 
 import cv2
-import numpy as np
 
 from app.control.loop import ControlLoop
+from app.vision.annotate import draw_detection
 from app.vision.detect import Detection
 from hardware.interfaces import Frame
-
-BALL_BGR = (0, 200, 255)
-PATCH_BGR = (255, 0, 255)
-H_BGR = (255, 255, 255)
-
-
-def draw_detection(image: np.ndarray, detection: Detection | None) -> None:
-    """Draw the ball, the patch and the H segment between them onto a BGR image in place."""
-    if detection is None:
-        return
-    points = {"ball": detection.ball_px, "patch": detection.patch_px}
-    for name, colour in (("ball", BALL_BGR), ("patch", PATCH_BGR)):
-        if points[name] is not None:
-            cv2.circle(image, _pixel(points[name]), 6, colour, 1, cv2.LINE_AA)
-    if detection.ok:
-        cv2.line(image, _pixel(points["ball"]), _pixel(points["patch"]), H_BGR, 1, cv2.LINE_AA)
 
 
 def annotated_jpeg(frame: Frame, detection: Detection | None) -> bytes:
@@ -36,10 +20,6 @@ def annotated_jpeg(frame: Frame, detection: Detection | None) -> bytes:
     if not ok:
         raise RuntimeError("JPEG encoding failed")
     return encoded.tobytes()
-
-
-def _pixel(point: tuple[float, float]) -> tuple[int, int]:
-    return round(point[0]), round(point[1])
 
 
 class CameraFeed:

@@ -8,7 +8,6 @@ from fastapi import APIRouter, Response
 from app.api.deps import RigDep, SessionDep
 from app.api.routes.camera import newest_frame
 from app.api.schemas import VisionThresholdsIn
-from app.service.camera_feed import draw_detection
 from app.storage.rig_settings import store_thresholds
 from app.vision.annotate import draw_detection
 from app.vision.detect import classify, detect

@@ -12,7 +12,6 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
-from app.service.camera_feed import draw_detection
 from app.service.rig_service import RigService
 from app.vision.annotate import draw_detection
 from app.vision.detect import classify, detect
