@@ -2,14 +2,31 @@
 
 from __future__ import annotations
 
+import ipaddress
 from pathlib import Path
+from typing import Annotated, Any
 
-from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+WILDCARD_HOSTS = frozenset({"", "0.0.0.0", "::"})
+
+# A list from the environment is comma-separated: GYRE_ALLOWED_HOSTS=lab-pc,lab-pc.local
+CommaList = Annotated[list[str], NoDecode]
+
+
+def is_loopback(host: str) -> bool:
+    """Whether only this machine can reach an address bound to `host`."""
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 class Settings(BaseSettings):
-    """Where the server listens, which rig it drives, and where it records."""
+    """Where the server listens, which rig it drives, where it records, and who may use it."""
 
     model_config = SettingsConfigDict(env_prefix="GYRE_")
 
@@ -40,3 +57,46 @@ class Settings(BaseSettings):
     frontend_dir: Path = Field(
         Path("frontend/dist"), description="built UI, served at / if present"
     )
+    token: SecretStr | None = Field(
+        None, description="the operator's token; generated at start when not given"
+    )
+    viewer_token: SecretStr | None = Field(
+        None, description="a read-only token: GET routes, the live stream, the camera and e-stop"
+    )
+    no_auth: bool = Field(False, description="no tokens at all; refused unless host is loopback")
+    allowed_hosts: CommaList = Field(
+        [], description="Host header names accepted besides localhost and the bound host"
+    )
+    cors_origins: CommaList = Field([], description="origins allowed cross-origin requests")
+
+    @field_validator("allowed_hosts", "cors_origins", mode="before")
+    @classmethod
+    def _split_commas(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            return [item.strip() for item in value.split(",") if item.strip()]
+        return value
+
+    @field_validator("token", "viewer_token")
+    @classmethod
+    def _not_blank(cls, value: SecretStr | None) -> SecretStr | None:
+        if value is not None and not value.get_secret_value().strip():
+            raise ValueError("a token cannot be empty")
+        return value
+
+    @model_validator(mode="after")
+    def _access_is_consistent(self) -> Settings:
+        if self.no_auth and not is_loopback(self.host):
+            raise ValueError(
+                f"--no-auth is for loopback only: host {self.host!r} can be reached from other "
+                "machines, and without tokens anyone there could move the arm; bind 127.0.0.1 "
+                "or give a --token"
+            )
+        if self.no_auth and (self.token is not None or self.viewer_token is not None):
+            raise ValueError("--no-auth and a token exclude each other: give one or the other")
+        if (
+            self.token is not None
+            and self.viewer_token is not None
+            and self.token.get_secret_value() == self.viewer_token.get_secret_value()
+        ):
+            raise ValueError("the viewer token must differ from the operator token")
+        return self

@@ -3,16 +3,26 @@
 from __future__ import annotations
 
 import asyncio
+import sys
 from collections.abc import AsyncIterator
 from contextlib import ExitStack, asynccontextmanager
 
 from fastapi import FastAPI, Request
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy import select
 
 from app.api.body_limit import BodySizeLimit
+from app.api.edge import BrowserGuard
 from app.api.main import api_router
+from app.api.security import (
+    CSRF_HEADER,
+    NO_AUTH_WARNING,
+    SessionStore,
+    generate_token,
+    ready_url,
+)
 from app.config import Settings
 from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
@@ -55,6 +65,10 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.fit_worker = fit_worker
         app.state.camera_feed = CameraFeed(rig.loop)
         rig.start()
+        if settings.no_auth:
+            print(NO_AUTH_WARNING, file=sys.stderr, flush=True)
+        elif app.state.token_generated:  # the one place a token is ever written out
+            print(f"Gyre is ready; open {ready_url(settings)}", flush=True)
         yield
 
 
@@ -65,11 +79,30 @@ async def conflict(_request: Request, error: Exception) -> JSONResponse:
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The Gyre server for these settings (default: from GYRE_ environment variables)."""
     settings = settings or Settings()
+    generated = settings.token is None and not settings.no_auth
+    if generated:
+        settings = settings.model_copy(update={"token": generate_token()})
     app = FastAPI(title="Gyre", lifespan=lifespan)
     app.state.settings = settings
+    app.state.token_generated = generated
+    app.state.sessions = SessionStore()
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_exception_handler(LoopConflict, conflict)
     app.include_router(api_router)
-    if app.state.settings.frontend_dir.is_dir():
-        app.mount("/", StaticFiles(directory=app.state.settings.frontend_dir, html=True))
+    if settings.frontend_dir.is_dir():
+        app.mount("/", StaticFiles(directory=settings.frontend_dir, html=True))
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_credentials=True,
+            allow_methods=["*"],
+            allow_headers=["Authorization", "X-Api-Key", CSRF_HEADER, "Content-Type"],
+        )
+    app.add_middleware(
+        BrowserGuard,
+        bound_host=settings.host,
+        allowed_hosts=settings.allowed_hosts,
+        cors_origins=settings.cors_origins,
+    )
     return app

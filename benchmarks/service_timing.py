@@ -26,6 +26,9 @@ from app.main import create_app
 from app.service.rig_service import RigService
 
 TARGET_P99_MS = 2.0
+# The server listens on 127.0.0.1 only, for the length of the run; the clients send this token.
+TOKEN = "service-timing-benchmark"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 
 async def _client(websocket, duration_s: float) -> int:
@@ -43,7 +46,7 @@ async def _client(websocket, duration_s: float) -> int:
 
 async def _poller(url: str, hz: float, duration_s: float) -> list[float]:
     latencies = []
-    async with httpx.AsyncClient(base_url=url) as http:
+    async with httpx.AsyncClient(base_url=url, headers=AUTH) as http:
         end = time.monotonic() + duration_s
         next_poll = time.monotonic()
         while next_poll < end:
@@ -58,7 +61,7 @@ async def _poller(url: str, hz: float, duration_s: float) -> list[float]:
 async def _load(url: str, clients: int, hz: float, duration_s: float, results) -> None:
     """Connect every client, say "ready", then load the server for the duration."""
     ws_url = url.replace("http://", "ws://") + "/api/live"
-    websockets = [await connect(ws_url) for _ in range(clients)]
+    websockets = [await connect(ws_url, additional_headers=AUTH) for _ in range(clients)]
     results.put("ready")
     outcome = await asyncio.gather(
         _poller(url, hz, duration_s), *(_client(ws, duration_s) for ws in websockets)
@@ -97,6 +100,7 @@ def main() -> None:
         sim_speed=1.0,
         port=args.port,
         frontend_dir=directory / "none",
+        token=TOKEN,
     )
     app = create_app(settings)
     server = uvicorn.Server(uvicorn.Config(app, port=args.port, log_level="warning"))
@@ -108,7 +112,7 @@ def main() -> None:
     period_s = rig.loop.clock.period_s
     revolutions = int(args.duration / (8 * period_s)) + 10
     body = {"schedule": "random", "revolutions": revolutions, "p_a1": 0.5}
-    httpx.post(f"{url}/api/runs/exploration", json=body).raise_for_status()
+    httpx.post(f"{url}/api/runs/exploration", json=body, headers=AUTH).raise_for_status()
 
     spawn = multiprocessing.get_context("spawn")
     results = spawn.Queue()

@@ -6,6 +6,7 @@ from typing import Annotated, Any
 
 import typer
 import uvicorn
+from pydantic import ValidationError
 
 from app.config import Settings
 from app.main import create_app
@@ -16,7 +17,12 @@ GRACEFUL_SHUTDOWN_S = 5
 
 def serve_settings(**flags: Any) -> Settings:
     """Settings from GYRE_ environment variables, with the flags that were given on top."""
-    return Settings(**{name: value for name, value in flags.items() if value is not None})
+    given = {name: value for name, value in flags.items() if value not in (None, [], False)}
+    try:
+        return Settings(**given)
+    except ValidationError as error:
+        messages = "; ".join(item["msg"].removeprefix("Value error, ") for item in error.errors())
+        raise typer.BadParameter(messages) from None
 
 
 def serve(
@@ -28,9 +34,50 @@ def serve(
         float | None,
         typer.Option(help="Simulated rig only: times faster than real time [GYRE_SIM_SPEED]."),
     ] = None,
+    token: Annotated[
+        str | None,
+        typer.Option(
+            help="The operator's token; generated and printed when not given [GYRE_TOKEN]."
+        ),
+    ] = None,
+    viewer_token: Annotated[
+        str | None,
+        typer.Option(
+            help="A read-only token: watch, and press e-stop, nothing else [GYRE_VIEWER_TOKEN]."
+        ),
+    ] = None,
+    no_auth: Annotated[
+        bool,
+        typer.Option("--no-auth", help="No tokens at all; only on a loopback host [GYRE_NO_AUTH]."),
+    ] = False,
+    allowed_host: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Accept this Host name too, besides localhost and --host; repeatable "
+            "[GYRE_ALLOWED_HOSTS, comma-separated]."
+        ),
+    ] = None,
+    cors_origin: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Allow cross-origin requests from this origin (no CORS by default); "
+            "repeatable [GYRE_CORS_ORIGINS, comma-separated]."
+        ),
+    ] = None,
 ) -> None:
     """Serve the API, the live stream and the UI; the database is migrated first."""
-    settings = serve_settings(host=host, port=port, rig=rig, db_url=db, sim_speed=sim_speed)
+    settings = serve_settings(
+        host=host,
+        port=port,
+        rig=rig,
+        db_url=db,
+        sim_speed=sim_speed,
+        token=token,
+        viewer_token=viewer_token,
+        no_auth=no_auth,
+        allowed_hosts=allowed_host,
+        cors_origins=cors_origin,
+    )
     uvicorn.run(
         create_app(settings),
         host=settings.host,

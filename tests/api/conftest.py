@@ -11,6 +11,7 @@ from fastapi.testclient import TestClient
 from app.config import Settings
 from app.main import create_app
 from app.service.rig_service import RigService
+from tests.api.utils import TEST_ACCESS, operator_client
 
 FAST_SIM_SPEED = 200.0
 
@@ -22,12 +23,14 @@ def settings(tmp_path: Path) -> Settings:
         sim_speed=FAST_SIM_SPEED,
         fit_warm_up=False,  # most tests never fit; tests/service/test_fit_worker.py warms it
         frontend_dir=tmp_path / "no-frontend",
+        **TEST_ACCESS,
     )
 
 
 @pytest.fixture
 def client(settings: Settings) -> Iterator[TestClient]:
-    with TestClient(create_app(settings)) as client:
+    """The app, signed in as the operator (the token on every request)."""
+    with operator_client(create_app(settings)) as client:
         yield client
 
 

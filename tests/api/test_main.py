@@ -7,7 +7,6 @@ from pathlib import Path
 import pytest
 import typer
 import uvicorn
-from fastapi.testclient import TestClient
 from sqlalchemy import inspect
 from typer.testing import CliRunner
 
@@ -17,6 +16,7 @@ from app.main import create_app
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
 from app.storage.models import Run
+from tests.api.utils import operator_client
 
 TABLES = {"runs", "frames", "transitions", "models", "policies", "rig_settings", "alembic_version"}
 
@@ -36,7 +36,7 @@ def test_runs_left_running_are_marked_aborted(settings: Settings) -> None:
     with make_session_factory(engine).begin() as session:
         session.add(Run(kind="exploration", status="running", params={}, revolutions_done=3))
     engine.dispose()
-    with TestClient(create_app(settings)) as client:
+    with operator_client(create_app(settings)) as client:
         run = client.get("/api/runs/1").json()
     assert run["status"] == "aborted" and run["revolutions_done"] == 3 and run["ended_at"]
 
@@ -45,14 +45,14 @@ def test_the_ui_is_served_when_built(settings: Settings, tmp_path: Path) -> None
     dist = tmp_path / "dist"
     dist.mkdir()
     (dist / "index.html").write_text("<title>Gyre</title>")
-    with TestClient(create_app(settings.model_copy(update={"frontend_dir": dist}))) as client:
+    with operator_client(create_app(settings.model_copy(update={"frontend_dir": dist}))) as client:
         assert "Gyre" in client.get("/").text
         assert client.get("/api/rig").status_code == 200
 
 
 def test_a_rig_file_is_not_supported_yet(settings: Settings) -> None:
     app = create_app(settings.model_copy(update={"rig": "lab.toml"}))
-    with pytest.raises(ValueError, match=r"lab\.toml"), TestClient(app):
+    with pytest.raises(ValueError, match=r"lab\.toml"), operator_client(app):
         pass
 
 

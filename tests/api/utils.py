@@ -1,10 +1,26 @@
-"""Helpers for API tests: start runs and wait for them to end."""
+"""Helpers for API tests: authenticated clients, start runs and wait for them to end."""
 
 from __future__ import annotations
 
 import time
 
+from fastapi import FastAPI
 from fastapi.testclient import TestClient
+
+OPERATOR_TOKEN = "operator-token-of-the-tests"
+VIEWER_TOKEN = "viewer-token-of-the-tests"
+OPERATOR_HEADERS = {"Authorization": f"Bearer {OPERATOR_TOKEN}"}
+# Settings fields for a test server: known tokens, and TestClient's Host ("testserver") allowed.
+TEST_ACCESS = {
+    "token": OPERATOR_TOKEN,
+    "viewer_token": VIEWER_TOKEN,
+    "allowed_hosts": ["testserver"],
+}
+
+
+def operator_client(app: FastAPI) -> TestClient:
+    """A TestClient sending the operator token with every request and WebSocket handshake."""
+    return TestClient(app, headers=OPERATOR_HEADERS)
 
 
 def wait_for_run(client: TestClient, run_id: int, timeout_s: float = 60.0) -> dict:

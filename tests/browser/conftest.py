@@ -18,6 +18,8 @@ from typing import Any
 import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
+from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
+
 REPO = Path(__file__).resolve().parents[2]
 FRONTEND = REPO / "frontend"
 DIST = FRONTEND / "dist"
@@ -44,17 +46,19 @@ expect.set_options(timeout=30_000)
 
 
 class Rest:
-    """The server's REST API over the standard library (so the tests need no HTTP client)."""
+    """The server's REST API over the standard library, as the operator (token header)."""
 
     def __init__(self, base_url: str) -> None:
         self.base_url = base_url
 
-    def call(self, method: str, path: str, body: Any = None) -> tuple[int, Any]:
+    def request(self, method: str, path: str, body: Any = None) -> urllib.request.Request:
         data = None if body is None else json.dumps(body).encode()
-        headers = {"Content-Type": "application/json"}
-        request = urllib.request.Request(self.base_url + path, data, headers, method=method)
+        headers = {"Content-Type": "application/json", **OPERATOR_HEADERS}
+        return urllib.request.Request(self.base_url + path, data, headers, method=method)
+
+    def call(self, method: str, path: str, body: Any = None) -> tuple[int, Any]:
         try:
-            with urllib.request.urlopen(request, timeout=30) as response:
+            with urllib.request.urlopen(self.request(method, path, body), timeout=30) as response:
                 return response.status, json.loads(response.read() or b"null")
         except urllib.error.HTTPError as error:
             return error.code, json.loads(error.read() or b"null")
@@ -125,6 +129,8 @@ def base_url(frontend_dist: Path, tmp_path_factory: pytest.TempPathFactory) -> I
         "GYRE_SIM_SPEED": str(SIM_SPEED),
         "GYRE_FRONTEND_DIR": str(frontend_dist),
         "GYRE_RIG": "sim",
+        "GYRE_TOKEN": OPERATOR_TOKEN,
+        "GYRE_VIEWER_TOKEN": VIEWER_TOKEN,
     }
     log_path = workdir / "server.log"
     with log_path.open("w") as log:
@@ -143,7 +149,7 @@ def base_url(frontend_dist: Path, tmp_path_factory: pytest.TempPathFactory) -> I
                 log_tail = log_path.read_text()[-4000:]
                 pytest.fail(f"the server exited ({server.returncode}):\n{log_tail}")
             try:
-                with urllib.request.urlopen(url + "/api/rig", timeout=2):
+                with urllib.request.urlopen(Rest(url).request("GET", "/api/rig"), timeout=2):
                     break
             except OSError:
                 if time.monotonic() > deadline:
@@ -191,8 +197,16 @@ def idle_rig(rest: Rest) -> None:
 def page(
     browser: Browser, base_url: str, tmp_path: Path, request: pytest.FixtureRequest
 ) -> Iterator[Page]:
-    """A fresh page on the server; its final screenshot is saved in tmp_path, pass or fail."""
-    context = browser.new_context(base_url=base_url, viewport={"width": 1400, "height": 900})
+    """A fresh page on the server, signed in as the operator; its final screenshot is saved in
+    tmp_path, pass or fail. The token header authorises the UI's requests; the session cookie
+    covers what extra headers may not reach (the WebSocket, images)."""
+    context = browser.new_context(
+        base_url=base_url,
+        viewport={"width": 1400, "height": 900},
+        extra_http_headers=OPERATOR_HEADERS,
+    )
+    signed_in = context.request.post("/api/session", data={"token": OPERATOR_TOKEN})
+    assert signed_in.ok, signed_in.text()
     page = context.new_page()
     page_errors: list[str] = []
     page.on("pageerror", lambda error: page_errors.append(str(error)))

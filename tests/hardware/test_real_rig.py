@@ -15,7 +15,13 @@ from fastapi.testclient import TestClient
 from app.config import Settings
 from app.control.actions import Ellipse
 from app.main import create_app
-from tests.api.utils import wait_for_mode, wait_for_revolutions, wait_for_run
+from tests.api.utils import (
+    TEST_ACCESS,
+    operator_client,
+    wait_for_mode,
+    wait_for_revolutions,
+    wait_for_run,
+)
 from tests.hardware.conftest import SimVideo
 from tests.hardware.servo_emulator import ServoEmulator
 
@@ -63,8 +69,9 @@ def client(
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         frontend_dir=tmp_path / "no-frontend",
         fit_warm_up=False,  # no fits here: no worker process competing with the drivers
+        **TEST_ACCESS,
     )
-    with TestClient(create_app(settings)) as client:
+    with operator_client(create_app(settings)) as client:
         yield client
 
 
@@ -180,8 +187,9 @@ def test_a_port_unplugged_at_start_up_starts_the_server_in_estop_until_it_is_bac
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         frontend_dir=tmp_path / "no-frontend",
         fit_warm_up=False,  # no fits here: no worker process competing with the drivers
+        **TEST_ACCESS,
     )
-    with TestClient(create_app(settings)) as client:
+    with operator_client(create_app(settings)) as client:
         rig = client.get("/api/rig").json()
         assert rig["mode"] == "estop"
         assert rig["estop_reason"].startswith("driver fault at start-up: cannot open servo port")

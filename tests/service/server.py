@@ -15,6 +15,8 @@ from pathlib import Path
 
 import httpx
 
+from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
+
 STARTUP_TIMEOUT_S = 60.0
 
 
@@ -34,6 +36,11 @@ class Server:
     def ws_url(self) -> str:
         return self.url.replace("http://", "ws://") + "/api/live"
 
+    @property
+    def ws_headers(self) -> dict[str, str]:
+        """The operator's credentials, for `websockets` clients (`additional_headers=`)."""
+        return dict(OPERATOR_HEADERS)
+
     def kill(self) -> None:
         """SIGKILL: no lifespan shutdown, no flush; what a power cut of the process looks like."""
         self.process.send_signal(signal.SIGKILL)
@@ -43,9 +50,12 @@ class Server:
 def start_server(
     db_url: str, sim_speed: float, log: Path, env: dict[str, str] | None = None
 ) -> Server:
+    """A server with the tests' operator and viewer tokens (`env` may override them); `http`
+    sends the operator's."""
     port = free_port()
     env = (
         os.environ
+        | {"GYRE_TOKEN": OPERATOR_TOKEN, "GYRE_VIEWER_TOKEN": VIEWER_TOKEN}
         | (env or {})
         | {
             "GYRE_DB_URL": db_url,
@@ -58,7 +68,7 @@ def start_server(
     with log.open("ab") as output:
         process = subprocess.Popen(command, env=env, stdout=output, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"
-    http = httpx.Client(base_url=url, timeout=120.0)
+    http = httpx.Client(base_url=url, timeout=120.0, headers=OPERATOR_HEADERS)
     deadline = time.monotonic() + STARTUP_TIMEOUT_S
     while time.monotonic() < deadline:
         if process.poll() is not None:

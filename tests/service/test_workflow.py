@@ -27,7 +27,7 @@ POSTGRES_URL = os.environ.get("GYRE_TEST_POSTGRES_URL")
 def count_frames(server: Server, window_s: float) -> tuple[int, int]:
     """(frame messages received, loop ticks) over the same window of wall time."""
     received = 0
-    with connect(server.ws_url) as websocket:
+    with connect(server.ws_url, additional_headers=server.ws_headers) as websocket:
         websocket.recv(timeout=10)
         ticks_before = server.http.get("/api/rig").json()["stats"]["ticks"]
         end = time.monotonic() + window_s

@@ -6,6 +6,7 @@ from fastapi import APIRouter, HTTPException
 
 from app.api.deps import RigDep
 from app.api.schemas import RigOut
+from app.api.security import VIEWER_MAY_CALL
 from app.control.programs import Mode
 from hardware.interfaces import DriverFault
 
@@ -17,8 +18,9 @@ def read_rig(rig: RigDep) -> RigOut:
     return rig.status()
 
 
-@router.post("/estop")
+@router.post("/estop", openapi_extra=VIEWER_MAY_CALL)
 def estop(rig: RigDep) -> RigOut:
+    """Hold the arm where it is; a viewer may press it too: a stop is always safe."""
     rig.loop.estop()
     return rig.status()
 

@@ -12,7 +12,7 @@ from app.config import Settings
 from app.main import create_app
 from app.storage.models import Run
 from tests.api.conftest import FAST_SIM_SPEED
-from tests.api.utils import error_fields, explore, wait_for_run
+from tests.api.utils import TEST_ACCESS, error_fields, explore, operator_client, wait_for_run
 
 pytestmark = pytest.mark.slow
 
@@ -21,8 +21,10 @@ pytestmark = pytest.mark.slow
 def explored(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[TestClient, int]]:
     """One app for the module (fits share its worker process) with an exploration recorded."""
     directory: Path = tmp_path_factory.mktemp("models")
-    settings = Settings(db_url=f"sqlite:///{directory / 'gyre.db'}", sim_speed=FAST_SIM_SPEED)
-    with TestClient(create_app(settings)) as client:
+    settings = Settings(
+        db_url=f"sqlite:///{directory / 'gyre.db'}", sim_speed=FAST_SIM_SPEED, **TEST_ACCESS
+    )
+    with operator_client(create_app(settings)) as client:
         yield client, explore(client, "a1*15,a0*10,a1*8,a0*12")["id"]
 
 

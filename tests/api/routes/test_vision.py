@@ -16,7 +16,7 @@ from app.service.rig_service import RigService
 from app.vision.annotate import draw_detection
 from app.vision.detect import classify, detect
 from app.vision.thresholds import VisionThresholds
-from tests.api.utils import error_fields
+from tests.api.utils import error_fields, operator_client
 
 DEFAULTS = {
     "min_brightness": 160,
@@ -109,10 +109,10 @@ def test_stored_thresholds_override_the_rig_file_after_a_restart(
     rig_file = tmp_path / "rig.toml"
     rig_file.write_text('kind = "sim"\n\n[vision]\nmin_brightness = 150\nmin_blob_px = 6\n')
     from_file = settings.model_copy(update={"rig": str(rig_file)})
-    with TestClient(create_app(from_file)) as client:
+    with operator_client(create_app(from_file)) as client:
         assert client.get("/api/vision/thresholds").json()["min_brightness"] == 150
         assert client.put("/api/vision/thresholds", json=BLIND).status_code == 200
-    with TestClient(create_app(from_file)) as client:
+    with operator_client(create_app(from_file)) as client:
         assert client.get("/api/vision/thresholds").json() == BLIND
         assert client.app.state.rig.loop.thresholds.model_dump() == BLIND
         assert not next_detection(client)["ok"]
