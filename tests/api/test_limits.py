@@ -7,6 +7,7 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
+from tests.api.utils import TEST_ACCESS, operator_client
 
 INT64_MAX = 2**63 - 1
 
@@ -136,13 +137,14 @@ def test_a_streamed_body_is_counted_too(tmp_path) -> None:
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         frontend_dir=tmp_path / "none",
         max_body_bytes=1000,
+        **TEST_ACCESS,
     )
 
     def chunks():
         for _ in range(30):
             yield b" " * 100  # JSON whitespace: only the byte count can refuse it
 
-    with TestClient(create_app(settings)) as client:
+    with operator_client(create_app(settings)) as client:
         response = client.post(
             "/api/policies", content=chunks(), headers={"Content-Type": "application/json"}
         )
