@@ -172,12 +172,6 @@ class FrameOut(BaseModel):
     revolution: int
 
 
-class FramesPage(BaseModel):
-    total: int
-    offset: int
-    items: list[FrameOut]
-
-
 class ModelIn(StrictIn):
     run_ids: list[Id] = Field(min_length=1, max_length=MAX_FIT_RUNS)
     alpha: Alpha

@@ -1,11 +1,12 @@
-"""Reads the service needs: a fit's transitions, evaluation summaries, pages of frames."""
+"""Reads the service needs: a fit's transitions, evaluation summaries, pages of any list."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import Row, Select, func, select
 from sqlalchemy.orm import Session
 
 from app.control.programs import ACTION_NAMES
@@ -45,25 +46,32 @@ def mean_h_bar_and_cost(session: Session, run_ids: Sequence[int]) -> dict[int, t
     return {run_id: (float(h_bar), float(c_bar)) for run_id, h_bar, c_bar in rows}
 
 
-def transitions_of(session: Session, run_id: int) -> Sequence[TransitionRow]:
-    return session.scalars(
-        select(TransitionRow).where(TransitionRow.run_id == run_id).order_by(TransitionRow.index)
-    ).all()
+def page(session: Session, statement: Select, offset: int, limit: int) -> tuple[int, list[Any]]:
+    """The number of rows `statement` selects, and `limit` of them from position `offset`."""
+    total = session.scalar(select(func.count()).select_from(statement.order_by(None).subquery()))
+    rows = session.scalars(statement.offset(offset).limit(limit)).all()
+    return int(total or 0), list(rows)
 
 
-def frames_page(
-    session: Session, run_id: int, offset: int, limit: int
-) -> tuple[int, Sequence[FrameRow]]:
-    """The total number of the run's frames and one page of them in order."""
-    total = session.scalar(select(func.count()).where(FrameRow.run_id == run_id))
-    rows = session.scalars(
-        select(FrameRow)
-        .where(FrameRow.run_id == run_id)
-        .order_by(FrameRow.index)
-        .offset(offset)
-        .limit(limit)
-    ).all()
-    return int(total or 0), rows
+def transitions_in_order(run_id: int) -> Select:
+    return select(TransitionRow).where(TransitionRow.run_id == run_id).order_by(TransitionRow.index)
+
+
+def frames_in_order(run_id: int) -> Select:
+    return select(FrameRow).where(FrameRow.run_id == run_id).order_by(FrameRow.index)
+
+
+def stream_transition_columns(
+    session: Session, run_id: int, columns: Sequence[str], batch: int = 1000
+) -> Iterator[Sequence[Row]]:
+    """The run's transitions in order as batches of `columns`, read through a server-side cursor."""
+    statement = (
+        select(*(getattr(TransitionRow, name) for name in columns))
+        .where(TransitionRow.run_id == run_id)
+        .order_by(TransitionRow.index)
+        .execution_options(yield_per=batch)
+    )
+    yield from session.execute(statement).partitions()
 
 
 def _nan(value: float | None) -> float:

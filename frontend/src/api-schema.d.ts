@@ -137,7 +137,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** List Runs */
+        /**
+         * List Runs
+         * @description Newest first.
+         */
         get: operations["list_runs_api_runs_get"];
         put?: never;
         post?: never;
@@ -171,7 +174,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Read Transitions */
+        /**
+         * Read Transitions
+         * @description A page of the run's transitions in order; `format=csv`: all of them, streamed.
+         */
         get: operations["read_transitions_api_runs__run_id__transitions_get"];
         put?: never;
         post?: never;
@@ -205,7 +211,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** List Models */
+        /**
+         * List Models
+         * @description Newest first.
+         */
         get: operations["list_models_api_models_get"];
         put?: never;
         /** Create Model */
@@ -240,7 +249,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** List Policies */
+        /**
+         * List Policies
+         * @description Newest first.
+         */
         get: operations["list_policies_api_policies_get"];
         put?: never;
         /** Create Policy */
@@ -427,15 +439,6 @@ export interface components {
             /** Revolution */
             revolution: number;
         };
-        /** FramesPage */
-        FramesPage: {
-            /** Total */
-            total: number;
-            /** Offset */
-            offset: number;
-            /** Items */
-            items: components["schemas"]["FrameOut"][];
-        };
         /** HTTPValidationError */
         HTTPValidationError: {
             /** Detail */
@@ -525,6 +528,61 @@ export interface components {
             kind: "model";
             /** Model Id */
             model_id: number;
+        };
+        /** Page[FrameOut] */
+        Page_FrameOut_: {
+            /** Items */
+            items: components["schemas"]["FrameOut"][];
+            /** Total */
+            total: number;
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+        };
+        /** Page[ModelOut] */
+        Page_ModelOut_: {
+            /** Items */
+            items: components["schemas"]["ModelOut"][];
+            /** Total */
+            total: number;
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+        };
+        /** Page[PolicyOut] */
+        Page_PolicyOut_: {
+            /** Items */
+            items: components["schemas"]["PolicyOut"][];
+            /** Total */
+            total: number;
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+        };
+        /** Page[RunOut] */
+        Page_RunOut_: {
+            /** Items */
+            items: components["schemas"]["RunOut"][];
+            /** Total */
+            total: number;
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+        };
+        /** Page[TransitionOut] */
+        Page_TransitionOut_: {
+            /** Items */
+            items: components["schemas"]["TransitionOut"][];
+            /** Total */
+            total: number;
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
         };
         /** PaperExploration */
         PaperExploration: {
@@ -981,7 +1039,12 @@ export interface operations {
     };
     list_runs_api_runs_get: {
         parameters: {
-            query?: never;
+            query?: {
+                /** @description items per page */
+                limit?: number;
+                /** @description items skipped */
+                offset?: number;
+            };
             header?: never;
             path?: never;
             cookie?: never;
@@ -994,7 +1057,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["RunOut"][];
+                    "application/json": components["schemas"]["Page_RunOut_"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -1034,6 +1106,10 @@ export interface operations {
         parameters: {
             query?: {
                 format?: "json" | "csv";
+                /** @description items per page */
+                limit?: number;
+                /** @description items skipped */
+                offset?: number;
             };
             header?: never;
             path: {
@@ -1043,13 +1119,14 @@ export interface operations {
         };
         requestBody?: never;
         responses: {
-            /** @description Successful Response */
+            /** @description a page, or all of them as CSV */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["TransitionOut"][];
+                    "application/json": components["schemas"]["Page_TransitionOut_"];
+                    "text/csv": unknown;
                 };
             };
             /** @description Validation Error */
@@ -1066,8 +1143,10 @@ export interface operations {
     read_frames_api_runs__run_id__frames_get: {
         parameters: {
             query?: {
-                offset?: number;
+                /** @description items per page */
                 limit?: number;
+                /** @description items skipped */
+                offset?: number;
             };
             header?: never;
             path: {
@@ -1083,7 +1162,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["FramesPage"];
+                    "application/json": components["schemas"]["Page_FrameOut_"];
                 };
             };
             /** @description Validation Error */
@@ -1099,7 +1178,12 @@ export interface operations {
     };
     list_models_api_models_get: {
         parameters: {
-            query?: never;
+            query?: {
+                /** @description items per page */
+                limit?: number;
+                /** @description items skipped */
+                offset?: number;
+            };
             header?: never;
             path?: never;
             cookie?: never;
@@ -1112,7 +1196,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["ModelOut"][];
+                    "application/json": components["schemas"]["Page_ModelOut_"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -1183,7 +1276,12 @@ export interface operations {
     };
     list_policies_api_policies_get: {
         parameters: {
-            query?: never;
+            query?: {
+                /** @description items per page */
+                limit?: number;
+                /** @description items skipped */
+                offset?: number;
+            };
             header?: never;
             path?: never;
             cookie?: never;
@@ -1196,7 +1294,16 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["PolicyOut"][];
+                    "application/json": components["schemas"]["Page_PolicyOut_"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };

@@ -228,7 +228,7 @@ def screenshot(page: Page, tmp_path: Path, name: str) -> Path:
 @pytest.fixture(scope="session")
 def explored_run(rest: Rest) -> int:
     """A completed exploration run of the short paper schedule (the Live test's, if it ran)."""
-    for run in rest.get("/api/runs"):
+    for run in rest.get("/api/runs")["items"]:
         if run["kind"] == "exploration" and run["status"] == "completed":
             return run["id"]
     rig = rest.get("/api/rig")
@@ -242,7 +242,7 @@ def explored_run(rest: Rest) -> int:
 @pytest.fixture(scope="session")
 def fitted_model(rest: Rest, explored_run: int) -> dict:
     """A model fitted with α = 1 to the exploration run (the Models test's, if it ran first)."""
-    for model in rest.get("/api/models"):
+    for model in rest.get("/api/models")["items"]:
         if model["alpha"] == FIT_ALPHA and explored_run in model["run_ids"]:
             return model
     return rest.post(

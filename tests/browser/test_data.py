@@ -13,7 +13,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 def test_transition_plot_shows_as_many_points_as_the_run_has_valid_transitions(
     page: Page, rest: Rest, explored_run: int, fitted_model: dict
 ) -> None:
-    transitions = rest.get(f"/api/runs/{explored_run}/transitions")
+    transitions = rest.get(f"/api/runs/{explored_run}/transitions")["items"]
     valid = [t for t in transitions if t["valid"] and None not in (t["start_h_bar"], t["h_bar"])]
     assert valid, "the exploration recorded no valid transitions"
 

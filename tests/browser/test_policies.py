@@ -20,8 +20,8 @@ def test_policy_from_the_model_is_activated_evaluated_and_plotted(
     plot = page.get_by_test_id("fig3-plot")
     expect(page.get_by_test_id("policies-table")).to_be_visible()
     expect(page.get_by_test_id("select-policy_kind")).to_be_visible()
-    before = {p["id"] for p in rest.get("/api/policies")}
-    evaluations = [r for r in rest.get("/api/runs") if r["kind"] == "evaluation"]
+    before = {p["id"] for p in rest.get("/api/policies")["items"]}
+    evaluations = [r for r in rest.get("/api/runs")["items"] if r["kind"] == "evaluation"]
     evaluated_before = {r["policy_id"] for r in evaluations if r["h_bar"] is not None}
     expect(plot).to_have_attribute("data-policies", str(len(evaluated_before)))
 
@@ -30,7 +30,7 @@ def test_policy_from_the_model_is_activated_evaluated_and_plotted(
     page.get_by_test_id("create-policy").click()
     activate = page.locator("[data-testid^=activate-]")
     expect(activate).not_to_have_count(0)
-    created = [p for p in rest.get("/api/policies") if p["id"] not in before]
+    created = [p for p in rest.get("/api/policies")["items"] if p["id"] not in before]
     assert len(created) == 1 and created[0]["model_id"] == fitted_model["id"], created
     policy_id = created[0]["id"]
 
@@ -47,12 +47,14 @@ def test_policy_from_the_model_is_activated_evaluated_and_plotted(
     expect(progress).to_have_attribute("data-planned", str(EVALUATION_REVOLUTIONS))
     expect(progress).to_have_attribute("data-done", str(EVALUATION_REVOLUTIONS), timeout=120_000)
 
-    runs = rest.get("/api/runs")
+    runs = rest.get("/api/runs")["items"]
     run = rest.wait_run(next(r["id"] for r in runs if r["policy_id"] == policy_id))
     assert run["status"] == "completed" and run["r_bar"] is not None
     expect(plot).to_have_attribute("data-policies", str(len(evaluated_before | {policy_id})))
     measured = sum(
-        1 for r in rest.get("/api/runs") if r["kind"] == "evaluation" and r["r_bar"] is not None
+        1
+        for r in rest.get("/api/runs")["items"]
+        if r["kind"] == "evaluation" and r["r_bar"] is not None
     )
     expect(plot).to_have_attribute("data-measured", str(measured))
     row = page.get_by_test_id("evaluations-table").locator("tr", has_text=f"{run['r_bar']:.2f}")

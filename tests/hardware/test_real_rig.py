@@ -128,7 +128,7 @@ def test_an_exploration_sends_exact_bytes_within_limits_and_records_transitions(
     run = wait_for_run(client, response.json()["id"], timeout_s=20.0)
     assert run["status"] == "completed" and run["revolutions_done"] == 3
 
-    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()
+    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()["items"]
     assert [t["action"] for t in transitions] == ["a1", "a1", "a0"]
     assert [t["index"] for t in transitions] == [0, 1, 2]
     assert all(t["valid"] and t["h_bar"] > 0 for t in transitions)
@@ -158,7 +158,7 @@ def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
     assert rig["faults"] == [rig["estop_reason"]]
     failed = wait_for_run(client, run["id"])
     assert failed["status"] == "failed" and failed["reason"] == rig["estop_reason"]
-    assert len(client.get(f"/api/runs/{run['id']}/transitions").json()) >= 1
+    assert len(client.get(f"/api/runs/{run['id']}/transitions").json()["items"]) >= 1
     assert client.get("/api/vision/mask.png").status_code == 200
 
     refused = client.post("/api/rig/reset")
@@ -196,7 +196,7 @@ def test_a_port_unplugged_at_start_up_starts_the_server_in_estop_until_it_is_bac
         assert "ttyGYRE" in rig["estop_reason"]
         refused = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"})
         assert refused.status_code == 409 and "e-stop" in refused.json()["detail"]
-        assert client.get("/api/runs").json() == []
+        assert client.get("/api/runs").json()["items"] == []
         assert client.post("/api/rig/reset").status_code == 409
 
         emulator.plug_in()

@@ -31,7 +31,7 @@ def test_sigkill_during_exploration_loses_at_most_the_revolution_in_flight(
 
     with running_server(f"sqlite:///{db}", SIM_SPEED, tmp_path / "log") as restarted:
         run = restarted.http.get(f"/api/runs/{run_id}").json()
-        transitions = restarted.http.get(f"/api/runs/{run_id}/transitions").json()
+        transitions = restarted.http.get(f"/api/runs/{run_id}/transitions").json()["items"]
         frames = restarted.http.get(f"/api/runs/{run_id}/frames", params={"limit": 1}).json()
     assert run["status"] == "aborted" and run["ended_at"] is not None
     assert len(transitions) == run["revolutions_done"] >= committed

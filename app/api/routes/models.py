@@ -13,6 +13,7 @@ from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import FitWorkerDep, IdPath, SessionDep, get_or_404, unprocessable
+from app.api.paging import Page, paging
 from app.api.schemas import ModelIn, ModelOut, SeedModelOut
 from app.control.schedules import MAX_REVOLUTIONS
 from app.learning.fit import FittedModel, fit_model
@@ -24,6 +25,8 @@ from app.storage.models import ModelRow, Run
 router = APIRouter(prefix="/models", tags=["models"])
 # The most transitions one fit reads into memory: two schedules of the maximum length.
 MAX_FIT_TRANSITIONS = 2 * MAX_REVOLUTIONS
+# A stored model is up to 3.4 MB of JSON (N_s = 200, 5 seeds), so pages of models are short.
+ModelsPaging = paging(default=10, maximum=20)
 
 
 def finite_or_none(value: Any) -> float | None:
@@ -115,10 +118,11 @@ async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep)
 
 
 @router.get("")
-def list_models(session: SessionDep) -> list[ModelOut]:
-    return [
-        model_out(row) for row in session.scalars(select(ModelRow).order_by(ModelRow.id.desc()))
-    ]
+def list_models(session: SessionDep, paged: ModelsPaging) -> Page[ModelOut]:
+    """Newest first."""
+    statement = select(ModelRow).order_by(ModelRow.id.desc())
+    total, rows = queries.page(session, statement, **paged.window)
+    return paged.page([model_out(row) for row in rows], total)
 
 
 @router.get("/{model_id}")

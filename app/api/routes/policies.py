@@ -7,11 +7,14 @@ from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from app.api.deps import IdPath, RigDep, SessionDep, get_or_404
+from app.api.paging import Page, paging
 from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
 from app.service.rig_service import control_run
+from app.storage import queries
 from app.storage.models import ModelRow, PolicyRow
 
 router = APIRouter(prefix="/policies", tags=["policies"])
+PoliciesPaging = paging(default=100, maximum=1000)
 
 
 def model_policy(session: Session, model_id: int) -> PolicyRow:
@@ -49,9 +52,11 @@ def new_policy(session: Session, body: PolicyIn) -> PolicyRow:
 
 
 @router.get("")
-def list_policies(session: SessionDep) -> list[PolicyOut]:
-    rows = session.scalars(select(PolicyRow).order_by(PolicyRow.id.desc()))
-    return [PolicyOut.model_validate(row, from_attributes=True) for row in rows]
+def list_policies(session: SessionDep, paged: PoliciesPaging) -> Page[PolicyOut]:
+    """Newest first."""
+    statement = select(PolicyRow).order_by(PolicyRow.id.desc())
+    total, rows = queries.page(session, statement, **paged.window)
+    return paged.page([PolicyOut.model_validate(r, from_attributes=True) for r in rows], total)
 
 
 @router.post("", status_code=201)

@@ -4,18 +4,21 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Iterator
 from typing import Literal
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Request
+from fastapi.responses import StreamingResponse
 from sqlalchemy import select
+from sqlalchemy.orm import sessionmaker
 
 from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, unprocessable
+from app.api.paging import Page, paging
 from app.api.schemas import (
     ControlIn,
     EvaluationIn,
     ExplorationIn,
     FrameOut,
-    FramesPage,
     PaperExploration,
     PlanExploration,
     RunOut,
@@ -31,6 +34,9 @@ router = APIRouter(prefix="/runs", tags=["runs"])
 CSV_COLUMNS = ("index", "start_h_bar", "action", "h_bar", "cost", "valid")
 # The body field a schedule that cannot be built is about.
 SCHEDULE_FIELD = {"paper": "runs", "plan": "plan", "random": "revolutions"}
+RunsPaging = paging(default=100, maximum=1000)
+TransitionsPaging = paging(default=1000, maximum=10_000)
+FramesPaging = paging(default=500, maximum=5000)
 
 
 def run_out(run: Run, summary: tuple[float, float] | None = None) -> RunOut:
@@ -95,12 +101,13 @@ def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
 
 
 @router.get("")
-def list_runs(session: SessionDep) -> list[RunOut]:
-    runs = session.scalars(select(Run).order_by(Run.id.desc())).all()
+def list_runs(session: SessionDep, paged: RunsPaging) -> Page[RunOut]:
+    """Newest first."""
+    total, runs = queries.page(session, select(Run).order_by(Run.id.desc()), **paged.window)
     summaries = queries.mean_h_bar_and_cost(
         session, [run.id for run in runs if run.kind == "evaluation"]
     )
-    return [run_out(run, summaries.get(run.id)) for run in runs]
+    return paged.page([run_out(run, summaries.get(run.id)) for run in runs], total)
 
 
 @router.get("/{run_id}")
@@ -109,34 +116,47 @@ def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
     return run_out(run, queries.mean_h_bar_and_cost(session, [run_id]).get(run_id))
 
 
-@router.get("/{run_id}/transitions", response_model=list[TransitionOut])
-def read_transitions(
-    run_id: IdPath, session: SessionDep, format: Literal["json", "csv"] = "json"
-) -> list[TransitionOut] | Response:
-    get_or_404(session, Run, run_id, "run")
-    rows = queries.transitions_of(session, run_id)
-    if format == "json":
-        return [TransitionOut.model_validate(row, from_attributes=True) for row in rows]
+def transitions_csv(session_factory: sessionmaker, run_id: int) -> Iterator[str]:
+    """The run's transitions as CSV text, one chunk per batch read from the database."""
     text = io.StringIO()
     writer = csv.writer(text)
     writer.writerow(CSV_COLUMNS)
-    writer.writerows([getattr(row, column) for column in CSV_COLUMNS] for row in rows)
-    return Response(
-        text.getvalue(),
-        media_type="text/csv",
-        headers={"Content-Disposition": f'attachment; filename="run_{run_id}_transitions.csv"'},
-    )
+    with session_factory() as session:
+        for rows in queries.stream_transition_columns(session, run_id, CSV_COLUMNS):
+            writer.writerows(rows)
+            yield text.getvalue()
+            text.seek(0)
+            text.truncate()
+    yield text.getvalue()
+
+
+@router.get(
+    "/{run_id}/transitions",
+    responses={200: {"content": {"text/csv": {}}, "description": "a page, or all of them as CSV"}},
+)
+def read_transitions(
+    run_id: IdPath,
+    request: Request,
+    session: SessionDep,
+    paged: TransitionsPaging,
+    format: Literal["json", "csv"] = "json",
+) -> Page[TransitionOut]:
+    """A page of the run's transitions in order; `format=csv`: all of them, streamed."""
+    get_or_404(session, Run, run_id, "run")
+    if format == "csv":
+        return StreamingResponse(
+            transitions_csv(request.app.state.session_factory, run_id),
+            media_type="text/csv",
+            headers={"Content-Disposition": f'attachment; filename="run_{run_id}_transitions.csv"'},
+        )
+    total, rows = queries.page(session, queries.transitions_in_order(run_id), **paged.window)
+    return paged.page([TransitionOut.model_validate(r, from_attributes=True) for r in rows], total)
 
 
 @router.get("/{run_id}/frames")
-def read_frames(
-    run_id: IdPath,
-    session: SessionDep,
-    offset: int = Query(0, ge=0),
-    limit: int = Query(500, ge=1, le=5000),
-) -> FramesPage:
+def read_frames(run_id: IdPath, session: SessionDep, paged: FramesPaging) -> Page[FrameOut]:
     get_or_404(session, Run, run_id, "run")
-    total, rows = queries.frames_page(session, run_id, offset, limit)
+    total, rows = queries.page(session, queries.frames_in_order(run_id), **paged.window)
     items = [
         FrameOut(
             index=row.index,
@@ -150,4 +170,4 @@ def read_frames(
         )
         for row in rows
     ]
-    return FramesPage(total=total, offset=offset, items=items)
+    return paged.page(items, total)

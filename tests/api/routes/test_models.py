@@ -44,7 +44,7 @@ def test_fit_returns_the_stored_model(explored: tuple[TestClient, int]) -> None:
     assert len(seed["P"]) == 2 and len(seed["P"][0]) == 4 and len(seed["R"][0]) == 2
     assert sum(sum(sum(row) for row in action) for action in seed["counts"]) <= 45
     assert client.get(f"/api/models/{model['id']}").json() == model
-    assert client.get("/api/models").json()[0] == model
+    assert client.get("/api/models").json()["items"][0] == model
 
 
 def test_uniform_grid_has_one_grounding(explored: tuple[TestClient, int]) -> None:

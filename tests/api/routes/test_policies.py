@@ -14,7 +14,7 @@ def test_threshold_and_constant_policies(client: TestClient) -> None:
     constant = client.post("/api/policies", json={"kind": "constant", "action": "a1"}).json()
     assert constant["params"] == {"action": "a1"} and constant["model_id"] is None
     assert "a1" in constant["label"]
-    listed = client.get("/api/policies").json()
+    listed = client.get("/api/policies").json()["items"]
     assert [p["id"] for p in listed] == [constant["id"], threshold.json()["id"]]
 
 
@@ -23,7 +23,7 @@ def test_activation_keeps_one_policy_active(client: TestClient) -> None:
     second = client.post("/api/policies", json={"kind": "constant", "action": "a1"}).json()
     assert client.post(f"/api/policies/{first['id']}/activate").json()["active"]
     assert client.post(f"/api/policies/{second['id']}/activate").json()["active"]
-    active = {p["id"]: p["active"] for p in client.get("/api/policies").json()}
+    active = {p["id"]: p["active"] for p in client.get("/api/policies").json()["items"]}
     assert active == {first["id"]: False, second["id"]: True}
     assert client.get("/api/rig").json()["active_policy_id"] == second["id"]
 
@@ -35,7 +35,7 @@ def test_policy_errors(client: TestClient) -> None:
     bad_action = client.post("/api/policies", json={"kind": "constant", "action": "a2"})
     assert error_fields(bad_action) == ["action"]
     assert client.post("/api/policies/5/activate").status_code == 404
-    assert client.get("/api/policies").json() == []
+    assert client.get("/api/policies").json()["items"] == []
 
 
 def test_activating_a_policy_switches_a_running_control_run_without_a_hold(
@@ -61,12 +61,12 @@ def test_activating_a_policy_switches_a_running_control_run_without_a_hold(
     client.post("/api/rig/stop")
     assert wait_for_run(client, second["id"])["status"] == "aborted"
 
-    before = client.get(f"/api/runs/{first['id']}/transitions").json()
-    after = client.get(f"/api/runs/{second['id']}/transitions").json()
+    before = client.get(f"/api/runs/{first['id']}/transitions").json()["items"]
+    after = client.get(f"/api/runs/{second['id']}/transitions").json()["items"]
     assert {t["action"] for t in before} == {"a1"} and {t["action"] for t in after} == {"a0"}
     # Back to back: the second run starts where the first ended, with no hold revolution between.
     assert after[0]["start_h_bar"] == before[-1]["h_bar"]
-    runs = client.get("/api/runs").json()
+    runs = client.get("/api/runs").json()["items"]
     assert [r["id"] for r in runs] == [second["id"], first["id"]]
 
 
@@ -78,11 +78,12 @@ def test_a_stop_while_a_switch_is_queued_ends_both_runs(client: TestClient) -> N
     rig.loop.close()  # from here the test ticks the loop, so the switch stays queued
     rig.loop.run_revolutions(2)
     client.post(f"/api/policies/{always_a0['id']}/activate")
-    queued = next(r for r in client.get("/api/runs").json() if r["policy_id"] == always_a0["id"])
+    runs = client.get("/api/runs").json()["items"]
+    queued = next(r for r in runs if r["policy_id"] == always_a0["id"])
     client.post("/api/rig/stop")
     rig.loop.run_revolutions(2)
 
     assert wait_for_run(client, queued["id"])["status"] == "aborted"
     assert wait_for_run(client, first["id"])["status"] == "aborted"
     assert client.get("/api/rig").json()["mode"] == "idle" and rig.run is None
-    assert client.get(f"/api/runs/{queued['id']}/transitions").json() == []
+    assert client.get(f"/api/runs/{queued['id']}/transitions").json()["items"] == []

@@ -17,7 +17,7 @@ def test_plan_exploration_records_every_revolution(client: TestClient) -> None:
     assert run["status"] == "completed" and run["kind"] == "exploration"
     assert run["schedule"] == "plan" and run["revolutions_planned"] == 10
     assert run["revolutions_done"] == 10 and run["ended_at"] is not None
-    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()
+    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()["items"]
     assert [t["index"] for t in transitions] == list(range(10))
     assert [t["action"] for t in transitions] == ["a1"] * 6 + ["a0"] * 4
     assert [t["cost"] for t in transitions] == [5.0] * 6 + [0.0] * 4
@@ -39,7 +39,8 @@ def test_paper_and_random_schedules(client: TestClient) -> None:
     )
     assert random.status_code == 201
     run = wait_for_run(client, random.json()["id"])
-    actions = [t["action"] for t in client.get(f"/api/runs/{run['id']}/transitions").json()]
+    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()["items"]
+    actions = [t["action"] for t in transitions]
     assert actions == ["a1"] * 7
 
 
@@ -66,7 +67,8 @@ def test_frames_are_paged(client: TestClient) -> None:
 
 def test_list_is_newest_first(client: TestClient) -> None:
     first, second = explore(client, "a0"), explore(client, "a0")
-    assert [run["id"] for run in client.get("/api/runs").json()] == [second["id"], first["id"]]
+    runs = client.get("/api/runs").json()["items"]
+    assert [run["id"] for run in runs] == [second["id"], first["id"]]
 
 
 def test_a_refused_start_loses_nothing(client: TestClient) -> None:
@@ -75,8 +77,8 @@ def test_a_refused_start_loses_nothing(client: TestClient) -> None:
     assert refused.status_code == 409 and "in progress" in refused.json()["detail"]
     run = wait_for_run(client, running.json()["id"])
     assert run["status"] == "completed" and run["revolutions_done"] == 40
-    assert len(client.get(f"/api/runs/{run['id']}/transitions").json()) == 40
-    assert [r["id"] for r in client.get("/api/runs").json()] == [run["id"]]
+    assert len(client.get(f"/api/runs/{run['id']}/transitions").json()["items"]) == 40
+    assert [r["id"] for r in client.get("/api/runs").json()["items"]] == [run["id"]]
 
 
 def test_bad_exploration_parameters_name_the_field(client: TestClient) -> None:
@@ -88,7 +90,7 @@ def test_bad_exploration_parameters_name_the_field(client: TestClient) -> None:
     assert error_fields(client.post("/api/runs/exploration", json=p_a1)) == ["p_a1"]
     k_range = {"schedule": "paper", "k_min": 5, "k_max": 2}
     assert client.post("/api/runs/exploration", json=k_range).status_code == 422
-    assert client.get("/api/runs").json() == []
+    assert client.get("/api/runs").json()["items"] == []
 
 
 def test_evaluation_summarises_h_c_and_r(client: TestClient) -> None:
@@ -99,7 +101,7 @@ def test_evaluation_summarises_h_c_and_r(client: TestClient) -> None:
     run = wait_for_run(client, response.json()["id"])
     assert run["status"] == "completed" and run["revolutions_done"] == 12
     assert run["policy_id"] == policy["id"] and run["alpha"] == 2.0
-    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()
+    transitions = client.get(f"/api/runs/{run['id']}/transitions").json()["items"]
     valid = [t for t in transitions if t["valid"]]
     h_bar = sum(t["h_bar"] for t in valid) / len(valid)
     assert run["c_bar"] == 5.0
