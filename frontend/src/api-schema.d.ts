@@ -4,6 +4,34 @@
  */
 
 export interface paths {
+    "/api/session": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Session
+         * @description Who the credentials belong to, and the session's CSRF token.
+         */
+        get: operations["read_session_api_session_get"];
+        put?: never;
+        /**
+         * Sign In
+         * @description Open a session: sets `gyre_session` (HttpOnly) and `gyre_csrf` (readable by the page).
+         */
+        post: operations["sign_in_api_session_post"];
+        /**
+         * Sign Out
+         * @description End the session (when the cookie authenticated the call) and clear both cookies.
+         */
+        delete: operations["sign_out_api_session_delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/rig": {
         parameters: {
             query?: never;
@@ -30,7 +58,10 @@ export interface paths {
         };
         get?: never;
         put?: never;
-        /** Estop */
+        /**
+         * Estop
+         * @description Hold the arm where it is; a viewer may press it too: a stop is always safe.
+         */
         post: operations["estop_api_rig_estop_post"];
         delete?: never;
         options?: never;
@@ -685,6 +716,11 @@ export interface components {
             /** Sim Speed */
             sim_speed: number;
         };
+        /**
+         * Role
+         * @enum {string}
+         */
+        Role: "operator" | "viewer";
         /** RunOut */
         RunOut: {
             /** Id */
@@ -755,6 +791,23 @@ export interface components {
             is_threshold: boolean;
             /** Initial State */
             initial_state: number;
+        };
+        /** SessionIn */
+        SessionIn: {
+            /**
+             * Token
+             * @description the operator or viewer token
+             */
+            token: string;
+        };
+        /** SessionOut */
+        SessionOut: {
+            role: components["schemas"]["Role"];
+            /**
+             * Csrf Token
+             * @description send it as X-CSRF-Token with every state change; null when the caller did not authenticate with the session cookie (a token header, or --no-auth)
+             */
+            csrf_token: string | null;
         };
         /** ThresholdPolicyIn */
         ThresholdPolicyIn: {
@@ -858,10 +911,143 @@ export interface components {
 }
 export type $defs = Record<string, never>;
 export interface operations {
-    read_rig_api_rig_get: {
+    read_session_api_session_get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SessionOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    sign_in_api_session_post: {
         parameters: {
             query?: never;
             header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["SessionIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SessionOut"];
+                };
+            };
+            /** @description the token is not valid */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    sign_out_api_session_delete: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_rig_api_rig_get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -874,6 +1060,29 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["RigOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -881,7 +1090,10 @@ export interface operations {
     estop_api_rig_estop_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -894,6 +1106,29 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["RigOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -901,7 +1136,10 @@ export interface operations {
     reset_api_rig_reset_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -914,6 +1152,29 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["RigOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -921,7 +1182,10 @@ export interface operations {
     stop_api_rig_stop_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -936,12 +1200,38 @@ export interface operations {
                     "application/json": components["schemas"]["RigOut"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
         };
     };
     start_exploration_api_runs_exploration_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -960,6 +1250,20 @@ export interface operations {
                     "application/json": components["schemas"]["RunOut"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
             /** @description Validation Error */
             422: {
                 headers: {
@@ -974,7 +1278,10 @@ export interface operations {
     start_evaluation_api_runs_evaluation_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -993,6 +1300,20 @@ export interface operations {
                     "application/json": components["schemas"]["RunOut"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
             /** @description Validation Error */
             422: {
                 headers: {
@@ -1007,7 +1328,10 @@ export interface operations {
     start_control_api_runs_control_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1025,6 +1349,20 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["RunOut"];
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1045,7 +1383,10 @@ export interface operations {
                 /** @description items skipped */
                 offset?: number;
             };
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1059,6 +1400,20 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["Page_RunOut_"];
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1074,7 +1429,10 @@ export interface operations {
     read_run_api_runs__run_id__get: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path: {
                 run_id: number;
             };
@@ -1090,6 +1448,20 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["RunOut"];
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1111,7 +1483,10 @@ export interface operations {
                 /** @description items skipped */
                 offset?: number;
             };
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path: {
                 run_id: number;
             };
@@ -1128,6 +1503,20 @@ export interface operations {
                     "application/json": components["schemas"]["Page_TransitionOut_"];
                     "text/csv": unknown;
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1148,7 +1537,10 @@ export interface operations {
                 /** @description items skipped */
                 offset?: number;
             };
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path: {
                 run_id: number;
             };
@@ -1164,6 +1556,20 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["Page_FrameOut_"];
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1184,7 +1590,10 @@ export interface operations {
                 /** @description items skipped */
                 offset?: number;
             };
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1198,6 +1607,20 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["Page_ModelOut_"];
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1213,7 +1636,10 @@ export interface operations {
     create_model_api_models_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1232,6 +1658,20 @@ export interface operations {
                     "application/json": components["schemas"]["ModelOut"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
             /** @description Validation Error */
             422: {
                 headers: {
@@ -1246,7 +1686,10 @@ export interface operations {
     read_model_api_models__model_id__get: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path: {
                 model_id: number;
             };
@@ -1262,6 +1705,20 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["ModelOut"];
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1282,7 +1739,10 @@ export interface operations {
                 /** @description items skipped */
                 offset?: number;
             };
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1296,6 +1756,20 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["Page_PolicyOut_"];
                 };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
@@ -1311,7 +1785,10 @@ export interface operations {
     create_policy_api_policies_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1330,6 +1807,20 @@ export interface operations {
                     "application/json": components["schemas"]["PolicyOut"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
             /** @description Validation Error */
             422: {
                 headers: {
@@ -1344,7 +1835,10 @@ export interface operations {
     activate_policy_api_policies__policy_id__activate_post: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path: {
                 policy_id: number;
             };
@@ -1361,6 +1855,20 @@ export interface operations {
                     "application/json": components["schemas"]["PolicyOut"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
             /** @description Validation Error */
             422: {
                 headers: {
@@ -1375,7 +1883,10 @@ export interface operations {
     camera_jpeg_api_camera_jpg_get: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1387,13 +1898,39 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
             };
         };
     };
     camera_mjpeg_api_camera_mjpg_get: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1406,12 +1943,38 @@ export interface operations {
                 };
                 content?: never;
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
         };
     };
     read_thresholds_api_vision_thresholds_get: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1426,12 +1989,38 @@ export interface operations {
                     "application/json": components["schemas"]["VisionThresholds"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
         };
     };
     set_thresholds_api_vision_thresholds_put: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1450,6 +2039,20 @@ export interface operations {
                     "application/json": components["schemas"]["VisionThresholds"];
                 };
             };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
             /** @description Validation Error */
             422: {
                 headers: {
@@ -1464,7 +2067,10 @@ export interface operations {
     mask_png_api_vision_mask_png_get: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
             path?: never;
             cookie?: never;
         };
@@ -1476,6 +2082,29 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
             };
         };
     };
