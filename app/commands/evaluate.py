@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from app.commands.progress import QuietOption, progress_bars
 from app.control.schedules import MAX_REVOLUTIONS
 from app.experiments.reproduce import fitted_policy
 from app.experiments.runs import evaluate as run_evaluation
@@ -44,10 +45,13 @@ def evaluate(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON with the time series.")] = (
         False
     ),
+    quiet: QuietOption = False,
 ) -> None:
     """Run a policy from rest and measure its average height, cost and performance."""
     policy = choose_policy(threshold, constant, model)
-    evaluation = run_evaluation(policy, revolutions, seed)
+    with progress_bars(quiet) as progress:
+        progress.start("evaluate", revolutions)
+        evaluation = run_evaluation(policy, revolutions, seed, progress=progress)
     summary = evaluation.summary(alpha)
     if as_json:
         document = {

@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from app.commands.progress import QuietOption, progress_bars
 from app.control.schedules import (
     check_revolutions,
     constant_schedule,
@@ -72,6 +73,7 @@ def explore(
     action: Annotated[str, typer.Option(help="Constant: a0 or a1.")] = "a1",
     plan: Annotated[str | None, typer.Option(help='Plan: e.g. "a1*20,a0*15".')] = None,
     seed: Annotated[int, typer.Option(help="Seed of the rig (and of a random schedule).")] = 0,
+    quiet: QuietOption = False,
 ) -> None:
     """Record an exploration on the simulated rig; each run starts from rest."""
     try:
@@ -80,7 +82,10 @@ def explore(
         )
     except ValueError as error:
         raise typer.BadParameter(str(error)) from None
-    transitions = record(runs_of_actions, seed=seed, feature_names=FEATURE_NAMES)
+    with progress_bars(quiet) as progress:
+        transitions = record(
+            runs_of_actions, seed=seed, feature_names=FEATURE_NAMES, progress=progress
+        )
     write_transitions_csv(transitions, out)
     typer.echo(
         f"{len(transitions)} transitions ({int(transitions.usable().sum())} valid) "

@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 
 import typer
 
+from app.commands.progress import QuietOption, progress_bars
 from app.experiments.dataset import read_transitions_csv
 from app.learning import fit_model
 from app.learning.fit import MAX_SEEDS, MAX_STATES
@@ -26,6 +27,7 @@ def fit(
     n_init: Annotated[int, typer.Option(min=1, help="k-means restarts per seed.")] = 10,
     as_json: Annotated[bool, typer.Option("--json", help="Print the whole model as JSON.")] = False,
     out: Annotated[Path | None, typer.Option(help="Also write the model JSON here.")] = None,
+    quiet: QuietOption = False,
 ) -> None:
     """Fit the paper's model to recorded transitions and print θ, R̂ and the policy."""
     if method not in ("kmeans", "uniform"):
@@ -33,7 +35,16 @@ def fit(
     grounding: Literal["kmeans", "uniform"] = method  # type: ignore[assignment]
     try:
         transitions = read_transitions_csv(data)
-        model = fit_model(transitions, alpha, states, grounding, tuple(range(seeds)), n_init=n_init)
+        with progress_bars(quiet) as progress:
+            model = fit_model(
+                transitions,
+                alpha,
+                states,
+                grounding,
+                tuple(range(seeds)),
+                n_init=n_init,
+                progress=progress,
+            )
     except (OSError, ValueError) as error:
         typer.echo(f"fit failed: {error}", err=True)
         raise typer.Exit(1) from None

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import time
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +16,7 @@ from app.control.schedules import paper_schedule
 from app.experiments.figures import performance_figure, trace_figure, transitions_figure
 from app.experiments.runs import Evaluation, evaluate_many, explore
 from app.learning import FittedModel, Policy, ThresholdPolicy, TransitionSet, fit_model
+from app.progress import SILENT, Progress
 from app.rig.config import LOOP_PERIOD_S
 
 ALPHAS = (0.0, 1.0, 2.0)
@@ -28,19 +31,26 @@ PAPER_TABLE1 = {
 
 @dataclass(frozen=True)
 class ReproduceSettings:
-    """Sizes of the experiment; the defaults are the paper's, `QUICK` a smoke run."""
+    """Sizes of the experiment; the defaults are the paper's, `QUICK` a smoke run.
+
+    The oracle (the best fixed threshold for each α) is searched coarse to fine: a grid of
+    `oracle_thresholds` over the explored H̄, then `oracle_refine` more between the best and
+    each neighbour — θ to a quarter of the grid step (0.9 px, as fine as 30 evenly spaced
+    thresholds) in 15 evaluations instead of 30.
+    """
 
     runs: int = 2
     k_min: int = 1
     k_max: int = 10
     revolutions: int = 1000
-    oracle_thresholds: int = 30
+    oracle_thresholds: int = 8
+    oracle_refine: int = 3
     n_states: int = 10
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     workers: int = 2
 
 
-QUICK = ReproduceSettings(runs=1, k_max=6, revolutions=60, oracle_thresholds=30)
+QUICK = ReproduceSettings(runs=1, k_max=6, revolutions=60)
 
 
 def fitted_policy(model: FittedModel) -> Policy:
@@ -75,57 +85,86 @@ def _model_json(model: FittedModel) -> list[dict]:
     ]
 
 
-def reproduce(out: Path, seed: int = 0, settings: ReproduceSettings | None = None) -> dict:
+def reproduce(
+    out: Path,
+    seed: int = 0,
+    settings: ReproduceSettings | None = None,
+    progress: Progress = SILENT,
+) -> dict:
     """Run everything and write results.json, table1.md and the three figures into `out`."""
     settings = settings or ReproduceSettings()
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     schedule = paper_schedule(settings.runs, settings.k_min, settings.k_max)
-    transitions = explore(schedule, seed=seed)
-    models = {a: fit_model(transitions, a, settings.n_states, seeds=settings.seeds) for a in ALPHAS}
+    transitions = explore(schedule, seed=seed, workers=settings.workers, progress=progress)
+    progress.start("fit", len(ALPHAS))
+    models = {}
+    for alpha in ALPHAS:
+        models[alpha] = fit_model(transitions, alpha, settings.n_states, seeds=settings.seeds)
+        progress.advance()
 
     usable = transitions.usable()
     low, high = np.percentile(transitions.start[usable, 0], [1, 99])
     thresholds = [*np.linspace(low, high, settings.oracle_thresholds), math.inf]
     controllers = [fitted_policy(models[a]) for a in ALPHAS]
     controllers += [schedule[0], *(ThresholdPolicy(t) for t in thresholds)]
-    evaluations = evaluate_many(
-        controllers,
-        settings.revolutions,
+    evaluate = partial(
+        evaluate_many,
+        revolutions=settings.revolutions,
         seed=seed,
         workers=settings.workers,
         keep_frames=8 * TRACE_REVOLUTIONS,
+        progress=progress,
     )
-    fitted, exploration, oracle = (
-        evaluations[: len(ALPHAS)],
-        evaluations[len(ALPHAS)],
-        evaluations[len(ALPHAS) + 1 :],
-    )
+    evaluations = evaluate(controllers)
+    fitted, exploration = evaluations[: len(ALPHAS)], evaluations[len(ALPHAS)]
+    oracle = dict(zip(thresholds, evaluations[len(ALPHAS) + 1 :], strict=True))
+    finer = refined_thresholds(oracle, settings.oracle_refine)
+    finer_evaluations = evaluate([ThresholdPolicy(t) for t in finer], phase="refine oracle")
+    oracle |= zip(finer, finer_evaluations, strict=True)
+    oracle = dict(sorted(oracle.items()))
     results = {
         "seed": seed,
         "settings": asdict(settings),
         "transitions": int(usable.sum()),
         "alphas": [
-            _alpha_result(a, models[a], evaluation, oracle, thresholds)
+            _alpha_result(a, models[a], evaluation, oracle)
             for a, evaluation in zip(ALPHAS, fitted, strict=True)
         ],
         "exploration": asdict(exploration.summary(0.0)) | {"r_bar": None},
+        "oracle": [
+            {"theta": _number(theta), "h_bar": s.h_bar, "c_bar": s.c_bar}
+            for theta, s in ((t, e.summary(0.0)) for t, e in oracle.items())
+        ],
     }
+    progress.start("figures", 1)
     results["seconds"] = round(time.perf_counter() - started, 1)
     _write_outputs(out, results, transitions, fitted, exploration)
+    progress.advance()
     return results
 
 
+def refined_thresholds(oracle: dict[float, Evaluation], per_side: int) -> list[float]:
+    """`per_side` thresholds evenly between each α's best threshold of a sorted grid and each of
+    its finite neighbours; none where the best is +∞ (a1 always, beyond every finite θ)."""
+    grid = sorted(t for t in oracle if math.isfinite(t))
+    finer: set[float] = set()
+    for alpha in ALPHAS:
+        best = max(oracle, key=lambda t: oracle[t].summary(alpha).r_bar)
+        if not math.isfinite(best):
+            continue
+        i = grid.index(best)
+        around = grid[max(i - 1, 0) : i + 2]
+        for a, b in itertools.pairwise(around):
+            finer.update(np.linspace(a, b, per_side + 2)[1:-1].tolist())
+    return sorted(finer - set(oracle))
+
+
 def _alpha_result(
-    alpha: float,
-    model: FittedModel,
-    evaluation: Evaluation,
-    oracle: list[Evaluation],
-    thresholds: list[float],
+    alpha: float, model: FittedModel, evaluation: Evaluation, oracle: dict[float, Evaluation]
 ) -> dict:
     summary = evaluation.summary(alpha)
-    oracle_r = [e.summary(alpha).r_bar for e in oracle]
-    best = int(np.argmax(oracle_r))
+    best = max(oracle, key=lambda t: oracle[t].summary(alpha).r_bar)
     return {
         "alpha": alpha,
         "theta": _number(model.theta),
@@ -133,8 +172,8 @@ def _alpha_result(
         "c_bar": summary.c_bar,
         "r_bar": summary.r_bar,
         "r_hat": model.r_hat,
-        "oracle_theta": _number(thresholds[best]),
-        "oracle_r_bar": oracle_r[best],
+        "oracle_theta": _number(best),
+        "oracle_r_bar": oracle[best].summary(alpha).r_bar,
         "models": _model_json(model),
     }
 

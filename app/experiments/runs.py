@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from joblib import Parallel, delayed
 
+from app.control.events import LoopEvent, RevolutionEvent
 from app.control.programs import Mode, PolicyProgram, ScheduleProgram
 from app.experiments.dataset import transitions_from_revolutions
 from app.learning import EvaluationSummary, Policy, TransitionSet, summarize
-from app.rig.simulate import sim_session
+from app.progress import SILENT, Progress
+from app.rig.simulate import SimSession, sim_session
 
 EVALUATION_REVOLUTIONS = 1000
 # Rig seeds of exploration runs count from 0; evaluations use this one.
@@ -24,14 +26,45 @@ def run_seed(seed: int, run: int) -> int:
     return 1000 * seed + run
 
 
+def counting_revolutions(session: SimSession, progress: Progress) -> SimSession:
+    """The session, reporting one step of progress per revolution of a program."""
+
+    def count(event: LoopEvent) -> None:
+        if isinstance(event, RevolutionEvent) and event.program is not None:
+            progress.advance()
+
+    session.loop.subscribe(count)
+    return session
+
+
+def explore_run(actions: Sequence[str], seed: int, run: int, progress: Progress = SILENT) -> list:
+    """The revolutions of one exploration run, on a fresh rig from rest."""
+    session = counting_revolutions(sim_session(seed=run_seed(seed, run)), progress)
+    return session.run(ScheduleProgram(list(actions), label=f"run {run}"))
+
+
 def explore(
-    runs: Sequence[Sequence[str]], seed: int = 0, feature_names: Sequence[str] = ("h_bar",)
+    runs: Sequence[Sequence[str]],
+    seed: int = 0,
+    feature_names: Sequence[str] = ("h_bar",),
+    workers: int = 1,
+    progress: Progress = SILENT,
 ) -> TransitionSet:
-    """Record each run of a schedule on a fresh rig from rest; run ids are run positions."""
-    recorded = []
-    for run, actions in enumerate(runs):
-        session = sim_session(seed=run_seed(seed, run))
-        recorded.append(session.run(ScheduleProgram(list(actions), label=f"run {run}")))
+    """Record each run of a schedule on a fresh rig from rest; run ids are run positions.
+
+    With workers > 1 the runs go to parallel processes (joblib): each has its own rig and seed,
+    so the result is the same; progress then counts runs, else revolutions.
+    """
+    if workers <= 1 or len(runs) <= 1:
+        progress.start("explore", sum(len(actions) for actions in runs))
+        recorded = [explore_run(a, seed, run, progress) for run, a in enumerate(runs)]
+    else:
+        progress.start("explore", len(runs))
+        jobs = (delayed(explore_run)(a, seed, run) for run, a in enumerate(runs))
+        recorded = []
+        for revolutions in Parallel(n_jobs=workers, return_as="generator")(jobs):
+            recorded.append(revolutions)
+            progress.advance()
     return transitions_from_revolutions(recorded, feature_names)
 
 
@@ -59,11 +92,15 @@ def evaluate(
     revolutions: int = EVALUATION_REVOLUTIONS,
     seed: int = 0,
     keep_frames: int = 0,
+    progress: Progress = SILENT,
 ) -> Evaluation:
-    """Run a policy (or a schedule, cycled) from rest; keep the first `keep_frames` frames."""
+    """Run a policy (or a schedule, cycled) from rest; keep the first `keep_frames` frames.
+
+    progress: advanced once per revolution (the caller starts the phase).
+    """
     if revolutions < 1:
         raise ValueError("revolutions must be at least 1")
-    session = sim_session(seed=seed)
+    session = counting_revolutions(sim_session(seed=seed), progress)
     if isinstance(controller, Sequence):
         cycled = [controller[i % len(controller)] for i in range(revolutions)]
         program = ScheduleProgram(cycled, label="schedule", mode=Mode.EVALUATION)
@@ -88,21 +125,25 @@ def evaluate_many(
     seed: int = 0,
     workers: int = 2,
     keep_frames: int = 0,
+    progress: Progress = SILENT,
+    phase: str = "evaluate",
 ) -> list[Evaluation]:
-    """Evaluations in parallel processes, each on a fresh rig with the same seed.
+    """Evaluations in parallel processes (joblib), each on a fresh rig with the same seed.
 
     Common random numbers: every controller meets the same disturbances and sensor noise, so
     differences between them are the controllers' own, and equal policies score equally — so
-    equal controllers (the same θ fitted for two α, say) are run once.
+    equal controllers (the same θ fitted for two α, say) are run once. progress: a phase of one
+    step per distinct controller.
     """
     distinct: list[Controller] = []
     for controller in controllers:
         if controller not in distinct:
             distinct.append(controller)
-    jobs = [(c, revolutions, run_seed(seed, EVALUATION_RUN), keep_frames) for c in distinct]
-    if workers <= 1 or len(jobs) <= 1:
-        results = [evaluate(*job) for job in jobs]
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            results = [f.result() for f in [pool.submit(evaluate, *job) for job in jobs]]
+    progress.start(phase, len(distinct))
+    rig_seed = run_seed(seed, EVALUATION_RUN)
+    jobs = [delayed(evaluate)(c, revolutions, rig_seed, keep_frames) for c in distinct]
+    results = []
+    for result in Parallel(n_jobs=workers, return_as="generator")(jobs):
+        results.append(result)
+        progress.advance()
     return [results[distinct.index(c)] for c in controllers]

@@ -14,6 +14,7 @@ from app.learning.policies import TablePolicy, ThresholdPolicy
 from app.learning.solver import Solution, solve_average_reward
 from app.learning.threshold import Threshold, extract_threshold
 from app.learning.transitions import TransitionSet, as_feature_rows
+from app.progress import SILENT, Progress
 
 PAPER_COSTS = (0.0, 5.0)
 PAPER_SEEDS = (0, 1, 2, 3, 4)
@@ -175,6 +176,7 @@ def fit_model(
     costs: tuple[float, ...] | None = PAPER_COSTS,
     rest_features: np.ndarray | None = None,
     min_count: int = MIN_COUNT,
+    progress: Progress = SILENT,
 ) -> FittedModel:
     """Fit the average-reward MDP of the usable transitions for cost multiplier α ≥ 0.
 
@@ -183,6 +185,7 @@ def fit_model(
         whose state is the initial state; None takes the mean start of each run's first usable
         transition. The uniform grid has no seed, so it yields a single SeedModel (seed None).
         min_count: fewest transitions from which an (s, a) pair is estimated (see MIN_COUNT).
+        progress: a phase "fit" of three stages per grounding (ground, estimate, solve).
     """
     check_fit_size(n_states, len(seeds) if method == "kmeans" else 1)
     usable = transitions.usable()
@@ -201,8 +204,12 @@ def fit_model(
         raise ValueError(f"rest_features must have {transitions.n_features} features")
 
     seed_models = []
-    for seed in seeds if method == "kmeans" else (None,):
+    grounding_seeds = seeds if method == "kmeans" else (None,)
+    progress.start("fit", 3 * len(grounding_seeds))
+    for seed in grounding_seeds:
+        name = "uniform grid" if seed is None else f"seed {seed}"
         grounding = ground(start, n_states, method, 0 if seed is None else seed, n_init)
+        progress.advance(stage=f"{name}: grounded {n_states} states")
         estimate = estimate_mdp(
             grounding.assign(start),
             action,
@@ -215,10 +222,12 @@ def fit_model(
             int(grounding.assign(rest)[0]),
             min_count,
         )
+        progress.advance(stage=f"{name}: estimated the MDP")
         solution = solve_average_reward(
             estimate.transition, estimate.reward, estimate.available, estimate.initial_state
         )
         threshold = extract_threshold(grounding.centers[:, 0], solution.policy)
+        progress.advance(stage=f"{name}: solved by policy iteration")
         seed_models.append(SeedModel(seed, grounding, estimate, solution, threshold))
 
     thresholds = [m.threshold.theta for m in seed_models if m.threshold.is_threshold]

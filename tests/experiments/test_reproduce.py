@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from app.experiments.reproduce import ReproduceSettings, reproduce
+from app.experiments.reproduce import QUICK, ReproduceSettings, reproduce
 
 SEEDS = (0, 1, 2)
 # |R̂ − R̄| / R̄ allowed for every α (the paper's worst was 6.7 %).
@@ -109,3 +109,27 @@ def test_reproduce_quick_writes_parseable_outputs(tmp_path):
     assert "| α |" in (out / "table1.md").read_text()
     for figure in ("fig2_transitions.png", "fig3_performance_vs_alpha.png", "fig4_trace.png"):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_reproduce_reports_each_phase_to_its_end(tmp_path):
+    told: list[list] = []
+
+    class Recorded:
+        def start(self, phase: str, total: int) -> None:
+            told.append([phase, total, 0])
+
+        def advance(self, steps: int = 1, stage: str | None = None) -> None:
+            told[-1][2] += steps
+
+    results = reproduce(tmp_path, 0, QUICK, Recorded())
+    assert [phase for phase, _, _ in told] == [
+        "explore",
+        "fit",
+        "evaluate",
+        "refine oracle",
+        "figures",
+    ]
+    assert all(done == total for _, total, done in told), told
+    # Every threshold evaluated is in the results: the coarse grid, +∞ and the refinement.
+    assert len(results["oracle"]) == QUICK.oracle_thresholds + 1 + told[3][1]

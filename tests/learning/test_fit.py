@@ -139,3 +139,31 @@ def test_kmeans_grounding_spreads_samples_more_evenly_than_a_uniform_grid():
     assert all(sparse_pairs)
     kmeans_rmse, grid_rmse = np.mean(rmse, axis=0)
     assert kmeans_rmse < grid_rmse
+
+
+class Recorded:
+    """A Progress that keeps what it was told."""
+
+    def __init__(self) -> None:
+        self.phases: list[tuple[str, int]] = []
+        self.stages: list[str | None] = []
+
+    def start(self, phase: str, total: int) -> None:
+        self.phases.append((phase, total))
+
+    def advance(self, steps: int = 1, stage: str | None = None) -> None:
+        self.stages.append(stage)
+
+
+def test_a_fit_reports_grounding_estimation_and_solution_of_each_seed(paper_like):
+    progress = Recorded()
+    fit_model(paper_like, 1.0, seeds=(3, 7), progress=progress)
+    assert progress.phases == [("fit", 6)]
+    assert progress.stages == [
+        "seed 3: grounded 10 states",
+        "seed 3: estimated the MDP",
+        "seed 3: solved by policy iteration",
+        "seed 7: grounded 10 states",
+        "seed 7: estimated the MDP",
+        "seed 7: solved by policy iteration",
+    ]
