@@ -1,6 +1,8 @@
 /**
  * Gyre's REST API through openapi-fetch, typed by the generated api-schema.d.ts: a path, parameter or body
  * the server does not publish fails the typecheck. A refused request throws ApiError with the `detail`.
+ * The session cookie goes with every call; each state change also carries the session's CSRF token, and
+ * a 401 from any call but the sign-in's own tells the listeners of `onSignedOut`.
  */
 import createClient from "openapi-fetch";
 import type { paths } from "./api-schema";
@@ -44,6 +46,41 @@ export function detailText(detail: unknown): string {
 const client = createClient<paths>({ headers: { Accept: "application/json" } });
 export type ApiClient = typeof client;
 
+const SESSION_PATH = "/api/session";
+const CSRF_HEADER = "X-CSRF-Token";
+const SAFE_METHODS = new Set(["GET", "HEAD", "OPTIONS"]);
+let csrfToken: string | null = null;
+const signedOutListeners = new Set<(message: string) => void>();
+
+/** The session's CSRF token (from POST or GET /api/session), sent with every state change. */
+export function useCsrfToken(token: string | null): void {
+  csrfToken = token;
+}
+
+/** Calls `listener` with the server's message whenever a call is refused for want of credentials. */
+export function onSignedOut(listener: (message: string) => void): () => void {
+  signedOutListeners.add(listener);
+  return () => signedOutListeners.delete(listener);
+}
+
+client.use({
+  onRequest({ request }) {
+    if (csrfToken !== null && !SAFE_METHODS.has(request.method)) request.headers.set(CSRF_HEADER, csrfToken);
+    return request;
+  },
+  async onResponse({ request, response }) {
+    if (response.status === 401 && new URL(request.url).pathname !== SESSION_PATH) {
+      const payload = (await response
+        .clone()
+        .json()
+        .catch(() => ({}))) as { detail?: unknown };
+      const message = payload.detail !== undefined ? detailText(payload.detail) : "signed out";
+      for (const listener of signedOutListeners) listener(message);
+    }
+    return response;
+  },
+});
+
 interface Answer<T> {
   data?: T;
   error?: unknown;
@@ -70,6 +107,10 @@ async function unwrap<T>(what: string, pending: Promise<Answer<T>>): Promise<T> 
 const runPath = (id: number) => ({ params: { path: { run_id: id } } });
 
 export const api = {
+  session: () => unwrap("GET /api/session", client.GET("/api/session")),
+  signIn: (token: string) => unwrap("POST /api/session", client.POST("/api/session", { body: { token } })),
+  signOut: () => unwrap("DELETE /api/session", client.DELETE("/api/session")),
+
   rig: () => unwrap("GET /api/rig", client.GET("/api/rig")),
   estop: () => unwrap("POST /api/rig/estop", client.POST("/api/rig/estop")),
   reset: () => unwrap("POST /api/rig/reset", client.POST("/api/rig/reset")),

@@ -8,6 +8,7 @@ const RECONNECT_DELAY_MS = 1000;
 
 export class LiveSocket {
   private socket: WebSocket | null = null;
+  private running = false;
   private readonly listeners = new Set<Listener>();
   private readonly statusListeners = new Set<StatusListener>();
   connected = false;
@@ -19,7 +20,9 @@ export class LiveSocket {
     return `${scheme}://${window.location.host}/api/live`;
   }
 
+  /** Connects (the session cookie authenticates the handshake) and keeps reconnecting until `stop`. */
   start(): void {
+    this.running = true;
     if (this.socket) return;
     const socket = new WebSocket(this.url);
     this.socket = socket;
@@ -36,9 +39,14 @@ export class LiveSocket {
     socket.onclose = () => {
       this.socket = null;
       this.setConnected(false);
-      window.setTimeout(() => this.start(), RECONNECT_DELAY_MS);
+      window.setTimeout(() => this.running && this.start(), RECONNECT_DELAY_MS);
     };
     socket.onerror = () => socket.close();
+  }
+
+  stop(): void {
+    this.running = false;
+    this.socket?.close();
   }
 
   /** Registers a listener of every message; returns the function that removes it. */

@@ -1,12 +1,18 @@
-/** Gyre's browser UI: the header (views, rig mode, live link), the error banner, and the routed view. */
+/**
+ * Gyre's browser UI: the header (views, rig mode, live link, who is signed in), the error banner, and the
+ * routed view — or the sign-in box while nobody is signed in.
+ */
 import "uplot/dist/uPlot.min.css";
 import "./style.css";
+import { AccessGuard } from "./access";
 import type { AppContext } from "./context";
 import { h } from "./dom";
 import { ErrorBanner } from "./errors";
 import { LiveSocket } from "./live-socket";
 import { RigStatus } from "./rig-status";
 import { type Route, startRouter } from "./router";
+import { Session } from "./session";
+import { SignInBox } from "./sign-in";
 import { TraceBuffer } from "./trace-buffer";
 import { calibrationView } from "./views/calibration";
 import { dataView } from "./views/data";
@@ -42,7 +48,15 @@ const links = routes.map((route) =>
 const mode = h("span", { class: "mode", testid: "mode" }, "…");
 const estopReason = h("span", { class: "estop-reason", testid: "estop-reason" });
 const socketState = h("span", { class: "socket", testid: "live-connection" }, "live: connecting");
-const viewRoot = h("main", { id: "view" });
+const viewRoot = h("main", { id: "view", hidden: true });
+const session = new Session();
+const signInBox = new SignInBox((token) => session.signIn(token));
+const role = h("span", { class: "role", testid: "role" });
+const signOut = h(
+  "button",
+  { class: "link", testid: "sign-out", onclick: () => void session.signOut() },
+  "sign out",
+);
 
 document
   .getElementById("app")!
@@ -57,8 +71,11 @@ document
       mode,
       estopReason,
       socketState,
+      role,
+      signOut,
     ),
     ctx.errors.element,
+    signInBox.element,
     viewRoot,
   );
 
@@ -72,8 +89,31 @@ live.onStatus((connected) => {
   socketState.classList.toggle("down", !connected);
 });
 
-live.start();
-ctx.rig.start();
-startRouter(routes, viewRoot, ctx, (name) => {
-  for (const link of links) link.classList.toggle("active", link.dataset.testid === `nav-${name}`);
+const access = new AccessGuard(viewRoot);
+let redraw: (() => void) | null = null;
+session.subscribe((state) => {
+  access.setRole(state.signedIn ? state.role : null);
+  if (!state.signedIn) {
+    live.stop();
+    ctx.rig.stop();
+    viewRoot.hidden = true;
+    role.textContent = "";
+    signOut.hidden = true;
+    signInBox.show(state.message);
+    return;
+  }
+  signInBox.hide();
+  ctx.errors.clear();
+  role.textContent = state.role;
+  role.dataset.role = state.role;
+  signOut.hidden = !state.cookie;
+  viewRoot.hidden = false;
+  live.start();
+  ctx.rig.start();
+  if (redraw) redraw();
+  else
+    redraw = startRouter(routes, viewRoot, ctx, (name) => {
+      for (const link of links) link.classList.toggle("active", link.dataset.testid === `nav-${name}`);
+    });
 });
+void session.start();

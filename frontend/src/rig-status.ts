@@ -11,13 +11,10 @@ export class RigStatus {
   private readonly listeners = new Set<Listener>();
   private readonly runListeners = new Set<(run: Run) => void>();
   current: Rig | null = null;
+  private poll: number | undefined;
 
-  constructor(private readonly live: LiveSocket) {}
-
-  start(): void {
-    void this.refresh();
-    window.setInterval(() => void this.refresh(), POLL_PERIOD_MS);
-    this.live.subscribe((message) => {
+  constructor(live: LiveSocket) {
+    live.subscribe((message) => {
       if (message.type !== "run") return;
       for (const listener of this.runListeners) listener(message.run);
       if (message.run.status !== "running") void this.refresh();
@@ -25,6 +22,18 @@ export class RigStatus {
         this.set({ ...this.current, run: message.run });
       }
     });
+  }
+
+  /** Polls the rig's state until `stop`. */
+  start(): void {
+    this.stop();
+    void this.refresh();
+    this.poll = window.setInterval(() => void this.refresh(), POLL_PERIOD_MS);
+  }
+
+  stop(): void {
+    window.clearInterval(this.poll);
+    this.poll = undefined;
   }
 
   /**

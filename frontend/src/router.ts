@@ -1,4 +1,4 @@
-/** Hash routing: `#/live`, `#/data`, `#/models`, `#/models/<id>`, `#/policies`, `#/calibration`. */
+/** Hash routing (the returned function draws the current view afresh): `#/live`, `#/data`, `#/models`, `#/models/<id>`, `#/policies`, `#/calibration`. */
 import type { AppContext, View } from "./context";
 
 export interface Route {
@@ -12,7 +12,7 @@ export function startRouter(
   root: HTMLElement,
   ctx: AppContext,
   onChange: (name: string) => void,
-): void {
+): () => void {
   let teardown: () => void = () => undefined;
   const show = () => {
     const [name, ...args] = window.location.hash.replace(/^#\/?/, "").split("/");
@@ -31,4 +31,5 @@ export function startRouter(
   };
   window.addEventListener("hashchange", show);
   show();
+  return show;
 }

@@ -12,6 +12,7 @@ type JsonBody<Operation> = Operation extends { requestBody: { content: { "applic
   ? B
   : never;
 
+export type Role = Get<"/api/session">["role"];
 export type Rig = Get<"/api/rig">;
 export type Mode = Rig["mode"];
 export type Detection = NonNullable<Rig["last_detection"]>;

@@ -1,4 +1,9 @@
-"""Browser-test fixtures: the built UI, a real uvicorn on the simulated rig, Debian's Chromium."""
+"""Browser-test fixtures: the built UI, a real uvicorn on the simulated rig, Debian's Chromium.
+
+The server has the tests' operator and viewer tokens. `rest` calls it with the operator's token;
+`page` is a browser page signed in as the operator the way the UI signs in (its context holds the
+session cookie, and the UI sends the CSRF token), `signed_out_page` one that never signed in.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from playwright.sync_api import Browser, Page, expect, sync_playwright
+from playwright.sync_api import Browser, BrowserContext, Page, expect, sync_playwright
 
 from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
 
@@ -193,20 +198,19 @@ def idle_rig(rest: Rest) -> None:
         rest.wait_run(rig["run"]["id"])
 
 
+def sign_in(context: BrowserContext, token: str) -> dict:
+    """Exchanges the token for the session cookies of `context`, as the UI does; the session."""
+    response = context.request.post("/api/session", data={"token": token})
+    assert response.status == 200, f"POST /api/session → {response.status}: {response.text()}"
+    return response.json()
+
+
 @pytest.fixture
-def page(
+def signed_out_page(
     browser: Browser, base_url: str, tmp_path: Path, request: pytest.FixtureRequest
 ) -> Iterator[Page]:
-    """A fresh page on the server, signed in as the operator; its final screenshot is saved in
-    tmp_path, pass or fail. The token header authorises the UI's requests; the session cookie
-    covers what extra headers may not reach (the WebSocket, images)."""
-    context = browser.new_context(
-        base_url=base_url,
-        viewport={"width": 1400, "height": 900},
-        extra_http_headers=OPERATOR_HEADERS,
-    )
-    signed_in = context.request.post("/api/session", data={"token": OPERATOR_TOKEN})
-    assert signed_in.ok, signed_in.text()
+    """A fresh page that never signed in; its final screenshot is saved in tmp_path."""
+    context = browser.new_context(base_url=base_url, viewport={"width": 1400, "height": 900})
     page = context.new_page()
     page_errors: list[str] = []
     page.on("pageerror", lambda error: page_errors.append(str(error)))
@@ -216,6 +220,13 @@ def page(
     print(f"screenshot: {screenshot}")
     context.close()
     assert not page_errors, f"uncaught errors in the page: {page_errors}"
+
+
+@pytest.fixture
+def page(signed_out_page: Page) -> Page:
+    """A fresh page whose context is signed in as the operator (the session cookie is set)."""
+    sign_in(signed_out_page.context, OPERATOR_TOKEN)
+    return signed_out_page
 
 
 def screenshot(page: Page, tmp_path: Path, name: str) -> Path:

@@ -74,7 +74,7 @@ export const calibrationView: View = (root, ctx) => {
           { class: "panel" },
           h("h2", {}, "Thresholds"),
           sliders.element,
-          h("div", { class: "row buttons" }, saveButton, resetButton, saveStatus),
+          h("div", { class: "row buttons", "data-operator": true }, saveButton, resetButton, saveStatus),
           h(
             "p",
             { class: "muted small" },

@@ -56,5 +56,8 @@ export function explorationForm(): { element: HTMLElement; request: () => Explor
         return { schedule: "plan", plan: inputs.plan.value.trim() };
     }
   };
-  return { element: h("div", { class: "row" }, field("schedule", schedule), paramsBox), request };
+  return {
+    element: h("div", { class: "row", "data-operator": true }, field("schedule", schedule), paramsBox),
+    request,
+  };
 }

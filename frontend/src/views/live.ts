@@ -109,10 +109,14 @@ export const liveView: View = (root, ctx) => {
 };
 
 function controlButtons(ctx: AppContext, request: () => ExplorationRequest) {
-  const start = h("button", { class: "primary", testid: "start-exploration" }, "Start exploration");
-  const stop = h("button", { testid: "stop" }, "Stop run");
+  const start = h(
+    "button",
+    { class: "primary", testid: "start-exploration", "data-operator": true },
+    "Start exploration",
+  );
+  const stop = h("button", { testid: "stop", "data-operator": true }, "Stop run");
   const estop = h("button", { class: "danger", testid: "estop" }, "EMERGENCY STOP");
-  const reset = h("button", { testid: "reset" }, "Reset");
+  const reset = h("button", { testid: "reset", "data-operator": true }, "Reset");
 
   start.addEventListener("click", async () => {
     const run = await ctx.errors.guard("Start exploration", () => api.startExploration(request()));

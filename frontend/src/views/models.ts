@@ -40,7 +40,7 @@ export const modelsView: View = (root, ctx, args) => {
       picker.element,
       h(
         "div",
-        { class: "row" },
+        { class: "row", "data-operator": true },
         field("α", alpha),
         field("N_s", nStates),
         field("method", method),

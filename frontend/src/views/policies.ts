@@ -16,9 +16,21 @@ const RENDER_MS = 300;
 export const policiesView: View = (root, ctx) => {
   const createForm = createPolicyForm();
   const evalForm = evaluationForm();
-  const createButton = h("button", { class: "primary", testid: "create-policy" }, "Create policy");
-  const evalButton = h("button", { class: "primary", testid: "start-evaluation" }, "Run evaluation");
-  const controlButton = h("button", { testid: "start-control" }, "Run control (until stopped)");
+  const createButton = h(
+    "button",
+    { class: "primary", testid: "create-policy", "data-operator": true },
+    "Create policy",
+  );
+  const evalButton = h(
+    "button",
+    { class: "primary", testid: "start-evaluation", "data-operator": true },
+    "Run evaluation",
+  );
+  const controlButton = h(
+    "button",
+    { testid: "start-control", "data-operator": true },
+    "Run control (until stopped)",
+  );
   const progress = new ProgressBar("eval-progress");
   const controlStatus = h(
     "p",
@@ -84,7 +96,11 @@ export const policiesView: View = (root, ctx) => {
                 : "",
               p.active
                 ? ""
-                : h("button", { testid: `activate-${p.id}`, onclick: () => void activate(p.id) }, "Activate"),
+                : h(
+                    "button",
+                    { testid: `activate-${p.id}`, "data-operator": true, onclick: () => void activate(p.id) },
+                    "Activate",
+                  ),
             ]),
             { class: "policies" },
           )

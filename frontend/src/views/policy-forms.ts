@@ -35,7 +35,7 @@ export function createPolicyForm(): {
   showFields();
 
   return {
-    element: h("div", { class: "row" }, field("kind", kind), box),
+    element: h("div", { class: "row", "data-operator": true }, field("kind", kind), box),
     request: () => {
       switch (kind.value as Kind) {
         case "model":
@@ -79,7 +79,7 @@ export function evaluationForm(): {
   return {
     element: h(
       "div",
-      { class: "row" },
+      { class: "row", "data-operator": true },
       field("policy", policy),
       field("revolutions", revolutions),
       field("α", alpha),

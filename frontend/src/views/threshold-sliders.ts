@@ -86,7 +86,7 @@ export function thresholdSliders(): ThresholdSliders {
   });
 
   return {
-    element: h("div", { class: "thresholds" }, ...rows.map((row) => row.element)),
+    element: h("div", { class: "thresholds", "data-operator": true }, ...rows.map((row) => row.element)),
     values: () =>
       Object.fromEntries(
         rows.map(({ spec, input }) => [spec.name, input.value === "" ? NaN : Number(input.value)]),
