@@ -49,6 +49,15 @@ const mode = h("span", { class: "mode", testid: "mode" }, "…");
 const estopReason = h("span", { class: "estop-reason", testid: "estop-reason" });
 const socketState = h("span", { class: "socket", testid: "live-connection" }, "live: connecting");
 const viewRoot = h("main", { id: "view", hidden: true });
+// The header's views and the rig's state, shown only while someone is signed in.
+const signedInOnly = [
+  h("nav", {}, ...links),
+  h("span", { class: "spacer" }),
+  h("span", { class: "muted" }, "mode"),
+  mode,
+  estopReason,
+  socketState,
+];
 const session = new Session();
 const signInBox = new SignInBox((token) => session.signIn(token));
 const role = h("span", { class: "role", testid: "role" });
@@ -61,19 +70,7 @@ const signOut = h(
 document
   .getElementById("app")!
   .append(
-    h(
-      "header",
-      {},
-      h("span", { class: "brand" }, "Gyre"),
-      h("nav", {}, ...links),
-      h("span", { class: "spacer" }),
-      h("span", { class: "muted" }, "mode"),
-      mode,
-      estopReason,
-      socketState,
-      role,
-      signOut,
-    ),
+    h("header", {}, h("span", { class: "brand" }, "Gyre"), ...signedInOnly, role, signOut),
     ctx.errors.element,
     signInBox.element,
     viewRoot,
@@ -97,6 +94,7 @@ session.subscribe((state) => {
     live.stop();
     ctx.rig.stop();
     viewRoot.hidden = true;
+    for (const element of signedInOnly) element.hidden = true;
     role.textContent = "";
     signOut.hidden = true;
     signInBox.show(state.message);
@@ -108,6 +106,7 @@ session.subscribe((state) => {
   role.dataset.role = state.role;
   signOut.hidden = !state.cookie;
   viewRoot.hidden = false;
+  for (const element of signedInOnly) element.hidden = false;
   live.start();
   ctx.rig.start();
   if (redraw) redraw();

@@ -96,7 +96,7 @@ def test_a_viewer_sees_the_read_only_ui_and_its_emergency_stop_works(
     page = signed_out_page
     page.goto(f"/?token={VIEWER_TOKEN}#/live")
     expect_signed_in(page, "viewer")
-    for control in ("start-exploration", "reset", "stop", "select-schedule"):
+    for control in ("start-exploration", "reset", "stop", "select-schedule", "input-runs"):
         expect(page.get_by_test_id(control)).to_be_disabled()
     expect(page.get_by_test_id("pause")).to_be_enabled()  # watching is not changing
     estop = page.get_by_test_id("estop")
