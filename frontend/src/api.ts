@@ -43,7 +43,8 @@ export function detailText(detail: unknown): string {
   return JSON.stringify(detail);
 }
 
-const client = createClient<paths>({ headers: { Accept: "application/json" } });
+// Typed for the JSON answers (a CSV download is a link, never fetched through the client).
+const client = createClient<paths, "application/json">({ headers: { Accept: "application/json" } });
 export type ApiClient = typeof client;
 
 const SESSION_PATH = "/api/session";
@@ -104,6 +105,30 @@ async function unwrap<T>(what: string, pending: Promise<Answer<T>>): Promise<T> 
   return data as T;
 }
 
+/** Which page of a list: at most `limit` items (the server's default without it) after `offset`. */
+export interface PageQuery {
+  limit?: number;
+  offset?: number;
+}
+
+interface Paged<T> {
+  items: T[];
+  total: number;
+}
+
+/**
+ * Every item of a paged list, page after page of the server's default size (for lists the UI needs whole:
+ * a run's transitions to plot, the policies). A list that grows meanwhile may repeat an item.
+ */
+export async function allPages<T>(fetchPage: (query: PageQuery) => Promise<Paged<T>>): Promise<T[]> {
+  const items: T[] = [];
+  for (;;) {
+    const page = await fetchPage({ offset: items.length });
+    items.push(...page.items);
+    if (page.items.length === 0 || items.length >= page.total) return items;
+  }
+}
+
 const runPath = (id: number) => ({ params: { path: { run_id: id } } });
 
 export const api = {
@@ -116,10 +141,13 @@ export const api = {
   reset: () => unwrap("POST /api/rig/reset", client.POST("/api/rig/reset")),
   stop: () => unwrap("POST /api/rig/stop", client.POST("/api/rig/stop")),
 
-  runs: () => unwrap("GET /api/runs", client.GET("/api/runs")),
+  runs: (query: PageQuery = {}) => unwrap("GET /api/runs", client.GET("/api/runs", { params: { query } })),
   run: (id: number) => unwrap(`GET /api/runs/${id}`, client.GET("/api/runs/{run_id}", runPath(id))),
-  transitions: (id: number) =>
-    unwrap(`GET /api/runs/${id}/transitions`, client.GET("/api/runs/{run_id}/transitions", runPath(id))),
+  transitions: (id: number, query: PageQuery = {}) =>
+    unwrap(
+      `GET /api/runs/${id}/transitions`,
+      client.GET("/api/runs/{run_id}/transitions", { params: { path: { run_id: id }, query } }),
+    ),
   transitionsCsvUrl: (id: number) => `/api/runs/${id}/transitions?format=csv`,
   startExploration: (body: ExplorationRequest) =>
     unwrap("POST /api/runs/exploration", client.POST("/api/runs/exploration", { body })),
@@ -128,7 +156,8 @@ export const api = {
   startControl: (policyId: number) =>
     unwrap("POST /api/runs/control", client.POST("/api/runs/control", { body: { policy_id: policyId } })),
 
-  models: () => unwrap("GET /api/models", client.GET("/api/models")),
+  models: (query: PageQuery = {}) =>
+    unwrap("GET /api/models", client.GET("/api/models", { params: { query } })),
   model: (id: number) =>
     unwrap(
       `GET /api/models/${id}`,
@@ -136,7 +165,8 @@ export const api = {
     ),
   fitModel: (body: FitRequest) => unwrap("POST /api/models", client.POST("/api/models", { body })),
 
-  policies: () => unwrap("GET /api/policies", client.GET("/api/policies")),
+  policies: (query: PageQuery = {}) =>
+    unwrap("GET /api/policies", client.GET("/api/policies", { params: { query } })),
   createPolicy: (body: PolicyRequest) => unwrap("POST /api/policies", client.POST("/api/policies", { body })),
   activatePolicy: (id: number) =>
     unwrap(

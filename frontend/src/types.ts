@@ -17,11 +17,13 @@ export type Rig = Get<"/api/rig">;
 export type Mode = Rig["mode"];
 export type Detection = NonNullable<Rig["last_detection"]>;
 export type Run = Get<"/api/runs/{run_id}">;
-export type Transition = Get<"/api/runs/{run_id}/transitions">[number];
+export type RunsPage = Get<"/api/runs">;
+export type Transition = Get<"/api/runs/{run_id}/transitions">["items"][number];
 export type ActionName = Transition["action"];
 export type Model = Get<"/api/models/{model_id}">;
+export type ModelsPage = Get<"/api/models">;
 export type SeedFit = Model["per_seed"][number];
-export type Policy = Get<"/api/policies">[number];
+export type Policy = Get<"/api/policies">["items"][number];
 export type VisionThresholds = Get<"/api/vision/thresholds">;
 
 export type ExplorationRequest = JsonBody<paths["/api/runs/exploration"]["post"]>;

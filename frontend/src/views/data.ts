@@ -1,7 +1,7 @@
 /**
  * Data view: the runs, and for the chosen runs the Figure 2 transition plot with a model's states over it.
  */
-import { api } from "../api";
+import { allPages, api } from "../api";
 import { stateGrid, TransitionPlot } from "../charts/transitions";
 import type { View } from "../context";
 import { field, h, replace } from "../dom";
@@ -14,7 +14,8 @@ export const dataView: View = (root, ctx) => {
   const modelSelect = h("select", { name: "model", testid: "select-model" });
   const seedSelect = h("select", { name: "seed", testid: "select-seed" });
   const plotBox = h("div", { class: "chart", testid: "fig2-plot", "data-points": 0 });
-  const picker = runPicker("runs-table", () => void plotSelected(), { csv: true });
+  const picker = runPicker(ctx, "runs-table", { onChange: () => void plotSelected(), csv: true });
+  const modelsNote = h("p", { class: "muted small", testid: "models-note" });
   const refresh = h("button", { testid: "refresh-runs" }, "Refresh");
   let models: Model[] = [];
   let plotToken = 0;
@@ -35,6 +36,7 @@ export const dataView: View = (root, ctx) => {
         h("h2", {}, "Transitions (Figure 2): H̄ before vs H̄ after — a0 'o', a1 '+'"),
         h("div", { class: "row" }, field("model states", modelSelect), field("seed", seedSelect)),
       ),
+      modelsNote,
       summary,
       plotBox,
       h(
@@ -76,7 +78,7 @@ export const dataView: View = (root, ctx) => {
     const ids = picker.selected();
     const token = ++plotToken;
     const loaded = await ctx.errors.guard("Load transitions", () =>
-      Promise.all(ids.map((id) => api.transitions(id))),
+      Promise.all(ids.map((id) => allPages((page) => api.transitions(id, page)))),
     );
     if (!loaded || token !== plotToken) return;
     const transitions: Transition[] = loaded.flat();
@@ -89,15 +91,16 @@ export const dataView: View = (root, ctx) => {
   }
 
   async function load(): Promise<void> {
-    const result = await ctx.errors.guard("Load runs and models", () =>
-      Promise.all([api.runs(), api.models()]),
-    );
-    if (!result) return;
-    const [runs, loadedModels] = result;
-    models = loadedModels;
-    const kept = picker.selected().filter((id) => runs.some((run) => run.id === id));
-    const newestExploration = runs.find((run) => run.kind === "exploration");
-    picker.setRuns(runs, kept.length || !newestExploration ? kept : [newestExploration.id]);
+    const runs = await picker.load((runs) => {
+      const newestExploration = runs.find((run) => run.kind === "exploration");
+      return newestExploration ? [newestExploration.id] : [];
+    });
+    // The model menu offers the newest page of models (each carries its fit, which can be large).
+    const page = await ctx.errors.guard("Load models", () => api.models());
+    if (!runs || !page) return;
+    models = page.items;
+    modelsNote.textContent =
+      page.total > models.length ? `the newest ${models.length} of ${page.total} models are offered` : "";
     const previous = modelSelect.value;
     replace(
       modelSelect,

@@ -95,8 +95,8 @@ export const liveView: View = (root, ctx) => {
   });
   const unsubscribeRun = ctx.rig.onRun(status.updateRun);
   void api
-    .runs()
-    .then((runs) => runs[0] && status.updateRun(runs[0]))
+    .runs({ limit: 1 })
+    .then((page) => page.items[0] && status.updateRun(page.items[0]))
     .catch(() => undefined);
 
   return () => {

@@ -7,12 +7,14 @@ import type { AppContext, View } from "../context";
 import { field, h, numberInput, select, table } from "../dom";
 import { date, num, theta } from "../format";
 import { ProgressBar } from "../progress";
+import { Pager } from "../pager";
+import type { ModelsPage } from "../types";
 import { modelPage } from "./model-page";
 import { runPicker } from "./runs-table";
 
 export const modelsView: View = (root, ctx, args) => {
   if (args[0]) return showModel(root, ctx, Number(args[0]));
-  const picker = runPicker("fit-runs", undefined, {});
+  const picker = runPicker(ctx, "fit-runs", { kind: "exploration" });
   const alpha = numberInput("alpha", 1, { min: 0, step: "any" });
   const nStates = numberInput("n_states", 10, { min: 1 });
   const method = select("method", [
@@ -30,6 +32,7 @@ export const modelsView: View = (root, ctx, args) => {
   const progress = new ProgressBar("fit-progress");
   progress.clear("idle");
   const list = h("div", { class: "table-wrap", testid: "models-table" });
+  const pager = new Pager("models-pager", "models", () => void loadModels());
 
   root.append(
     h(
@@ -49,7 +52,7 @@ export const modelsView: View = (root, ctx, args) => {
       ),
       progress.element,
     ),
-    h("section", { class: "panel" }, h("h2", {}, "Models"), list),
+    h("section", { class: "panel" }, h("h2", {}, "Models"), list, pager.element),
   );
 
   let fitTimer: number | undefined;
@@ -83,15 +86,9 @@ export const modelsView: View = (root, ctx, args) => {
     window.location.hash = `#/models/${model.id}`;
   });
 
-  void (async () => {
-    const result = await ctx.errors.guard("Load runs and models", () =>
-      Promise.all([api.runs(), api.models()]),
-    );
-    if (!result) return;
-    const [runs, models] = result;
-    const explorations = runs.filter((run) => run.kind === "exploration");
-    const newest = explorations.find((run) => run.status !== "running");
-    picker.setRuns(explorations, newest ? [newest.id] : []);
+  const showModels = (page: ModelsPage) => {
+    pager.show(page);
+    const models = page.items;
     list.replaceChildren(
       models.length
         ? table(
@@ -111,7 +108,17 @@ export const modelsView: View = (root, ctx, args) => {
           )
         : h("p", { class: "muted" }, "no models yet"),
     );
-  })();
+  };
+  async function loadModels(): Promise<void> {
+    const page = await ctx.errors.guard("Load models", () => api.models({ offset: pager.offset }));
+    if (page) showModels(page);
+  }
+
+  void picker.load((explorations) => {
+    const newest = explorations.find((run) => run.status !== "running");
+    return newest ? [newest.id] : [];
+  });
+  void loadModels();
 
   return () => window.clearInterval(fitTimer);
 };

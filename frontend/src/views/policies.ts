@@ -2,7 +2,7 @@
  * Policies view: the policies with the active one marked, create / activate, evaluations with progress,
  * Figure 3.
  */
-import { api } from "../api";
+import { allPages, api } from "../api";
 import { PerformancePlot, type PolicyPerformance } from "../charts/performance";
 import type { View } from "../context";
 import { h, table } from "../dom";
@@ -147,13 +147,15 @@ export const policiesView: View = (root, ctx) => {
   };
 
   async function load(): Promise<void> {
+    // Every policy and every run (both small), and the newest page of models (large: each has its fit).
     const result = await ctx.errors.guard("Load policies", () =>
-      Promise.all([api.policies(), api.models(), api.runs()]),
+      Promise.all([allPages(api.policies), api.models(), allPages(api.runs)]),
     );
     if (!result) return;
-    [policies, models] = [result[0], result[1]];
-    for (const run of result[2]) if (run.kind === "evaluation") evaluations.set(run.id, run);
-    const newest = result[2].find((run) => run.kind === "evaluation");
+    [policies, models] = [result[0], result[1].items];
+    const runs = result[2].sort((a, b) => b.id - a.id);
+    for (const run of runs) if (run.kind === "evaluation") evaluations.set(run.id, run);
+    const newest = runs.find((run) => run.kind === "evaluation");
     if (newest && trackedRun === null) trackedRun = newest.id;
     createForm.setModels(models);
     renderPolicies();

@@ -1,27 +1,37 @@
-/** A table of runs with a checkbox per run, shared by the Data view and the model-fit form. */
+/** A page of runs with a checkbox per run, shared by the Data view and the model-fit form. */
 import { api } from "../api";
+import type { AppContext } from "../context";
 import { h, table } from "../dom";
 import { date, num, params, revolutions } from "../format";
+import { Pager } from "../pager";
 import type { Run } from "../types";
 
 export interface RunPicker {
   element: HTMLElement;
+  /** The checked runs, on whichever page each was checked. */
   selected: () => number[];
-  setRuns: (runs: Run[], preselect: number[]) => void;
+  /**
+   * Fetches and draws the page shown (the newest at first); when nothing is checked yet, checks
+   * `preselect`'s pick of its runs. The page's runs, or undefined when the server refused.
+   */
+  load: (preselect?: (runs: Run[]) => number[]) => Promise<Run[] | undefined>;
 }
 
-/** `onChange` is called with the checked run ids whenever a box is toggled. */
-export function runPicker(
-  testid: string,
-  onChange: (ids: number[]) => void = () => undefined,
-  opts: { csv?: boolean; evaluation?: boolean } = {},
-): RunPicker {
-  const element = h("div", { class: "table-wrap", testid });
-  const checked = new Set<number>();
+interface Options {
+  /** Called with the checked run ids whenever a box is toggled. */
+  onChange?: (ids: number[]) => void;
+  csv?: boolean;
+  evaluation?: boolean;
+  /** Only runs of this kind are listed (of each page). */
+  kind?: Run["kind"];
+}
 
-  const setRuns = (runs: Run[], preselect: number[]) => {
-    checked.clear();
-    for (const id of preselect) checked.add(id);
+export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): RunPicker {
+  const tableBox = h("div", { class: "table-wrap", testid });
+  const checked = new Set<number>();
+  const pager = new Pager(`${testid}-pager`, "runs", () => void load());
+
+  const draw = (runs: Run[]) => {
     const headers = ["", "run", "kind", "status", "schedule / policy", "revolutions", "started", "ended"];
     if (opts.evaluation) headers.push("α", "H̄", "C̄", "R̄");
     if (opts.csv) headers.push("transitions");
@@ -35,7 +45,7 @@ export function runPicker(
       box.addEventListener("change", () => {
         if (box.checked) checked.add(run.id);
         else checked.delete(run.id);
-        onChange([...checked]);
+        opts.onChange?.([...checked]);
       });
       const cells: (Node | string)[] = [
         box,
@@ -57,10 +67,20 @@ export function runPicker(
       }
       return cells;
     });
-    element.replaceChildren(
+    tableBox.replaceChildren(
       runs.length ? table(headers, rows, { class: "runs" }) : h("p", { class: "muted" }, "no runs yet"),
     );
   };
 
-  return { element, selected: () => [...checked], setRuns };
+  async function load(preselect?: (runs: Run[]) => number[]): Promise<Run[] | undefined> {
+    const page = await ctx.errors.guard("Load runs", () => api.runs({ offset: pager.offset }));
+    if (!page) return undefined;
+    pager.show(page);
+    const runs = opts.kind ? page.items.filter((run) => run.kind === opts.kind) : page.items;
+    if (checked.size === 0 && preselect) for (const id of preselect(runs)) checked.add(id);
+    draw(runs);
+    return runs;
+  }
+
+  return { element: h("div", {}, tableBox, pager.element), selected: () => [...checked], load };
 }
