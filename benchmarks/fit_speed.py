@@ -7,9 +7,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from app.control.schedules import probing_run
 from app.learning.fit import fit_model
 from app.learning.solver import solve_average_reward
-from app.learning.synthetic import paper_like_transitions, probing_schedule
+from app.learning.synthetic import paper_like_transitions
 
 
 def best_of(repeats: int, task: Callable[[], object]) -> float:
@@ -36,7 +37,7 @@ def banded_mdp(n_states: int, random_state: int = 0) -> tuple[np.ndarray, np.nda
 
 
 def main() -> None:
-    paper = paper_like_transitions([probing_schedule()[:252]] * 2, random_state=0)
+    paper = paper_like_transitions([probing_run(range(1, 11))[:252]] * 2, random_state=0)
     seconds = best_of(5, lambda: fit_model(paper, 1.0))
     print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=10: {seconds:.3f} s (≤ 0.2 s)")
 

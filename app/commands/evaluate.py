@@ -11,7 +11,6 @@ import typer
 
 from app.commands.progress import QuietOption, progress_bars
 from app.control.schedules import MAX_REVOLUTIONS
-from app.experiments.reproduce import fitted_policy
 from app.experiments.runs import evaluate as run_evaluation
 from app.learning import ConstantPolicy, FittedModel, Policy, ThresholdPolicy
 
@@ -28,7 +27,7 @@ def choose_policy(threshold: float | None, constant: str | None, model: Path | N
             raise typer.BadParameter("must be a0 or a1", param_hint="--constant")
         return ConstantPolicy(int(constant[1]))
     try:
-        return fitted_policy(FittedModel.from_dict(json.loads(model.read_text())))
+        return FittedModel.from_dict(json.loads(model.read_text())).policy()
     except (OSError, ValueError, KeyError) as error:
         raise typer.BadParameter(f"cannot read the model: {error}", param_hint="--model") from None
 

@@ -12,6 +12,7 @@ from app.commands.progress import QuietOption, progress_bars
 from app.experiments.dataset import read_transitions_csv
 from app.learning import fit_model
 from app.learning.fit import MAX_SEEDS, MAX_STATES
+from app.learning.threshold import format_theta
 
 
 def fit(
@@ -59,7 +60,7 @@ def fit(
         centers = " ".join(f"{c:.1f}" for c in m.grounding.centers[:, 0])
         policy = "".join(str(a) if a >= 0 else "-" for a in m.solution.policy)
         typer.echo(
-            f"  seed {m.seed}: θ {m.threshold.theta:.2f}  gain {m.solution.gain:.2f}  "
+            f"  seed {m.seed}: θ {format_theta(m.threshold.theta)}  gain {m.solution.gain:.2f}  "
             f"policy {policy}  centres {centers}"
         )
-    typer.echo(f"θ = {model.theta:.2f} px, R̂ = {model.r_hat:.2f}")
+    typer.echo(f"θ = {format_theta(model.theta)}, R̂ = {model.r_hat:.2f}")

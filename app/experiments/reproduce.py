@@ -15,7 +15,9 @@ import numpy as np
 from app.control.schedules import paper_schedule
 from app.experiments.figures import performance_figure, trace_figure, transitions_figure
 from app.experiments.runs import Evaluation, evaluate_many, explore
-from app.learning import FittedModel, Policy, ThresholdPolicy, TransitionSet, fit_model
+from app.learning import FittedModel, ThresholdPolicy, TransitionSet, fit_model
+from app.learning.jsonable import from_json, to_json
+from app.learning.threshold import format_theta
 from app.progress import SILENT, Progress
 from app.rig.config import LOOP_PERIOD_S
 
@@ -53,38 +55,6 @@ class ReproduceSettings:
 QUICK = ReproduceSettings(runs=1, k_max=6, revolutions=60)
 
 
-def fitted_policy(model: FittedModel) -> Policy:
-    """The paper's controller: the threshold rule at the seeds' mean θ, or, where no seed's
-    policy is a single threshold, the first seed's state table."""
-    if math.isnan(model.theta):
-        return model.seed_models[0].table_policy()
-    return ThresholdPolicy(model.theta)
-
-
-def _number(value: float) -> float | str:
-    return "inf" if value == math.inf else ("-inf" if value == -math.inf else value)
-
-
-def _model_json(model: FittedModel) -> list[dict]:
-    return [
-        {
-            "seed": m.seed,
-            "centers": m.grounding.centers.tolist(),
-            "policy": m.solution.policy.tolist(),
-            "P": np.nan_to_num(m.estimate.transition).tolist(),
-            "R": [
-                [None if math.isnan(v) else v for v in row] for row in m.estimate.reward.tolist()
-            ],
-            "counts": m.estimate.counts.tolist(),
-            "gain": m.solution.gain,
-            "initial_state": m.estimate.initial_state,
-            "theta": _number(m.threshold.theta),
-            "is_threshold": m.threshold.is_threshold,
-        }
-        for m in model.seed_models
-    ]
-
-
 def reproduce(
     out: Path,
     seed: int = 0,
@@ -106,7 +76,7 @@ def reproduce(
     usable = transitions.usable()
     low, high = np.percentile(transitions.start[usable, 0], [1, 99])
     thresholds = [*np.linspace(low, high, settings.oracle_thresholds), math.inf]
-    controllers = [fitted_policy(models[a]) for a in ALPHAS]
+    controllers = [models[a].policy() for a in ALPHAS]
     controllers += [schedule[0], *(ThresholdPolicy(t) for t in thresholds)]
     evaluate = partial(
         evaluate_many,
@@ -133,7 +103,7 @@ def reproduce(
         ],
         "exploration": asdict(exploration.summary(0.0)) | {"r_bar": None},
         "oracle": [
-            {"theta": _number(theta), "h_bar": s.h_bar, "c_bar": s.c_bar}
+            {"theta": to_json(theta), "h_bar": s.h_bar, "c_bar": s.c_bar}
             for theta, s in ((t, e.summary(0.0)) for t, e in oracle.items())
         ],
     }
@@ -167,14 +137,15 @@ def _alpha_result(
     best = max(oracle, key=lambda t: oracle[t].summary(alpha).r_bar)
     return {
         "alpha": alpha,
-        "theta": _number(model.theta),
+        "theta": to_json(model.theta),
         "h_bar": summary.h_bar,
         "c_bar": summary.c_bar,
         "r_bar": summary.r_bar,
         "r_hat": model.r_hat,
-        "oracle_theta": _number(best),
+        "oracle_theta": to_json(best),
         "oracle_r_bar": oracle[best].summary(alpha).r_bar,
-        "models": _model_json(model),
+        "oracle_a1_always": bool(oracle[best].actions.all()),
+        "models": model.to_dict()["seed_models"],
     }
 
 
@@ -198,10 +169,17 @@ def _write_outputs(
     trace_figure(trace.frame_h, action_of_frame, LOOP_PERIOD_S, out / "fig4_trace.png")
 
 
-def _fmt(value) -> str:
-    if value in ("inf", math.inf):
-        return "∞"
-    return f"{value:.2f}"
+def _fmt(value: float | str | None) -> str:
+    """A number of results.json for the table: θ = None (NaN) is "no single threshold"."""
+    return format_theta(from_json(value))
+
+
+def _oracle_theta(row: dict) -> str:
+    """The best fixed θ; where its run never chose a0, every higher θ ties with it (θ = ∞ too)."""
+    theta = from_json(row["oracle_theta"])
+    if row["oracle_a1_always"] and math.isfinite(theta):
+        return f"a1 always (θ ≥ {format_theta(theta)})"
+    return format_theta(theta)
 
 
 def table1_markdown(results: dict) -> str:
@@ -215,7 +193,7 @@ def table1_markdown(results: dict) -> str:
         paper = PAPER_TABLE1[row["alpha"]]
         ours = [row[k] for k in ("theta", "h_bar", "c_bar", "r_bar", "r_hat")]
         cells = [f"{row['alpha']:g}", *map(_fmt, ours), *map(_fmt, paper)]
-        cells += [_fmt(row["oracle_theta"]), _fmt(row["oracle_r_bar"])]
+        cells += [_oracle_theta(row), _fmt(row["oracle_r_bar"])]
         lines.append("| " + " | ".join(cells) + " |")
     e = results["exploration"]
     lines.append("")

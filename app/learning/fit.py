@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -10,7 +11,8 @@ import numpy as np
 
 from app.learning.estimation import MDPEstimate, estimate_mdp
 from app.learning.grounding import Grounding, GroundingMethod, ground
-from app.learning.policies import TablePolicy, ThresholdPolicy
+from app.learning.jsonable import array_from_json, from_json, to_json
+from app.learning.policies import Policy, TablePolicy, ThresholdPolicy
 from app.learning.solver import Solution, solve_average_reward
 from app.learning.threshold import Threshold, extract_threshold
 from app.learning.transitions import TransitionSet, as_feature_rows
@@ -68,22 +70,22 @@ class SeedModel:
         return {
             "seed": self.seed,
             "method": self.grounding.method,
-            "centers": _json(self.grounding.centers),
+            "centers": to_json(self.grounding.centers),
             "counts": self.estimate.counts.tolist(),
-            "transition": _json(self.estimate.transition),
-            "reward": _json(self.estimate.reward),
+            "P": to_json(self.estimate.transition),
+            "R": to_json(self.estimate.reward),
             "available": self.estimate.available.tolist(),
             "masked_pairs": [list(pair) for pair in self.estimate.masked_pairs],
             "dead_end_states": list(self.estimate.dead_end_states),
             "dropped_transitions": self.estimate.dropped_transitions,
             "initial_state": self.estimate.initial_state,
             "policy": self.solution.policy.tolist(),
-            "gain": _json(self.solution.gain),
-            "gain_by_state": _json(self.solution.gain_by_state),
-            "bias": _json(self.solution.bias),
+            "gain": to_json(self.solution.gain),
+            "gain_by_state": to_json(self.solution.gain_by_state),
+            "bias": to_json(self.solution.bias),
             "iterations": self.solution.iterations,
             "n_recurrent_classes": self.solution.n_recurrent_classes,
-            "theta": _json(self.threshold.theta),
+            "theta": to_json(self.threshold.theta),
             "is_threshold": self.threshold.is_threshold,
         }
 
@@ -91,24 +93,24 @@ class SeedModel:
     def from_dict(cls, data: dict[str, Any]) -> SeedModel:
         return cls(
             seed=data["seed"],
-            grounding=Grounding(_array(data["centers"]), data["method"], data["seed"]),
+            grounding=Grounding(array_from_json(data["centers"]), data["method"], data["seed"]),
             estimate=MDPEstimate(
                 counts=np.asarray(data["counts"], dtype=int),
-                transition=_array(data["transition"]),
-                reward=_array(data["reward"]),
+                transition=array_from_json(data["P"]),
+                reward=array_from_json(data["R"]),
                 available=np.asarray(data["available"], dtype=bool),
                 initial_state=data["initial_state"],
                 dropped_transitions=data["dropped_transitions"],
             ),
             solution=Solution(
                 policy=np.asarray(data["policy"], dtype=int),
-                gain=_number(data["gain"]),
-                gain_by_state=_array(data["gain_by_state"]),
-                bias=_array(data["bias"]),
+                gain=from_json(data["gain"]),
+                gain_by_state=array_from_json(data["gain_by_state"]),
+                bias=array_from_json(data["bias"]),
                 iterations=data["iterations"],
                 n_recurrent_classes=data["n_recurrent_classes"],
             ),
-            threshold=Threshold(_number(data["theta"]), data["is_threshold"]),
+            threshold=Threshold(from_json(data["theta"]), data["is_threshold"]),
         )
 
 
@@ -116,9 +118,13 @@ class SeedModel:
 class FittedModel:
     """The fitted models for one cost multiplier α, one per grounding seed.
 
-    theta: the mean of the seeds' thresholds θ (px), as in the paper, over the seeds whose policy
-        is a single threshold; IEEE arithmetic, so θ = +∞ if any seed's is +∞ (a1 everywhere),
-        NaN if +∞ and −∞ both occur or no seed's policy is a threshold.
+    One rule for averaging over seeds, for both θ and R̂: the mean over all seeds. A seed is not
+    dropped for disagreeing: where a seed's policy is not a single threshold, the seeds do not
+    agree on one, and θ is undefined rather than the mean of the seeds that happen to agree.
+
+    theta: the mean of the seeds' thresholds θ (px), as in the paper, when every seed's policy is
+        a single threshold; NaN ("no single threshold") otherwise. IEEE arithmetic, so θ = +∞ if
+        any seed's is +∞ (a1 everywhere), NaN if +∞ and −∞ both occur.
     r_hat: R̂, the mean over seeds of the predicted gain from the rest state (px per revolution).
     """
 
@@ -137,9 +143,18 @@ class FittedModel:
     def method(self) -> GroundingMethod:
         return self.seed_models[0].grounding.method
 
-    def threshold_policy(self) -> ThresholdPolicy:
-        """The paper's controller, a1 while H̄ < θ; ValueError if θ is NaN (no threshold found)."""
+    def policy(self) -> Policy:
+        """The model as a runnable controller, the one the CLI, the API and reproduce all run:
+        the paper's a1 while H̄ < θ or, with no single threshold (θ NaN), the first seed's state
+        table (the paper is silent; it always found one)."""
+        if math.isnan(self.theta):
+            return self.seed_models[0].table_policy()
         return ThresholdPolicy(self.theta)
+
+    def state_of(self, features: np.ndarray) -> int:
+        """The first seed's grounded state of a revolution's features (d,), as the UI shows it."""
+        grounding = self.seed_models[0].grounding
+        return int(grounding.assign(np.asarray(features, dtype=float).reshape(1, -1))[0])
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ±∞ as the strings "inf" / "-inf", NaN (and unavailable R) as null."""
@@ -149,8 +164,8 @@ class FittedModel:
             "n_transitions": self.n_transitions,
             "n_states": self.n_states,
             "method": self.method,
-            "theta": _json(self.theta),
-            "r_hat": _json(self.r_hat),
+            "theta": to_json(self.theta),
+            "r_hat": to_json(self.r_hat),
             "seed_models": [model.to_dict() for model in self.seed_models],
         }
 
@@ -161,8 +176,8 @@ class FittedModel:
             costs=None if data["costs"] is None else tuple(data["costs"]),
             n_transitions=data["n_transitions"],
             seed_models=tuple(SeedModel.from_dict(model) for model in data["seed_models"]),
-            theta=_number(data["theta"]),
-            r_hat=_number(data["r_hat"]),
+            theta=from_json(data["theta"]),
+            r_hat=from_json(data["r_hat"]),
         )
 
 
@@ -230,15 +245,21 @@ def fit_model(
         progress.advance(stage=f"{name}: solved by policy iteration")
         seed_models.append(SeedModel(seed, grounding, estimate, solution, threshold))
 
-    thresholds = [m.threshold.theta for m in seed_models if m.threshold.is_threshold]
     return FittedModel(
         alpha=float(alpha),
         costs=None if costs is None else tuple(float(c) for c in costs),
         n_transitions=int(usable.sum()),
         seed_models=tuple(seed_models),
-        theta=float(np.mean(thresholds)) if thresholds else math.nan,
+        theta=mean_theta([m.threshold for m in seed_models]),
         r_hat=float(np.mean([m.solution.gain for m in seed_models])),
     )
+
+
+def mean_theta(thresholds: Sequence[Threshold]) -> float:
+    """The seeds' mean θ when every seed's policy is a single threshold, else NaN (FittedModel)."""
+    if not all(t.is_threshold for t in thresholds):
+        return math.nan
+    return float(np.mean([t.theta for t in thresholds]))
 
 
 def _rest_features(transitions: TransitionSet, usable: np.ndarray) -> np.ndarray:
@@ -248,25 +269,3 @@ def _rest_features(transitions: TransitionSet, usable: np.ndarray) -> np.ndarray
     rows = rows[order]
     first = rows[np.r_[True, transitions.run[rows][1:] != transitions.run[rows][:-1]]]
     return transitions.start[first].mean(axis=0)
-
-
-def _json(value: float | np.ndarray) -> Any:
-    """Floats for JSON: ±∞ as "inf" / "-inf", NaN as None; arrays as nested lists."""
-    if np.ndim(value) > 0:
-        return [_json(item) for item in value]
-    value = float(value)
-    if math.isnan(value):
-        return None
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    return value
-
-
-def _number(value: Any) -> float:
-    return math.nan if value is None else float(value)
-
-
-def _array(values: Any) -> np.ndarray:
-    if isinstance(values, list):
-        return np.array([_array(item) for item in values], dtype=float)
-    return np.asarray(_number(values))

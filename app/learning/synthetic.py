@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from app.learning.transitions import A1, TransitionSet
@@ -11,20 +13,21 @@ HIGH_ORBIT_H_BAR_PX = 28.0
 
 
 def paper_like_transitions(
-    actions_by_run: list[np.ndarray],
+    actions_by_run: Sequence[Sequence[int] | Sequence[str]],
     random_state: int | np.random.Generator = 0,
     a1_cost: float = 5.0,
 ) -> TransitionSet:
-    """Simulate runs from rest under given action sequences (each (m,) of 0 = a0, 1 = a1).
+    """Simulate runs from rest under given action sequences (each of 0 = a0, 1 = a1, or of the
+    names "a0" / "a1" as a schedule of `app.control.schedules` gives them).
 
     a1 pulls H̄ 40 % of the way toward the high orbit (28 px) with noise of 1 px, or 3 px below
-    15 px where the ball moves chaotically; a0 lets it decay 20 % of the way toward rest (3 px)
+    15 px where the ball moves chaotically; a0 lets it decay 8 % of the way toward rest (3 px)
     with 0.7 px noise. H̄ stays within [0, 40] px. Each a1 revolution costs `a1_cost` notches.
     """
     rng = np.random.default_rng(random_state)
     runs = []
     for actions in actions_by_run:
-        actions = np.asarray(actions, dtype=int)
+        actions = _indices(actions)
         h_bar = np.empty(actions.size + 1)
         h_bar[0] = REST_H_BAR_PX
         noise = rng.standard_normal(actions.size)
@@ -39,7 +42,8 @@ def paper_like_transitions(
     return TransitionSet.from_runs(runs)
 
 
-def probing_schedule(k_max: int = 10, rest_revolutions: int = 10) -> np.ndarray:
-    """The paper's exploration a1^k a0^k a1^k a0^10 for k = 1 … k_max, as one action sequence."""
-    blocks = [np.repeat([1, 0, 1, 0], [k, k, k, rest_revolutions]) for k in range(1, k_max + 1)]
-    return np.concatenate(blocks)
+def _indices(actions: Sequence[int] | Sequence[str]) -> np.ndarray:
+    values = np.asarray(actions)
+    if values.dtype.kind in "US":
+        return np.array([("a0", "a1").index(name) for name in values], dtype=int)
+    return values.astype(int)

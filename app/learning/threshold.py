@@ -22,6 +22,16 @@ class Threshold:
     is_threshold: bool
 
 
+NO_THRESHOLD = "no single threshold"
+
+
+def format_theta(theta: float) -> str:
+    """θ for people: "∞" / "−∞" (a1 / a0 everywhere), "no single threshold" for NaN, else px."""
+    if math.isnan(theta):
+        return NO_THRESHOLD
+    return "∞" if theta == math.inf else "−∞" if theta == -math.inf else f"{theta:.2f}"
+
+
 def extract_threshold(h_bar_centers: np.ndarray, policy: np.ndarray) -> Threshold:
     """θ halfway between the H̄ of the two states where the policy switches from a1 to a0.
 

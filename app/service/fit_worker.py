@@ -11,8 +11,9 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import TypeVar
 
+from app.control.schedules import probing_run
 from app.learning.fit import fit_model
-from app.learning.synthetic import paper_like_transitions, probing_schedule
+from app.learning.synthetic import paper_like_transitions
 
 T = TypeVar("T")
 log = logging.getLogger(__name__)
@@ -21,7 +22,7 @@ log = logging.getLogger(__name__)
 def warm_up_fit() -> None:
     """A small fit: the worker imports and first runs scikit-learn and the solver here, not in the
     first request (that cost 3.6 s of a 0.2 s fit)."""
-    fit_model(paper_like_transitions([probing_schedule()]), 1.0, seeds=(0,))
+    fit_model(paper_like_transitions([probing_run(range(1, 11))]), 1.0, seeds=(0,))
 
 
 class FitWorkerCrashed(RuntimeError):

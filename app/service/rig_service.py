@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import threading
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -17,8 +16,8 @@ from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import LoopConflict
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program
-from app.learning.grounding import Grounding
-from app.learning.policies import ConstantPolicy, Policy, TablePolicy, ThresholdPolicy
+from app.learning.fit import FittedModel
+from app.learning.policies import ConstantPolicy, Policy, ThresholdPolicy
 from app.rig.config import Rig, RigConfig, load_rig_config, open_rig
 from app.rig.simulate import rig_loop
 from app.storage.models import PolicyRow, Run, utc_now
@@ -54,19 +53,12 @@ def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
         return ConstantPolicy(ACTION_NAMES.index(params["action"])), None
     if row.kind == "threshold":
         return ThresholdPolicy(params["theta"]), None
-    centers = np.asarray(params["centers"], dtype=float)
-    grounding = Grounding(centers, "kmeans")
+    model = FittedModel.from_dict(row.model.fit)
 
     def state_of(features: RevolutionFeatures) -> int:
-        return int(grounding.assign(np.array([[features.h_bar]]))[0])
+        return model.state_of(np.array([features.h_bar]))
 
-    if params["theta_is_infinite"]:
-        return ThresholdPolicy(math.inf), state_of
-    if params["theta"] is not None:
-        return ThresholdPolicy(params["theta"]), state_of
-    actions = np.asarray(params["actions"], dtype=int)
-    acting = actions >= 0
-    return TablePolicy(centers[acting], actions[acting]), state_of
+    return model.policy(), state_of
 
 
 def control_run(policy: PolicyRow) -> tuple[Run, PolicyProgram, StateOf | None]:

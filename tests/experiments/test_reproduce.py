@@ -11,7 +11,8 @@ import sys
 
 import pytest
 
-from app.experiments.reproduce import QUICK, ReproduceSettings, reproduce
+from app.experiments.reproduce import QUICK, ReproduceSettings, reproduce, table1_markdown
+from app.learning import SeedModel
 
 SEEDS = (0, 1, 2)
 # |R̂ − R̄| / R̄ allowed for every α (the paper's worst was 6.7 %).
@@ -106,7 +107,10 @@ def test_reproduce_quick_writes_parseable_outputs(tmp_path):
         n = len(model["centers"])
         assert len(model["P"]) == 2 and len(model["P"][0]) == n and len(model["R"]) == n
         assert not math.isnan(row["h_bar"])
-    assert "| α |" in (out / "table1.md").read_text()
+        # The one model schema: what `gyre fit --json` writes and `gyre evaluate --model` reads.
+        assert SeedModel.from_dict(model).grounding.n_states == n
+    table = (out / "table1.md").read_text()
+    assert "| α |" in table and "nan" not in table.lower()
     for figure in ("fig2_transitions.png", "fig3_performance_vs_alpha.png", "fig4_trace.png"):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -133,3 +137,31 @@ def test_reproduce_reports_each_phase_to_its_end(tmp_path):
     assert all(done == total for _, total, done in told), told
     # Every threshold evaluated is in the results: the coarse grid, +∞ and the refinement.
     assert len(results["oracle"]) == QUICK.oracle_thresholds + 1 + told[3][1]
+
+
+def table_row(alpha: float, theta, oracle_theta, a1_always: bool) -> dict:
+    numbers = {"h_bar": 27.0, "c_bar": 2.5, "r_bar": 24.5, "r_hat": 24.6, "oracle_r_bar": 24.5}
+    return numbers | {
+        "alpha": alpha,
+        "theta": theta,
+        "oracle_theta": oracle_theta,
+        "oracle_a1_always": a1_always,
+    }
+
+
+def test_table1_says_where_there_is_no_single_threshold_and_where_thresholds_tie():
+    results = {
+        "alphas": [
+            table_row(0.0, "inf", 28.75, True),
+            table_row(1.0, None, 27.17, False),
+            table_row(2.0, 27.01, "inf", True),
+        ],
+        "exploration": {"h_bar": 18.3, "c_bar": 2.1},
+        "transitions": 530,
+        "seconds": 1.0,
+    }
+    rows = table1_markdown(results).splitlines()[2:5]
+    assert rows[0].startswith("| 0 | ∞ |") and "| a1 always (θ ≥ 28.75) |" in rows[0]
+    assert rows[1].startswith("| 1 | no single threshold |") and "| 27.17 |" in rows[1]
+    assert rows[2].startswith("| 2 | 27.01 |") and rows[2].count("| ∞ |") == 1
+    assert "nan" not in "\n".join(rows).lower()

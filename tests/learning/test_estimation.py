@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
+from app.control.schedules import probing_run
 from app.learning.estimation import estimate_mdp
 from app.learning.grounding import ground
-from app.learning.synthetic import paper_like_transitions, probing_schedule
+from app.learning.synthetic import paper_like_transitions
 
 
 def test_counts_and_frequencies_match_the_data():
@@ -31,7 +32,7 @@ def test_counts_and_frequencies_match_the_data():
 
 
 def test_paper_like_data_give_stochastic_rows_and_successors_from_the_next_start():
-    transitions = paper_like_transitions([probing_schedule(6)] * 3, random_state=4)
+    transitions = paper_like_transitions([probing_run(range(1, 7))] * 3, random_state=4)
     grounding = ground(transitions.start, n_states=8, seed=0)
     labels = grounding.assign(transitions.start)
     successors = grounding.assign(transitions.features)

@@ -6,14 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from app.learning.fit import MAX_SEEDS, MAX_STATES, FittedModel, fit_model
-from app.learning.synthetic import paper_like_transitions, probing_schedule
+from app.control.schedules import probing_run
+from app.learning.fit import MAX_SEEDS, MAX_STATES, FittedModel, fit_model, mean_theta
+from app.learning.policies import TablePolicy, ThresholdPolicy
+from app.learning.synthetic import paper_like_transitions
+from app.learning.threshold import Threshold
 from app.learning.transitions import TransitionSet
 
 
 @pytest.fixture(scope="module")
 def paper_like() -> TransitionSet:
-    return paper_like_transitions([probing_schedule()] * 6, random_state=0)
+    return paper_like_transitions([probing_run(range(1, 11))] * 6, random_state=0)
 
 
 def test_policies_for_the_papers_cost_multipliers(paper_like):
@@ -28,7 +31,7 @@ def test_policies_for_the_papers_cost_multipliers(paper_like):
     assert free.r_hat > cheap.r_hat > dear.r_hat
     assert len(free.seed_models) == 5
     assert free.r_hat == pytest.approx(np.mean([m.solution.gain for m in free.seed_models]))
-    assert cheap.threshold_policy().decide(np.array([cheap.theta - 1.0])) == 1
+    assert cheap.policy().decide(np.array([cheap.theta - 1.0])) == 1
 
 
 def test_seeds_start_from_the_rest_state(paper_like):
@@ -50,8 +53,8 @@ def test_to_dict_is_json_and_round_trips(paper_like):
     model = fit_model(paper_like, 0.0, seeds=(0, 1))
     data = json.loads(json.dumps(model.to_dict(), allow_nan=False))
     assert data["theta"] == "inf"
-    assert len(data["seed_models"][0]["transition"]) == 2
-    assert len(data["seed_models"][0]["reward"][0]) == 2
+    assert len(data["seed_models"][0]["P"]) == 2
+    assert len(data["seed_models"][0]["R"][0]) == 2
     again = FittedModel.from_dict(data)
     assert again.theta == math.inf
     assert again.to_dict() == model.to_dict()
@@ -73,7 +76,7 @@ def test_invalid_fits_raise(paper_like):
         fit_model(paper_like, 1.0, costs=(0.0,))
     with pytest.raises(ValueError, match="rest_features"):
         fit_model(paper_like, 1.0, rest_features=np.array([3.0, 1.0]))
-    few = paper_like_transitions([probing_schedule(k_max=2)], random_state=0)  # 29 transitions
+    few = paper_like_transitions([probing_run(range(1, 3))], random_state=0)  # 29 transitions
     with pytest.raises(ValueError, match="distinct"):
         fit_model(few, 1.0, n_states=MAX_STATES)
 
@@ -89,7 +92,7 @@ def test_invalid_fits_raise(paper_like):
 )
 def test_fits_past_the_size_bounds_are_refused_before_any_work(n_states, seeds, message):
     # The check comes before the data is looked at: 13 transitions get the size error, not theirs.
-    tiny = paper_like_transitions([probing_schedule(k_max=1)], random_state=0)
+    tiny = paper_like_transitions([probing_run([1])], random_state=0)
     with pytest.raises(ValueError, match=message):
         fit_model(tiny, 1.0, n_states=n_states, seeds=seeds)
 
@@ -117,8 +120,8 @@ def test_kmeans_grounding_spreads_samples_more_evenly_than_a_uniform_grid():
     """
     spreads, sparse_pairs, rmse = [], [], []
     for data_set in range(5):
-        train = paper_like_transitions([probing_schedule()] * 2, random_state=data_set)
-        test = paper_like_transitions([probing_schedule()] * 6, random_state=100 + data_set)
+        train = paper_like_transitions([probing_run(range(1, 11))] * 2, random_state=data_set)
+        test = paper_like_transitions([probing_run(range(1, 11))] * 6, random_state=100 + data_set)
         row = []
         for method in ("kmeans", "uniform"):
             model = fit_model(train, 1.0, method=method, min_count=1)
@@ -167,3 +170,22 @@ def test_a_fit_reports_grounding_estimation_and_solution_of_each_seed(paper_like
         "seed 7: estimated the MDP",
         "seed 7: solved by policy iteration",
     ]
+
+
+def test_theta_is_the_mean_over_all_seeds_only_when_every_seed_is_a_threshold():
+    assert mean_theta([Threshold(26.0, True), Threshold(28.0, True)]) == 27.0
+    assert mean_theta([Threshold(26.0, True), Threshold(math.inf, True)]) == math.inf
+    assert math.isnan(mean_theta([Threshold(26.0, True), Threshold(math.nan, False)]))
+
+
+def test_a_model_without_a_single_threshold_runs_its_first_seeds_state_table(paper_like):
+    model = fit_model(paper_like, 1.0, seeds=(0, 1))
+    assert isinstance(model.policy(), ThresholdPolicy)
+    undecided = FittedModel.from_dict(model.to_dict() | {"theta": None})
+    policy = undecided.policy()
+    assert isinstance(policy, TablePolicy)
+    first = model.seed_models[0]
+    for center, action in zip(first.grounding.centers, first.solution.policy, strict=True):
+        if action >= 0:
+            assert policy.decide(center) == action
+    assert undecided.state_of(first.grounding.centers[2]) == 2

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from functools import partial
-from typing import Any
 
 from fastapi import APIRouter, HTTPException
 from sqlalchemy import select
@@ -17,6 +15,7 @@ from app.api.paging import Page, paging
 from app.api.schemas import ModelIn, ModelOut, SeedModelOut
 from app.control.schedules import MAX_REVOLUTIONS
 from app.learning.fit import FittedModel, fit_model
+from app.learning.jsonable import finite_or_none
 from app.learning.transitions import TransitionSet
 from app.service.fit_worker import FitWorkerCrashed
 from app.storage import queries
@@ -29,26 +28,11 @@ MAX_FIT_TRANSITIONS = 2 * MAX_REVOLUTIONS
 ModelsPaging = paging(default=10, maximum=20)
 
 
-def finite_or_none(value: Any) -> float | None:
-    """A stored number: ±∞ ("inf" / "-inf") and NaN (None) come back as None."""
-    return float(value) if isinstance(value, int | float) and math.isfinite(value) else None
-
-
 def model_out(row: ModelRow) -> ModelOut:
+    """The stored fit (`FittedModel.to_dict`, the one model schema) with its JSON numbers."""
     per_seed = [
-        SeedModelOut(
-            seed=seed["seed"],
-            centers=seed["centers"],
-            counts=seed["counts"],
-            P=seed["transition"],
-            R=seed["reward"],
-            available=seed["available"],
-            policy=seed["policy"],
-            gain=finite_or_none(seed["gain"]),
-            bias=seed["bias"],
-            theta=finite_or_none(seed["theta"]),
-            is_threshold=seed["is_threshold"],
-            initial_state=seed["initial_state"],
+        SeedModelOut.model_validate(
+            seed | {"gain": finite_or_none(seed["gain"]), "theta": finite_or_none(seed["theta"])}
         )
         for seed in row.fit["seed_models"]
     ]

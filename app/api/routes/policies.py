@@ -18,22 +18,16 @@ PoliciesPaging = paging(default=100, maximum=1000)
 
 
 def model_policy(session: Session, model_id: int) -> PolicyRow:
-    """The model's θ (a1 below) or, without a single threshold, its first seed's state table."""
+    """A policy that runs the model (`FittedModel.policy`); its params say which rule that is."""
     model = get_or_404(session, ModelRow, model_id, "model")
-    first = model.fit["seed_models"][0]
     infinite = model.fit["theta"] == "inf"
     if infinite:
         rule = "a1 everywhere"
     elif model.theta is not None:
         rule = f"θ = {model.theta:.2f} px"
     else:
-        rule = "state table"
-    params = {
-        "theta": model.theta,
-        "theta_is_infinite": infinite,
-        "centers": first["centers"],
-        "actions": first["policy"],
-    }
+        rule = "state table (no single threshold)"
+    params = {"theta": model.theta, "theta_is_infinite": infinite}
     return PolicyRow(
         kind="model", params=params, model_id=model.id, label=f"model {model.id}: {rule}"
     )

@@ -95,7 +95,6 @@ def test_a_model_policy_runs_and_reports_its_state(explored: tuple[TestClient, i
     policy = client.post("/api/policies", json={"kind": "model", "model_id": model["id"]})
     assert policy.status_code == 201
     params = policy.json()["params"]
-    assert params["centers"] == model["per_seed"][0]["centers"]
     assert params["theta"] == model["theta"]
     evaluation = {"policy_id": policy.json()["id"], "revolutions": 5, "alpha": 1.0}
     with client.websocket_connect("/api/live") as websocket:
