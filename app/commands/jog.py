@@ -20,8 +20,13 @@ def jog(
     limits: JointLimits | None = None,
 ) -> bytes:
     """Send one move of both joints (clamped to the limits) and return the bytes sent."""
+    limits = limits or JointLimits()
     config = CONFIGS[protocol](
-        port=port, baud=baud, channels=channels, limits=limits or JointLimits()
+        port=port,
+        baud=baud,
+        channels=channels,
+        lower_notches=limits.lower_notches,
+        upper_notches=limits.upper_notches,
     )
     bus = open_servo_bus(config)
     try:

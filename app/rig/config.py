@@ -1,5 +1,8 @@
 """The rig configuration file (TOML): which drivers, camera, vision thresholds, loop and actions.
 
+The [servo] and [camera] sections are the drivers' own configs (hardware.servo, hardware.camera),
+not copies of them.
+
 A bad file is refused on load with the offending key and the reason, before any device is opened.
 """
 
@@ -11,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic_core import ErrorDetails
 
 from app.control.actions import (
     A1_AMPLITUDES_NOTCHES,
@@ -22,7 +26,9 @@ from app.control.actions import (
 )
 from app.control.clock import Clock, SimulatedClock, WallClock
 from app.vision.thresholds import VisionThresholds
-from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, JointLimits, ServoBus
+from hardware.camera.opencv import OpenCVCameraConfig
+from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, ServoBus
+from hardware.servo import CONFIGS, ServoConfig, open_servo_bus
 from hardware.sim.projection import DEFAULT_FOCAL_PX, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX
 
 if TYPE_CHECKING:
@@ -38,40 +44,6 @@ Notch = Annotated[int, Field(ge=0, le=254)]
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class ServoSection(_Section):
-    protocol: Literal["minissc", "maestro"]
-    port: str
-    baud: int = Field(9600, gt=0)
-    channels: tuple[int, int] = (0, 1)
-    channel_offset: int = Field(0, ge=0, le=254)
-    lower_notches: tuple[Notch, Notch] = (67, 67)
-    upper_notches: tuple[Notch, Notch] = (187, 187)
-    neutral_us: tuple[float, float] = (1500.0, 1500.0)
-    us_per_notch: tuple[float, float] = (2000.0 / 254.0, 2000.0 / 254.0)
-    write_timeout_s: float = Field(0.2, gt=0)
-
-    @model_validator(mode="after")
-    def _limits_ordered(self) -> ServoSection:
-        for lo, hi in zip(self.lower_notches, self.upper_notches, strict=True):
-            if lo > hi:
-                raise ValueError(f"lower_notches {self.lower_notches} exceed upper_notches")
-        return self
-
-    @property
-    def limits(self) -> JointLimits:
-        return JointLimits(self.lower_notches, self.upper_notches)
-
-
-class CameraSection(_Section):
-    source: int | str = 0
-    width_px: int | None = Field(None, gt=0)
-    height_px: int | None = Field(None, gt=0)
-    fps: float | None = Field(None, gt=0)
-    exposure_raw: float | None = None
-    replay: Literal["realtime", "on_demand"] = "realtime"
-    frame_timeout_s: float = Field(1.0, gt=0)
 
 
 class SimSection(_Section):
@@ -111,8 +83,8 @@ class RigConfig(_Section):
 
     kind: Literal["sim", "real"] = "sim"
     sim: SimSection = SimSection()
-    servo: ServoSection | None = None
-    camera: CameraSection | None = None
+    servo: ServoConfig | None = None  # [servo]: the driver's own config, picked by `protocol`
+    camera: OpenCVCameraConfig | None = None
     vision: VisionThresholds = VisionThresholds()
     loop: LoopSection = LoopSection()
     actions: ActionsSection = ActionsSection()
@@ -145,10 +117,19 @@ def load_rig_config(path: Path) -> RigConfig:
     try:
         return RigConfig.model_validate(data)
     except ValidationError as error:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in e['loc']) or 'file'}: {e['msg']}" for e in error.errors()
-        )
+        problems = "; ".join(f"{_key(e)}: {e['msg']}" for e in error.errors())
         raise RigConfigError(f"{path}: {problems}") from None
+
+
+def _key(error: ErrorDetails) -> str:
+    """The file's key an error is about: a [servo] error is located by the driver's name (its
+    `protocol` tag) in pydantic, which is no key of the file; a wrong `protocol` is that key."""
+    loc = [str(part) for part in error["loc"]]
+    if loc[:1] == ["servo"] and len(loc) > 1 and loc[1] in CONFIGS:
+        loc.pop(1)
+    if error["type"] == "union_tag_invalid":
+        loc.append(error["ctx"]["discriminator"].strip("'"))
+    return ".".join(loc) or "file"
 
 
 @dataclass
@@ -214,30 +195,7 @@ def _connect(driver: ServoBus | Camera) -> str | None:
 
 def _real_drivers(config: RigConfig) -> tuple[ServoBus, Camera]:
     """The configured servo bus and camera, both still closed."""
-    from hardware.camera.opencv import OpenCVCamera, OpenCVCameraConfig
-    from hardware.servo import MaestroConfig, MiniSSCConfig, ServoCalibration, open_servo_bus
+    from hardware.camera.opencv import OpenCVCamera
 
-    s, c = config.servo, config.camera
-    if s.protocol == "minissc":
-        servo_config = MiniSSCConfig(
-            port=s.port,
-            baud=s.baud,
-            channels=s.channels,
-            channel_offset=s.channel_offset,
-            limits=s.limits,
-            write_timeout_s=s.write_timeout_s,
-        )
-    else:
-        calibration = tuple(
-            ServoCalibration(n, u) for n, u in zip(s.neutral_us, s.us_per_notch, strict=True)
-        )
-        servo_config = MaestroConfig(
-            port=s.port,
-            baud=s.baud,
-            channels=s.channels,
-            limits=s.limits,
-            calibration=calibration,
-            write_timeout_s=s.write_timeout_s,
-        )
-    servo = open_servo_bus(servo_config, connect=False)
-    return servo, OpenCVCamera(OpenCVCameraConfig(**c.model_dump()), connect=False)
+    camera = OpenCVCamera(config.camera, connect=False)
+    return open_servo_bus(config.servo, connect=False), camera

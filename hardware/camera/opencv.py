@@ -6,20 +6,19 @@ import logging
 import math
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 import cv2
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from hardware.interfaces import Camera, DriverFault, Frame
 
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class OpenCVCameraConfig:
+class OpenCVCameraConfig(BaseModel):
     """A device index, a device path or URL, or a video file to replay.
 
     `replay` applies to files: "realtime" paces frames at the file's frame rate on a reader
@@ -29,13 +28,15 @@ class OpenCVCameraConfig:
     and switches auto-exposure off.
     """
 
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
     source: int | str = 0
-    width_px: int | None = None
-    height_px: int | None = None
-    fps: float | None = None
+    width_px: int | None = Field(None, gt=0)
+    height_px: int | None = Field(None, gt=0)
+    fps: float | None = Field(None, gt=0)
     exposure_raw: float | None = None
     replay: Literal["realtime", "on_demand"] = "realtime"
-    frame_timeout_s: float = 1.0
+    frame_timeout_s: float = Field(1.0, gt=0)
 
 
 class OpenCVCamera(Camera):

@@ -1,15 +1,21 @@
-"""Real servo controllers over pyserial, picked by protocol name from the rig config."""
+"""Real servo controllers over pyserial, each with one typed config chosen by its `protocol` name.
+
+`ServoConfig` is what a rig file's [servo] section is: its `protocol` key picks the driver's
+config, validated as that driver needs it (as LeRobot picks a motor bus's config by type).
+"""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
+
+from pydantic import Field
 
 from hardware.servo.maestro import Maestro, MaestroConfig, ServoCalibration
 from hardware.servo.minissc import MiniSSC, MiniSSCConfig
-from hardware.servo.serial_port import SerialServoBus
+from hardware.servo.serial_port import SerialServoBus, SerialServoConfig
 
 Protocol = Literal["minissc", "maestro"]
-
+ServoConfig = Annotated[MiniSSCConfig | MaestroConfig, Field(discriminator="protocol")]
 CONFIGS: dict[str, type[MiniSSCConfig] | type[MaestroConfig]] = {
     "minissc": MiniSSCConfig,
     "maestro": MaestroConfig,
@@ -31,6 +37,8 @@ __all__ = [
     "MiniSSCConfig",
     "Protocol",
     "SerialServoBus",
+    "SerialServoConfig",
     "ServoCalibration",
+    "ServoConfig",
     "open_servo_bus",
 ]

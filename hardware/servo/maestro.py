@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Annotated, Literal
 
-from hardware.interfaces import NEUTRAL_NOTCH, JointLimits, Targets
-from hardware.servo.serial_port import SerialConfig, SerialServoBus
+from pydantic import Field, model_validator
+
+from hardware.interfaces import NEUTRAL_NOTCH, Targets
+from hardware.servo.serial_port import SerialServoBus, SerialServoConfig
 
 SET_TARGET = 0x84
 SET_SPEED = 0x87
@@ -14,6 +17,7 @@ GET_POSITION = 0x90
 GET_ERRORS = 0xA1
 MAX_CHANNEL = 23
 MAX_14_BIT = 0x3FFF
+Channel = Annotated[int, Field(ge=0, le=MAX_CHANNEL)]
 
 ERROR_NAMES = (
     "serial signal",
@@ -71,48 +75,40 @@ class ServoCalibration:
         return round((quarter_us / 4.0 - self.neutral_us) / self.us_per_notch) + NEUTRAL_NOTCH
 
 
-@dataclass(frozen=True)
-class MaestroConfig:
-    """A Maestro rig. Speed and acceleration are left as saved on the device when None; 0 means
+class MaestroConfig(SerialServoConfig):
+    """A Maestro rig; each joint's pulse width is neutral_us + (notch − 127)·us_per_notch (see
+    ServoCalibration). Speed and acceleration are left as saved on the device when None; 0 means
     unlimited; units are the Maestro's (0.25 µs per 10 ms, and per 10 ms per 80 ms)."""
 
-    port: str
-    baud: int = 9600
-    channels: tuple[int, int] = (0, 1)
-    limits: JointLimits = field(default_factory=JointLimits)
-    calibration: tuple[ServoCalibration, ServoCalibration] = (
-        ServoCalibration(),
-        ServoCalibration(),
+    protocol: Literal["maestro"] = "maestro"
+    channels: tuple[Channel, Channel] = (0, 1)
+    neutral_us: tuple[float, float] = (ServoCalibration.neutral_us, ServoCalibration.neutral_us)
+    us_per_notch: tuple[float, float] = (
+        ServoCalibration.us_per_notch,
+        ServoCalibration.us_per_notch,
     )
-    speed_quarter_us_per_10ms: int | None = None
-    acceleration_quarter_us_per_10ms_per_80ms: int | None = None
-    write_timeout_s: float = 0.2
-    read_timeout_s: float = 0.2
+    speed_quarter_us_per_10ms: int | None = Field(None, ge=0, le=MAX_14_BIT)
+    acceleration_quarter_us_per_10ms_per_80ms: int | None = Field(None, ge=0, le=255)
 
-    def __post_init__(self) -> None:
-        for channel in self.channels:
-            if not 0 <= channel <= MAX_CHANNEL:
-                raise ValueError(f"Maestro channel must be 0–{MAX_CHANNEL}, got {channel}")
+    @model_validator(mode="after")
+    def _limits_within_the_maestro_range(self) -> MaestroConfig:
         for joint, calibration in enumerate(self.calibration):
-            calibration.quarter_us(self.limits.lower_notches[joint])
-            calibration.quarter_us(self.limits.upper_notches[joint])
-        acceleration = self.acceleration_quarter_us_per_10ms_per_80ms
-        if acceleration is not None and not 0 <= acceleration <= 255:
-            raise ValueError(f"Maestro acceleration must be 0–255, got {acceleration}")
+            calibration.quarter_us(self.lower_notches[joint])
+            calibration.quarter_us(self.upper_notches[joint])
+        return self
+
+    @property
+    def calibration(self) -> tuple[ServoCalibration, ServoCalibration]:
+        first, second = (
+            ServoCalibration(n, u) for n, u in zip(self.neutral_us, self.us_per_notch, strict=True)
+        )
+        return first, second
 
 
 class Maestro(SerialServoBus):
     """Two joints on a Pololu Maestro (USB command port or TTL serial), compact protocol."""
 
-    def __init__(self, config: MaestroConfig, connect: bool = True) -> None:
-        self.config = config
-        link = SerialConfig(
-            config.port,
-            config.baud,
-            write_timeout_s=config.write_timeout_s,
-            read_timeout_s=config.read_timeout_s,
-        )
-        super().__init__(link, config.channels, config.limits, connect)
+    config: MaestroConfig
 
     def _encode(self, targets: Targets) -> bytes:
         return b"".join(

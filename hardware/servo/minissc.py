@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from typing import Literal
 
-from hardware.interfaces import JointLimits, Targets
-from hardware.servo.serial_port import SerialConfig, SerialServoBus
+from pydantic import Field, model_validator
+
+from hardware.interfaces import Targets
+from hardware.servo.serial_port import SerialServoBus, SerialServoConfig
 
 SYNC_BYTE = 0xFF
 MAX_POSITION = 254
@@ -20,31 +22,25 @@ def encode_move(channel_byte: int, position_notches: int) -> bytes:
     return bytes((SYNC_BYTE, channel_byte, position_notches))
 
 
-@dataclass(frozen=True)
-class MiniSSCConfig:
+class MiniSSCConfig(SerialServoConfig):
     """A Mini SSC rig. `channel_offset` is the board's range jumper (8 for channels 8–15) or the
     Maestro's "Mini SSC offset" setting; it is added to each channel on the wire."""
 
-    port: str
-    baud: int = 9600
-    channels: tuple[int, int] = (0, 1)
-    channel_offset: int = 0
-    limits: JointLimits = field(default_factory=JointLimits)
-    write_timeout_s: float = 0.2
+    protocol: Literal["minissc"] = "minissc"
+    channel_offset: int = Field(0, ge=0, le=254)
 
-    def __post_init__(self) -> None:
+    @model_validator(mode="after")
+    def _channels_fit_a_byte(self) -> MiniSSCConfig:
         for channel in self.channels:
             if not 0 <= channel + self.channel_offset < SYNC_BYTE:
                 raise ValueError(f"channel {channel} + offset {self.channel_offset} exceeds 254")
+        return self
 
 
 class MiniSSC(SerialServoBus):
     """Two joints on a Mini SSC-compatible controller; notches go on the wire unchanged."""
 
-    def __init__(self, config: MiniSSCConfig, connect: bool = True) -> None:
-        self.config = config
-        link = SerialConfig(config.port, config.baud, write_timeout_s=config.write_timeout_s)
-        super().__init__(link, config.channels, config.limits, connect)
+    config: MiniSSCConfig
 
     def _encode(self, targets: Targets) -> bytes:
         return b"".join(

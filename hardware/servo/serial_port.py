@@ -5,11 +5,11 @@ from __future__ import annotations
 import logging
 import termios
 from abc import abstractmethod
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NoReturn
+from typing import Annotated, NoReturn
 
 import serial
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hardware.interfaces import DriverFault, JointLimits, ServoBus, Targets
 
@@ -28,6 +28,37 @@ class SerialConfig:
     baud: int = 9600
     write_timeout_s: float = 0.2
     read_timeout_s: float = 0.2
+
+
+Notch = Annotated[int, Field(ge=0, le=254)]
+
+
+class SerialServoConfig(BaseModel):
+    """What every serial servo controller needs; each driver's config adds its own keys and a
+    `protocol` name, and is the rig file's [servo] section as it stands (see app.rig.config)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    port: str  # any pyserial URL: /dev/ttyUSB0, socket://host:port, loop://
+    baud: int = Field(9600, gt=0)
+    channels: tuple[int, int] = (0, 1)
+    lower_notches: tuple[Notch, Notch] = JointLimits().lower_notches
+    upper_notches: tuple[Notch, Notch] = JointLimits().upper_notches
+    write_timeout_s: float = Field(0.2, gt=0)
+    read_timeout_s: float = Field(0.2, gt=0)
+
+    @model_validator(mode="after")
+    def _limits_ordered(self) -> SerialServoConfig:
+        self.limits  # noqa: B018 — JointLimits refuses lower > upper
+        return self
+
+    @property
+    def limits(self) -> JointLimits:
+        return JointLimits(self.lower_notches, self.upper_notches)
+
+    @property
+    def serial(self) -> SerialConfig:
+        return SerialConfig(self.port, self.baud, self.write_timeout_s, self.read_timeout_s)
 
 
 class SerialLink:
@@ -110,15 +141,12 @@ class SerialServoBus(ServoBus):
     server can start with the port unplugged and hold in e-stop instead of refusing to start.
     """
 
-    def __init__(
-        self, link: SerialConfig, channels: Sequence[int], limits: JointLimits, connect: bool = True
-    ) -> None:
-        super().__init__(limits)
-        if len(channels) != 2:
-            raise ValueError(f"need one channel per joint (2), got {channels!r}")
-        self.channels: tuple[int, int] = (int(channels[0]), int(channels[1]))
+    def __init__(self, config: SerialServoConfig, connect: bool = True) -> None:
+        super().__init__(config.limits)
+        self.config = config
+        self.channels: tuple[int, int] = config.channels
         self.last_packet = b""
-        self._link = SerialLink(link)
+        self._link = SerialLink(config.serial)
         if connect:
             self.reconnect()
 

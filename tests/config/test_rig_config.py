@@ -5,8 +5,10 @@ from pathlib import Path
 import pytest
 
 from app.rig.config import RigConfigError, load_rig_config, open_rig
+from hardware.servo import MaestroConfig, MiniSSCConfig
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
+MINISSC = '[servo]\nprotocol = "minissc"\nport = "x"\n'
 
 
 @pytest.mark.parametrize("name", ["rig-sim.toml", "rig-minissc.toml", "rig-maestro.toml"])
@@ -29,7 +31,15 @@ def test_the_simulated_example_opens_a_working_rig():
         ('kind = "sim"\n[loop]\nperiod_s = -1\n', "loop.period_s"),
         ("[vision]\nmin_brightness = 400\n", "vision.min_brightness"),
         ('[servo]\nprotocol = "dynamixel"\nport = "x"\n', "servo.protocol"),
-        ('[servo]\nprotocol = "minissc"\nport = "x"\nlower_notches = [10, 300]\n', "lower_notches"),
+        (
+            '[servo]\nprotocol = "minissc"\nport = "x"\nlower_notches = [10, 300]\n',
+            "servo.lower_notches.1",
+        ),
+        (
+            '[servo]\nprotocol = "minissc"\nport = "x"\nneutral_us = [1500, 1500]\n',
+            "servo.neutral_us",
+        ),
+        ('[servo]\nprotocol = "maestro"\nport = "x"\nchannels = [0, 30]\n', "servo.channels.1"),
         ("[sim]\nseeed = 3\n", "sim.seeed"),
         ("kind = \n", "rig.toml"),
     ],
@@ -39,3 +49,11 @@ def test_a_bad_file_is_refused_with_the_key_and_the_reason(tmp_path, text, key):
     path.write_text(text)
     with pytest.raises(RigConfigError, match=key.replace(".", r"\.")):
         load_rig_config(path)
+
+
+def test_the_servo_section_is_the_drivers_own_config():
+    minissc = load_rig_config(EXAMPLES / "rig-minissc.toml").servo
+    maestro = load_rig_config(EXAMPLES / "rig-maestro.toml").servo
+    assert isinstance(minissc, MiniSSCConfig) and minissc.limits.upper_notches == (187, 187)
+    assert isinstance(maestro, MaestroConfig)
+    assert maestro.calibration[0].quarter_us(127) == 6000  # 1500 µs

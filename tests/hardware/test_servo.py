@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import pytest
 
-from hardware.interfaces import DriverFault, JointLimits
+from hardware.interfaces import DriverFault
 from hardware.servo import Maestro, MaestroConfig, MiniSSC, MiniSSCConfig
 from hardware.servo.maestro import describe_errors
 from tests.hardware.servo_emulator import Move, ServoEmulator
 
-FULL_RANGE = JointLimits(lower_notches=(0, 0), upper_notches=(254, 254))
+FULL_RANGE = {"lower_notches": (0, 0), "upper_notches": (254, 254)}
 
 pytestmark = pytest.mark.timeout(20)
 
 
 def test_minissc_sends_notches_unchanged(emulator: ServoEmulator) -> None:
-    bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path), limits=FULL_RANGE))
+    bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path), **FULL_RANGE))
     bus.write((127, 200))
     bus.write((0, 254))
     bus.close()
@@ -33,7 +33,7 @@ def test_minissc_channel_offset_goes_on_the_wire(emulator: ServoEmulator) -> Non
 
 
 def test_maestro_sends_quarter_microseconds(emulator: ServoEmulator) -> None:
-    bus = Maestro(MaestroConfig(port=str(emulator.link_path), limits=FULL_RANGE))
+    bus = Maestro(MaestroConfig(port=str(emulator.link_path), **FULL_RANGE))
     bus.write((127, 254))
     bus.write((0, 127))
     bus.close()
@@ -65,12 +65,12 @@ def test_maestro_reads_positions_and_errors(emulator: ServoEmulator) -> None:
 
 @pytest.mark.parametrize("driver", ["minissc", "maestro"])
 def test_targets_beyond_limits_arrive_clamped(emulator: ServoEmulator, driver: str) -> None:
-    limits = JointLimits(lower_notches=(67, 90), upper_notches=(187, 160))
+    limits = {"lower_notches": (67, 90), "upper_notches": (187, 160)}
     port = str(emulator.link_path)
     bus = (
-        MiniSSC(MiniSSCConfig(port=port, limits=limits))
+        MiniSSC(MiniSSCConfig(port=port, **limits))
         if driver == "minissc"
-        else Maestro(MaestroConfig(port=port, limits=limits))
+        else Maestro(MaestroConfig(port=port, **limits))
     )
     assert bus.write((120, 130)) == (120, 130)
     assert bus.clamped_count == 0
