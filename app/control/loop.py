@@ -15,9 +15,10 @@ from app.control.actions import Action, Hold
 from app.control.clock import Clock
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, ProgramStatus, RevolutionEvent
 from app.control.programs import Mode, Program
-from app.vision.detect import Detection, detect
+from app.vision.detect import Detection
 from app.vision.features import RevolutionFeatures, revolution_features
 from app.vision.thresholds import VisionThresholds
+from app.vision.window import WindowedDetector
 from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, Frame, ServoBus, Targets
 
 log = logging.getLogger(__name__)
@@ -66,6 +67,7 @@ class ControlLoop:
         self.clock = clock
         self.actions = dict(actions)
         self.thresholds = thresholds or VisionThresholds()
+        self.detector = WindowedDetector()
         self.hold = Hold(frames=next(iter(self.actions.values())).frames)
         self._listeners: list[Listener] = []
         self._lock = threading.RLock()
@@ -222,7 +224,7 @@ class ControlLoop:
             fault = error
         read_done = self._timed("read", started)
         if frame is not None:
-            detection = detect(frame.image, self.thresholds)
+            detection = self.detector.detect(frame.image, self.thresholds)
             self.last_frame, self.last_detection = frame, detection
             self._timed("detect", read_done)
         with self._lock:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -10,6 +11,7 @@ import numpy as np
 from app.vision.thresholds import VisionThresholds
 
 Point = tuple[float, float]
+Box = tuple[int, int, int, int]  # x, y, width, height in px
 
 
 @dataclass(frozen=True)
@@ -31,50 +33,92 @@ class Masks:
     patch: np.ndarray
 
 
+@dataclass(frozen=True)
+class Blob:
+    """The largest blob of a mask: its pixel count, centroid and bounding box."""
+
+    area_px: float
+    centroid_px: Point
+    box: Box
+
+
 def classify(frame_bgr: np.ndarray, thresholds: VisionThresholds) -> Masks:
-    """Classify every pixel of a BGR uint8 frame as ball, patch or neither."""
+    """Classify every pixel of a BGR uint8 frame as ball, patch or neither.
+
+    A ball pixel has G − R ≥ a margin ≥ 1, so its max(R, G) is G; a patch pixel's is R. The
+    brightness test is therefore one comparison per class, with the same result.
+    """
     if frame_bgr.ndim != 3 or frame_bgr.shape[2] != 3 or frame_bgr.dtype != np.uint8:
         raise ValueError(f"expected a BGR uint8 image (rows, cols, 3), got {frame_bgr.shape}")
+    t = thresholds
     b, g, r = cv2.split(frame_bgr)
-    bright = cv2.compare(cv2.max(r, g), thresholds.min_brightness, cv2.CMP_GE)
-    ball = cv2.compare(cv2.subtract(g, r), thresholds.ball_margin, cv2.CMP_GE)
-    ball &= cv2.compare(b, thresholds.max_ball_blue, cv2.CMP_LE)
-    ball &= bright
-    patch = cv2.compare(cv2.subtract(r, g), thresholds.patch_margin, cv2.CMP_GE)
-    patch &= bright
+    ball = cv2.compare(cv2.subtract(g, r), t.ball_margin, cv2.CMP_GE)
+    ball &= cv2.compare(b, t.max_ball_blue, cv2.CMP_LE)
+    ball &= cv2.compare(g, t.min_brightness, cv2.CMP_GE)
+    patch = cv2.compare(cv2.subtract(r, g), t.patch_margin, cv2.CMP_GE)
+    patch &= cv2.compare(r, t.min_brightness, cv2.CMP_GE)
     return Masks(ball=ball, patch=patch)
 
 
-def largest_blob_centroid(mask: np.ndarray, min_blob_px: int) -> Point | None:
-    """Centroid (x, y) of the largest 8-connected blob of a 0/255 mask, or None if too small.
+def largest_blob(
+    mask: np.ndarray, min_blob_px: int, offset: tuple[int, int] = (0, 0)
+) -> Blob | None:
+    """The largest 8-connected blob of a 0/255 mask, or None if too small; `offset` is added
+    to its position (the mask's origin in the frame).
 
     Each external contour outlines one 8-connected blob; its pixels are counted within the
     blob's bounding box (mask ∧ filled contour), which is far cheaper than labelling the frame.
+    Blobs are tried largest box first, so the search stops at the first box smaller than the
+    best count; of blobs with equal counts the one with the larger box wins.
     """
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    best: tuple[float, float, float] | None = None
-    for contour in contours:
-        x, y, w, h = cv2.boundingRect(contour)
-        if w * h < min_blob_px or (best is not None and w * h <= best[0]):
-            continue
+    boxes = [cv2.boundingRect(contour) for contour in contours]
+    order = sorted(range(len(boxes)), key=lambda i: -boxes[i][2] * boxes[i][3])
+    best: Blob | None = None
+    for i in order:
+        x, y, w, h = boxes[i]
+        if w * h < min_blob_px or (best is not None and w * h <= best.area_px):
+            break
         blob = mask[y : y + h, x : x + w]
-        if len(contours) > 1:  # other blobs may reach into this one's bounding box
-            blob = np.zeros((h, w), np.uint8)
-            cv2.drawContours(blob, [contour], -1, 255, thickness=cv2.FILLED, offset=(-x, -y))
+        if len(boxes) > 1 and any(_overlap(boxes[i], b) for j, b in enumerate(boxes) if j != i):
+            blob = np.zeros((h, w), np.uint8)  # keep only this blob's pixels in its box
+            cv2.drawContours(blob, contours, i, 255, thickness=cv2.FILLED, offset=(-x, -y))
             blob &= mask[y : y + h, x : x + w]
         m = cv2.moments(blob, binaryImage=True)
-        if m["m00"] >= min_blob_px and (best is None or m["m00"] > best[0]):
-            best = (m["m00"], x + m["m10"] / m["m00"], y + m["m01"] / m["m00"])
-    return None if best is None else (best[1], best[2])
+        if m["m00"] >= min_blob_px and (best is None or m["m00"] > best.area_px):
+            x, y = x + offset[0], y + offset[1]
+            centroid = (x + m["m10"] / m["m00"], y + m["m01"] / m["m00"])
+            best = Blob(m["m00"], centroid, (x, y, w, h))
+    return best
+
+
+def _overlap(a: Box, b: Box) -> bool:
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
+def detection_of(ball: Blob | None, patch: Blob | None) -> Detection:
+    """The detection the two blobs make; H is the Euclidean distance of their centroids."""
+    ball_px = None if ball is None else ball.centroid_px
+    patch_px = None if patch is None else patch.centroid_px
+    missing = [name for name, point in (("ball", ball_px), ("patch", patch_px)) if point is None]
+    if missing:
+        reason = f"{' and '.join(missing)} not found"
+        return Detection(ball_px, patch_px, None, ok=False, reason=reason)
+    h = math.hypot(ball_px[0] - patch_px[0], ball_px[1] - patch_px[1])
+    return Detection(ball_px, patch_px, h, ok=True)
+
+
+def find_blobs(
+    frame_bgr: np.ndarray, thresholds: VisionThresholds, offset: tuple[int, int] = (0, 0)
+) -> tuple[Blob | None, Blob | None]:
+    """The ball's and the patch's largest blobs in a frame (or a window of one at `offset`)."""
+    masks = classify(frame_bgr, thresholds)
+    return (
+        largest_blob(masks.ball, thresholds.min_blob_px, offset),
+        largest_blob(masks.patch, thresholds.min_blob_px, offset),
+    )
 
 
 def detect(frame_bgr: np.ndarray, thresholds: VisionThresholds) -> Detection:
-    """Find the ball and patch; H is the Euclidean distance of their centroids."""
-    masks = classify(frame_bgr, thresholds)
-    ball = largest_blob_centroid(masks.ball, thresholds.min_blob_px)
-    patch = largest_blob_centroid(masks.patch, thresholds.min_blob_px)
-    missing = [name for name, point in (("ball", ball), ("patch", patch)) if point is None]
-    if missing:
-        return Detection(ball, patch, None, ok=False, reason=f"{' and '.join(missing)} not found")
-    h = float(np.hypot(ball[0] - patch[0], ball[1] - patch[1]))
-    return Detection(ball, patch, h, ok=True)
+    """Find the ball and patch in the whole frame; H is the distance of their centroids."""
+    return detection_of(*find_blobs(frame_bgr, thresholds))
