@@ -15,6 +15,7 @@ from sqlalchemy import select
 
 from app.api.body_limit import BodySizeLimit
 from app.api.edge import BrowserGuard
+from app.api.log_scrub import scrub_access_log
 from app.api.main import api_router
 from app.api.security import (
     CSRF_HEADER,
@@ -82,6 +83,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     generated = settings.token is None and not settings.no_auth
     if generated:
         settings = settings.model_copy(update={"token": generate_token()})
+    scrub_access_log()
     app = FastAPI(title="Gyre", lifespan=lifespan)
     app.state.settings = settings
     app.state.token_generated = generated

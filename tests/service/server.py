@@ -48,25 +48,31 @@ class Server:
 
 
 def start_server(
-    db_url: str, sim_speed: float, log: Path, env: dict[str, str] | None = None
+    db_url: str, sim_speed: float, log: Path, env: dict[str, str | None] | None = None
 ) -> Server:
-    """A server with the tests' operator and viewer tokens (`env` may override them); `http`
-    sends the operator's."""
+    """A server with the tests' operator and viewer tokens and no UI (`env` may override any of
+    these settings, None unsets one); `http` sends the operator's token."""
     port = free_port()
-    env = (
+    environment = (
         os.environ
-        | {"GYRE_TOKEN": OPERATOR_TOKEN, "GYRE_VIEWER_TOKEN": VIEWER_TOKEN}
-        | (env or {})
         | {
             "GYRE_DB_URL": db_url,
             "GYRE_SIM_SPEED": str(sim_speed),
             "GYRE_FRONTEND_DIR": str(log.parent / "no-frontend"),
+            "GYRE_TOKEN": OPERATOR_TOKEN,
+            "GYRE_VIEWER_TOKEN": VIEWER_TOKEN,
         }
+        | (env or {})
     )
     command = [sys.executable, "-m", "uvicorn", "--factory", "app.main:create_app"]
     command += ["--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"]
     with log.open("ab") as output:
-        process = subprocess.Popen(command, env=env, stdout=output, stderr=subprocess.STDOUT)
+        process = subprocess.Popen(
+            command,
+            env={name: value for name, value in environment.items() if value is not None},
+            stdout=output,
+            stderr=subprocess.STDOUT,
+        )
     url = f"http://127.0.0.1:{port}"
     http = httpx.Client(base_url=url, timeout=120.0, headers=OPERATOR_HEADERS)
     deadline = time.monotonic() + STARTUP_TIMEOUT_S
@@ -83,7 +89,7 @@ def start_server(
 
 @contextlib.contextmanager
 def running_server(
-    db_url: str, sim_speed: float, log: Path, env: dict[str, str] | None = None
+    db_url: str, sim_speed: float, log: Path, env: dict[str, str | None] | None = None
 ) -> Iterator[Server]:
     """A server for the duration of the block, stopped gracefully (SIGTERM) afterwards."""
     server = start_server(db_url, sim_speed, log, env)

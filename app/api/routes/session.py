@@ -5,7 +5,14 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, Field
 
-from app.api.security import CSRF_COOKIE, SESSION_COOKIE, CallerDep, Role, authenticate
+from app.api.security import (
+    CSRF_COOKIE,
+    SESSION_COOKIE,
+    VIEWER_MAY_CALL,
+    CallerDep,
+    Role,
+    authenticate,
+)
 
 # POST /api/session is the one /api route that takes no credentials: it is how one gets them.
 sign_in_router = APIRouter(prefix="/session", tags=["session"])
@@ -48,7 +55,7 @@ def read_session(caller: CallerDep) -> SessionOut:
     return SessionOut(role=caller.role, csrf_token=csrf_token)
 
 
-@router.delete("", status_code=204)
+@router.delete("", status_code=204, openapi_extra=VIEWER_MAY_CALL)
 def sign_out(request: Request, response: Response, caller: CallerDep) -> None:
     """End the session (when the cookie authenticated the call) and clear both cookies."""
     if caller.session is not None:
