@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from app.learning.errors import FitInputError
 from app.learning.estimation import MDPEstimate, estimate_mdp
 from app.learning.grounding import Grounding, GroundingMethod, ground
 from app.learning.jsonable import array_from_json, from_json, to_json
@@ -38,15 +39,16 @@ MAX_STATE_SEEDS = 1000
 
 
 def check_fit_size(n_states: int, n_seeds: int) -> None:
-    """Refuse a fit beyond MAX_STATES, MAX_SEEDS or MAX_STATE_SEEDS (a ValueError naming it)."""
+    """Refuse a fit beyond MAX_STATES, MAX_SEEDS or MAX_STATE_SEEDS (FitInputError naming it)."""
     if not 1 <= n_states <= MAX_STATES:
-        raise ValueError(f"n_states must be within 1..{MAX_STATES}, got {n_states}")
+        raise FitInputError("n_states", f"n_states must be within 1..{MAX_STATES}, got {n_states}")
     if not 1 <= n_seeds <= MAX_SEEDS:
-        raise ValueError(f"seeds: need 1..{MAX_SEEDS} seeds, got {n_seeds}")
+        raise FitInputError("seeds", f"seeds: need 1..{MAX_SEEDS} seeds, got {n_seeds}")
     if n_states * n_seeds > MAX_STATE_SEEDS:
-        raise ValueError(
+        raise FitInputError(
+            "seeds",
             f"seeds: n_states × seeds = {n_states} × {n_seeds} = {n_states * n_seeds} is more "
-            f"than the maximum of {MAX_STATE_SEEDS}"
+            f"than the maximum of {MAX_STATE_SEEDS}",
         )
 
 
@@ -205,18 +207,20 @@ def fit_model(
     check_fit_size(n_states, len(seeds) if method == "kmeans" else 1)
     usable = transitions.usable()
     if not usable.any():
-        raise ValueError("no usable transitions to fit")
+        raise FitInputError("transitions", "no usable transitions to fit")
     start = transitions.start[usable]
     features = transitions.features[usable]
     action = transitions.action[usable]
     n_actions = len(costs) if costs is not None else int(action.max()) + 1
     if action.max() >= n_actions:
-        raise ValueError(f"action index {action.max()} has no cost in costs={costs}")
+        raise FitInputError("costs", f"action index {action.max()} has no cost in costs={costs}")
     cost = np.asarray(costs, dtype=float)[action] if costs is not None else transitions.cost[usable]
     rest = _rest_features(transitions, usable) if rest_features is None else rest_features
     rest = as_feature_rows(np.asarray(rest, dtype=float).reshape(1, -1))
     if rest.shape[1] != transitions.n_features:
-        raise ValueError(f"rest_features must have {transitions.n_features} features")
+        raise FitInputError(
+            "rest_features", f"rest_features must have {transitions.n_features} features"
+        )
 
     seed_models = []
     grounding_seeds = seeds if method == "kmeans" else (None,)

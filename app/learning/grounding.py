@@ -10,6 +10,7 @@ from sklearn.cluster import KMeans
 from sklearn.metrics import pairwise_distances_argmin
 from threadpoolctl import ThreadpoolController
 
+from app.learning.errors import FitInputError
 from app.learning.transitions import as_feature_rows
 
 GroundingMethod = Literal["kmeans", "uniform"]
@@ -79,20 +80,21 @@ def ground(
     exceeds the number of distinct start states.
     """
     if method not in ("kmeans", "uniform"):
-        raise ValueError(f"method must be 'kmeans' or 'uniform', got {method!r}")
+        raise FitInputError("method", f"method must be 'kmeans' or 'uniform', got {method!r}")
     start = as_feature_rows(start)
     if start.ndim != 2 or start.shape[0] == 0:
         raise ValueError(f"start must have shape (n, d) with n >= 1, got {start.shape}")
     if not np.all(np.isfinite(start)):
         raise ValueError("start features must be finite")
     if n_states < 1:
-        raise ValueError(f"n_states must be >= 1, got {n_states}")
+        raise FitInputError("n_states", f"n_states must be >= 1, got {n_states}")
     columns = start if method == "kmeans" else start[:, :1]
     n_distinct = _count_distinct(columns, n_states)
     if n_states > n_distinct:
-        raise ValueError(
+        raise FitInputError(
+            "n_states",
             f"cannot ground {n_states} states in {n_distinct} distinct start states; "
-            "lower n_states or record more transitions"
+            "lower n_states or record more transitions",
         )
     if method == "kmeans":
         if n_init < 1:

@@ -2,11 +2,13 @@
 
 import json
 import math
+import pickle
 
 import numpy as np
 import pytest
 
 from app.control.schedules import probing_run
+from app.learning.errors import FitInputError
 from app.learning.fit import MAX_SEEDS, MAX_STATES, FittedModel, fit_model, mean_theta
 from app.learning.policies import TablePolicy, ThresholdPolicy
 from app.learning.synthetic import paper_like_transitions
@@ -189,3 +191,22 @@ def test_a_model_without_a_single_threshold_runs_its_first_seeds_state_table(pap
         if action >= 0:
             assert policy.decide(center) == action
     assert undecided.state_of(first.grounding.centers[2]) == 2
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"n_states": 100}, "n_states"),  # more states than distinct start states
+        ({"n_states": MAX_STATES + 1}, "n_states"),
+        ({"n_states": 100, "seeds": tuple(range(11))}, "seeds"),
+        ({"method": "spectral"}, "method"),
+        ({"rest_features": np.array([3.0, 1.0])}, "rest_features"),
+    ],
+)
+def test_a_refused_fit_names_its_input_and_survives_a_process_boundary(kwargs, field):
+    few = paper_like_transitions([probing_run(range(1, 3))], random_state=0)  # 29 transitions
+    with pytest.raises(FitInputError) as refused:
+        fit_model(few, 1.0, **kwargs)
+    assert refused.value.field == field
+    again = pickle.loads(pickle.dumps(refused.value))
+    assert (again.field, str(again)) == (field, str(refused.value))

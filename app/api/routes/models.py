@@ -14,6 +14,7 @@ from app.api.deps import FitWorkerDep, IdPath, SessionDep, get_or_404, unprocess
 from app.api.paging import Page, paging
 from app.api.schemas import ModelIn, ModelOut, SeedModelOut
 from app.control.schedules import MAX_REVOLUTIONS
+from app.learning.errors import FitInputError
 from app.learning.fit import FittedModel, fit_model
 from app.learning.jsonable import finite_or_none
 from app.learning.transitions import TransitionSet
@@ -82,10 +83,8 @@ def store_model(session: Session, body: ModelIn, fitted: FittedModel) -> ModelRo
     return row
 
 
-def fit_error_field(error: ValueError) -> str:
-    """The request field a fit's ValueError is about."""
-    message = str(error)
-    return "n_states" if "n_states" in message or "ground" in message else "run_ids"
+# fit_model's parameters that are not request fields of the same name.
+REQUEST_FIELD = {"transitions": "run_ids"}
 
 
 @router.post("", status_code=201)
@@ -94,8 +93,10 @@ async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep)
     fit = partial(fit_model, transitions, body.alpha, body.n_states, body.method, tuple(body.seeds))
     try:
         fitted = await worker.run(fit)
-    except ValueError as error:
-        raise unprocessable(fit_error_field(error), str(error)) from None
+    except FitInputError as error:
+        raise unprocessable(REQUEST_FIELD.get(error.field, error.field), str(error)) from None
+    except ValueError as error:  # the recorded data itself (say, non-finite features)
+        raise unprocessable("run_ids", str(error)) from None
     except FitWorkerCrashed as error:
         raise HTTPException(503, str(error)) from None
     return model_out(await run_in_threadpool(store_model, session, body, fitted))
