@@ -76,6 +76,12 @@ class Settings(BaseSettings):
             return [item.strip() for item in value.split(",") if item.strip()]
         return value
 
+    @field_validator("cors_origins")
+    @classmethod
+    def _as_browsers_send_them(cls, origins: list[str]) -> list[str]:
+        """An Origin header is scheme://host[:port], lower-case, without a trailing slash."""
+        return [origin.lower().rstrip("/") for origin in origins]
+
     @field_validator("token", "viewer_token")
     @classmethod
     def _not_blank(cls, value: SecretStr | None) -> SecretStr | None:

@@ -3,7 +3,9 @@
 A Host outside the allowlist is what DNS rebinding looks like (a foreign name resolving to this
 machine): 400. A browser names the page that made a request in `Origin`; a page that is not the
 server's own (nor an opted-in CORS origin) gets 403, for requests and WebSocket handshakes alike.
-Requests without an Origin (command-line clients, same-origin navigation) pass.
+Requests without an Origin (command-line clients, same-origin navigation) pass. Every answer
+also forbids framing (a page on another port of this host could otherwise put the signed-in UI
+under its own buttons) and keeps the address, which may carry `?token=`, out of Referer headers.
 """
 
 from __future__ import annotations
@@ -11,13 +13,19 @@ from __future__ import annotations
 from collections.abc import Iterable
 from urllib.parse import urlsplit
 
-from starlette.datastructures import Headers
+from starlette.datastructures import Headers, MutableHeaders
 from starlette.responses import JSONResponse
-from starlette.types import ASGIApp, Receive, Scope, Send
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.config import WILDCARD_HOSTS
 
 LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")
+SECURITY_HEADERS = {
+    "X-Frame-Options": "DENY",
+    "Content-Security-Policy": "frame-ancestors 'none'",
+    "Referrer-Policy": "same-origin",
+    "X-Content-Type-Options": "nosniff",
+}
 
 
 def host_name(host: str) -> str:
@@ -42,7 +50,8 @@ def origin_netloc(origin: str) -> str | None:
 
 
 class BrowserGuard:
-    """Pure ASGI middleware: refuse foreign Hosts (400) and foreign Origins (403)."""
+    """Pure ASGI middleware: refuse foreign Hosts (400) and foreign Origins (403); add
+    `SECURITY_HEADERS` to every HTTP answer."""
 
     def __init__(
         self,
@@ -53,15 +62,23 @@ class BrowserGuard:
     ) -> None:
         self.app = app
         self.host_names = allowed_host_names(bound_host, allowed_hosts)
-        self.cors_origins = frozenset(origin.strip().lower().rstrip("/") for origin in cors_origins)
+        self.cors_origins = frozenset(cors_origins)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] in ("http", "websocket"):
-            refusal = self.refusal(Headers(scope=scope))
-            if refusal is not None:
-                await refusal(scope, receive, send)
-                return
-        await self.app(scope, receive, send)
+        if scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] in ("http.response.start", "websocket.http.response.start"):
+                MutableHeaders(scope=message).update(SECURITY_HEADERS)
+            await send(message)
+
+        refusal = self.refusal(Headers(scope=scope))
+        if refusal is not None:
+            await refusal(scope, receive, send_with_headers)
+            return
+        await self.app(scope, receive, send_with_headers)
 
     def refusal(self, headers: Headers) -> JSONResponse | None:
         host = headers.get("host", "")

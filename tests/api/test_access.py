@@ -207,6 +207,18 @@ def test_a_foreign_host_is_400(server: Server) -> None:
         assert server.http.get("/api/rig", headers={"Host": host}).status_code == 200
 
 
+def test_no_other_page_may_frame_the_ui_or_read_its_address(server: Server) -> None:
+    with anonymous(server) as client:
+        for response in (
+            client.get("/"),
+            client.get("/api/rig"),
+            client.get("/", headers={"Host": "evil.example"}),
+        ):
+            assert response.headers["x-frame-options"] == "DENY"
+            assert response.headers["content-security-policy"] == "frame-ancestors 'none'"
+            assert response.headers["referrer-policy"] == "same-origin"
+
+
 def test_a_websocket_from_a_foreign_origin_is_refused(server: Server) -> None:
     with pytest.raises(InvalidStatus) as refused:
         connect(server.ws_url, origin=FOREIGN_ORIGIN, additional_headers=server.ws_headers)
