@@ -19,6 +19,7 @@ from pydantic import (
 from app.control.schedules import MAX_REVOLUTIONS, paper_schedule
 from app.learning.fit import MAX_SEEDS, MAX_STATE_SEEDS, MAX_STATES
 from app.vision.detect import Detection
+from app.vision.features import FEATURE_NAMES
 from app.vision.thresholds import VisionThresholds
 
 
@@ -56,6 +57,8 @@ class RunOut(BaseModel):
     revolutions_done: int
     revolutions_planned: int | None
     reason: str | None = None
+    # The columns of its transitions' start_features / features vectors.
+    feature_names: list[str] = Field(default_factory=lambda: list(FEATURE_NAMES))
     h_bar: float | None = None
     c_bar: float | None = None
     r_bar: float | None = None
@@ -172,13 +175,20 @@ class FrameOut(BaseModel):
     revolution: int
 
 
+FeatureName = Literal["h_bar", "h_std", "phase", "h_slope", "prev_action"]
+
+
 class ModelIn(StrictIn):
     run_ids: list[Id] = Field(min_length=1, max_length=MAX_FIT_RUNS)
     alpha: Alpha
     n_states: int = Field(10, ge=1, le=MAX_STATES)
-    method: Literal["kmeans", "uniform"] = "kmeans"
+    method: Literal["kmeans", "uniform", "product"] = "kmeans"
     seeds: list[Seed] = Field(
         default_factory=lambda: [0, 1, 2, 3, 4], min_length=1, max_length=MAX_SEEDS
+    )
+    # The state's features (H̄ is always one: the reward is H̄); "phase" is a (cos, sin) pair.
+    features: list[FeatureName] = Field(
+        default_factory=lambda: ["h_bar"], min_length=1, max_length=len(FEATURE_NAMES)
     )
 
     @field_validator("seeds")
@@ -195,6 +205,10 @@ class ModelIn(StrictIn):
 class SeedModelOut(BaseModel):
     seed: int | None
     centers: list[list[float]]
+    # The standardisation of the centres' columns, (x − mean) / scale; null: feature units.
+    mean: list[float] | None = None
+    scale: list[float] | None = None
+    exact_column: int | None = None
     counts: list[list[list[int]]]
     P: list[list[list[float]]]
     R: list[list[float | None]]
@@ -214,6 +228,7 @@ class ModelOut(BaseModel):
     alpha: float
     n_states: int
     method: str
+    features: list[str]
     seeds: list[int]
     theta: float | None
     theta_is_infinite: bool

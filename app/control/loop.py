@@ -14,9 +14,9 @@ import numpy as np
 from app.control.actions import Action, Hold
 from app.control.clock import Clock
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, ProgramStatus, RevolutionEvent
-from app.control.programs import Mode, Program
+from app.control.programs import ACTION_NAMES, Mode, Program
 from app.vision.detect import Detection
-from app.vision.features import RevolutionFeatures, revolution_features
+from app.vision.features import NO_FEATURES, revolution_features
 from app.vision.thresholds import VisionThresholds
 from app.vision.window import WindowedDetector
 from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, Frame, ServoBus, Targets
@@ -89,7 +89,7 @@ class ControlLoop:
         self._revolution_open = False  # frames after a revolution's commands belong to it
         self._revolution = 0
         self._program_revolutions = 0
-        self._previous = RevolutionFeatures(float("nan"), float("nan"), 0, 0, valid=False)
+        self._previous = NO_FEATURES
         self._tick_ms: deque[float] = deque(maxlen=2000)
         self._section_ms = {name: deque(maxlen=2000) for name in SECTIONS}
         self.detection_failures = 0
@@ -279,7 +279,8 @@ class ControlLoop:
         return event
 
     def _finish_revolution(self) -> None:
-        features = revolution_features([f.detection.h_px for f in self._frames])
+        action = ACTION_NAMES.index(self._action.name)
+        features = revolution_features([f.detection for f in self._frames], action)
         event = RevolutionEvent(
             program=self._program,
             index=self._program_revolutions if self._program is not None else self._revolution,

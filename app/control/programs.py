@@ -56,13 +56,13 @@ class ScheduleProgram:
 
 @dataclass
 class PolicyProgram:
-    """Asks a policy once per revolution; a revolution without a valid H̄ gets the safe hold."""
+    """Asks a policy once per revolution with the features it reads; a revolution without valid
+    features gets the safe hold."""
 
     policy: Policy
     revolutions: int | None = None
     label: str = "policy"
     mode: Mode = Mode.CONTROL
-    feature_names: tuple[str, ...] = ("h_bar",)
     lost_ball_revolutions: int = field(default=0, init=False)
     _decided: int = field(default=0, init=False)
 
@@ -77,5 +77,5 @@ class PolicyProgram:
         if not last.valid:
             self.lost_ball_revolutions += 1
             return SAFE_ACTION
-        index = int(self.policy.decide(np.asarray(last.vector(self.feature_names))))
+        index = int(self.policy.decide(np.asarray(last.vector(self.policy.features))))
         return ACTION_NAMES[index]

@@ -13,13 +13,15 @@ from app.learning.errors import FitInputError
 from app.learning.estimation import MDPEstimate, estimate_mdp
 from app.learning.grounding import Grounding, GroundingMethod, ground
 from app.learning.jsonable import array_from_json, from_json, to_json
-from app.learning.policies import Policy, TablePolicy, ThresholdPolicy
+from app.learning.policies import TablePolicy, ThresholdPolicy
 from app.learning.solver import Solution, solve_average_reward
 from app.learning.threshold import Threshold, extract_threshold
 from app.learning.transitions import TransitionSet, as_feature_rows
 from app.progress import SILENT, Progress
 
 PAPER_COSTS = (0.0, 5.0)
+# A policy over more than H̄ is a table, never a threshold on H̄ (its states differ in the rest).
+NOT_A_THRESHOLD = Threshold(math.nan, False)
 PAPER_SEEDS = (0, 1, 2, 3, 4)
 # k-means restarts per seed. Fewer would be faster and closer to the paper's five single runs, but
 # with 1 or 3 a k-means seed of the reproduction (1 in 15 over its seeds 0–2) fell into a
@@ -62,17 +64,14 @@ class SeedModel:
     solution: Solution
     threshold: Threshold
 
-    def table_policy(self) -> TablePolicy:
+    def table_policy(self, features: tuple[str, ...]) -> TablePolicy:
         """The optimal action of the nearest grounded state (dead-end states left out)."""
-        acting = self.solution.policy >= 0
-        return TablePolicy(self.grounding.centers[acting], self.solution.policy[acting])
+        return TablePolicy.of_states(self.grounding, self.solution.policy, features)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: P as [action][state][state], R as [state][action] (see FittedModel)."""
-        return {
+        return self.grounding.to_dict() | {
             "seed": self.seed,
-            "method": self.grounding.method,
-            "centers": to_json(self.grounding.centers),
             "counts": self.estimate.counts.tolist(),
             "P": to_json(self.estimate.transition),
             "R": to_json(self.estimate.reward),
@@ -95,7 +94,7 @@ class SeedModel:
     def from_dict(cls, data: dict[str, Any]) -> SeedModel:
         return cls(
             seed=data["seed"],
-            grounding=Grounding(array_from_json(data["centers"]), data["method"], data["seed"]),
+            grounding=Grounding.from_dict(data),
             estimate=MDPEstimate(
                 counts=np.asarray(data["counts"], dtype=int),
                 transition=array_from_json(data["P"]),
@@ -127,6 +126,8 @@ class FittedModel:
     theta: the mean of the seeds' thresholds θ (px), as in the paper, when every seed's policy is
         a single threshold; NaN ("no single threshold") otherwise. IEEE arithmetic, so θ = +∞ if
         any seed's is +∞ (a1 everywhere), NaN if +∞ and −∞ both occur.
+    features: the names of the feature columns the states are grounded in (H̄ first); a policy
+        over more than H̄ is never a threshold on H̄.
     r_hat: R̂, the mean over seeds of the predicted gain from the rest state (px per revolution).
     """
 
@@ -136,6 +137,7 @@ class FittedModel:
     seed_models: tuple[SeedModel, ...]
     theta: float
     r_hat: float
+    features: tuple[str, ...] = ("h_bar",)
 
     @property
     def n_states(self) -> int:
@@ -145,13 +147,23 @@ class FittedModel:
     def method(self) -> GroundingMethod:
         return self.seed_models[0].grounding.method
 
-    def policy(self) -> Policy:
+    @property
+    def is_threshold(self) -> bool:
+        """Whether the model's controller is the paper's threshold rule on H̄ (θ is a number)."""
+        return not math.isnan(self.theta)
+
+    def policy(self) -> ThresholdPolicy | TablePolicy:
         """The model as a runnable controller, the one the CLI, the API and reproduce all run:
-        the paper's a1 while H̄ < θ or, with no single threshold (θ NaN), the first seed's state
-        table (the paper is silent; it always found one)."""
-        if math.isnan(self.theta):
-            return self.seed_models[0].table_policy()
-        return ThresholdPolicy(self.theta)
+        the paper's a1 while H̄ < θ or, with no single threshold (θ NaN, and always over more
+        than H̄), the first seed's nearest-centre table (scaler, centres, action per state)."""
+        if self.is_threshold:
+            return ThresholdPolicy(self.theta)
+        return self.seed_models[0].table_policy(self.features)
+
+    @property
+    def policy_r_hat(self) -> float:
+        """R̂ of the controller `policy` runs: the seeds' mean, or the first seed's for a table."""
+        return self.r_hat if self.is_threshold else self.seed_models[0].solution.gain
 
     def state_of(self, features: np.ndarray) -> int:
         """The first seed's grounded state of a revolution's features (d,), as the UI shows it."""
@@ -166,6 +178,7 @@ class FittedModel:
             "n_transitions": self.n_transitions,
             "n_states": self.n_states,
             "method": self.method,
+            "features": list(self.features),
             "theta": to_json(self.theta),
             "r_hat": to_json(self.r_hat),
             "seed_models": [model.to_dict() for model in self.seed_models],
@@ -180,6 +193,7 @@ class FittedModel:
             seed_models=tuple(SeedModel.from_dict(model) for model in data["seed_models"]),
             theta=from_json(data["theta"]),
             r_hat=from_json(data["r_hat"]),
+            features=tuple(data.get("features", ("h_bar",))),
         )
 
 
@@ -194,6 +208,7 @@ def fit_model(
     rest_features: np.ndarray | None = None,
     min_count: int = MIN_COUNT,
     progress: Progress = SILENT,
+    features: tuple[str, ...] = ("h_bar",),
 ) -> FittedModel:
     """Fit the average-reward MDP of the usable transitions for cost multiplier α ≥ 0.
 
@@ -203,8 +218,16 @@ def fit_model(
         transition. The uniform grid has no seed, so it yields a single SeedModel (seed None).
         min_count: fewest transitions from which an (s, a) pair is estimated (see MIN_COUNT).
         progress: a phase "fit" of three stages per grounding (ground, estimate, solve).
+    features: the names of the transitions' d feature columns, H̄ ("h_bar") first; the product
+        grounding pairs k-means states with the values of "prev_action".
     """
-    check_fit_size(n_states, len(seeds) if method == "kmeans" else 1)
+    check_fit_size(n_states, len(seeds) if method != "uniform" else 1)
+    names = tuple(features)
+    if len(names) != transitions.n_features or names[0] != "h_bar":
+        raise FitInputError(
+            "features", f"features {names} must name the {transitions.n_features} columns, h_bar first"
+        )
+    exact = names.index("prev_action") if "prev_action" in names else None
     usable = transitions.usable()
     if not usable.any():
         raise FitInputError("transitions", "no usable transitions to fit")
@@ -223,11 +246,11 @@ def fit_model(
         )
 
     seed_models = []
-    grounding_seeds = seeds if method == "kmeans" else (None,)
+    grounding_seeds = seeds if method != "uniform" else (None,)
     progress.start("fit", 3 * len(grounding_seeds))
     for seed in grounding_seeds:
         name = "uniform grid" if seed is None else f"seed {seed}"
-        grounding = ground(start, n_states, method, 0 if seed is None else seed, n_init)
+        grounding = ground(start, n_states, method, 0 if seed is None else seed, n_init, exact)
         progress.advance(stage=f"{name}: grounded {n_states} states")
         estimate = estimate_mdp(
             grounding.assign(start),
@@ -245,7 +268,11 @@ def fit_model(
         solution = solve_average_reward(
             estimate.transition, estimate.reward, estimate.available, estimate.initial_state
         )
-        threshold = extract_threshold(grounding.centers[:, 0], solution.policy)
+        threshold = (
+            extract_threshold(grounding.centers[:, 0], solution.policy)
+            if grounding.centers.shape[1] == 1
+            else NOT_A_THRESHOLD
+        )
         progress.advance(stage=f"{name}: solved by policy iteration")
         seed_models.append(SeedModel(seed, grounding, estimate, solution, threshold))
 
@@ -256,6 +283,7 @@ def fit_model(
         seed_models=tuple(seed_models),
         theta=mean_theta([m.threshold for m in seed_models]),
         r_hat=float(np.mean([m.solution.gain for m in seed_models])),
+        features=names,
     )
 
 

@@ -8,10 +8,16 @@ from typing import Protocol
 
 import numpy as np
 
+from app.learning.grounding import Grounding
 from app.learning.transitions import A0, A1
 
 
 class Policy(Protocol):
+    """features: the names of the feature columns `decide` reads, in order (H̄ is "h_bar")."""
+
+    @property
+    def features(self) -> tuple[str, ...]: ...
+
     def decide(self, features: np.ndarray) -> int:
         """The action index for the next revolution given the last one's features (d,)."""
         ...
@@ -22,6 +28,7 @@ class ThresholdPolicy:
     """The paper's rule: a1 while H̄ < θ (px), else a0. θ = +∞ is always a1, θ = −∞ always a0."""
 
     theta: float
+    features: tuple[str, ...] = ("h_bar",)
 
     def __post_init__(self) -> None:
         if math.isnan(self.theta):
@@ -33,29 +40,43 @@ class ThresholdPolicy:
 
 @dataclass(frozen=True, eq=False)
 class TablePolicy:
-    """The action of the grounded state whose centre (S, k) is nearest to the first k features."""
+    """The nearest-centre table: the action of the grounded state nearest to the features.
 
-    centers: np.ndarray
+    grounding: the states (its scaler, centres (S, k) and any exactly matched column);
+    actions: (S,) the action of each state; features: the names of the k columns it reads.
+    """
+
+    grounding: Grounding
     actions: np.ndarray
+    features: tuple[str, ...] = ("h_bar",)
 
     def __post_init__(self) -> None:
-        centers = np.asarray(self.centers, dtype=float)
         actions = np.asarray(self.actions, dtype=int)
-        if centers.ndim != 2 or centers.shape[0] == 0 or actions.shape != (centers.shape[0],):
+        if actions.shape != (self.grounding.n_states,):
             raise ValueError(
-                f"need centers (S, k) and actions (S,), got {centers.shape} and {actions.shape}"
+                f"need one action per state ({self.grounding.n_states}), got {actions.shape}"
             )
         if np.any(actions < 0):
             raise ValueError("actions must be action indices >= 0")
-        object.__setattr__(self, "centers", centers)
+        if len(self.features) != self.grounding.centers.shape[1]:
+            raise ValueError(
+                f"{len(self.features)} feature names for centres of "
+                f"{self.grounding.centers.shape[1]} columns"
+            )
         object.__setattr__(self, "actions", actions)
+        object.__setattr__(self, "features", tuple(self.features))
+
+    @classmethod
+    def of_states(
+        cls, grounding: Grounding, policy: np.ndarray, features: tuple[str, ...]
+    ) -> TablePolicy:
+        """The table of a solved policy (S,), leaving out states without an action (−1)."""
+        acting = np.asarray(policy) >= 0
+        return cls(grounding.subset(acting), np.asarray(policy)[acting], features)
 
     def decide(self, features: np.ndarray) -> int:
-        point = np.asarray(features, dtype=float).reshape(-1)[: self.centers.shape[1]]
-        if point.size != self.centers.shape[1]:
-            raise ValueError(f"need at least {self.centers.shape[1]} features, got {point.size}")
-        distances = np.sum((self.centers - point) ** 2, axis=1)
-        return int(self.actions[np.argmin(distances)])
+        point = np.asarray(features, dtype=float).reshape(1, -1)
+        return int(self.actions[self.grounding.assign(point)[0]])
 
 
 @dataclass(frozen=True)
@@ -63,6 +84,7 @@ class ConstantPolicy:
     """The same action every revolution (e.g. a1 only, or a0 only)."""
 
     action: int
+    features: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.action < 0:

@@ -56,7 +56,7 @@ def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
     model = FittedModel.from_dict(row.model.fit)
 
     def state_of(features: RevolutionFeatures) -> int:
-        return model.state_of(np.array([features.h_bar]))
+        return model.state_of(np.array(features.vector(model.features)))
 
     return model.policy(), state_of
 

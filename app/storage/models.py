@@ -8,6 +8,8 @@ from typing import Any, ClassVar
 from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, String
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
+from app.vision.features import FEATURE_NAMES
+
 
 def utc_now() -> datetime:
     return datetime.now(UTC)
@@ -34,6 +36,8 @@ class Run(Base):
     revolutions_done: Mapped[int] = mapped_column(default=0)
     revolutions_planned: Mapped[int | None]
     reason: Mapped[str | None] = mapped_column(String(200))
+    # The columns of its transitions' feature vectors, so a fit can pick any it recorded.
+    feature_names: Mapped[list[Any]] = mapped_column(default=lambda: list(FEATURE_NAMES))
 
 
 class FrameRow(Base):

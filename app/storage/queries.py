@@ -11,20 +11,36 @@ from sqlalchemy.orm import Session
 
 from app.control.programs import ACTION_NAMES
 from app.learning.transitions import TransitionSet
-from app.storage.models import FrameRow, TransitionRow
+from app.storage.models import FrameRow, Run, TransitionRow
+from app.vision.features import PAPER_FEATURES, feature_columns, require_features
 
 
-def transition_set(session: Session, run_ids: Sequence[int]) -> TransitionSet:
-    """The transitions of the runs, H̄ as the only feature (the paper's state grounding)."""
+def transition_set(
+    session: Session, run_ids: Sequence[int], features: Sequence[str] = PAPER_FEATURES
+) -> TransitionSet:
+    """The transitions of the runs with the named features' columns (H̄ first; see
+    app.vision.features.feature_columns). MissingFeature if a run did not record one."""
+    columns = feature_columns(features)
+    recorded = session.execute(
+        select(Run.id, Run.feature_names).where(Run.id.in_(run_ids)).order_by(Run.id)
+    ).all()
+    position = {}
+    for run_id, names in recorded:
+        require_features(features, names, f"run {run_id}")
+        position[run_id] = [names.index(column) for column in columns]
     rows = session.scalars(
         select(TransitionRow)
         .where(TransitionRow.run_id.in_(run_ids))
         .order_by(TransitionRow.run_id, TransitionRow.index)
     ).all()
+
+    def pick(vector: list, run_id: int) -> list[float]:
+        return [_nan(vector[i]) for i in position[run_id]]
+
     return TransitionSet(
-        start=np.array([_nan(r.start_h_bar) for r in rows], dtype=float).reshape(-1, 1),
+        start=np.array([pick(r.start_features, r.run_id) for r in rows]).reshape(-1, len(columns)),
         action=np.array([ACTION_NAMES.index(r.action) for r in rows], dtype=int),
-        features=np.array([_nan(r.h_bar) for r in rows], dtype=float).reshape(-1, 1),
+        features=np.array([pick(r.features, r.run_id) for r in rows]).reshape(-1, len(columns)),
         cost=np.array([r.cost for r in rows], dtype=float),
         run=np.array([r.run_id for r in rows], dtype=int),
         index=np.array([r.index for r in rows], dtype=int),

@@ -210,3 +210,52 @@ def test_a_refused_fit_names_its_input_and_survives_a_process_boundary(kwargs, f
     assert refused.value.field == field
     again = pickle.loads(pickle.dumps(refused.value))
     assert (again.field, str(again)) == (field, str(refused.value))
+
+
+def _with_prev_action(transitions: TransitionSet) -> TransitionSet:
+    """The paper-like data with prev_action as a second column (the action each row's start
+    revolution ran; a0 at rest)."""
+    previous = np.where(transitions.index == 0, 0, np.roll(transitions.action, 1))
+    return TransitionSet(
+        start=np.column_stack([transitions.start[:, 0], previous]),
+        action=transitions.action,
+        features=np.column_stack([transitions.features[:, 0], transitions.action]),
+        cost=transitions.cost,
+        run=transitions.run,
+        index=transitions.index,
+        valid=transitions.valid,
+    )
+
+
+def test_a_fit_on_more_than_h_bar_is_a_table_not_a_threshold(paper_like):
+    data = _with_prev_action(paper_like)
+    features = ("h_bar", "prev_action")
+    for method in ("kmeans", "product"):
+        model = fit_model(data, 1.0, 8, method, seeds=(0, 1), features=features)
+        assert model.features == features and not model.is_threshold
+        assert [seed.seed for seed in model.seed_models] == [0, 1]
+        assert all(not seed.threshold.is_threshold for seed in model.seed_models)
+        policy = model.policy()
+        assert policy.features == features
+        assert policy.grounding.mean is not None
+        assert model.policy_r_hat == model.seed_models[0].solution.gain
+        again = FittedModel.from_dict(json.loads(json.dumps(model.to_dict())))
+        assert again.features == features
+        points = np.column_stack([np.linspace(0, 30, 31), np.tile([0.0, 1.0], 16)[:31]])
+        assert [policy.decide(p) for p in points] == [again.policy().decide(p) for p in points]
+    product = fit_model(data, 1.0, 8, "product", seeds=(0,), features=features)
+    assert product.seed_models[0].grounding.centers[:, 1].tolist() == [0.0, 1.0] * 4
+    with pytest.raises(ValueError, match="h_bar first"):
+        fit_model(data, 1.0, features=("prev_action", "h_bar"))
+    with pytest.raises(ValueError, match="prev_action"):
+        fit_model(paper_like, 1.0, 4, "product")
+
+
+def test_models_stored_before_the_richer_features_still_load(paper_like):
+    document = fit_model(paper_like, 1.0, 4, seeds=(0,)).to_dict()
+    del document["features"]
+    for seed in document["seed_models"]:
+        del seed["mean"], seed["scale"], seed["exact_column"]
+    old = FittedModel.from_dict(document)
+    assert old.features == ("h_bar",) and old.seed_models[0].grounding.mean is None
+    assert old.policy().decide(np.array([5.0])) == 1

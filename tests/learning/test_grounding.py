@@ -36,11 +36,51 @@ def test_kmeans_is_reproducible_per_seed(start):
 
 
 def test_kmeans_uses_every_feature_column():
-    start = np.array([[0.0, 0.0], [0.0, 10.0], [1.0, 0.0], [1.0, 10.0]])
+    start = np.array([[0.0, 0.0], [0.05, 0.0], [0.1, 0.0], [0.0, 10.0], [0.05, 10.0], [0.1, 10.0]])
     grounding = ground(start, n_states=2, seed=0)
     assert grounding.centers.shape == (2, 2)
     labels = grounding.assign(start)
-    assert labels[0] == labels[2] != labels[1] == labels[3]
+    assert labels[0] == labels[1] == labels[2] != labels[3] == labels[4] == labels[5]
+
+
+def test_kmeans_standardises_so_a_feature_in_small_units_still_counts():
+    """H̄ spread evenly over 20 px, a second feature in two tight groups 0.1 apart: in raw
+    units k-means would cut H̄; standardised, it finds the groups. The scaler is kept."""
+    rng = np.random.default_rng(0)
+    h_bar = rng.uniform(5.0, 25.0, 400)
+    group = rng.integers(0, 2, 400)
+    start = np.column_stack([h_bar, 0.1 * group + rng.normal(0.0, 0.005, 400)])
+    grounding = ground(start, n_states=2, seed=0)
+    labels = grounding.assign(start)
+    assert abs(np.corrcoef(labels, group)[0, 1]) > 0.99
+    np.testing.assert_allclose(grounding.mean, start.mean(axis=0))
+    np.testing.assert_allclose(grounding.scale, start.std(axis=0))
+    unscaled = Grounding(grounding.centers, "kmeans")  # the same centres without the scaler
+    assert abs(np.corrcoef(unscaled.assign(start), group)[0, 1]) < 0.9
+    again = Grounding.from_dict(grounding.to_dict())
+    np.testing.assert_array_equal(again.assign(start), labels)
+
+
+def test_product_grounding_pairs_kmeans_states_with_the_previous_action():
+    rng = np.random.default_rng(2)
+    h_bar = np.concatenate([rng.normal(5.0, 0.5, 100), rng.normal(25.0, 0.5, 100)])
+    prev = rng.integers(0, 2, 200).astype(float)
+    start = np.column_stack([h_bar, prev])
+    grounding = ground(start, n_states=4, method="product", seed=0, exact_column=1)
+    assert grounding.method == "product" and grounding.n_states == 4
+    np.testing.assert_allclose(grounding.centers[:, 0], [5.0, 5.0, 25.0, 25.0], atol=0.2)
+    assert grounding.centers[:, 1].tolist() == [0.0, 1.0, 0.0, 1.0]
+    labels = grounding.assign(start)
+    np.testing.assert_array_equal(labels, 2 * (h_bar > 15.0) + prev.astype(int))
+    # The previous action decides first, however near the other action's centre the H̄ is.
+    assert grounding.assign(np.array([[5.0, 1.0]]))[0] == 1
+    # A value no state has falls back to the nearest centre over every column.
+    only_a1 = grounding.subset(grounding.centers[:, 1] == 1.0)
+    assert only_a1.assign(np.array([[24.0, 0.0]]))[0] == 1
+    with pytest.raises(ValueError, match="multiple"):
+        ground(start, n_states=3, method="product", exact_column=1)
+    with pytest.raises(ValueError, match="prev_action"):
+        ground(start, n_states=4, method="product")
 
 
 def test_uniform_grid_splits_the_h_bar_range_evenly(start):

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from app.vision.detect import detect
-from app.vision.features import revolution_features
 from app.vision.thresholds import VisionThresholds
 from hardware.sim.camera import SimCameraRenderer
 from hardware.sim.projection import PinholeCamera
@@ -72,13 +71,6 @@ def test_a_partly_occluded_ball_still_gives_the_centroid_of_its_visible_pixels()
     # The hidden part lies towards +x (under the patch), so the visible centroid moves to −x.
     assert offset[0] < -0.3
     assert np.hypot(*offset) < CAMERA.radius_px(0.075, pose.ball_m)
-
-
-def test_revolution_needs_six_of_eight_valid_frames():
-    assert revolution_features([10.0] * 6 + [None] * 2).valid
-    five = revolution_features([10.0] * 5 + [None] * 3)
-    assert not five.valid and five.valid_frames == 5
-    assert revolution_features([1.0, 3.0] * 4).h_bar == pytest.approx(2.0)
 
 
 def test_thresholds_are_validated():

@@ -21,6 +21,7 @@ from app.learning.transitions import TransitionSet
 from app.service.fit_worker import FitWorkerCrashed
 from app.storage import queries
 from app.storage.models import ModelRow, Run
+from app.vision.features import MissingFeature, feature_columns
 
 router = APIRouter(prefix="/models", tags=["models"])
 # The most transitions one fit reads into memory: two schedules of the maximum length.
@@ -44,6 +45,7 @@ def model_out(row: ModelRow) -> ModelOut:
         alpha=row.alpha,
         n_states=row.n_states,
         method=row.method,
+        features=row.fit.get("features", ["h_bar"]),
         seeds=row.seeds,
         theta=row.theta,
         theta_is_infinite=row.fit["theta"] == "inf",
@@ -53,7 +55,10 @@ def model_out(row: ModelRow) -> ModelOut:
     )
 
 
-def load_transitions(session: Session, run_ids: Sequence[int]) -> TransitionSet:
+def load_transitions(
+    session: Session, run_ids: Sequence[int], features: Sequence[str]
+) -> TransitionSet:
+    """The runs' transitions with the features; 404 for a missing run, 422 for a missing feature."""
     found = set(session.scalars(select(Run.id).where(Run.id.in_(run_ids))))
     missing = sorted(set(run_ids) - found)
     if missing:
@@ -63,7 +68,10 @@ def load_transitions(session: Session, run_ids: Sequence[int]) -> TransitionSet:
         raise unprocessable(
             "run_ids", f"the runs hold {total} transitions, more than {MAX_FIT_TRANSITIONS}"
         )
-    return queries.transition_set(session, run_ids)
+    try:
+        return queries.transition_set(session, run_ids, features)
+    except MissingFeature as error:
+        raise unprocessable("features", str(error)) from None
 
 
 def store_model(session: Session, body: ModelIn, fitted: FittedModel) -> ModelRow:
@@ -89,8 +97,16 @@ REQUEST_FIELD = {"transitions": "run_ids"}
 
 @router.post("", status_code=201)
 async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep) -> ModelOut:
-    transitions = await run_in_threadpool(load_transitions, session, body.run_ids)
-    fit = partial(fit_model, transitions, body.alpha, body.n_states, body.method, tuple(body.seeds))
+    transitions = await run_in_threadpool(load_transitions, session, body.run_ids, body.features)
+    fit = partial(
+        fit_model,
+        transitions,
+        body.alpha,
+        body.n_states,
+        body.method,
+        tuple(body.seeds),
+        features=feature_columns(body.features),
+    )
     try:
         fitted = await worker.run(fit)
     except FitInputError as error:

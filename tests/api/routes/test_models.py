@@ -10,7 +10,7 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
-from app.storage.models import Run
+from app.storage.models import Run, TransitionRow
 from tests.api.conftest import FAST_SIM_SPEED
 from tests.api.utils import TEST_ACCESS, error_fields, explore, operator_client, wait_for_run
 
@@ -106,3 +106,73 @@ def test_a_model_policy_runs_and_reports_its_state(explored: tuple[TestClient, i
                 revolutions.append(message)
     assert all(r["state"] in range(4) for r in revolutions if r["valid"])
     assert wait_for_run(client, run_id)["r_bar"] is not None
+
+
+def test_a_model_on_richer_features_is_a_table_policy_that_runs(
+    explored: tuple[TestClient, int],
+) -> None:
+    client, run_id = explored
+    body = {
+        "run_ids": [run_id],
+        "alpha": 1.0,
+        "n_states": 4,
+        "seeds": [0],
+        "method": "product",
+        "features": ["h_bar", "phase", "prev_action"],
+    }
+    response = client.post("/api/models", json=body)
+    assert response.status_code == 201, response.text
+    model = response.json()
+    assert model["features"] == ["h_bar", "phase_cos", "phase_sin", "prev_action"]
+    assert model["theta"] is None and not model["theta_is_infinite"]
+    seed = model["per_seed"][0]
+    assert len(seed["centers"][0]) == 4 and len(seed["mean"]) == 4
+    assert sorted({c[3] for c in seed["centers"]}) == [0.0, 1.0]
+    policy = client.post("/api/policies", json={"kind": "model", "model_id": model["id"]}).json()
+    assert "state table" in policy["label"]
+    evaluation = {"policy_id": policy["id"], "revolutions": 6, "alpha": 1.0}
+    run = client.post("/api/runs/evaluation", json=evaluation).json()
+    done = wait_for_run(client, run["id"])
+    assert done["status"] == "completed" and done["r_bar"] is not None
+
+
+def test_a_feature_the_runs_lack_is_422_naming_it(explored: tuple[TestClient, int]) -> None:
+    """A run recorded before the richer features has H̄ and std H only; it refits with those."""
+    client, _ = explored
+    with client.app.state.session_factory.begin() as session:
+        old = Run(
+            kind="exploration",
+            status="completed",
+            params={},
+            revolutions_done=30,
+            feature_names=["h_bar", "h_std"],
+        )
+        session.add(old)
+        session.flush()
+        h_bars = [3.0 + (i % 10) * 2.5 for i in range(31)]
+        session.add_all(
+            TransitionRow(
+                run_id=old.id,
+                index=i,
+                action="a1" if i % 10 < 6 else "a0",
+                cost=5.0 if i % 10 < 6 else 0.0,
+                start_h_bar=h_bars[i],
+                h_bar=h_bars[i + 1],
+                start_features=[h_bars[i], 0.1 * i],
+                features=[h_bars[i + 1], 0.1 * (i + 1)],
+                valid=True,
+            )
+            for i in range(30)
+        )
+    body = {"run_ids": [old.id], "alpha": 1.0, "n_states": 3, "seeds": [0]}
+    refit = client.post("/api/models", json=body | {"features": ["h_bar", "h_std"]})
+    assert refit.status_code == 201, refit.text
+    assert refit.json()["features"] == ["h_bar", "h_std"]
+    assert refit.json()["transitions_used"] == 30
+    lacking = client.post("/api/models", json=body | {"features": ["h_bar", "phase"]})
+    assert lacking.status_code == 422 and error_fields(lacking) == ["features"]
+    assert "'phase'" in lacking.json()["detail"][0]["msg"]
+    assert f"run {old.id}" in lacking.json()["detail"][0]["msg"]
+    unknown = client.post("/api/models", json=body | {"features": ["speed"]})
+    assert unknown.status_code == 422
+    assert unknown.json()["detail"][0]["loc"][:2] == ["body", "features"]
