@@ -516,9 +516,11 @@ export interface components {
              * @default kmeans
              * @enum {string}
              */
-            method: "kmeans" | "uniform";
+            method: "kmeans" | "uniform" | "product";
             /** Seeds */
             seeds?: number[];
+            /** Features */
+            features?: ("h_bar" | "h_std" | "phase" | "h_slope" | "prev_action")[];
         };
         /** ModelOut */
         ModelOut: {
@@ -537,6 +539,8 @@ export interface components {
             n_states: number;
             /** Method */
             method: string;
+            /** Features */
+            features: string[];
             /** Seeds */
             seeds: number[];
             /** Theta */
@@ -758,6 +762,8 @@ export interface components {
             revolutions_planned: number | null;
             /** Reason */
             reason?: string | null;
+            /** Feature Names */
+            feature_names?: string[];
             /** H Bar */
             h_bar?: number | null;
             /** C Bar */
@@ -771,6 +777,10 @@ export interface components {
             seed: number | null;
             /** Centers */
             centers: number[][];
+            /** Scaler Mean */
+            scaler_mean: number[] | null;
+            /** Scaler Scale */
+            scaler_scale: number[] | null;
             /** Counts */
             counts: number[][][];
             /** P */
