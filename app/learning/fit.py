@@ -218,8 +218,8 @@ def fit_model(
         transition. The uniform grid has no seed, so it yields a single SeedModel (seed None).
         min_count: fewest transitions from which an (s, a) pair is estimated (see MIN_COUNT).
         progress: a phase "fit" of three stages per grounding (ground, estimate, solve).
-    features: the names of the transitions' d feature columns, H̄ ("h_bar") first; the product
-        grounding pairs k-means states with the values of "prev_action".
+        features: the names of the transitions' d feature columns, H̄ ("h_bar") first; the
+        product grounding pairs k-means states with the values of "prev_action".
     """
     check_fit_size(n_states, len(seeds) if method != "uniform" else 1)
     names = tuple(features)
