@@ -777,10 +777,12 @@ export interface components {
             seed: number | null;
             /** Centers */
             centers: number[][];
-            /** Scaler Mean */
-            scaler_mean: number[] | null;
-            /** Scaler Scale */
-            scaler_scale: number[] | null;
+            /** Mean */
+            mean?: number[] | null;
+            /** Scale */
+            scale?: number[] | null;
+            /** Exact Column */
+            exact_column?: number | null;
             /** Counts */
             counts: number[][][];
             /** P */
