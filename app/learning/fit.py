@@ -225,7 +225,8 @@ def fit_model(
     names = tuple(features)
     if len(names) != transitions.n_features or names[0] != "h_bar":
         raise FitInputError(
-            "features", f"features {names} must name the {transitions.n_features} columns, h_bar first"
+            "features",
+            f"features {names} must name the {transitions.n_features} columns, h_bar first",
         )
     exact = names.index("prev_action") if "prev_action" in names else None
     usable = transitions.usable()
