@@ -28,7 +28,8 @@ def is_loopback(host: str) -> bool:
 class Settings(BaseSettings):
     """Where the server listens, which rig it drives, where it records, and who may use it."""
 
-    model_config = SettingsConfigDict(env_prefix="GYRE_")
+    # A refused setting must not print the token it came with.
+    model_config = SettingsConfigDict(env_prefix="GYRE_", hide_input_in_errors=True)
 
     host: str = "127.0.0.1"
     port: int = 8000

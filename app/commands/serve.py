@@ -37,7 +37,8 @@ def serve(
     token: Annotated[
         str | None,
         typer.Option(
-            help="The operator's token; generated and printed when not given [GYRE_TOKEN]."
+            help="The operator's token; generated and printed when not given [GYRE_TOKEN, "
+            "better: other users of the machine can read command lines]."
         ),
     ] = None,
     viewer_token: Annotated[

@@ -32,8 +32,9 @@ def test_tokens_are_secret_in_reprs() -> None:
     ],
 )
 def test_unsafe_or_ambiguous_access_is_refused(fields: dict, reason: str) -> None:
-    with pytest.raises(ValidationError, match=reason):
+    with pytest.raises(ValidationError, match=reason) as refused:
         Settings(**fields)
+    assert "'t'" not in str(refused.value) and "'same'" not in str(refused.value)  # no token
 
 
 def test_no_auth_is_allowed_on_loopback_names() -> None:
