@@ -64,6 +64,15 @@ class ServoBus(ABC):
     def _send(self, targets: Targets) -> None:
         """Deliver already-clamped targets to the device; raise DriverFault on failure."""
 
+    def release(self) -> None:
+        """Stop the servo pulses so the servos go limp (e-stop with `estop = "release"`).
+
+        The one command that bypasses `write` and its clamp: it sends no position at all.
+        Raises NotImplementedError where the controller has no such command (the Mini SSC),
+        DriverFault if the device does not take it.
+        """
+        raise NotImplementedError(f"{type(self).__name__} cannot release its servos")
+
     def reconnect(self) -> None:
         """Re-open the device after a fault (no-op for drivers that cannot lose it)."""
 

@@ -61,6 +61,7 @@ class ControlLoop:
         actions: Mapping[str, Action],
         thresholds: VisionThresholds | None = None,
         home_targets: Targets = (NEUTRAL_NOTCH, NEUTRAL_NOTCH),
+        release_on_estop: bool = False,
     ) -> None:
         self.servo = servo
         self.camera = camera
@@ -68,6 +69,7 @@ class ControlLoop:
         self.actions = dict(actions)
         self.thresholds = thresholds or VisionThresholds()
         self.detector = WindowedDetector()
+        self.release_on_estop = release_on_estop
         self.hold = Hold(frames=next(iter(self.actions.values())).frames)
         self._listeners: list[Listener] = []
         self._lock = threading.RLock()
@@ -150,7 +152,8 @@ class ControlLoop:
             self._stop_requested = self._program is not None
 
     def estop(self, reason: str = "emergency stop") -> None:
-        """Hold at once, end any program, refuse motion until `reset`."""
+        """Hold at once (or release the servos, if so configured), end any program, and refuse
+        motion until `reset`."""
         with self._lock:
             if self._estop_reason is None:
                 self._estop_reason = reason
@@ -162,6 +165,15 @@ class ControlLoop:
                 self._frames = []
                 self._schedule = []
                 self._revolution_open = False
+                if self.release_on_estop:
+                    self._release()
+
+    def _release(self) -> None:
+        """Servos limp (no pulses) until `reset`: no tick writes a target while in e-stop."""
+        try:
+            self.servo.release()
+        except DriverFault as fault:
+            self.faults.append(f"servo release failed: {fault}")
 
     def reset(self) -> None:
         """Leave e-stop after re-opening the drivers; raises DriverFault if they are still lost."""
@@ -251,10 +263,10 @@ class ControlLoop:
         if not self._schedule:
             if self._revolution_open:
                 self._finish_revolution()
-                if self._estop_reason is not None:  # a listener e-stopped (cannot record)
-                    return
             self._begin_revolution()
         t = self._timed("decide", t)
+        if self._estop_reason is not None:  # a listener e-stopped (cannot record): no command
+            return
         targets = self._schedule.pop(0)
         try:
             self._targets = self.servo.write(targets)

@@ -148,6 +148,7 @@ class Rig:
     thresholds: VisionThresholds
     startup_faults: tuple[str, ...] = ()
     sim: SimRig | None = None  # the simulated world behind the drivers, for a simulated rig
+    release_on_estop: bool = False  # [servo] estop = "release": e-stop stops the servo pulses
 
     def close(self) -> None:
         self.servo.close()
@@ -181,7 +182,11 @@ def open_rig(
         return Rig("sim", world.servo, world.camera, clock, actions, config.vision, sim=world)
     servo, frames = _real_drivers(config)
     faults = tuple(fault for fault in map(_connect, (servo, frames)) if fault is not None)
-    return Rig("real", servo, frames, WallClock(period), actions, config.vision, faults)
+    release = config.servo.estop == "release"
+    clock = WallClock(period)
+    return Rig(
+        "real", servo, frames, clock, actions, config.vision, faults, release_on_estop=release
+    )
 
 
 def _connect(driver: ServoBus | Camera) -> str | None:

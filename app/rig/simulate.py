@@ -60,7 +60,14 @@ class SimSession:
 
 def rig_loop(rig: Rig) -> ControlLoop:
     """The control loop of an opened rig, as the server runs it."""
-    return ControlLoop(rig.servo, rig.camera, rig.clock, rig.actions, rig.thresholds)
+    return ControlLoop(
+        rig.servo,
+        rig.camera,
+        rig.clock,
+        rig.actions,
+        rig.thresholds,
+        release_on_estop=rig.release_on_estop,
+    )
 
 
 def sim_session(

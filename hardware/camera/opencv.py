@@ -139,9 +139,10 @@ class OpenCVCamera(Camera):
             if self._thread.is_alive():
                 log.warning("camera %r reader did not stop within 2 s", self.config.source)
             self._thread = None
-        if self._capture is not None:
-            self._capture.release()
-            self._capture = None
+        with self._lock:  # never release a capture that a replay read is still using
+            if self._capture is not None:
+                self._capture.release()
+                self._capture = None
 
     def _request_settings(self, capture: cv2.VideoCapture) -> None:
         capture.set(cv2.CAP_PROP_BUFFERSIZE, 1)

@@ -132,6 +132,15 @@ class Maestro(SerialServoBus):
         if packet:
             self._link.write(packet)
 
+    def release(self) -> None:
+        """Target 0 on both channels: the Maestro stops sending pulses and the servos go limp,
+        until the next `write` (after an e-stop's reset)."""
+        packet = b"".join(encode_14_bit(SET_TARGET, channel, 0) for channel in self.channels)
+        with self._lock:
+            self._link.write(packet)
+            self.last_packet = packet
+            self.last_targets = None
+
     def read_positions_notches(self) -> Targets:
         """Where the Maestro is driving each joint now (lags the target under speed limits)."""
         with self._lock:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from hardware.interfaces import Targets
 from hardware.servo.serial_port import SerialServoBus, SerialServoConfig
@@ -28,6 +28,16 @@ class MiniSSCConfig(SerialServoConfig):
 
     protocol: Literal["minissc"] = "minissc"
     channel_offset: int = Field(0, ge=0, le=254)
+
+    @field_validator("estop")
+    @classmethod
+    def _cannot_release(cls, estop: str) -> str:
+        if estop == "release":
+            raise ValueError(
+                "the Mini SSC cannot release its servos (it has no command that stops the "
+                'pulses); use estop = "hold", or a Maestro'
+            )
+        return estop
 
     @model_validator(mode="after")
     def _channels_fit_a_byte(self) -> MiniSSCConfig:

@@ -6,7 +6,7 @@ import logging
 import termios
 from abc import abstractmethod
 from dataclasses import dataclass
-from typing import Annotated, NoReturn
+from typing import Annotated, Literal, NoReturn
 
 import serial
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -46,6 +46,9 @@ class SerialServoConfig(BaseModel):
     upper_notches: tuple[Notch, Notch] = JointLimits().upper_notches
     write_timeout_s: float = Field(0.2, gt=0)
     read_timeout_s: float = Field(0.2, gt=0)
+    # What an e-stop does: "hold" keeps driving the last target; "release" stops the pulses
+    # (the servos go limp) where the controller can (ServoBus.release).
+    estop: Literal["hold", "release"] = "hold"
 
     @model_validator(mode="after")
     def _limits_ordered(self) -> SerialServoConfig:

@@ -42,6 +42,8 @@ def test_the_simulated_example_opens_a_working_rig():
         ('[servo]\nprotocol = "maestro"\nport = "x"\nchannels = [0, 30]\n', "servo.channels.1"),
         ("[sim]\nseeed = 3\n", "sim.seeed"),
         ("kind = \n", "rig.toml"),
+        ('[servo]\nprotocol = "maestro"\nport = "x"\nestop = "limp"\n', "servo.estop"),
+        ('[servo]\nprotocol = "minissc"\nport = "x"\nestop = "release"\n', "servo.estop"),
     ],
 )
 def test_a_bad_file_is_refused_with_the_key_and_the_reason(tmp_path, text, key):
@@ -57,3 +59,17 @@ def test_the_servo_section_is_the_drivers_own_config():
     assert isinstance(minissc, MiniSSCConfig) and minissc.limits.upper_notches == (187, 187)
     assert isinstance(maestro, MaestroConfig)
     assert maestro.calibration[0].quarter_us(127) == 6000  # 1500 µs
+
+
+def test_the_minissc_refuses_release_saying_why(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_text('[servo]\nprotocol = "minissc"\nport = "x"\nestop = "release"\n')
+    with pytest.raises(RigConfigError, match="Mini SSC cannot release its servos"):
+        load_rig_config(path)
+
+
+def test_estop_holds_by_default_and_a_maestro_may_release(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_text('[servo]\nprotocol = "maestro"\nport = "x"\nestop = "release"\n')
+    assert load_rig_config(path).servo.estop == "release"
+    assert load_rig_config(EXAMPLES / "rig-minissc.toml").servo.estop == "hold"

@@ -12,7 +12,7 @@ from app.control.programs import Mode, PolicyProgram, ScheduleProgram
 from app.learning import ConstantPolicy
 from app.rig.config import ActionsSection
 from app.rig.simulate import Recording
-from hardware.interfaces import Camera, DriverFault, Frame
+from hardware.interfaces import Camera, DriverFault, Frame, JointLimits, ServoBus
 from hardware.sim.camera import SceneStyle
 from hardware.sim.rig import SimCameraSettings, build_sim_rig
 
@@ -164,3 +164,40 @@ def test_a_policy_holds_when_the_ball_is_lost():
     assert all(not r.features.valid for r in recording.of(program))
     assert [r.action for r in recording.of(program)] == ["a0", "a0", "a0"]
     assert program.lost_ball_revolutions == 3
+
+
+class LoggingServo(ServoBus):
+    """A servo bus that only logs what it is told: targets, and releases."""
+
+    def __init__(self) -> None:
+        super().__init__(JointLimits())
+        self.log: list[object] = []
+
+    def _send(self, targets) -> None:
+        self.log.append(targets)
+
+    def release(self) -> None:
+        self.log.append("release")
+
+
+@pytest.mark.parametrize("release", [False, True])
+def test_an_estop_from_a_listener_commands_nothing_more_and_releases_if_configured(release):
+    rig = build_sim_rig(seed=5)
+    servo = LoggingServo()
+    clock = SimulatedClock(0.09, rig.advance, speed=math.inf)
+    loop = ControlLoop(servo, rig.camera, clock, ActionsSection().build(), release_on_estop=release)
+    program = ScheduleProgram(["a1"] * 10)
+
+    def cannot_record(event):
+        if getattr(event, "program", None) is program and hasattr(event, "features"):
+            loop.estop("cannot record: database is locked")
+
+    loop.subscribe(cannot_record)
+    loop.start_program(program)
+    for _ in range(40):  # five revolutions' worth of ticks
+        loop.tick()
+        clock.wait_next()
+    assert loop.mode is Mode.ESTOP
+    stopped_at = servo.log.index("release") if release else len(servo.log)
+    assert servo.log[stopped_at + 1 :] == [] and "release" not in servo.log[:stopped_at]
+    assert len([t for t in servo.log if t != "release"]) == 8  # the one a1 revolution recorded

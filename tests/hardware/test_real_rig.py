@@ -6,6 +6,7 @@ OpenCV camera and a wall clock, all from a rig TOML file.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from tests.api.utils import (
     wait_for_run,
 )
 from tests.hardware.conftest import SimVideo
-from tests.hardware.servo_emulator import ServoEmulator
+from tests.hardware.servo_emulator import Move, ServoEmulator
 
 pytestmark = [pytest.mark.timeout(60)]
 
@@ -32,13 +33,14 @@ LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (140, 160)  # a1 reaches 147 on joint 
 PACKET_BYTES = {"minissc": 6, "maestro": 8}
 
 
-def write_rig_file(path: Path, protocol: str, port: Path, video: Path) -> Path:
+def write_rig_file(path: Path, protocol: str, port: Path, video: Path, estop: str = "hold") -> Path:
     path.write_text(
         f"""kind = "real"
 
 [servo]
 protocol = "{protocol}"
 port = "{port}"
+estop = "{estop}"
 channels = [0, 1]
 lower_notches = {list(LOWER_NOTCHES)}
 upper_notches = {list(UPPER_NOTCHES)}
@@ -204,3 +206,39 @@ def test_a_port_unplugged_at_start_up_starts_the_server_in_estop_until_it_is_bac
         run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()
         assert wait_for_run(client, run["id"], timeout_s=20.0)["status"] == "completed"
         assert all(clamp(targets) == targets for targets in received_targets(emulator, "minissc"))
+
+
+@pytest.mark.parametrize(
+    ("protocol", "estop"), [("minissc", "hold"), ("maestro", "hold"), ("maestro", "release")]
+)
+def test_estop_holds_the_last_target_or_releases_the_maestro_until_reset(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo, protocol: str, estop: str
+) -> None:
+    rig_file = write_rig_file(
+        tmp_path / "rig.toml", protocol, emulator.link_path, sim_video.path, estop
+    )
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+    )
+    with TestClient(create_app(settings)) as client:
+        run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*500"})
+        wait_for_revolutions(client, run.json()["id"], 1)
+        assert client.post("/api/rig/estop").json()["mode"] == "estop"
+        time.sleep(3 * PERIOD_S)
+        moves = len(emulator.moves)
+        time.sleep(10 * PERIOD_S)
+        assert len(emulator.moves) == moves  # nothing is commanded during an e-stop
+        last = emulator.moves[-2:]
+        if estop == "release":
+            assert last == [Move("target", 0, 0), Move("target", 1, 0)]  # pulses off
+        else:
+            assert [move.channel for move in last] == [0, 1]
+            assert all(move.value > 0 for move in last)  # still driving the last target
+        assert client.get("/api/rig").json()["faults"] == ["emergency stop"]
+
+        emulator.received.clear()
+        assert client.post("/api/rig/reset").json()["mode"] == "idle"
+        emulator.wait_for_bytes(3 * PACKET_BYTES[protocol])  # driving the servos again
+        assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))

@@ -42,6 +42,34 @@ def test_maestro_sends_quarter_microseconds(emulator: ServoEmulator) -> None:
     assert emulator.wait_for_bytes(len(expected)) == expected
 
 
+def test_maestro_release_sends_target_zero_on_its_channels_then_writes_resume(
+    emulator: ServoEmulator,
+) -> None:
+    bus = Maestro(MaestroConfig(port=str(emulator.link_path), channels=(3, 7)))
+    bus.write((127, 127))
+    bus.release()
+    assert bus.last_targets is None
+    bus.write((300, -5))  # after a reset: clamped as ever
+    bus.close()
+    emulator.wait_for_bytes(24)
+    assert emulator.moves == [
+        Move("target", 3, 6000),
+        Move("target", 7, 6000),
+        Move("target", 3, 0),  # 0: no pulses, the servo goes limp
+        Move("target", 7, 0),
+        Move("target", 3, round(4 * (1500 + 60 * 2000 / 254))),  # clamped to 187 notches
+        Move("target", 7, round(4 * (1500 - 60 * 2000 / 254))),  # clamped to 67 notches
+    ]
+
+
+def test_the_minissc_cannot_release(emulator: ServoEmulator) -> None:
+    bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path)))
+    with pytest.raises(NotImplementedError, match="cannot release"):
+        bus.release()
+    bus.close()
+    assert emulator.wait_for_bytes(0) == b""
+
+
 def test_maestro_sends_speed_and_acceleration_on_open(emulator: ServoEmulator) -> None:
     config = MaestroConfig(
         port=str(emulator.link_path),
