@@ -221,8 +221,10 @@ def test_estop_holds_the_last_target_or_releases_the_maestro_until_reset(
         rig=str(rig_file),
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,
+        **TEST_ACCESS,
     )
-    with TestClient(create_app(settings)) as client:
+    with operator_client(create_app(settings)) as client:
         run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*500"})
         wait_for_revolutions(client, run.json()["id"], 1)
         assert client.post("/api/rig/estop").json()["mode"] == "estop"

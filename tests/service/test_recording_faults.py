@@ -57,7 +57,7 @@ def test_a_database_locked_mid_run_estops_and_loses_no_revolution(tmp_path: Path
             assert time.monotonic() < deadline, "the run's end was never written"
             time.sleep(0.1)
         assert run["status"] == "failed" and run["reason"] == reason
-        transitions = http.get(f"/api/runs/{run_id}/transitions").json()
+        transitions = http.get(f"/api/runs/{run_id}/transitions").json()["items"]  # ≤ 530
         frames = http.get(f"/api/runs/{run_id}/frames", params={"limit": 1}).json()
         assert [t["index"] for t in transitions] == list(range(run["revolutions_done"]))
         assert len(transitions) >= max(looped, len(committed))
