@@ -46,3 +46,10 @@ def test_the_session_store_drops_the_oldest_past_its_capacity() -> None:
     assert store.get(first.id) is None
     assert store.get(second.id) == second and store.get(third.id) == third
     assert len({first.id, second.id, third.id}) == 3 and first.csrf_token != first.id
+
+
+def test_the_server_keeps_at_most_1000_sessions() -> None:
+    store = SessionStore()
+    sessions = [store.open(Role.OPERATOR) for _ in range(1001)]
+    assert store.get(sessions[0].id) is None
+    assert all(store.get(session.id) == session for session in sessions[1:])
