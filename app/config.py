@@ -34,6 +34,11 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = 8000
     rig: str = Field("sim", description='"sim" or the path of a rig TOML file')
+    rig_name: str | None = Field(
+        None,
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
+        description="the rig's name in the database; None: the rig file's `name` (sim: sim)",
+    )
     db_url: str = "sqlite:///./data/gyre.db"
     sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")
     # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 import sys
 from collections.abc import AsyncIterator
 from contextlib import ExitStack, asynccontextmanager
@@ -29,12 +30,16 @@ from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
 from app.service.camera_feed import CameraFeed
 from app.service.fit_worker import FitWorker
-from app.service.rig_service import RigService
+from app.service.rig_service import RigService, rig_name
+from app.storage import lease
 from app.storage.db import make_engine, make_session_factory
+from app.storage.lease import Holder
 from app.storage.migrate import upgrade
 from app.storage.models import PolicyRow
 from app.storage.recorder import end_interrupted_runs
 from app.storage.rig_settings import stored_thresholds
+
+log = logging.getLogger(__name__)
 
 
 @asynccontextmanager
@@ -45,18 +50,31 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         cleanup.callback(fit_worker.shutdown)
         if settings.fit_warm_up:  # in its own process, while the server starts: no delay here
             fit_worker.warm_up()
-        upgrade(settings.db_url)
+        name = rig_name(settings)
+        upgrade(settings.db_url, name)
         engine = make_engine(settings.db_url)
         cleanup.callback(engine.dispose)
         session_factory = make_session_factory(engine)
+        holder = Holder.this_process()
+        try:
+            lease.acquire(session_factory, name, holder)
+        except lease.RigLeaseHeld as held:
+            log.error("%s", held)
+            raise
+        heartbeat = lease.Heartbeat(session_factory, name, holder)
+        heartbeat.start()
+        cleanup.callback(heartbeat.stop)
         with session_factory.begin() as session:
-            end_interrupted_runs(session)
-            active_policy_id = session.scalar(select(PolicyRow.id).where(PolicyRow.active))
-            thresholds = stored_thresholds(session)
+            end_interrupted_runs(session, name)
+            active_policy_id = session.scalar(
+                select(PolicyRow.id).where(PolicyRow.rig == name, PolicyRow.active)
+            )
+            thresholds = stored_thresholds(session, name)
         broadcaster = Broadcaster(asyncio.get_running_loop())
         cleanup.callback(broadcaster.close)
         rig = RigService(settings, session_factory, broadcaster.publish)
         cleanup.callback(rig.close)
+        heartbeat.on_lost = lambda: rig.loop.estop(f"the lease of rig {name!r} was taken over")
         rig.active_policy_id = active_policy_id
         if thresholds is not None:  # calibrated from the API: they override the rig file's [vision]
             rig.loop.thresholds = thresholds

@@ -46,6 +46,7 @@ RunStatus = Literal["running", "completed", "aborted", "failed"]
 
 class RunOut(BaseModel):
     id: int
+    rig: str
     kind: RunKind
     status: RunStatus
     schedule: str | None
@@ -100,6 +101,7 @@ class RigOut(BaseModel):
     stats: LoopStatsOut
     last_detection: DetectionOut | None
     rig: str
+    rig_name: str
     sim_speed: float
 
 
@@ -225,6 +227,7 @@ class ModelOut(BaseModel):
     id: int
     created_at: UtcDatetime
     run_ids: list[int]
+    rigs: list[str]
     alpha: float
     n_states: int
     method: str
@@ -259,6 +262,7 @@ PolicyIn = Annotated[
 
 class PolicyOut(BaseModel):
     id: int
+    rig: str
     kind: Literal["model", "threshold", "constant"]
     params: dict[str, Any]
     model_id: int | None

@@ -30,6 +30,12 @@ def serve(
     port: Annotated[int | None, typer.Option(help="Port to listen on [GYRE_PORT].")] = None,
     rig: Annotated[str | None, typer.Option(help='"sim" or a rig TOML file [GYRE_RIG].')] = None,
     db: Annotated[str | None, typer.Option(help="SQLAlchemy database URL [GYRE_DB_URL].")] = None,
+    rig_name: Annotated[
+        str | None,
+        typer.Option(
+            help="The rig's name in the database; default the rig file's [GYRE_RIG_NAME]."
+        ),
+    ] = None,
     sim_speed: Annotated[
         float | None,
         typer.Option(help="Simulated rig only: times faster than real time [GYRE_SIM_SPEED]."),
@@ -71,6 +77,7 @@ def serve(
         host=host,
         port=port,
         rig=rig,
+        rig_name=rig_name,
         db_url=db,
         sim_speed=sim_speed,
         token=token,

@@ -78,9 +78,14 @@ class ActionsSection(_Section):
         }
 
 
+# A rig's name: what its runs, policies and settings are filed under in a shared database.
+RIG_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
+
+
 class RigConfig(_Section):
     """A whole rig: `kind = "sim"` uses [sim]; `kind = "real"` needs [servo] and [camera]."""
 
+    name: str = Field("sim", pattern=RIG_NAME_PATTERN, description="the rig's name in the database")
     kind: Literal["sim", "real"] = "sim"
     sim: SimSection = SimSection()
     servo: ServoConfig | None = None  # [servo]: the driver's own config, picked by `protocol`

@@ -41,6 +41,11 @@ def rig_config(settings: Settings) -> RigConfig:
     return config
 
 
+def rig_name(settings: Settings) -> str:
+    """The rig's name in the database: `--rig-name`, else the rig file's `name` (sim: "sim")."""
+    return settings.rig_name or rig_config(settings).name
+
+
 def build_rig(settings: Settings) -> Rig:
     """The opened drivers of the rig the settings name, at the settings' simulation speed."""
     return open_rig(rig_config(settings), sim_speed=settings.sim_speed)
@@ -107,6 +112,7 @@ class RigService:
 
     def __init__(self, settings: Settings, session_factory: sessionmaker, publish: Publish):
         self.settings = settings
+        self.rig_name = rig_name(settings)
         self.rig = build_rig(settings)
         rig = self.rig
         self.loop = rig_loop(rig)
@@ -196,8 +202,10 @@ class RigService:
                 raise
         return following.out
 
-    @staticmethod
-    def _store(session: Session, run: Run, program: Program, state_of: StateOf | None) -> LiveRun:
+    def _store(
+        self, session: Session, run: Run, program: Program, state_of: StateOf | None
+    ) -> LiveRun:
+        run.rig = self.rig_name
         session.add(run)
         session.commit()
         out = RunOut.model_validate(run, from_attributes=True)
@@ -221,6 +229,7 @@ class RigService:
             ),
             last_detection=None if detection is None else DetectionOut.of(detection),
             rig=self.settings.rig,
+            rig_name=self.rig_name,
             sim_speed=self.settings.sim_speed,
         )
 

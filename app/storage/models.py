@@ -1,4 +1,8 @@
-"""Tables: runs, their frames and transitions, fitted models, policies, and rig settings."""
+"""Tables: runs, their frames and transitions, fitted models, policies, rig settings and leases.
+
+Runs, policies and settings belong to a rig (its name), so that several servers can share one
+database; a lease says which server drives a rig now.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +19,9 @@ def utc_now() -> datetime:
     return datetime.now(UTC)
 
 
+RIG_NAME_LENGTH = 64
+
+
 class Base(DeclarativeBase):
     type_annotation_map: ClassVar[dict] = {dict[str, Any]: JSON, list[Any]: JSON}
 
@@ -25,6 +32,7 @@ class Run(Base):
     __tablename__ = "runs"
 
     id: Mapped[int] = mapped_column(primary_key=True)
+    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), index=True)
     kind: Mapped[str] = mapped_column(String(16))
     status: Mapped[str] = mapped_column(String(16), index=True)
     schedule: Mapped[str | None] = mapped_column(String(16))
@@ -83,6 +91,7 @@ class ModelRow(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
     run_ids: Mapped[list[Any]]
+    rigs: Mapped[list[Any]]  # the rigs of those runs: a model may pool several rigs' data
     alpha: Mapped[float]
     n_states: Mapped[int]
     method: Mapped[str] = mapped_column(String(16))
@@ -99,6 +108,7 @@ class PolicyRow(Base):
     __tablename__ = "policies"
 
     id: Mapped[int] = mapped_column(primary_key=True)
+    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), index=True)
     kind: Mapped[str] = mapped_column(String(16))
     params: Mapped[dict[str, Any]]
     model_id: Mapped[int | None] = mapped_column(ForeignKey("models.id"))
@@ -113,5 +123,20 @@ class RigSetting(Base):
 
     __tablename__ = "rig_settings"
 
+    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), primary_key=True)
     key: Mapped[str] = mapped_column(String(64), primary_key=True)
     value: Mapped[dict[str, Any]]
+
+
+class RigLease(Base):
+    """Which server drives a rig: renewed by its heartbeat, taken over only once expired."""
+
+    __tablename__ = "rig_leases"
+
+    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), primary_key=True)
+    holder: Mapped[str] = mapped_column(String(64))
+    host: Mapped[str] = mapped_column(String(255))
+    pid: Mapped[int]
+    since: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    renewed_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    expires_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))

@@ -92,3 +92,8 @@ def stream_transition_columns(
 
 def _nan(value: float | None) -> float:
     return float("nan") if value is None else value
+
+
+def rigs_of(session: Session, run_ids: Sequence[int]) -> list[str]:
+    """The names of the rigs that recorded the runs, sorted."""
+    return sorted(session.scalars(select(Run.rig).where(Run.id.in_(run_ids)).distinct()))

@@ -208,11 +208,15 @@ class Recorder:
                 return True
 
 
-def end_interrupted_runs(session: Session) -> int:
-    """Mark runs left 'running' by a previous process as aborted; return how many."""
+def end_interrupted_runs(session: Session, rig: str) -> int:
+    """Mark the rig's runs left 'running' by a previous process as aborted; return how many.
+
+    Only the holder of the rig's lease may call this: the lease proves that no other server
+    is still recording those runs.
+    """
     result = session.execute(
         update(Run)
-        .where(Run.status == "running")
+        .where(Run.rig == rig, Run.status == "running")
         .values(status="aborted", reason="server stopped during the run", ended_at=utc_now())
     )
     return result.rowcount

@@ -1,4 +1,5 @@
-"""Rig settings saved from the API; on start they override the rig file's (vision thresholds)."""
+"""Rig settings saved from the API, per rig; on start they override the rig file's (vision
+thresholds)."""
 
 from __future__ import annotations
 
@@ -10,12 +11,12 @@ from app.vision.thresholds import VisionThresholds
 VISION_THRESHOLDS = "vision_thresholds"
 
 
-def stored_thresholds(session: Session) -> VisionThresholds | None:
-    """The vision thresholds saved by the colour calibration, or None if never saved."""
-    row = session.get(RigSetting, VISION_THRESHOLDS)
+def stored_thresholds(session: Session, rig: str) -> VisionThresholds | None:
+    """The rig's vision thresholds saved by the colour calibration, or None if never saved."""
+    row = session.get(RigSetting, (rig, VISION_THRESHOLDS))
     return None if row is None else VisionThresholds.model_validate(row.value)
 
 
-def store_thresholds(session: Session, thresholds: VisionThresholds) -> None:
-    """Save (replace) the vision thresholds; the caller commits."""
-    session.merge(RigSetting(key=VISION_THRESHOLDS, value=thresholds.model_dump()))
+def store_thresholds(session: Session, rig: str, thresholds: VisionThresholds) -> None:
+    """Save (replace) the rig's vision thresholds; the caller commits."""
+    session.merge(RigSetting(rig=rig, key=VISION_THRESHOLDS, value=thresholds.model_dump()))

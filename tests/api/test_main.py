@@ -18,7 +18,16 @@ from app.storage.migrate import upgrade
 from app.storage.models import Run
 from tests.api.utils import operator_client
 
-TABLES = {"runs", "frames", "transitions", "models", "policies", "rig_settings", "alembic_version"}
+TABLES = {
+    "runs",
+    "frames",
+    "transitions",
+    "models",
+    "policies",
+    "rig_settings",
+    "rig_leases",
+    "alembic_version",
+}
 
 
 def test_migrations_create_every_table(settings: Settings) -> None:

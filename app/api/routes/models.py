@@ -42,6 +42,7 @@ def model_out(row: ModelRow) -> ModelOut:
         id=row.id,
         created_at=row.created_at,
         run_ids=row.run_ids,
+        rigs=row.rigs,
         alpha=row.alpha,
         n_states=row.n_states,
         method=row.method,
@@ -77,6 +78,7 @@ def load_transitions(
 def store_model(session: Session, body: ModelIn, fitted: FittedModel) -> ModelRow:
     row = ModelRow(
         run_ids=body.run_ids,
+        rigs=queries.rigs_of(session, body.run_ids),
         alpha=body.alpha,
         n_states=body.n_states,
         method=body.method,

@@ -6,7 +6,7 @@ from fastapi import APIRouter
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
-from app.api.deps import IdPath, RigDep, SessionDep, get_or_404
+from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, own_policy
 from app.api.paging import Page, paging
 from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
 from app.service.rig_service import control_run
@@ -34,6 +34,7 @@ def model_policy(session: Session, model_id: int) -> PolicyRow:
 
 
 def new_policy(session: Session, body: PolicyIn) -> PolicyRow:
+    """The policy row of a request (the caller files it under its rig)."""
     if isinstance(body, ModelPolicyIn):
         return model_policy(session, body.model_id)
     if isinstance(body, ThresholdPolicyIn):
@@ -54,8 +55,10 @@ def list_policies(session: SessionDep, paged: PoliciesPaging) -> Page[PolicyOut]
 
 
 @router.post("", status_code=201)
-def create_policy(body: PolicyIn, session: SessionDep) -> PolicyOut:
+def create_policy(body: PolicyIn, session: SessionDep, rig: RigDep) -> PolicyOut:
+    """A policy for this server's rig (a model fitted on any rigs' runs may become one)."""
     row = new_policy(session, body)
+    row.rig = rig.rig_name
     session.add(row)
     session.commit()
     return PolicyOut.model_validate(row, from_attributes=True)
@@ -63,12 +66,16 @@ def create_policy(body: PolicyIn, session: SessionDep) -> PolicyOut:
 
 @router.post("/{policy_id}/activate")
 def activate_policy(policy_id: IdPath, session: SessionDep, rig: RigDep) -> PolicyOut:
-    """Make the policy the active one; a control run going on switches to it at once."""
-    row = get_or_404(session, PolicyRow, policy_id, "policy")
+    """Make the policy its rig's active one; a control run going on switches to it at once."""
+    row = own_policy(session, rig, policy_id)
     current = rig.run
     if current is not None and current.kind == "control" and current.policy_id != row.id:
         rig.switch_control(session, *control_run(row))
-    session.execute(update(PolicyRow).where(PolicyRow.id != policy_id).values(active=False))
+    session.execute(
+        update(PolicyRow)
+        .where(PolicyRow.rig == rig.rig_name, PolicyRow.id != policy_id)
+        .values(active=False)
+    )
     row.active = True
     session.commit()
     rig.active_policy_id = row.id

@@ -5,14 +5,14 @@ from __future__ import annotations
 import csv
 import io
 from collections.abc import Iterator
-from typing import Literal
+from typing import Annotated, Literal
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Query, Request
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 from sqlalchemy.orm import sessionmaker
 
-from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, unprocessable
+from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, own_policy, unprocessable
 from app.api.paging import Page, paging
 from app.api.schemas import (
     ControlIn,
@@ -28,7 +28,7 @@ from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, ScheduleProg
 from app.control.schedules import parse_plan, random_schedule
 from app.service.rig_service import control_run, policy_rule
 from app.storage import queries
-from app.storage.models import PolicyRow, Run
+from app.storage.models import Run
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 CSV_COLUMNS = ("index", "start_h_bar", "action", "h_bar", "cost", "valid")
@@ -77,7 +77,7 @@ def start_exploration(body: ExplorationIn, session: SessionDep, rig: RigDep) -> 
 
 @router.post("/evaluation", status_code=201)
 def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> RunOut:
-    policy = get_or_404(session, PolicyRow, body.policy_id, "policy")
+    policy = own_policy(session, rig, body.policy_id)
     rule, state_of = policy_rule(policy)
     program = PolicyProgram(rule, body.revolutions, label=policy.label, mode=Mode.EVALUATION)
     run = Run(
@@ -97,13 +97,20 @@ def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     policy_id = body.policy_id if body.policy_id is not None else rig.active_policy_id
     if policy_id is None:
         raise unprocessable("policy_id", "no policy is active; give one or activate one")
-    return rig.start_run(session, *control_run(get_or_404(session, PolicyRow, policy_id, "policy")))
+    return rig.start_run(session, *control_run(own_policy(session, rig, policy_id)))
 
 
 @router.get("")
-def list_runs(session: SessionDep, paged: RunsPaging) -> Page[RunOut]:
-    """Newest first."""
-    total, runs = queries.page(session, select(Run).order_by(Run.id.desc()), **paged.window)
+def list_runs(
+    session: SessionDep,
+    paged: RunsPaging,
+    rig: Annotated[str | None, Query(max_length=64, description="only this rig's runs")] = None,
+) -> Page[RunOut]:
+    """Every rig's runs in this database, newest first (`rig`: one rig's)."""
+    statement = select(Run).order_by(Run.id.desc())
+    if rig is not None:
+        statement = statement.where(Run.rig == rig)
+    total, runs = queries.page(session, statement, **paged.window)
     summaries = queries.mean_h_bar_and_cost(
         session, [run.id for run in runs if run.kind == "evaluation"]
     )

@@ -26,7 +26,7 @@ def read_thresholds(rig: RigDep) -> VisionThresholds:
 @router.put("/thresholds")
 def set_thresholds(body: VisionThresholdsIn, session: SessionDep, rig: RigDep) -> VisionThresholds:
     """Store the thresholds, then hand them to the loop: its next frame is classified with them."""
-    store_thresholds(session, body)
+    store_thresholds(session, rig.rig_name, body)
     session.commit()
     rig.loop.thresholds = body
     return body
