@@ -20,6 +20,7 @@ def utc_now() -> datetime:
 
 
 RIG_NAME_LENGTH = 64
+DEFAULT_RIG = "sim"  # the simulated rig's name, as in a rig file without `name`
 
 
 class Base(DeclarativeBase):
@@ -32,7 +33,7 @@ class Run(Base):
     __tablename__ = "runs"
 
     id: Mapped[int] = mapped_column(primary_key=True)
-    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), index=True)
+    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), index=True, default=DEFAULT_RIG)
     kind: Mapped[str] = mapped_column(String(16))
     status: Mapped[str] = mapped_column(String(16), index=True)
     schedule: Mapped[str | None] = mapped_column(String(16))
@@ -108,7 +109,7 @@ class PolicyRow(Base):
     __tablename__ = "policies"
 
     id: Mapped[int] = mapped_column(primary_key=True)
-    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), index=True)
+    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), index=True, default=DEFAULT_RIG)
     kind: Mapped[str] = mapped_column(String(16))
     params: Mapped[dict[str, Any]]
     model_id: Mapped[int | None] = mapped_column(ForeignKey("models.id"))
