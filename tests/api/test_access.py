@@ -258,6 +258,29 @@ def test_no_auth_on_loopback_warns_and_still_checks_origins(tmp_path: Path) -> N
         assert "WARNING: --no-auth" in log.read_text()
 
 
+def test_the_access_flags_reach_the_server(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    started = []
+    monkeypatch.setattr(uvicorn, "run", lambda app, **options: started.append(app))
+    flags = [
+        "--token",
+        "op-token",
+        "--viewer-token",
+        "view-token",
+        "--db",
+        f"sqlite:///{tmp_path}/x",
+    ]
+    flags += ["--allowed-host", "lab-pc", "--allowed-host", "lab-pc.local"]
+    flags += ["--cors-origin", "http://dash.example"]
+    result = CliRunner().invoke(cli, ["serve", *flags])
+    assert result.exit_code == 0, result.output
+    settings = started[0].state.settings
+    assert settings.token.get_secret_value() == "op-token"
+    assert settings.viewer_token.get_secret_value() == "view-token"
+    assert settings.allowed_hosts == ["lab-pc", "lab-pc.local"]
+    assert settings.cors_origins == ["http://dash.example"]
+    assert not started[0].state.token_generated
+
+
 def gyre_serve(*args: str, env: dict[str, str], output: Path) -> subprocess.Popen:
     command = [sys.executable, "-m", "app.cli", "serve", *args]
     with output.open("wb") as log:
