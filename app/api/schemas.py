@@ -63,6 +63,8 @@ class RunOut(BaseModel):
     h_bar: float | None = None
     c_bar: float | None = None
     r_bar: float | None = None
+    # What produced the run (app.storage.provenance); None for runs recorded before it existed.
+    provenance: dict[str, Any] | None = None
 
 
 class LoopStatsOut(BaseModel):
@@ -238,6 +240,8 @@ class ModelOut(BaseModel):
     r_hat: float | None
     transitions_used: int
     per_seed: list[SeedModelOut]
+    # The code and the exact inputs of the fit; None for fits from before it was recorded.
+    provenance: dict[str, Any] | None = None
 
 
 class ModelPolicyIn(StrictIn):

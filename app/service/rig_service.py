@@ -18,9 +18,10 @@ from app.control.loop import LoopConflict
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program
 from app.learning.fit import FittedModel
 from app.learning.policies import ConstantPolicy, Policy, ThresholdPolicy
-from app.rig.config import Rig, RigConfig, load_rig_config, open_rig
+from app.rig.config import RigConfig, load_rig_config, open_rig
 from app.rig.simulate import rig_loop
 from app.storage.models import PolicyRow, Run, utc_now
+from app.storage.provenance import code_version
 from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
 from app.vision.features import RevolutionFeatures
 
@@ -44,11 +45,6 @@ def rig_config(settings: Settings) -> RigConfig:
 def rig_name(settings: Settings) -> str:
     """The rig's name in the database: `--rig-name`, else the rig file's `name` (sim: "sim")."""
     return settings.rig_name or rig_config(settings).name
-
-
-def build_rig(settings: Settings) -> Rig:
-    """The opened drivers of the rig the settings name, at the settings' simulation speed."""
-    return open_rig(rig_config(settings), sim_speed=settings.sim_speed)
 
 
 def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
@@ -112,8 +108,9 @@ class RigService:
 
     def __init__(self, settings: Settings, session_factory: sessionmaker, publish: Publish):
         self.settings = settings
+        self.config = rig_config(settings)
         self.rig_name = rig_name(settings)
-        self.rig = build_rig(settings)
+        self.rig = open_rig(self.config, sim_speed=settings.sim_speed)
         rig = self.rig
         self.loop = rig_loop(rig)
         limits = RecorderLimits(settings.record_max_backlog, settings.record_give_up_s)
@@ -202,10 +199,27 @@ class RigService:
                 raise
         return following.out
 
+    def provenance(self) -> dict[str, Any]:
+        """What a run started now is produced by: the rig file as parsed, the thresholds and
+        actions in force, the loop's period, the simulator's parameters and seed, the code."""
+        snapshot: dict[str, Any] = {
+            "gyre": code_version(),
+            "rig_name": self.rig_name,
+            "rig_file": self.config.model_dump(mode="json"),
+            "thresholds": self.loop.thresholds.model_dump(),
+            "loop_period_s": self.loop.clock.period_s,
+            "actions": {name: asdict(action) for name, action in self.loop.actions.items()},
+        }
+        if self.rig.sim is not None:
+            world = self.rig.sim.world
+            snapshot["sim"] = {"seed": world.seed, "params": asdict(world.params)}
+        return snapshot
+
     def _store(
         self, session: Session, run: Run, program: Program, state_of: StateOf | None
     ) -> LiveRun:
         run.rig = self.rig_name
+        run.provenance = self.provenance()
         session.add(run)
         session.commit()
         out = RunOut.model_validate(run, from_attributes=True)

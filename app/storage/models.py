@@ -47,6 +47,8 @@ class Run(Base):
     reason: Mapped[str | None] = mapped_column(String(200))
     # The columns of its transitions' feature vectors, so a fit can pick any it recorded.
     feature_names: Mapped[list[Any]] = mapped_column(default=lambda: list(FEATURE_NAMES))
+    # What produced it: rig file, thresholds, loop, actions, simulator, code (storage.provenance).
+    provenance: Mapped[dict[str, Any] | None]
 
 
 class FrameRow(Base):
@@ -101,6 +103,8 @@ class ModelRow(Base):
     theta: Mapped[float | None]
     r_hat: Mapped[float | None]
     fit: Mapped[dict[str, Any]]
+    # The code and the exact inputs of the fit (its transitions' digest).
+    provenance: Mapped[dict[str, Any] | None]
 
 
 class PolicyRow(Base):

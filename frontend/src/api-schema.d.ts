@@ -170,7 +170,7 @@ export interface paths {
         };
         /**
          * List Runs
-         * @description Newest first.
+         * @description Every rig's runs in this database, newest first (`rig`: one rig's).
          */
         get: operations["list_runs_api_runs_get"];
         put?: never;
@@ -286,7 +286,10 @@ export interface paths {
          */
         get: operations["list_policies_api_policies_get"];
         put?: never;
-        /** Create Policy */
+        /**
+         * Create Policy
+         * @description A policy for this server's rig (a model fitted on any rigs' runs may become one).
+         */
         post: operations["create_policy_api_policies_post"];
         delete?: never;
         options?: never;
@@ -305,7 +308,7 @@ export interface paths {
         put?: never;
         /**
          * Activate Policy
-         * @description Make the policy the active one; a control run going on switches to it at once.
+         * @description Make the policy its rig's active one; a control run going on switches to it at once.
          */
         post: operations["activate_policy_api_policies__policy_id__activate_post"];
         delete?: never;
@@ -533,6 +536,8 @@ export interface components {
             created_at: string;
             /** Run Ids */
             run_ids: number[];
+            /** Rigs */
+            rigs: string[];
             /** Alpha */
             alpha: number;
             /** N States */
@@ -553,6 +558,10 @@ export interface components {
             transitions_used: number;
             /** Per Seed */
             per_seed: components["schemas"]["SeedModelOut"][];
+            /** Provenance */
+            provenance?: {
+                [key: string]: unknown;
+            } | null;
         };
         /** ModelPolicyIn */
         ModelPolicyIn: {
@@ -656,6 +665,8 @@ export interface components {
         PolicyOut: {
             /** Id */
             id: number;
+            /** Rig */
+            rig: string;
             /**
              * Kind
              * @enum {string}
@@ -717,6 +728,8 @@ export interface components {
             last_detection: components["schemas"]["DetectionOut"] | null;
             /** Rig */
             rig: string;
+            /** Rig Name */
+            rig_name: string;
             /** Sim Speed */
             sim_speed: number;
         };
@@ -729,6 +742,8 @@ export interface components {
         RunOut: {
             /** Id */
             id: number;
+            /** Rig */
+            rig: string;
             /**
              * Kind
              * @enum {string}
@@ -770,6 +785,10 @@ export interface components {
             c_bar?: number | null;
             /** R Bar */
             r_bar?: number | null;
+            /** Provenance */
+            provenance?: {
+                [key: string]: unknown;
+            } | null;
         };
         /** SeedModelOut */
         SeedModelOut: {
@@ -1390,6 +1409,8 @@ export interface operations {
     list_runs_api_runs_get: {
         parameters: {
             query?: {
+                /** @description only this rig's runs */
+                rig?: string | null;
                 /** @description items per page */
                 limit?: number;
                 /** @description items skipped */

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import partial
+from typing import Any
 
 from fastapi import APIRouter, HTTPException
 from sqlalchemy import select
@@ -21,6 +22,7 @@ from app.learning.transitions import TransitionSet
 from app.service.fit_worker import FitWorkerCrashed
 from app.storage import queries
 from app.storage.models import ModelRow, Run
+from app.storage.provenance import code_version, transitions_digest
 from app.vision.features import MissingFeature, feature_columns
 
 router = APIRouter(prefix="/models", tags=["models"])
@@ -43,6 +45,7 @@ def model_out(row: ModelRow) -> ModelOut:
         created_at=row.created_at,
         run_ids=row.run_ids,
         rigs=row.rigs,
+        provenance=row.provenance,
         alpha=row.alpha,
         n_states=row.n_states,
         method=row.method,
@@ -75,7 +78,9 @@ def load_transitions(
         raise unprocessable("features", str(error)) from None
 
 
-def store_model(session: Session, body: ModelIn, fitted: FittedModel) -> ModelRow:
+def store_model(
+    session: Session, body: ModelIn, fitted: FittedModel, provenance: dict[str, Any]
+) -> ModelRow:
     row = ModelRow(
         run_ids=body.run_ids,
         rigs=queries.rigs_of(session, body.run_ids),
@@ -87,6 +92,7 @@ def store_model(session: Session, body: ModelIn, fitted: FittedModel) -> ModelRo
         theta=finite_or_none(fitted.theta),
         r_hat=finite_or_none(fitted.r_hat),
         fit=fitted.to_dict(),
+        provenance=provenance,
     )
     session.add(row)
     session.commit()
@@ -117,7 +123,13 @@ async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep)
         raise unprocessable("run_ids", str(error)) from None
     except FitWorkerCrashed as error:
         raise HTTPException(503, str(error)) from None
-    return model_out(await run_in_threadpool(store_model, session, body, fitted))
+    provenance = {
+        "gyre": code_version(),
+        "inputs": body.model_dump(mode="json"),
+        "transitions": {"count": len(transitions), "sha256": transitions_digest(transitions)},
+    }
+    row = await run_in_threadpool(store_model, session, body, fitted, provenance)
+    return model_out(row)
 
 
 @router.get("")
