@@ -1,5 +1,8 @@
 """Measure the simulated rig against the behaviour the paper reports (section 3), over seeds.
 
+Every run goes through the product's control loop on a fresh rig (`app.rig.simulate`), so H̄ is
+measured as the product measures it: rendered camera, vision, revolution bookkeeping.
+
 Run: .venv/bin/python benchmarks/calibrate_sim.py [--seeds 20] [--policy-seeds 10]
 """
 
@@ -10,22 +13,26 @@ import ast
 import dataclasses
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from app.control.actions import Action, Ellipse, Hold
+from app.control.actions import Ellipse
+from app.control.events import RevolutionEvent
+from app.control.programs import Mode, PolicyProgram, ScheduleProgram
+from app.control.schedules import probing_run
 from app.experiments.reproduce import PAPER_TABLE1
-from hardware.interfaces import NEUTRAL_NOTCH, Targets
+from app.learning import Policy, ThresholdPolicy
+from app.rig.config import LOOP_PERIOD_S, RigConfig
+from app.rig.simulate import SimSession, sim_session
+from hardware.interfaces import NEUTRAL_NOTCH
 from hardware.sim.params import SimParams
-from hardware.sim.projection import CAMERA_HEIGHT_M, PinholeCamera
 from hardware.sim.world import SimWorld
 
-TICK_S = 0.090
-A0, A1, WEAK = Hold(), Ellipse(), Ellipse(amplitudes_notches=(10, 15))
+WEAK_A1 = RigConfig().replace("actions", a1_amplitudes_notches=(10, 15))
 HIGH_REVOLUTIONS = slice(9, 40)  # revolutions 10–40 of a1 from rest
 CLIMB_REVOLUTIONS = 40
 WEAK_REVOLUTIONS = 50
@@ -42,69 +49,63 @@ PAPER_THRESHOLD_ROWS = {
 
 @dataclass
 class RigRun:
-    """The world driven as the control loop drives it: one tick = command, 90 ms, frame."""
+    """A fresh simulated rig from rest, driven by the product's control loop (`sim_session`):
+    the rendered camera, the vision, the servo clamping and the loop's revolution bookkeeping.
+    H̄ is what the product measures (NaN for a revolution the vision could not measure)."""
 
-    params: SimParams
-    seed: int
-    targets: Targets = (NEUTRAL_NOTCH, NEUTRAL_NOTCH)
-    world: SimWorld = field(init=False)
-    camera: PinholeCamera = field(init=False)
+    session: SimSession
 
-    def __post_init__(self) -> None:
-        self.world = SimWorld(self.params, self.seed)
-        position = self.world.rest_attachment_m() + np.array([0.0, 0.0, CAMERA_HEIGHT_M])
-        self.camera = PinholeCamera(position_m=tuple(position))
+    @classmethod
+    def start(cls, params: SimParams, seed: int, config: RigConfig | None = None) -> RigRun:
+        return cls(sim_session(seed=seed, config=config, params=params))
 
-    def revolution(self, action: Action) -> float:
-        """H̄ of one revolution: the mean H of the frames after each of its 8 commands."""
-        h_px = []
-        for targets in action.schedule(self.targets):
-            self.world.set_targets(targets)
-            self.world.advance(TICK_S)
-            pose = self.world.pose()
-            h_px.append(float(self.camera.geometric_h_px(pose.ball_m, pose.attachment_m)))
-            self.targets = targets
-        return float(np.mean(h_px))
+    def revolution(self, action: str) -> float:
+        return float(self.plan([action])[0])
 
-    def plan(self, actions: list[Action]) -> np.ndarray:
-        return np.array([self.revolution(a) for a in actions])
+    def plan(self, actions: list[str]) -> np.ndarray:
+        return h_bars(self.session.run(ScheduleProgram(actions, label="plan")))
+
+    def policy(self, policy: Policy, revolutions: int) -> tuple[np.ndarray, np.ndarray]:
+        """H̄ and cost of each revolution under a policy, deciding from the last H̄."""
+        program = PolicyProgram(policy, revolutions, label="policy", mode=Mode.EVALUATION)
+        done = self.session.run(program)
+        return h_bars(done), np.array([r.cost for r in done])
+
+
+def h_bars(revolutions: list[RevolutionEvent]) -> np.ndarray:
+    return np.array([r.features.h_bar if r.features.valid else np.nan for r in revolutions])
 
 
 def climb_and_decay(params: SimParams, seed: int) -> tuple[float, np.ndarray, np.ndarray]:
     """H_rest (one hold from rest), H̄ of 40 a1 revolutions, then of 30 a0 revolutions."""
-    run = RigRun(params, seed)
-    h_rest = run.revolution(A0)
-    climb = run.plan([A1] * CLIMB_REVOLUTIONS)
-    decay = run.plan([A0] * DECAY_REVOLUTIONS)
+    run = RigRun.start(params, seed)
+    h_rest = run.revolution("a0")
+    climb = run.plan(["a1"] * CLIMB_REVOLUTIONS)
+    decay = run.plan(["a0"] * DECAY_REVOLUTIONS)
     return h_rest, climb, decay
 
 
 def probing_transitions(params: SimParams, seed: int) -> list[tuple[float, str, float]]:
     """(H̄ before, action, H̄ after) under the paper's a1^k a0^k a1^k a0^10, k = 1..10."""
-    run = RigRun(params, seed)
-    previous = run.revolution(A0)
-    transitions = []
-    for k in range(1, 11):
-        for action in [A1] * k + [A0] * k + [A1] * k + [A0] * 10:
-            h_bar = run.revolution(action)
-            transitions.append((previous, action.name, h_bar))
-            previous = h_bar
-    return transitions
+    run = RigRun.start(params, seed)
+    actions = probing_run(range(1, 11))
+    h = run.plan(["a0", *actions])
+    return [
+        (before, action, after)
+        for before, action, after in zip(h[:-1], actions, h[1:], strict=True)
+        if np.isfinite(before) and np.isfinite(after)
+    ]
 
 
 def threshold_policy(
     params: SimParams, seed: int, threshold_px: float, revolutions: int
 ) -> tuple[float, float]:
     """Mean H̄ and mean cost of 'a1 below θ, a0 above', deciding from the last H̄."""
-    run = RigRun(params, seed)
-    h_bar = run.revolution(A0)
-    h_bars, costs = [], []
-    for _ in range(revolutions):
-        action = A1 if h_bar < threshold_px else A0
-        h_bar = run.revolution(action)
-        h_bars.append(h_bar)
-        costs.append(action.cost)
-    return float(np.mean(h_bars)), float(np.mean(costs))
+    run = RigRun.start(params, seed)
+    run.revolution("a0")
+    h, costs = run.policy(ThresholdPolicy(threshold_px), revolutions)
+    valid = np.isfinite(h)
+    return float(np.mean(h[valid])), float(np.mean(costs[valid]))
 
 
 def mean_over_seeds(params: SimParams, seeds: int, threshold_px: float) -> tuple[float, float]:
@@ -116,22 +117,22 @@ def mean_over_seeds(params: SimParams, seeds: int, threshold_px: float) -> tuple
 
 def recovery(params: SimParams, seed: int, coast_revolutions: int) -> tuple[float, int | None]:
     """H̄ after coasting k revolutions from the high orbit, and the a1 revolutions to regain it."""
-    run = RigRun(params, seed)
-    run.plan([A0] + [A1] * CLIMB_REVOLUTIONS)
-    h_hi = run.plan([A1] * 8).mean()
-    low = run.plan([A0] * coast_revolutions)[-1]
-    return float(low), first_reaching(run.plan([A1] * 30), 0.9 * h_hi)
+    run = RigRun.start(params, seed)
+    run.plan(["a0"] + ["a1"] * CLIMB_REVOLUTIONS)
+    h_hi = np.nanmean(run.plan(["a1"] * 8))
+    low = run.plan(["a0"] * coast_revolutions)[-1]
+    return float(low), first_reaching(run.plan(["a1"] * 30), 0.9 * h_hi)
 
 
 def advance_cost_ms(params: SimParams, revolutions: int = 50) -> float:
     """CPU milliseconds per 0.72 s of simulated time, as the loop drives it under a1."""
     world = SimWorld(params, seed=0)
-    schedule = A1.schedule((NEUTRAL_NOTCH, NEUTRAL_NOTCH))
+    schedule = Ellipse().schedule((NEUTRAL_NOTCH, NEUTRAL_NOTCH))
     started = time.process_time()
     for _ in range(revolutions):
         for targets in schedule:
             world.set_targets(targets)
-            world.advance(TICK_S)
+            world.advance(LOOP_PERIOD_S)
     return (time.process_time() - started) / revolutions * 1000
 
 
@@ -186,8 +187,8 @@ def main() -> None:
     print(f"advance(0.72) costs {advance_cost_ms(params):.2f} ms of CPU")
     started = time.process_time()
     runs = [climb_and_decay(params, s) for s in seeds]
-    h_rest = float(np.mean([r[0] for r in runs]))
-    h_hi_seed = np.array([r[1][HIGH_REVOLUTIONS].mean() for r in runs])
+    h_rest = float(np.nanmean([r[0] for r in runs]))
+    h_hi_seed = np.array([np.nanmean(r[1][HIGH_REVOLUTIONS]) for r in runs])
     h_hi = float(h_hi_seed.mean())
     firsts = [first_reaching(r[1], 0.9 * hi) for r, hi in zip(runs, h_hi_seed, strict=True)]
     within = []
@@ -200,7 +201,10 @@ def main() -> None:
     print(f"   in 3..6: {ok_first:.0%} of seeds (need ≥ 90 %)")
     print(f"   revolutions within ±15 % of H_hi afterwards: {np.mean(within):.1%} (need ≥ 95 %)")
 
-    weak_max = [RigRun(params, s).plan([A0] + [WEAK] * WEAK_REVOLUTIONS).max() for s in seeds]
+    weak_max = [
+        np.nanmax(RigRun.start(params, s, WEAK_A1).plan(["a0"] + ["a1"] * WEAK_REVOLUTIONS))
+        for s in seeds
+    ]
     print(
         f"2. weak ellipse, max H̄ over {WEAK_REVOLUTIONS} revolutions: "
         f"{max(weak_max):.2f} px = {max(weak_max) / h_hi:.2f}·H_hi (need < 0.70)"

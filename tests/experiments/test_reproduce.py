@@ -15,8 +15,13 @@ from app.experiments.reproduce import QUICK, ReproduceSettings, reproduce, table
 from app.learning import SeedModel
 
 SEEDS = (0, 1, 2)
-# |R̂ − R̄| / R̄ allowed for every α (the paper's worst was 6.7 %).
-PREDICTION_TOLERANCE = 0.05
+# The bounds the README quotes. |R̂ − R̄| / R̄ for every α: the paper's worst was 6.7 %; over
+# seeds 0–2 the largest was 0.9 %.
+PREDICTION_TOLERANCE = 0.02
+# A learned policy's R̄ below the best fixed threshold's (largest over seeds 0–2: 0.9 %).
+ORACLE_TOLERANCE = 0.02
+# How much better at a policy's own α another, different policy may score (evaluation noise).
+RIVAL_TOLERANCE = 0.01
 
 
 @pytest.fixture(scope="module")
@@ -78,15 +83,24 @@ def test_predicted_performance_matches_the_measured(results, seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS)
 def test_each_policy_is_best_at_its_own_cost_and_close_to_the_best_threshold(results, seed):
-    """Figure 3: at its own α no other fitted policy nor the exploration policy does better."""
+    """Figure 3: at its own α no different fitted policy nor the exploration policy does better
+    (by more than RIVAL_TOLERANCE); a fitted policy equal to it (the same θ) ties exactly, as
+    every policy meets the same disturbances."""
     rows = by_alpha(results[seed])
     exploration = results[seed]["exploration"]
     for alpha, row in rows.items():
-        rivals = [o["h_bar"] - alpha * o["c_bar"] for a, o in rows.items() if a != alpha]
-        rivals.append(exploration["h_bar"] - alpha * exploration["c_bar"])
-        assert max(rivals) <= row["r_bar"] * 1.01, (alpha, rivals, row["r_bar"])
+        rivals = [exploration["h_bar"] - alpha * exploration["c_bar"]]
+        for other_alpha, other in rows.items():
+            score = other["h_bar"] - alpha * other["c_bar"]
+            if other_alpha == alpha:
+                continue
+            if other["theta"] == row["theta"]:  # the same policy: a tie, not a win
+                assert score == pytest.approx(row["r_bar"], abs=1e-9)
+            else:
+                rivals.append(score)
+        assert max(rivals) <= row["r_bar"] * (1 + RIVAL_TOLERANCE), (alpha, rivals, row["r_bar"])
     for alpha in (1.0, 2.0):
-        assert rows[alpha]["r_bar"] >= 0.97 * rows[alpha]["oracle_r_bar"]
+        assert rows[alpha]["r_bar"] >= (1 - ORACLE_TOLERANCE) * rows[alpha]["oracle_r_bar"]
 
 
 @pytest.mark.slow

@@ -4,18 +4,23 @@ Each claim is checked over 20 seeds of the disturbances and sensor noise. Revolu
 counted from 1 (the first revolution of the action under test).
 """
 
+import math
 from functools import cache
 
 import numpy as np
 import pytest
 
-from app.control.programs import ScheduleProgram
+from app.control.programs import Mode, PolicyProgram, ScheduleProgram
 from app.control.schedules import paper_schedule
+from app.experiments.reproduce import PAPER_TABLE1
+from app.learning import ThresholdPolicy
 from app.rig.config import RigConfig
 from app.rig.simulate import run_programs, sim_session
 
 SEEDS = range(20)
 WEAK_A1 = RigConfig().replace("actions", a1_amplitudes_notches=(10, 15))
+POLICY_SEEDS = range(10)
+POLICY_REVOLUTIONS = 300
 PAPER_HIGH_ORBIT_PX = 28.0
 
 pytestmark = pytest.mark.slow
@@ -96,3 +101,39 @@ def test_a1_is_more_uncertain_than_a0_from_the_same_mid_heights():
     )
     assert min(map(len, after.values())) >= 10
     assert spread["a1"] > 1.5 * spread["a0"]
+
+
+@cache
+def under_threshold(seed: int, fraction: float) -> tuple[float, float]:
+    """Mean H̄ and C̄ of a1 while the last H̄ < fraction·H_hi, 300 revolutions from rest."""
+    session = sim_session(seed=seed)
+    policy = ThresholdPolicy(fraction * high_orbit(seed))
+    done = session.run(PolicyProgram(policy, POLICY_REVOLUTIONS, mode=Mode.EVALUATION))
+    valid = [r for r in done if r.valid]
+    return float(np.mean([r.features.h_bar for r in valid])), float(
+        np.mean([r.cost for r in valid])
+    )
+
+
+def mean_over_policy_seeds(fraction: float) -> tuple[float, float]:
+    h_bar, c_bar = np.mean([under_threshold(seed, fraction) for seed in POLICY_SEEDS], axis=0)
+    return float(h_bar), float(c_bar)
+
+
+def test_a_threshold_near_the_top_of_the_orbit_beats_always_a1_at_alpha_1_and_2():
+    """Criterion 5 (docs/calibration.md): θ = 0.96·H_hi pays at α = 1 and, more, at α = 2."""
+    h_always, c_always = mean_over_policy_seeds(math.inf)
+    h_bar, c_bar = mean_over_policy_seeds(0.96)
+    gains = {alpha: (h_bar - alpha * c_bar) - (h_always - alpha * c_always) for alpha in (1, 2)}
+    print(f"R gain of θ = 0.96·H_hi over always-a1: {gains}")
+    assert c_always == 5.0
+    assert gains[1] >= 0.5 and gains[2] >= 2.0
+
+
+def test_the_papers_alpha_1_threshold_spends_what_its_rig_spent():
+    """Criterion 6, the one calibration against Table 1 (the servo gain): under the paper's α = 1
+    threshold, as a fraction of its H_hi, our rig spends the paper's C̄ = 3.05 within 5 %."""
+    theta, _, paper_c_bar, _, _ = PAPER_TABLE1[1.0]
+    _, c_bar = mean_over_policy_seeds(theta / PAPER_TABLE1[0.0][1])
+    print(f"C̄ under θ = {theta / PAPER_TABLE1[0.0][1]:.3f}·H_hi: {c_bar:.2f} (paper {paper_c_bar})")
+    assert abs(c_bar - paper_c_bar) <= 0.05 * paper_c_bar
