@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import UTC, datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_type_hints
 
 from pydantic import (
     AfterValidator,
@@ -16,6 +16,7 @@ from pydantic import (
     model_validator,
 )
 
+from app.control.loop import LoopStats
 from app.control.schedules import MAX_REVOLUTIONS, paper_schedule
 from app.learning.fit import MAX_SEEDS, MAX_STATE_SEEDS, MAX_STATES
 from app.vision.detect import Detection
@@ -67,17 +68,13 @@ class RunOut(BaseModel):
     provenance: dict[str, Any] | None = None
 
 
-class LoopStatsOut(BaseModel):
-    ticks: int
-    overruns: int
-    detection_failures: int
-    clamped_targets: int
-    tick_p50_ms: float
-    tick_p99_ms: float
-    lateness_ms: float
-    section_p99_ms: dict[str, float]
-    recorder_backlog: int
-    recorder_failures: int
+# The loop's own LoopStats, field for field, and the recorder's health beside them.
+LoopStatsOut = create_model(
+    "LoopStatsOut",
+    **{name: (kind, ...) for name, kind in get_type_hints(LoopStats).items()},
+    recorder_backlog=(int, ...),
+    recorder_failures=(int, ...),
+)
 
 
 class DetectionOut(BaseModel):

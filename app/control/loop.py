@@ -41,8 +41,8 @@ class LoopStats:
     clamped_targets: int
     tick_p50_ms: float
     tick_p99_ms: float
-    section_p99_ms: dict[str, float]
     lateness_ms: float
+    section_p99_ms: dict[str, float]
 
 
 class ControlLoop:
