@@ -76,6 +76,11 @@ class ServoBus(ABC):
     def reconnect(self) -> None:
         """Re-open the device after a fault (no-op for drivers that cannot lose it)."""
 
+    def controller_errors(self) -> list[str]:
+        """Errors the controller latched since last asked (none for controllers without a
+        register for them); the loop shows them on the rig's status after each reset."""
+        return []
+
     def close(self) -> None:
         """Release the device."""
 

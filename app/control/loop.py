@@ -176,9 +176,11 @@ class ControlLoop:
             self.faults.append(f"servo release failed: {fault}")
 
     def reset(self) -> None:
-        """Leave e-stop after re-opening the drivers; raises DriverFault if they are still lost."""
+        """Leave e-stop after re-opening the drivers; raises DriverFault if they are still lost.
+        The servo controller's latched errors, if it keeps any, join the faults on the status."""
         with self._lock:
             self.servo.reconnect()
+            self.faults.extend(self.servo.controller_errors())  # what led to the fault, if known
             self.camera.reconnect()
             self._drivers_opened += 1  # a read that raced with the reconnect is not a fault
             self._estop_reason = None

@@ -13,7 +13,6 @@ from hardware.servo.serial_port import SerialServoBus, SerialServoConfig
 SET_TARGET = 0x84
 SET_SPEED = 0x87
 SET_ACCELERATION = 0x89
-GET_POSITION = 0x90
 GET_ERRORS = 0xA1
 MAX_CHANNEL = 23
 MAX_14_BIT = 0x3FFF
@@ -69,10 +68,6 @@ class ServoCalibration:
         if not 1 <= target <= MAX_14_BIT:
             raise ValueError(f"notch {notches} maps to {target / 4} µs, outside the Maestro range")
         return target
-
-    def notches(self, quarter_us: int) -> int:
-        """The nearest notch position for a pulse width read back from the Maestro."""
-        return round((quarter_us / 4.0 - self.neutral_us) / self.us_per_notch) + NEUTRAL_NOTCH
 
 
 class MaestroConfig(SerialServoConfig):
@@ -141,19 +136,8 @@ class Maestro(SerialServoBus):
             self.last_packet = packet
             self.last_targets = None
 
-    def read_positions_notches(self) -> Targets:
-        """Where the Maestro is driving each joint now (lags the target under speed limits)."""
+    def controller_errors(self) -> list[str]:
+        """The Maestro's error register, named (reading it clears it)."""
         with self._lock:
-            replies = [
-                self._link.query(bytes((GET_POSITION, channel)), 2) for channel in self.channels
-            ]
-        positions = [
-            calibration.notches(int.from_bytes(reply, "little"))
-            for calibration, reply in zip(self.config.calibration, replies, strict=True)
-        ]
-        return positions[0], positions[1]
-
-    def read_errors(self) -> int:
-        """The Maestro's error bits (cleared by reading); see `describe_errors`."""
-        with self._lock:
-            return int.from_bytes(self._link.query(bytes((GET_ERRORS,)), 2), "little")
+            bits = int.from_bytes(self._link.query(bytes((GET_ERRORS,)), 2), "little")
+        return [f"Maestro error: {name}" for name in describe_errors(bits)]

@@ -31,6 +31,7 @@ pytestmark = [pytest.mark.timeout(60)]
 PERIOD_S = 0.03  # a wall clock like the rig's 90 ms, only faster so the test is short
 LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (140, 160)  # a1 reaches 147 on joint 1: clamped
 PACKET_BYTES = {"minissc": 6, "maestro": 8}
+GET_ERRORS = bytes((0xA1,))
 
 
 def write_rig_file(path: Path, protocol: str, port: Path, video: Path, estop: str = "hold") -> Path:
@@ -102,6 +103,8 @@ def received_targets(emulator: ServoEmulator, protocol: str) -> list[tuple[int, 
     """Every move the emulator received, each checked to be exactly the bytes of its targets."""
     size = PACKET_BYTES[protocol]
     received = emulator.wait_for_bytes(0)
+    if protocol == "maestro" and received[:1] == GET_ERRORS:
+        received = received[1:]  # a reset asked for the Maestro's errors first
     received = received[: len(received) - len(received) % size]
     targets = []
     for start in range(0, len(received), size):
@@ -170,9 +173,12 @@ def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
     assert client.get("/api/rig").json()["mode"] == "estop"
 
     emulator.received.clear()
+    emulator.error_bits = 1 << 5  # a Maestro latches "serial timeout"; a Mini SSC keeps nothing
     emulator.plug_in()
     rig = client.post("/api/rig/reset").json()
     assert rig["mode"] == "idle" and rig["estop_reason"] is None, rig["estop_reason"]
+    latched = [fault for fault in rig["faults"] if fault.startswith("Maestro error")]
+    assert latched == (["Maestro error: serial timeout"] if protocol == "maestro" else [])
     emulator.wait_for_bytes(3 * PACKET_BYTES[protocol])  # the loop commands the servos again
     assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))
     again = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()

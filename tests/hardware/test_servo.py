@@ -6,7 +6,6 @@ import pytest
 
 from hardware.interfaces import DriverFault
 from hardware.servo import Maestro, MaestroConfig, MiniSSC, MiniSSCConfig
-from hardware.servo.maestro import describe_errors
 from tests.hardware.servo_emulator import Move, ServoEmulator
 
 FULL_RANGE = {"lower_notches": (0, 0), "upper_notches": (254, 254)}
@@ -81,13 +80,14 @@ def test_maestro_sends_speed_and_acceleration_on_open(emulator: ServoEmulator) -
     assert emulator.wait_for_bytes(len(expected)) == expected
 
 
-def test_maestro_reads_positions_and_errors(emulator: ServoEmulator) -> None:
+def test_maestro_names_its_latched_errors(emulator: ServoEmulator) -> None:
     emulator.error_bits = 0b1_0001_0000
     bus = Maestro(MaestroConfig(port=str(emulator.link_path)))
     bus.write((100, 150))
-    assert bus.read_positions_notches() == (100, 150)
-    assert bus.read_errors() == 0b1_0001_0000
-    assert describe_errors(0b1_0001_0000) == ["serial protocol", "script program counter"]
+    assert bus.controller_errors() == [
+        "Maestro error: serial protocol",
+        "Maestro error: script program counter",
+    ]
     bus.close()
 
 
@@ -109,7 +109,8 @@ def test_targets_beyond_limits_arrive_clamped(emulator: ServoEmulator, driver: s
     emulator.wait_for_bytes(len(bus.last_packet) * 3)
     values = [move.value for move in emulator.moves]
     if driver == "maestro":
-        values = [bus.config.calibration[0].notches(value) for value in values]
+        neutral, step = bus.config.neutral_us[0], bus.config.us_per_notch[0]
+        values = [round((value / 4 - neutral) / step) + 127 for value in values]
     assert values == [120, 130, 187, 90, 67, 160]
 
 
@@ -139,7 +140,7 @@ def test_silent_maestro_faults_instead_of_hanging(emulator: ServoEmulator) -> No
     bus = Maestro(MaestroConfig(port=str(emulator.link_path), read_timeout_s=0.1))
     emulator.answers_queries = False
     with pytest.raises(DriverFault, match="no reply"):
-        bus.read_errors()
+        bus.controller_errors()
 
 
 def test_config_rejects_impossible_channels() -> None:
