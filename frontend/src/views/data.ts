@@ -15,7 +15,6 @@ export const dataView: View = (root, ctx) => {
   const seedSelect = h("select", { name: "seed", testid: "select-seed" });
   const plotBox = h("div", { class: "chart", testid: "fig2-plot", "data-points": 0 });
   const picker = runPicker(ctx, "runs-table", { onChange: () => void plotSelected(), csv: true });
-  const modelsNote = h("p", { class: "muted small", testid: "models-note" });
   const refresh = h("button", { testid: "refresh-runs" }, "Refresh");
   let models: Model[] = [];
   let plotToken = 0;
@@ -36,7 +35,6 @@ export const dataView: View = (root, ctx) => {
         h("h2", {}, "Transitions (Figure 2): H̄ before vs H̄ after — a0 'o', a1 '+'"),
         h("div", { class: "row" }, field("model states", modelSelect), field("seed", seedSelect)),
       ),
-      modelsNote,
       summary,
       plotBox,
       h(
@@ -95,12 +93,9 @@ export const dataView: View = (root, ctx) => {
       const newestExploration = runs.find((run) => run.kind === "exploration");
       return newestExploration ? [newestExploration.id] : [];
     });
-    // The model menu offers the newest page of models (each carries its fit, which can be large).
-    const page = await ctx.errors.guard("Load models", () => api.models());
-    if (!runs || !page) return;
-    models = page.items;
-    modelsNote.textContent =
-      page.total > models.length ? `the newest ${models.length} of ${page.total} models are offered` : "";
+    const loadedModels = await ctx.errors.guard("Load models", () => allPages(api.models));
+    if (!runs || !loadedModels) return;
+    models = loadedModels;
     const previous = modelSelect.value;
     replace(
       modelSelect,

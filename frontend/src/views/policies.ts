@@ -147,12 +147,12 @@ export const policiesView: View = (root, ctx) => {
   };
 
   async function load(): Promise<void> {
-    // Every policy and every run (both small), and the newest page of models (large: each has its fit).
+    // Every policy, model (any may become a policy) and run (for the evaluations among them).
     const result = await ctx.errors.guard("Load policies", () =>
-      Promise.all([allPages(api.policies), api.models(), allPages(api.runs)]),
+      Promise.all([allPages(api.policies), allPages(api.models), allPages(api.runs)]),
     );
     if (!result) return;
-    [policies, models] = [result[0], result[1].items];
+    [policies, models] = [result[0], result[1]];
     const runs = result[2].sort((a, b) => b.id - a.id);
     for (const run of runs) if (run.kind === "evaluation") evaluations.set(run.id, run);
     const newest = runs.find((run) => run.kind === "evaluation");
