@@ -38,11 +38,13 @@ def test_exploration_streams_the_trace_and_progress_until_the_run_finishes(
 
     progress_seen: set[int] = set()
     trace_points_seen: list[int] = []
+    trace_ends_seen: list[float] = []  # the newest frame's time: the window fills in 30 s
     deadline = time.monotonic() + 120
     while run_line.get_attribute("data-status") == "running":
         assert time.monotonic() < deadline, "the exploration did not finish in 120 s"
         progress_seen.add(int(bar.get_attribute("data-done") or "0"))
         trace_points_seen.append(int(trace.get_attribute("data-points") or "0"))
+        trace_ends_seen.append(float(trace.get_attribute("data-t-end") or "nan"))
         if len(progress_seen) == 3:
             screenshot(page, tmp_path, "exploration-running")
         page.wait_for_timeout(150)
@@ -53,7 +55,9 @@ def test_exploration_streams_the_trace_and_progress_until_the_run_finishes(
     expect(page.get_by_test_id("mode")).to_have_text("idle")
     intermediate = {done for done in progress_seen if 0 < done < EXPLORATION_REVOLUTIONS}
     assert len(intermediate) >= 3, f"the progress bar did not advance: {sorted(progress_seen)}"
-    assert max(trace_points_seen) > min(trace_points_seen), "the live trace gained no points"
+    assert max(trace_points_seen) > 0, "the live trace shows no points"
+    ends = [t for t in trace_ends_seen if t == t]
+    assert ends and max(ends) > min(ends), "the live trace gained no new frames"
     assert int(trace.get_attribute("data-revolutions") or "0") > 0, "no H̄ per revolution plotted"
     run = rest.get(f"/api/runs/{run_id}")
     assert run["status"] == "completed"
@@ -61,8 +65,10 @@ def test_exploration_streams_the_trace_and_progress_until_the_run_finishes(
 
     page.get_by_test_id("pause").click()
     frozen = trace.get_attribute("data-points")
+    frozen_end = trace.get_attribute("data-t-end")
     page.wait_for_timeout(500)
     assert trace.get_attribute("data-points") == frozen, "the paused trace kept changing"
+    assert trace.get_attribute("data-t-end") == frozen_end, "the paused trace took new frames"
     with page.expect_download() as download:
         page.get_by_test_id("download-csv").click()
     csv_lines = Path(download.value.path()).read_text().splitlines()

@@ -68,6 +68,7 @@ export const liveView: View = (root, ctx) => {
     shown = buffer.snapshot();
     chart.update(shown, buffer.windowSeconds);
     traceBox.dataset.points = String(shown.t_s.length);
+    traceBox.dataset.tEnd = shown.t_s.length ? String(shown.t_s[shown.t_s.length - 1]) : "";
     traceBox.dataset.revolutions = String(shown.h_bar.filter((v) => v !== null).length);
     traceInfo.textContent = `${shown.t_s.length} frames in window`;
   };
