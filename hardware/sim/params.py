@@ -42,7 +42,8 @@ class SimParams:
     # P gain: the stall torque is reached at ~6.5° of error (a soft hobby servo, which the
     # swinging ball pushes to and fro by about a notch). Calibrated against Table 1's α = 1 row,
     # a measurement of the rig: under the paper's threshold (0.982·H_hi) it spent C̄ = 3.05; we
-    # get 3.08. Softer servos (stall at 9°) spend 3.33 there, stiffer (stall at 4.5°) 2.72.
+    # get 3.03 through the camera and vision (3.08 with the geometric H it was fitted with).
+    # Softer servos (stall at 9°) spent 3.33 there, stiffer (stall at 4.5°) 2.72 (geometric H).
     servo_kp_nm_per_rad: tuple[float, float] = (2.75, 1.2375)
     # D gain: the motor's back-EMF, stall torque / no-load speed, so that an unloaded servo
     # tends to exactly its rated speed (test_physics); it leaves the servos underdamped.
