@@ -141,6 +141,9 @@ class Recorder:
         backlog = self._queue.qsize()
         if isinstance(record, RevolutionRecord) and backlog >= self.limits.max_backlog:
             self.refused += 1
+            log.error(
+                "recorder: revolution %d of run %d refused", record.event.index, record.run_id
+            )
             self._report(
                 f"{backlog} records waiting to be written (bound {self.limits.max_backlog})"
             )
