@@ -1,23 +1,28 @@
 """How many times faster than real time the simulated rig runs with rendering and vision, one core.
 
-Floor 100× (a 720 ms revolution in ≤ 7.2 ms), goal 300×. Also prints where the time goes.
+Goal (issue 12): ≥ 300× real time, ≤ 2.4 ms per 720 ms revolution, through the real control loop
+(physics, rendering, windowed vision, bookkeeping). Also where the time goes, measured inside the
+same loop: physics (SimWorld.advance), pose, rendering, detection, and the loop's own work.
+The machine is shared, so each figure is the best of REPEATS runs, in wall time and in this
+process's CPU time. Run: .venv/bin/python benchmarks/sim_speed.py
 """
 
 from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 
 import cv2
 
 from app.control.programs import ScheduleProgram
-from app.rig.simulate import sim_session
-from app.vision.detect import detect
-from app.vision.thresholds import VisionThresholds
-from hardware.sim.rig import build_sim_rig
+from app.rig.simulate import SimSession, sim_session
 
 REVOLUTIONS = 400
 REVOLUTION_S = 0.72
+FRAMES_PER_REVOLUTION = 8
+REPEATS = 5
+PLAN = (["a1"] * 30 + ["a0"] * 20) * (REVOLUTIONS // 50)
 
 
 def pin_to_one_core() -> None:
@@ -27,38 +32,76 @@ def pin_to_one_core() -> None:
     cv2.setNumThreads(1)
 
 
-def per_call_us(function, *args, repeat: int = 2000) -> float:
-    started = time.perf_counter()
-    for _ in range(repeat):
-        function(*args)
-    return 1e6 * (time.perf_counter() - started) / repeat
+class CpuStopwatch:
+    """Wraps a callable and adds up the CPU time spent in it."""
+
+    def __init__(self, function: Callable) -> None:
+        self.function = function
+        self.cpu_s = 0.0
+
+    def __call__(self, *args):
+        started = time.process_time()
+        try:
+            return self.function(*args)
+        finally:
+            self.cpu_s += time.process_time() - started
 
 
-def main() -> None:
+def run_plan(session: SimSession) -> tuple[float, float]:
+    """Wall and CPU seconds per revolution for PLAN on a settled session."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    session.run(ScheduleProgram(PLAN))
+    return (time.perf_counter() - wall) / len(PLAN), (time.process_time() - cpu) / len(PLAN)
+
+
+def split_ms(seed: int) -> dict[str, float]:
+    """CPU ms per revolution in each part of the rig, timed inside the loop."""
+    session = sim_session(seed=seed)
+    sim = session.rig.sim
+    parts = {
+        "physics": (sim.world, "advance"),
+        "pose": (sim.world, "pose"),
+        "render": (sim.camera.renderer, "render"),
+        "detect": (session.loop.detector, "detect"),
+    }
+    watches = {}
+    for name, (owner, method) in parts.items():
+        watches[name] = CpuStopwatch(getattr(owner, method))
+        setattr(owner, method, watches[name])  # an instance attribute shadows the method
+    _, cpu_s = run_plan(session)
+    split = {f"{name}_cpu_ms": 1000 * w.cpu_s / len(PLAN) for name, w in watches.items()}
+    split["loop_cpu_ms"] = 1000 * cpu_s - sum(split.values())
+    return split
+
+
+def main() -> dict[str, float]:
     pin_to_one_core()
-    plan = (["a1"] * 30 + ["a0"] * 20) * (REVOLUTIONS // 50)
-    session = sim_session(seed=0)
-    started = time.perf_counter()
-    session.run(ScheduleProgram(plan))
-    wall_s = time.perf_counter() - started
-    per_revolution_ms = 1000 * wall_s / len(plan)
+    runs = [run_plan(sim_session(seed=seed)) for seed in range(REPEATS)]
+    wall_ms = 1000 * min(wall for wall, _ in runs)
+    cpu_ms = 1000 * min(cpu for _, cpu in runs)
+    splits = [split_ms(seed) for seed in range(REPEATS)]
+    split = {key: min(s[key] for s in splits) for key in splits[0]}
+    figures = {
+        "sim_ms_per_revolution": wall_ms,
+        "sim_x_real_time": 1000 * REVOLUTION_S / wall_ms,
+        "sim_cpu_ms_per_revolution": cpu_ms,
+        "sim_cpu_x_real_time": 1000 * REVOLUTION_S / cpu_ms,
+        **{f"sim_{key}": value for key, value in split.items()},
+    }
     print(
-        f"whole rig (physics + rendering + vision + loop): {per_revolution_ms:.2f} ms per "
-        f"revolution = {REVOLUTION_S * len(plan) / wall_s:.0f}× real time"
+        f"whole rig (physics + rendering + vision + loop), best of {REPEATS} × {REVOLUTIONS} "
+        f"revolutions: {wall_ms:.2f} ms per revolution = {figures['sim_x_real_time']:.0f}× real "
+        f"time (CPU {cpu_ms:.2f} ms = {figures['sim_cpu_x_real_time']:.0f}×)"
     )
-
-    rig = build_sim_rig(seed=1)
-    rig.servo.write((147, 127))
-    physics_ms = per_call_us(rig.advance, REVOLUTION_S, repeat=200) / 1000
-    frame = rig.camera.read_latest().image
-    pose = rig.world.pose()
-    render_us = per_call_us(rig.camera.renderer.render, pose)
-    thresholds = VisionThresholds()
-    detect_us = per_call_us(detect, frame, thresholds)
+    per_frame = FRAMES_PER_REVOLUTION / 1000
     print(
-        f"physics {physics_ms:.2f} ms per revolution; per frame: render {render_us:.0f} µs, "
-        f"detect {detect_us:.0f} µs ({frame.shape[1]}×{frame.shape[0]} px)"
+        f"CPU per revolution: physics {split['physics_cpu_ms']:.2f} ms, pose "
+        f"{split['pose_cpu_ms']:.2f} ms, render {split['render_cpu_ms']:.2f} ms "
+        f"({split['render_cpu_ms'] / per_frame:.0f} µs per frame), detect "
+        f"{split['detect_cpu_ms']:.2f} ms ({split['detect_cpu_ms'] / per_frame:.0f} µs per frame), "
+        f"loop and bookkeeping {split['loop_cpu_ms']:.2f} ms"
     )
+    return figures
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -33,9 +34,9 @@ class Masks:
     patch: np.ndarray
 
 
-@dataclass(frozen=True)
-class Blob:
-    """The largest blob of a mask: its pixel count, centroid and bounding box."""
+class Blob(NamedTuple):
+    """The largest blob of a mask: its pixel count, centroid and bounding box (a tuple: one is
+    made per class per frame)."""
 
     area_px: float
     centroid_px: Point

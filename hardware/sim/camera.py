@@ -9,11 +9,12 @@ import cv2
 import numpy as np
 
 from hardware.sim.projection import PinholeCamera
-from hardware.sim.world import RigPose
+from hardware.sim.world import Point3, RigPose
 
 SUBPIXEL_BITS = 4
 SUBPIXEL = 1 << SUBPIXEL_BITS
 NOISE_BANK_SIZE = 16
+NOISE_DRAWS = 256  # noise choices drawn at a time (the same stream as one at a time)
 
 BGR = tuple[int, int, int]
 _SQUARE = ((1, 1), (1, -1), (-1, -1), (-1, 1))
@@ -60,6 +61,7 @@ class SimCameraRenderer:
         self._noise_up = np.clip(noise, 0, 255).astype(np.uint8)
         self._noise_down = np.clip(-noise, 0, 255).astype(np.uint8)
         self._principal = camera.principal_point_px
+        self._choices: list[int] = []
         base = np.array(self.style.ball_bgr, dtype=float)
         self._ball_shades = [
             (tuple(int(c) for c in base * scale), shrink, shift)
@@ -70,29 +72,46 @@ class SimCameraRenderer:
         """A BGR uint8 frame of the rig in `pose`, with sensor noise."""
         image = self._background.copy()
         style = self.style
+        attachment, elbow_low = pose.attachment_m, pose.elbow_low_m
         self._draw_ball(image, pose.ball_m)
-        self._draw_bar(
-            image, pose.attachment_m, pose.tube_end_m, style.tube_width_m, style.tube_bgr
+        bars = (
+            (attachment, pose.tube_end_m, style.tube_width_m),
+            (elbow_low, attachment, style.link_width_m),
+            (pose.shoulder_m, pose.elbow_m, style.link_width_m),
         )
-        self._draw_bar(
-            image, pose.elbow_low_m, pose.attachment_m, style.link_width_m, style.link_2_bgr
+        tube, link_2, link_1 = (_bar_corners(*bar) for bar in bars)
+        # Every corner projected at once; drawn lowest first, so the arm hides the ball.
+        corners = (tube, link_2, _patch_corners(attachment, elbow_low, style.patch_side_m), link_1)
+        polygons = np.array(
+            [[self._to_subpixel(c) for c in polygon] for polygon in corners], dtype=np.int32
         )
-        self._draw_patch(image, pose)
-        self._draw_bar(image, pose.shoulder_m, pose.elbow_m, style.link_width_m, style.link_1_bgr)
-        k = int(self._rng.integers(NOISE_BANK_SIZE))
+        colours = (style.tube_bgr, style.link_2_bgr, style.patch_bgr, style.link_1_bgr)
+        for points, bgr in zip(polygons, colours, strict=True):
+            cv2.fillConvexPoly(image, points, bgr, lineType=cv2.LINE_AA, shift=SUBPIXEL_BITS)
+        k = self._next_noise()
         cv2.add(image, self._noise_up[k], dst=image)
         cv2.subtract(image, self._noise_down[k], dst=image)
         return image
 
-    def _to_px(self, point_m) -> tuple[float, float, float]:
+    def _next_noise(self) -> int:
+        """Which noise frame this render adds, drawn from the seeded stream in blocks."""
+        if not self._choices:
+            self._choices = self._rng.integers(NOISE_BANK_SIZE, size=NOISE_DRAWS).tolist()[::-1]
+        return self._choices.pop()
+
+    def _to_px(self, point_m: Point3) -> tuple[float, float, float]:
         """(u, v, depth) of one point; plain floats, since numpy is slow on 3-vectors."""
         cx, cy = self._principal
         px, py, pz = self.camera.position_m
-        depth = pz - float(point_m[2])
+        depth = pz - point_m[2]
         scale = self.camera.focal_px / depth
-        return cx + scale * (float(point_m[0]) - px), cy - scale * (float(point_m[1]) - py), depth
+        return cx + scale * (point_m[0] - px), cy - scale * (point_m[1] - py), depth
 
-    def _draw_ball(self, image: np.ndarray, ball_m: np.ndarray) -> None:
+    def _to_subpixel(self, point_m: Point3) -> tuple[int, int]:
+        u, v, _ = self._to_px(point_m)
+        return round(u * SUBPIXEL), round(v * SUBPIXEL)
+
+    def _draw_ball(self, image: np.ndarray, ball_m: Point3) -> None:
         """A shaded disc: darker rim, lighter towards the light (upper left); all shades stay
         within the ball's colour class so the mask is the whole visible disc."""
         u, v, depth = self._to_px(ball_m)
@@ -108,34 +127,27 @@ class SimCameraRenderer:
                 shift=SUBPIXEL_BITS,
             )
 
-    def _draw_polygon(self, image: np.ndarray, corners_m, bgr: BGR) -> None:
-        pts = np.array(
-            [[round(c * SUBPIXEL) for c in self._to_px(corner)[:2]] for corner in corners_m],
-            dtype=np.int32,
-        )
-        cv2.fillConvexPoly(image, pts, bgr, lineType=cv2.LINE_AA, shift=SUBPIXEL_BITS)
 
-    def _draw_bar(self, image: np.ndarray, start_m, end_m, width_m: float, bgr: BGR) -> None:
-        """A bar of `width_m` between two points, widened across its horizontal direction."""
-        sx, sy, sz = (float(c) for c in start_m)
-        ex, ey, ez = (float(c) for c in end_m)
-        length = math.hypot(ex - sx, ey - sy)
-        ax, ay = ((sy - ey) / length, (ex - sx) / length) if length > 1e-9 else (1.0, 0.0)
-        hx, hy = 0.5 * width_m * ax, 0.5 * width_m * ay
-        corners = (
-            (sx + hx, sy + hy, sz),
-            (ex + hx, ey + hy, ez),
-            (ex - hx, ey - hy, ez),
-            (sx - hx, sy - hy, sz),
-        )
-        self._draw_polygon(image, corners, bgr)
+def _bar_corners(start_m: Point3, end_m: Point3, width_m: float) -> tuple[Point3, ...]:
+    """A bar of `width_m` between two points, widened across its horizontal direction."""
+    sx, sy, sz = start_m
+    ex, ey, ez = end_m
+    length = math.hypot(ex - sx, ey - sy)
+    ax, ay = ((sy - ey) / length, (ex - sx) / length) if length > 1e-9 else (1.0, 0.0)
+    hx, hy = 0.5 * width_m * ax, 0.5 * width_m * ay
+    return (
+        [sx + hx, sy + hy, sz],
+        [ex + hx, ey + hy, ez],
+        [ex - hx, ey - hy, ez],
+        [sx - hx, sy - hy, sz],
+    )
 
-    def _draw_patch(self, image: np.ndarray, pose: RigPose) -> None:
-        """A square patch centred at the attachment point, aligned with link 2."""
-        cx, cy, cz = (float(c) for c in pose.attachment_m)
-        dx, dy = cx - float(pose.elbow_low_m[0]), cy - float(pose.elbow_low_m[1])
-        norm = max(math.hypot(dx, dy), 1e-9)
-        h = 0.5 * self.style.patch_side_m
-        ax, ay = h * dx / norm, h * dy / norm
-        corners = [(cx + s1 * ax - s2 * ay, cy + s1 * ay + s2 * ax, cz) for s1, s2 in _SQUARE]
-        self._draw_polygon(image, corners, self.style.patch_bgr)
+
+def _patch_corners(attachment_m: Point3, elbow_low_m: Point3, side_m: float) -> list[Point3]:
+    """A square patch centred at the attachment point, aligned with link 2."""
+    cx, cy, cz = attachment_m
+    dx, dy = cx - elbow_low_m[0], cy - elbow_low_m[1]
+    norm = max(math.hypot(dx, dy), 1e-9)
+    h = 0.5 * side_m
+    ax, ay = h * dx / norm, h * dy / norm
+    return [[cx + s1 * ax - s2 * ay, cy + s1 * ay + s2 * ax, cz] for s1, s2 in _SQUARE]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,18 +15,22 @@ from hardware.sim.params import SimParams
 
 RIG_XML = Path(__file__).with_name("rig.xml")
 RADIANS_PER_NOTCH = math.pi / 254.0
+DISTURBANCE_DRAWS = 256  # forces drawn at a time: the same stream as one at a time, fewer calls
+
+
+Point3 = Sequence[float]  # x, y, z in metres (a list, tuple or array)
 
 
 @dataclass(frozen=True)
 class RigPose:
     """Key points of the rig in world metres, and the two joint angles."""
 
-    shoulder_m: np.ndarray
-    elbow_m: np.ndarray
-    elbow_low_m: np.ndarray
-    attachment_m: np.ndarray
-    tube_end_m: np.ndarray
-    ball_m: np.ndarray
+    shoulder_m: Point3
+    elbow_m: Point3
+    elbow_low_m: Point3
+    attachment_m: Point3
+    tube_end_m: Point3
+    ball_m: Point3
     joint_angles_rad: tuple[float, float]
 
 
@@ -111,6 +116,7 @@ class SimWorld:
         self._link1_body = m.body("link1").id
         self._link2_body = m.body("link2").id
         self._tube_body = m.body("tube").id
+        self._pose_bodies = [self._link1_body, self._link2_body, self._tube_body, self._ball_body]
         self._arm_qpos = (
             [] if self.params.arm_fixed else [m.joint(j).qposadr[0] for j in ("j1", "j2")]
         )
@@ -128,6 +134,7 @@ class SimWorld:
         """Ball hanging at rest, arm at neutral, t = 0, disturbance stream restarted."""
         mujoco.mj_resetData(self.model, self.data)
         self._rng = np.random.default_rng(self.seed)
+        self._forces: list[list[float]] = []
         self._steps = 0
         self._requested_s = 0.0
         self._steps_to_redraw = 0
@@ -179,24 +186,29 @@ class SimWorld:
     def _redraw_disturbance(self) -> None:
         self._steps_to_redraw = self._disturbance_steps
         if self.params.disturbances:
-            force = self._rng.normal(0.0, self.params.disturbance_force_n, size=3)
-            self.data.xfrc_applied[self._ball_body, :3] = force
+            if not self._forces:
+                draws = self._rng.normal(
+                    0.0, self.params.disturbance_force_n, (DISTURBANCE_DRAWS, 3)
+                )
+                self._forces = draws.tolist()[::-1]
+            self.data.xfrc_applied[self._ball_body, :3] = self._forces.pop()
 
     def pose(self) -> RigPose:
-        """Key points of the rig now."""
+        """Key points of the rig now, as plain floats (the renderer's arithmetic is scalar)."""
         m, d, p = self.model, self.data, self.params
         mujoco.mj_kinematics(m, d)
-        offsets = [float(d.qpos[adr]) for adr in self._arm_qpos] or [0.0, 0.0]
-        angles = [rest + offset for rest, offset in zip(p.rest_angles_rad, offsets, strict=True)]
-        elbow = d.xpos[self._link1_body] + d.xmat[self._link1_body].reshape(3, 3)[:, 0] * p.link1_m
+        offsets = d.qpos[self._arm_qpos].tolist() or [0.0, 0.0]
+        shoulder, elbow_low, attachment, tube_end = d.xpos[self._pose_bodies].tolist()
+        # Link 1 runs along its body's x axis, the first column of its rotation matrix.
+        axis = d.xmat[self._link1_body, 0::3].tolist()
         return RigPose(
-            shoulder_m=d.xpos[self._link1_body].copy(),
-            elbow_m=elbow,
-            elbow_low_m=d.xpos[self._link2_body].copy(),
-            attachment_m=d.xpos[self._tube_body].copy(),
-            tube_end_m=d.xpos[self._ball_body].copy(),
-            ball_m=d.geom_xpos[self._ball_geom].copy(),
-            joint_angles_rad=(angles[0], angles[1]),
+            shoulder_m=shoulder,
+            elbow_m=[s + a * p.link1_m for s, a in zip(shoulder, axis, strict=True)],
+            elbow_low_m=elbow_low,
+            attachment_m=attachment,
+            tube_end_m=tube_end,
+            ball_m=d.geom_xpos[self._ball_geom].tolist(),
+            joint_angles_rad=(p.rest_angles_rad[0] + offsets[0], p.rest_angles_rad[1] + offsets[1]),
         )
 
     def mechanical_energy_j(self) -> float:
