@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from app.commands.datasets import export, import_
 from app.commands.evaluate import evaluate
 from app.commands.explore import explore
 from app.commands.fit import fit
@@ -16,6 +17,8 @@ cli = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
 for command in (serve, sim, explore, fit, evaluate, reproduce):
     cli.command()(command)
 cli.command("jog")(jog_command)
+cli.command("export")(export)
+cli.command("import")(import_)
 
 
 def main() -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends
 
-from app.api.routes import camera, live, models, policies, rig, runs, session, vision
+from app.api.routes import camera, datasets, live, models, policies, rig, runs, session, vision
 from app.api.security import authorize
 
 api_router = APIRouter(prefix="/api")
@@ -17,6 +17,6 @@ guarded = APIRouter(
         403: {"description": "a viewer's or a cross-site request, or no CSRF token"},
     },
 )
-for module in (session, rig, runs, models, policies, camera, vision, live):
+for module in (session, rig, runs, models, policies, datasets, camera, vision, live):
     guarded.include_router(module.router)
 api_router.include_router(guarded)

@@ -145,3 +145,14 @@ class RigLease(Base):
     since: Mapped[datetime] = mapped_column(DateTime(timezone=True))
     renewed_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
     expires_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+
+
+class ImportedDataset(Base):
+    """A dataset imported into this database (app.storage.datasets): importing it again is
+    refused, naming the runs it became."""
+
+    __tablename__ = "imported_datasets"
+
+    id: Mapped[str] = mapped_column(String(64), primary_key=True)  # the manifest's dataset_id
+    imported_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
+    run_ids: Mapped[list[Any]]

@@ -317,6 +317,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/datasets": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Download Dataset
+         * @description The runs as `gyre import` reads them: transitions.parquet, frames.parquet, manifest.json.
+         */
+        get: operations["download_dataset_api_datasets_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/camera.jpg": {
         parameters: {
             query?: never;
@@ -1897,6 +1917,62 @@ export interface operations {
             };
             /** @description a viewer's or a cross-site request, or no CSRF token */
             403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    download_dataset_api_datasets_get: {
+        parameters: {
+            query: {
+                /** @description run ids, comma-separated (at most 100) */
+                run_ids: string;
+            };
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the dataset as a zip file */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/zip": unknown;
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a run is not found */
+            404: {
                 headers: {
                     [name: string]: unknown;
                 };
