@@ -1,0 +1,148 @@
+"""A study's grid (TOML): sweeps over learner configurations, each run on every α and seed."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from app.learning.grounding import GroundingMethod
+from app.vision.features import FEATURE_GROUPS, feature_columns
+
+Axis = Literal["features", "grounding", "n_states", "budget"]
+AXES: tuple[Axis, ...] = ("features", "grounding", "n_states", "budget")
+
+
+class GridError(ValueError):
+    """A grid file that cannot be read or is invalid; the message names the key."""
+
+
+@dataclass(frozen=True, order=True)
+class Config:
+    """One learner: state features, grounding, N_s and exploration budget (probing runs)."""
+
+    features: tuple[str, ...]
+    grounding: GroundingMethod
+    n_states: int
+    budget: int
+
+    @property
+    def label(self) -> str:
+        return f"{'+'.join(self.features)} {self.grounding} N_s={self.n_states} b={self.budget}"
+
+
+class Sweep(BaseModel):
+    """Axes given as lists are crossed; the rest come from the grid's defaults."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    features: list[list[str]] | None = None
+    grounding: list[GroundingMethod] | None = None
+    n_states: list[int] | None = None
+    budget: list[int] | None = None
+
+    @field_validator("features")
+    @classmethod
+    def _known(cls, features: list[list[str]] | None) -> list[list[str]] | None:
+        for names in features or ():
+            feature_columns(names)
+        return features
+
+
+class Grid(BaseModel):
+    """The grid file: defaults of each axis, the sweeps, α values, seeds and evaluation sizes.
+
+    budget is counted in runs of the paper's probing schedule a1^k a0^k a1^k a0^10, k = 1…k_max
+    (265 revolutions each for k_max = 10; 2 runs are the paper's ≈ 530 transitions).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    features: list[str] = ["h_bar"]
+    grounding: GroundingMethod = "kmeans"
+    n_states: int = Field(10, ge=1, le=200)
+    budget: int = Field(2, ge=1, le=64)
+    alphas: list[float] = Field([1.0, 2.0], min_length=1)
+    seeds: int = Field(10, ge=1, le=1000)
+    k_max: int = Field(10, ge=1, le=20)
+    revolutions: int = Field(1000, ge=1, le=100_000)
+    fit_seeds: int = Field(5, ge=1, le=20)
+    # The fixed thresholds θ (px) the learners are compared with, plus θ = ∞ (a1 always).
+    oracle_thresholds: list[float] = Field(
+        default_factory=lambda: [25.0, 26.0, 26.5, 27.0, 27.5, 28.0], min_length=1
+    )
+    sweeps: list[Sweep] = Field(min_length=1)
+
+    @field_validator("features")
+    @classmethod
+    def _known(cls, features: list[str]) -> list[str]:
+        feature_columns(features)
+        return features
+
+    def configs(self) -> list[Config]:
+        """Every distinct configuration of every sweep, in a stable order."""
+        found: dict[Config, None] = {}
+        for sweep in self.sweeps:
+            axes = [getattr(sweep, axis) or [self._default(axis)] for axis in AXES]
+            for features, grounding, n_states, budget in itertools.product(*axes):
+                names = tuple(n for n in FEATURE_GROUPS if n in feature_columns_of(features))
+                found[Config(names, grounding, n_states, budget)] = None
+        return list(found)
+
+    def _default(self, axis: Axis) -> Any:
+        return self.features if axis == "features" else getattr(self, axis)
+
+    @property
+    def thresholds(self) -> list[float]:
+        return [*sorted(set(self.oracle_thresholds)), math.inf]
+
+
+def feature_columns_of(features: list[str]) -> set[str]:
+    """The feature names (groups) a list selects, H̄ always among them."""
+    columns = feature_columns(features)
+    return {name for name, cols in FEATURE_GROUPS.items() if set(cols) <= set(columns)}
+
+
+def load_grid(path: Path, quick: bool = False) -> Grid:
+    """Read and validate a grid file; `quick` shrinks it to a smoke run (see QUICK)."""
+    try:
+        data = tomllib.loads(path.read_text())
+        grid = Grid.model_validate(data)
+    except OSError as error:
+        raise GridError(f"{path}: {error}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise GridError(f"{path}: {error}") from None
+    except (ValidationError, ValueError) as error:
+        raise GridError(f"{path}: {error}") from None
+    return quick_grid(grid) if quick else grid
+
+
+def quick_grid(grid: Grid) -> Grid:
+    """The grid's sweeps on a smoke-test scale: 2 seeds, short probing, 60-revolution
+    evaluations, one fit seed, three oracle thresholds, N_s and budgets capped."""
+    sweeps = [
+        s.model_copy(
+            update={
+                "n_states": None if s.n_states is None else sorted({min(n, 6) for n in s.n_states}),
+                "budget": None if s.budget is None else sorted({min(b, 2) for b in s.budget}),
+            }
+        )
+        for s in grid.sweeps
+    ]
+    thresholds = sorted(grid.oracle_thresholds)
+    return grid.model_copy(
+        update={
+            "seeds": 2,
+            "k_max": 5,
+            "revolutions": 60,
+            "fit_seeds": 1,
+            "n_states": min(grid.n_states, 6),
+            "budget": min(grid.budget, 2),
+            "oracle_thresholds": [thresholds[0], thresholds[len(thresholds) // 2], thresholds[-1]],
+            "sweeps": sweeps,
+        }
+    )
