@@ -26,6 +26,7 @@ TABLES = {
     "policies",
     "rig_settings",
     "rig_leases",
+    "imported_datasets",
     "alembic_version",
 }
 
