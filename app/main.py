@@ -29,6 +29,7 @@ from app.config import Settings
 from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
 from app.service.camera_feed import CameraFeed
+from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
 from app.service.rig_service import RigService, rig_name
 from app.storage import lease
@@ -82,6 +83,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.broadcaster = broadcaster
         app.state.rig = rig
         app.state.fit_worker = fit_worker
+        app.state.fit_jobs = FitJobs(broadcaster.publish)
         app.state.camera_feed = CameraFeed(rig.loop)
         rig.start()
         if settings.no_auth:

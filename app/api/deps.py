@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 
 from app.api.schemas import MAX_ID
 from app.service.camera_feed import CameraFeed
+from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
 from app.service.rig_service import RigService
 from app.storage.models import PolicyRow
@@ -30,6 +31,10 @@ def get_camera_feed(request: Request) -> CameraFeed:
     return request.app.state.camera_feed
 
 
+def get_fit_jobs(request: Request) -> FitJobs:
+    return request.app.state.fit_jobs
+
+
 def get_fit_worker(request: Request) -> FitWorker:
     return request.app.state.fit_worker
 
@@ -37,6 +42,7 @@ def get_fit_worker(request: Request) -> FitWorker:
 SessionDep = Annotated[Session, Depends(get_db)]
 RigDep = Annotated[RigService, Depends(get_rig)]
 CameraFeedDep = Annotated[CameraFeed, Depends(get_camera_feed)]
+FitJobsDep = Annotated[FitJobs, Depends(get_fit_jobs)]
 FitWorkerDep = Annotated[FitWorker, Depends(get_fit_worker)]
 # Every `{..._id}` path parameter: a database id, so 422 beyond int64 rather than a driver error.
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]

@@ -203,6 +203,21 @@ class ModelIn(StrictIn):
         return seeds
 
 
+FitJobStatus = Literal["running", "done", "failed"]
+
+
+class FitJobOut(BaseModel):
+    """A fit as it goes: the stage it is in, stages done of all, then the model or the error."""
+
+    id: int
+    status: FitJobStatus
+    stage: str = Field(description='what the fit does now, e.g. "seed 2: estimated the MDP"')
+    done: int = Field(description="stages of the fit done")
+    total: int = Field(description="stages of the fit: three per k-means seed")
+    model_id: int | None = None
+    error: str | None = None
+
+
 class SeedModelOut(BaseModel):
     seed: int | None
     centers: list[list[float]]

@@ -248,8 +248,49 @@ export interface paths {
          */
         get: operations["list_models_api_models_get"];
         put?: never;
-        /** Create Model */
+        /**
+         * Create Model
+         * @description Fit and answer with the model; the fit's stages also go to WS /api/live as a fit job.
+         */
         post: operations["create_model_api_models_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/models/jobs": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Start Fit Job
+         * @description Start a fit and answer at once with its job; follow it at GET /api/models/jobs/{id} or
+         *     by the `fit` messages of WS /api/live. Missing runs are refused here, a failed fit in the job.
+         */
+        post: operations["start_fit_job_api_models_jobs_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/models/jobs/{job_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Read Fit Job */
+        get: operations["read_fit_job_api_models_jobs__job_id__get"];
+        put?: never;
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
@@ -464,6 +505,38 @@ export interface components {
             revolutions: number;
             /** Alpha */
             alpha: number;
+        };
+        /**
+         * FitJobOut
+         * @description A fit as it goes: the stage it is in, stages done of all, then the model or the error.
+         */
+        FitJobOut: {
+            /** Id */
+            id: number;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "running" | "done" | "failed";
+            /**
+             * Stage
+             * @description what the fit does now, e.g. "seed 2: estimated the MDP"
+             */
+            stage: string;
+            /**
+             * Done
+             * @description stages of the fit done
+             */
+            done: number;
+            /**
+             * Total
+             * @description stages of the fit: three per k-means seed
+             */
+            total: number;
+            /** Model Id */
+            model_id?: number | null;
+            /** Error */
+            error?: string | null;
         };
         /** FrameOut */
         FrameOut: {
@@ -1720,6 +1793,135 @@ export interface operations {
             };
             /** @description a viewer's or a cross-site request, or no CSRF token */
             403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a run is not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the fit cannot be made from these runs (named field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the fit worker died during the fit; it was restarted */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    start_fit_job_api_models_jobs_post: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ModelIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FitJobOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a run is not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the fit cannot be made from these runs (named field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the fit worker died during the fit; it was restarted */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    read_fit_job_api_models_jobs__job_id__get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                job_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FitJobOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a viewer's or a cross-site request, or no CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description no such fit job (or forgotten) */
+            404: {
                 headers: {
                     [name: string]: unknown;
                 };

@@ -46,3 +46,32 @@ def test_warm_up_starts_the_worker_at_once_and_the_first_job_runs_in_it() -> Non
         assert run_async(worker.run(os.getpid)) in started
     finally:
         worker.shutdown()
+
+
+class Recorded:
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def start(self, phase: str, total: int) -> None:
+        self.calls.append(("start", phase, total))
+
+    def advance(self, steps: int = 1, stage: str | None = None) -> None:
+        self.calls.append(("advance", steps, stage))
+
+
+def reporting_job(progress) -> int:
+    progress.start("count", 2)
+    progress.advance(stage="one")
+    progress.advance(stage="two")
+    return os.getpid()
+
+
+def test_every_progress_report_of_a_job_reaches_the_caller_before_its_result() -> None:
+    worker = FitWorker()
+    recorded = Recorded()
+    try:
+        pid = run_async(worker.run(reporting_job, recorded))
+    finally:
+        worker.shutdown()
+    assert pid != os.getpid()
+    assert recorded.calls == [("start", "count", 2), ("advance", 1, "one"), ("advance", 1, "two")]

@@ -2,30 +2,39 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from functools import partial
 from typing import Any
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Request
 from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 from starlette.concurrency import run_in_threadpool
 
-from app.api.deps import FitWorkerDep, IdPath, SessionDep, get_or_404, unprocessable
+from app.api.deps import FitJobsDep, FitWorkerDep, IdPath, SessionDep, get_or_404, unprocessable
 from app.api.paging import Page, paging
-from app.api.schemas import ModelIn, ModelOut, SeedModelOut
+from app.api.schemas import FitJobOut, ModelIn, ModelOut, SeedModelOut
 from app.control.schedules import MAX_REVOLUTIONS
 from app.learning.errors import FitInputError
 from app.learning.fit import FittedModel, fit_model
 from app.learning.jsonable import finite_or_none
 from app.learning.transitions import TransitionSet
-from app.service.fit_worker import FitWorkerCrashed
+from app.progress import Progress
+from app.service.fit_jobs import FitJobs
+from app.service.fit_worker import FitWorker, FitWorkerCrashed
 from app.storage import queries
 from app.storage.models import ModelRow, Run
 from app.storage.provenance import code_version, transitions_digest
 from app.vision.features import MissingFeature, feature_columns
 
+log = logging.getLogger(__name__)
 router = APIRouter(prefix="/models", tags=["models"])
+FIT_ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"description": "a run is not found"},
+    422: {"description": "the fit cannot be made from these runs (named field)"},
+    503: {"description": "the fit worker died during the fit; it was restarted"},
+}
 # The most transitions one fit reads into memory: two schedules of the maximum length.
 MAX_FIT_TRANSITIONS = 2 * MAX_REVOLUTIONS
 # A stored model is up to 3.4 MB of JSON (N_s = 200, 5 seeds), so pages of models are short.
@@ -103,9 +112,14 @@ def store_model(
 REQUEST_FIELD = {"transitions": "run_ids"}
 
 
-@router.post("", status_code=201)
-async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep) -> ModelOut:
-    transitions = await run_in_threadpool(load_transitions, session, body.run_ids, body.features)
+async def fit_and_store(
+    body: ModelIn,
+    transitions: TransitionSet,
+    session: Session,
+    worker: FitWorker,
+    progress: Progress,
+) -> ModelRow:
+    """Fit in the worker (its stages reported to `progress`) and store the model."""
     fit = partial(
         fit_model,
         transitions,
@@ -116,7 +130,7 @@ async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep)
         features=feature_columns(body.features),
     )
     try:
-        fitted = await worker.run(fit)
+        fitted = await worker.run(fit, progress)
     except FitInputError as error:
         raise unprocessable(REQUEST_FIELD.get(error.field, error.field), str(error)) from None
     except ValueError as error:  # the recorded data itself (say, non-finite features)
@@ -128,8 +142,73 @@ async def create_model(body: ModelIn, session: SessionDep, worker: FitWorkerDep)
         "inputs": body.model_dump(mode="json"),
         "transitions": {"count": len(transitions), "sha256": transitions_digest(transitions)},
     }
-    row = await run_in_threadpool(store_model, session, body, fitted, provenance)
+    return await run_in_threadpool(store_model, session, body, fitted, provenance)
+
+
+@router.post("", status_code=201, responses=FIT_ERRORS)
+async def create_model(
+    body: ModelIn, session: SessionDep, worker: FitWorkerDep, jobs: FitJobsDep
+) -> ModelOut:
+    """Fit and answer with the model; the fit's stages also go to WS /api/live as a fit job."""
+    transitions = await run_in_threadpool(load_transitions, session, body.run_ids, body.features)
+    job = jobs.create()
+    try:
+        row = await fit_and_store(body, transitions, session, worker, jobs.progress(job.id))
+    except HTTPException as error:
+        jobs.fail(job.id, error_text(error))
+        raise
+    jobs.finish(job.id, row.id)
     return model_out(row)
+
+
+@router.post("/jobs", status_code=202, responses=FIT_ERRORS)
+async def start_fit_job(
+    body: ModelIn, request: Request, session: SessionDep, worker: FitWorkerDep, jobs: FitJobsDep
+) -> FitJobOut:
+    """Start a fit and answer at once with its job; follow it at GET /api/models/jobs/{id} or
+    by the `fit` messages of WS /api/live. Missing runs are refused here, a failed fit in the job.
+    """
+    transitions = await run_in_threadpool(load_transitions, session, body.run_ids, body.features)
+    job = jobs.create()
+    factory = request.app.state.session_factory
+    jobs.keep_running(_fit_job(body, transitions, factory, worker, jobs, job.id))
+    return job
+
+
+async def _fit_job(
+    body: ModelIn,
+    transitions: TransitionSet,
+    session_factory: sessionmaker,
+    worker: FitWorker,
+    jobs: FitJobs,
+    job_id: int,
+) -> None:
+    with session_factory() as session:
+        try:
+            row = await fit_and_store(body, transitions, session, worker, jobs.progress(job_id))
+        except HTTPException as error:
+            jobs.fail(job_id, error_text(error))
+            return
+        except Exception as error:  # the job must end, whatever went wrong
+            log.exception("fit job %d failed", job_id)
+            jobs.fail(job_id, f"the fit failed: {error}")
+            return
+        jobs.finish(job_id, row.id)
+
+
+@router.get("/jobs/{job_id}", responses={404: {"description": "no such fit job (or forgotten)"}})
+def read_fit_job(job_id: IdPath, jobs: FitJobsDep) -> FitJobOut:
+    job = jobs.get(job_id)
+    if job is None:
+        raise HTTPException(404, f"fit job {job_id} not found")
+    return job
+
+
+def error_text(error: HTTPException) -> str:
+    """An HTTP error's detail as one line: the message, or the validation messages joined."""
+    if isinstance(error.detail, list):
+        return "; ".join(item["msg"] for item in error.detail)
+    return str(error.detail)
 
 
 @router.get("")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -176,3 +177,71 @@ def test_a_feature_the_runs_lack_is_422_naming_it(explored: tuple[TestClient, in
     unknown = client.post("/api/models", json=body | {"features": ["speed"]})
     assert unknown.status_code == 422
     assert unknown.json()["detail"][0]["loc"][:2] == ["body", "features"]
+
+
+def fit_messages_until_done(websocket) -> list[dict]:
+    """The `fit` messages of WS /api/live up to the end of a fit job."""
+    jobs: list[dict] = []
+    while not jobs or jobs[-1]["status"] == "running":
+        message = websocket.receive_json()
+        if message["type"] == "fit":
+            jobs.append(message["job"])
+    return jobs
+
+
+def wait_for_job(client: TestClient, job_id: int, timeout_s: float = 60.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        job = client.get(f"/api/models/jobs/{job_id}").json()
+        if job["status"] != "running":
+            return job
+        time.sleep(0.02)
+    raise TimeoutError(f"fit job {job_id} still running after {timeout_s} s")
+
+
+def test_a_fit_job_reports_each_stage_live_and_ends_with_its_model(
+    explored: tuple[TestClient, int],
+) -> None:
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 4, "seeds": [0, 1]}
+    with client.websocket_connect("/api/live") as websocket:
+        response = client.post("/api/models/jobs", json=body)
+        assert response.status_code == 202, response.text
+        job = response.json()
+        assert job["status"] == "running" and job["model_id"] is None
+        live = fit_messages_until_done(websocket)
+    assert {m["id"] for m in live} == {job["id"]}
+    stages = [m["stage"] for m in live if m["done"] > 0]
+    assert stages[:3] == [
+        "seed 0: grounded 4 states",
+        "seed 0: estimated the MDP",
+        "seed 0: solved by policy iteration",
+    ]
+    assert [m["done"] for m in live if m["done"] > 0] == [1, 2, 3, 4, 5, 6, 6]
+    assert live[-1]["total"] == 6 and live[-1]["status"] == "done"
+    done = wait_for_job(client, job["id"])
+    assert done == live[-1]
+    model = client.get(f"/api/models/{done['model_id']}").json()
+    assert model["run_ids"] == [run_id] and model["seeds"] == [0, 1]
+
+
+def test_the_synchronous_fit_reports_its_stages_live_too(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 2.0, "n_states": 3, "seeds": [4]}
+    with client.websocket_connect("/api/live") as websocket:
+        model = client.post("/api/models", json=body).json()
+        live = fit_messages_until_done(websocket)
+    assert live[-1]["status"] == "done" and live[-1]["model_id"] == model["id"]
+    assert live[-1]["done"] == live[-1]["total"] == 3
+
+
+def test_a_fit_job_that_cannot_fit_fails_naming_the_field(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    missing = client.post("/api/models/jobs", json={"run_ids": [run_id + 999], "alpha": 1.0})
+    assert missing.status_code == 404 and "not found" in missing.json()["detail"]
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 200, "seeds": [0]}
+    job = client.post("/api/models/jobs", json=body).json()
+    failed = wait_for_job(client, job["id"])
+    assert failed["status"] == "failed" and failed["error"].startswith("n_states")
+    assert failed["model_id"] is None
+    assert client.get("/api/models/jobs/999999").status_code == 404

@@ -1,0 +1,89 @@
+"""Fits as jobs: each one's progress through the fit's stages, kept in memory and sent live."""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Coroutine
+from typing import Any
+
+from app.api.schemas import FitJobOut
+
+Publish = Callable[[dict[str, Any]], None]
+KEPT_JOBS = 100
+
+
+class FitJobs:
+    """The newest `KEPT_JOBS` fit jobs. Each change is published to WS /api/live as
+    `{"type": "fit", "job": FitJobOut}`; updates come from the fit worker's reader thread."""
+
+    def __init__(self, publish: Publish, kept: int = KEPT_JOBS) -> None:
+        self._publish = publish
+        self._kept = kept
+        self._jobs: OrderedDict[int, FitJobOut] = OrderedDict()
+        self._ids = itertools.count(1)
+        self._lock = threading.Lock()
+        self._tasks: set[asyncio.Task] = set()
+
+    def create(self) -> FitJobOut:
+        with self._lock:
+            job = FitJobOut(id=next(self._ids), status="running", stage="queued", done=0, total=0)
+            self._jobs[job.id] = job
+            while len(self._jobs) > self._kept:
+                self._jobs.popitem(last=False)
+        self._publish({"type": "fit", "job": job})
+        return job
+
+    def keep_running(self, work: Coroutine[Any, Any, None]) -> None:
+        """Run a job's work as a task of the event loop, referenced until it ends."""
+        task = asyncio.get_running_loop().create_task(work)
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    def get(self, job_id: int) -> FitJobOut | None:
+        return self._jobs.get(job_id)
+
+    def progress(self, job_id: int) -> JobProgress:
+        """The Progress that the fit of this job reports to."""
+        return JobProgress(self, job_id)
+
+    def finish(self, job_id: int, model_id: int) -> FitJobOut | None:
+        return self.update(job_id, status="done", stage="stored", model_id=model_id)
+
+    def fail(self, job_id: int, error: str) -> FitJobOut | None:
+        return self.update(job_id, status="failed", stage="failed", error=error)
+
+    def update(self, job_id: int, **changes: Any) -> FitJobOut | None:
+        with self._lock:
+            job = self._jobs.get(job_id)
+            if job is None:
+                return None
+            if job.status != "running":  # a late progress report after the end changes nothing
+                return job
+            if changes.get("status") == "done":
+                changes["done"] = job.total
+            job = self._jobs[job_id] = job.model_copy(update=changes)
+        self._publish({"type": "fit", "job": job})
+        return job
+
+
+class JobProgress:
+    """A fit's progress reports (see app.progress.Progress) as updates of its job."""
+
+    def __init__(self, jobs: FitJobs, job_id: int) -> None:
+        self._jobs = jobs
+        self._job_id = job_id
+        self._done = 0
+
+    def start(self, phase: str, total: int) -> None:
+        self._done = 0
+        self._jobs.update(self._job_id, stage=phase, done=0, total=total)
+
+    def advance(self, steps: int = 1, stage: str | None = None) -> None:
+        self._done += steps
+        changes: dict[str, Any] = {"done": self._done}
+        if stage is not None:
+            changes["stage"] = stage
+        self._jobs.update(self._job_id, **changes)
