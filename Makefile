@@ -53,13 +53,17 @@ format: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff check --fix .
 	cd frontend && npm run format
 
+# Every benchmark once, into benchmarks/results.json; the README's speed table is written from it.
 bench: $(STAMP)
+	rm -f benchmarks/results.json
 	$(BIN)/python benchmarks/sim_speed.py
 	$(BIN)/python benchmarks/vision_speed.py
 	$(BIN)/python benchmarks/fit_speed.py
 	$(BIN)/python benchmarks/env_speed.py
 	$(BIN)/python benchmarks/reproduce_time.py
+	$(BIN)/python benchmarks/api_fit.py
 	$(BIN)/python benchmarks/service_timing.py
+	$(BIN)/python benchmarks/readme_table.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache frontend/node_modules frontend/dist

@@ -10,6 +10,7 @@ import time
 
 import cv2
 import numpy as np
+from results import record  # a sibling script: run as python benchmarks/env_speed.py
 
 from app.envs import BallSwingEnv
 
@@ -41,4 +42,4 @@ def main() -> dict[str, float]:
 
 
 if __name__ == "__main__":
-    main()
+    record("env_speed", main())

@@ -6,6 +6,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from results import record  # a sibling script: run as python benchmarks/fit_speed.py
 
 from app.control.schedules import probing_run
 from app.learning.fit import fit_model
@@ -36,26 +37,33 @@ def banded_mdp(n_states: int, random_state: int = 0) -> tuple[np.ndarray, np.nda
     return transition, np.column_stack([h_bar, h_bar - 5.0])
 
 
-def main() -> None:
+def main() -> dict[str, float]:
     paper = paper_like_transitions([probing_run(range(1, 11))[:252]] * 2, random_state=0)
-    seconds = best_of(5, lambda: fit_model(paper, 1.0))
-    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=10: {seconds:.3f} s (≤ 0.2 s)")
+    paper_s = best_of(5, lambda: fit_model(paper, 1.0))
+    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=10: {paper_s:.3f} s (≤ 0.2 s)")
 
     transition, reward = banded_mdp(1000)
     available = np.ones((1000, 2), dtype=bool)
     solution = solve_average_reward(transition, reward, available, initial_state=0)
-    seconds = best_of(3, lambda: solve_average_reward(transition, reward, available, 0))
+    solve_s = best_of(3, lambda: solve_average_reward(transition, reward, available, 0))
     print(
-        f"policy iteration, 1000 states, 2 actions: {seconds:.3f} s (≤ 1 s), "
+        f"policy iteration, 1000 states, 2 actions: {solve_s:.3f} s (≤ 1 s), "
         f"{solution.iterations} iterations"
     )
 
     runs = [np.random.default_rng(run).integers(0, 2, 100_000) for run in range(10)]
     large = paper_like_transitions(runs, random_state=1)
     # Each k-means restart costs ~0.6 s on 10⁶ points, so the large fit makes one per seed.
-    seconds = best_of(1, lambda: fit_model(large, 1.0, n_init=1))
-    print(f"fit, {len(large):,} transitions, N_s=10, 5 seeds, n_init=1: {seconds:.2f} s (≤ 10 s)")
+    large_s = best_of(1, lambda: fit_model(large, 1.0, n_init=1))
+    print(f"fit, {len(large):,} transitions, N_s=10, 5 seeds, n_init=1: {large_s:.2f} s (≤ 10 s)")
+    return {
+        "paper_fit_transitions": len(paper),
+        "paper_fit_s": paper_s,
+        "policy_iteration_1000_states_s": solve_s,
+        "large_fit_transitions": len(large),
+        "large_fit_s": large_s,
+    }
 
 
 if __name__ == "__main__":
-    main()
+    record("fit_speed", main())

@@ -1,9 +1,13 @@
-"""Tick timing of the served rig at real time under load: WebSocket clients and a status poller.
+"""Viewers cost the loop nothing: tick timing of the served rig at real time under viewers.
 
-    .venv/bin/python benchmarks/service_timing.py [--duration 60] [--clients 20] [--poll-hz 20]
+    .venv/bin/python benchmarks/service_timing.py [--duration 60] [--clients 50] [--mjpeg 10]
+        [--pollers 5] [--poll-hz 20]
 
 The server runs in this process (the sim rig at speed 1, recording a random exploration); the
-clients run in another process. Prints the tick period error p99 and the clock's overruns.
+clients run in another: WebSocket clients of /api/live, MJPEG clients of /api/camera.mjpg,
+pollers of GET /api/rig, and one of GET /api/camera.jpg. Prints (and records in
+benchmarks/results.json) the tick period error, overruns, JPEG encodings per frame, the server's
+RSS growth and the latency of GET /api/rig, against the targets of issue 12.
 """
 
 from __future__ import annotations
@@ -18,20 +22,25 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+import psutil
 import uvicorn
+from results import record  # a sibling script: run as python benchmarks/service_timing.py
 from websockets.asyncio.client import connect
 
 from app.config import Settings
 from app.main import create_app
 from app.service.rig_service import RigService
 
-TARGET_P99_MS = 2.0
+TARGET_P99_MS = 1.0
+TARGET_RSS_GROWTH_MB = 20.0
+TARGET_RIG_P99_MS = 10.0
+CAMERA_JPEG_HZ = 5.0
 # The server listens on 127.0.0.1 only, for the length of the run; the clients send this token.
 TOKEN = "service-timing-benchmark"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 
-async def _client(websocket, duration_s: float) -> int:
+async def _websocket_client(websocket, duration_s: float) -> int:
     received = 0
     end = time.monotonic() + duration_s
     while (left := end - time.monotonic()) > 0:
@@ -44,33 +53,54 @@ async def _client(websocket, duration_s: float) -> int:
     return received
 
 
-async def _poller(url: str, hz: float, duration_s: float) -> list[float]:
+async def _mjpeg_client(http: httpx.AsyncClient, duration_s: float) -> int:
+    """JPEG parts received from one MJPEG stream over the duration."""
+    parts = 0
+    end = time.monotonic() + duration_s
+    async with http.stream("GET", "/api/camera.mjpg") as stream:
+        async for chunk in stream.aiter_raw():
+            parts += chunk.count(b"--frame\r\n")
+            if time.monotonic() >= end:
+                break
+    return parts
+
+
+async def _poller(http: httpx.AsyncClient, path: str, hz: float, duration_s: float) -> list[float]:
     latencies = []
-    async with httpx.AsyncClient(base_url=url, headers=AUTH) as http:
-        end = time.monotonic() + duration_s
-        next_poll = time.monotonic()
-        while next_poll < end:
-            started = time.perf_counter()
-            (await http.get("/api/rig")).raise_for_status()
-            latencies.append(1000.0 * (time.perf_counter() - started))
-            next_poll += 1.0 / hz
-            await asyncio.sleep(max(0.0, next_poll - time.monotonic()))
+    end = time.monotonic() + duration_s
+    next_poll = time.monotonic()
+    while next_poll < end:
+        started = time.perf_counter()
+        (await http.get(path)).raise_for_status()
+        latencies.append(1000.0 * (time.perf_counter() - started))
+        next_poll += 1.0 / hz
+        await asyncio.sleep(max(0.0, next_poll - time.monotonic()))
     return latencies
 
 
-async def _load(url: str, clients: int, hz: float, duration_s: float, results) -> None:
+async def _load(url: str, args: argparse.Namespace, results) -> None:
     """Connect every client, say "ready", then load the server for the duration."""
     ws_url = url.replace("http://", "ws://") + "/api/live"
-    websockets = [await connect(ws_url, additional_headers=AUTH) for _ in range(clients)]
-    results.put("ready")
-    outcome = await asyncio.gather(
-        _poller(url, hz, duration_s), *(_client(ws, duration_s) for ws in websockets)
+    websockets = [await connect(ws_url, additional_headers=AUTH) for _ in range(args.clients)]
+    limits = httpx.Limits(max_connections=None, max_keepalive_connections=None)
+    async with httpx.AsyncClient(base_url=url, headers=AUTH, limits=limits, timeout=30) as http:
+        results.put("ready")
+        d = args.duration
+        rig_polls = [_poller(http, "/api/rig", args.poll_hz, d) for _ in range(args.pollers)]
+        outcome = await asyncio.gather(
+            asyncio.gather(*rig_polls),
+            _poller(http, "/api/camera.jpg", CAMERA_JPEG_HZ, d),
+            asyncio.gather(*(_mjpeg_client(http, d) for _ in range(args.mjpeg))),
+            asyncio.gather(*(_websocket_client(ws, d) for ws in websockets)),
+        )
+    rig_latencies, jpeg_latencies, mjpeg_parts, ws_messages = outcome
+    results.put(
+        ([x for p in rig_latencies for x in p], len(jpeg_latencies), mjpeg_parts, ws_messages)
     )
-    results.put((outcome[1:], outcome[0]))
 
 
-def load_process(url: str, clients: int, hz: float, duration_s: float, results) -> None:
-    asyncio.run(_load(url, clients, hz, duration_s, results))
+def load_process(url: str, args: argparse.Namespace, results) -> None:
+    asyncio.run(_load(url, args, results))
 
 
 def record_tick_starts(rig: RigService) -> list[float]:
@@ -86,11 +116,13 @@ def record_tick_starts(rig: RigService) -> list[float]:
     return starts
 
 
-def main() -> None:
+def main() -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="seconds of load")
-    parser.add_argument("--clients", type=int, default=20, help="WebSocket clients")
-    parser.add_argument("--poll-hz", type=float, default=20.0, help="GET /api/rig per second")
+    parser.add_argument("--clients", type=int, default=50, help="WebSocket clients")
+    parser.add_argument("--mjpeg", type=int, default=10, help="MJPEG clients")
+    parser.add_argument("--pollers", type=int, default=5, help="clients polling GET /api/rig")
+    parser.add_argument("--poll-hz", type=float, default=20.0, help="polls per second each")
     parser.add_argument("--port", type=int, default=8765)
     args = parser.parse_args()
 
@@ -116,14 +148,18 @@ def main() -> None:
 
     spawn = multiprocessing.get_context("spawn")
     results = spawn.Queue()
-    load = spawn.Process(
-        target=load_process, args=(url, args.clients, args.poll_hz, args.duration, results)
-    )
+    load = spawn.Process(target=load_process, args=(url, args, results))
     load.start()
     assert results.get() == "ready"
+    server_process = psutil.Process()
+    rss_before = server_process.memory_info().rss
     starts = record_tick_starts(rig)
     overruns_before = rig.loop.clock.overruns
-    received, latencies = results.get()
+    frames_before, encoded_before = rig.loop.last_frame.index, app.state.camera_feed.encoded
+    rig_latencies, jpeg_polls, mjpeg_parts, ws_messages = results.get()
+    frames = rig.loop.last_frame.index - frames_before
+    encoded = app.state.camera_feed.encoded - encoded_before
+    rss_growth_mb = (server_process.memory_info().rss - rss_before) / 2**20
     load.join()
     overruns = rig.loop.clock.overruns - overruns_before
     ticks = np.array(starts)
@@ -131,26 +167,59 @@ def main() -> None:
 
     error_ms = 1000.0 * np.abs(np.diff(ticks) - period_s)
     stats = rig.loop.stats()
-    period_ms = 1000 * period_s
-    print(f"{len(ticks)} ticks over {args.duration:.0f} s at real time, period {period_ms:.0f} ms")
-    print(
-        f"tick period error: p50 {np.percentile(error_ms, 50):.3f} ms, "
-        f"p99 {np.percentile(error_ms, 99):.3f} ms, max {error_ms.max():.3f} ms"
+    figures = {
+        "duration_s": args.duration,
+        "websocket_clients": args.clients,
+        "mjpeg_clients": args.mjpeg,
+        "rig_pollers": args.pollers,
+        "poll_hz": args.poll_hz,
+        "ticks": len(ticks),
+        "tick_error_p50_ms": float(np.percentile(error_ms, 50)),
+        "tick_error_p99_ms": float(np.percentile(error_ms, 99)),
+        "tick_error_max_ms": float(error_ms.max()),
+        "overruns": overruns,
+        "tick_p99_ms": stats.tick_p99_ms,
+        "frames": frames,
+        "jpeg_encodings": encoded,
+        "mjpeg_parts_received": sum(mjpeg_parts),
+        "camera_jpeg_polls": jpeg_polls,
+        "websocket_messages_min": min(ws_messages, default=0),
+        "websocket_messages_dropped": app.state.broadcaster.dropped,
+        "rss_growth_mb": rss_growth_mb,
+        "rig_polls": len(rig_latencies),
+        "rig_p50_ms": float(np.percentile(rig_latencies, 50)),
+        "rig_p99_ms": float(np.percentile(rig_latencies, 99)),
+    }
+    figures["met"] = (
+        overruns == 0
+        and figures["tick_error_p99_ms"] <= TARGET_P99_MS
+        and encoded <= frames
+        and rss_growth_mb <= TARGET_RSS_GROWTH_MB
+        and figures["rig_p99_ms"] <= TARGET_RIG_P99_MS
     )
-    print(f"overruns: {overruns}")
-    met = np.percentile(error_ms, 99) <= TARGET_P99_MS and overruns == 0
-    print(f"target (p99 <= {TARGET_P99_MS} ms, no overruns): {'met' if met else 'NOT met'}")
-    print(f"tick duration: p50 {stats.tick_p50_ms:.2f} ms, p99 {stats.tick_p99_ms:.2f} ms")
+    f = figures
+    print(f"{f['ticks']} ticks over {args.duration:.0f} s at real time, {1000 * period_s:.0f} ms")
     print(
-        f"{args.clients} WebSocket clients: "
-        f"{min(received, default=0)}–{max(received, default=0)} messages each; "
-        f"dropped by the server: {app.state.broadcaster.dropped}"
+        f"tick period error: p50 {f['tick_error_p50_ms']:.3f} ms, p99 {f['tick_error_p99_ms']:.3f}"
+        f" ms (≤ {TARGET_P99_MS}), max {f['tick_error_max_ms']:.3f} ms; overruns {overruns} (0)"
     )
     print(
-        f"GET /api/rig: {len(latencies)} polls, latency p50 {np.percentile(latencies, 50):.2f} ms, "
-        f"p99 {np.percentile(latencies, 99):.2f} ms"
+        f"JPEG: {encoded} encodings for {frames} frames (≤ one each), shared by "
+        f"{f['mjpeg_parts_received']} MJPEG parts to {args.mjpeg} clients and {jpeg_polls} "
+        f"camera.jpg"
     )
+    print(
+        f"{args.clients} WebSocket clients: ≥ {f['websocket_messages_min']} messages each, "
+        f"{f['websocket_messages_dropped']} dropped; server RSS growth {rss_growth_mb:.1f} MB "
+        f"(≤ {TARGET_RSS_GROWTH_MB:.0f})"
+    )
+    print(
+        f"GET /api/rig ({args.pollers} × {args.poll_hz:g} Hz): {f['rig_polls']} polls, p50 "
+        f"{f['rig_p50_ms']:.2f} ms, p99 {f['rig_p99_ms']:.2f} ms (≤ {TARGET_RIG_P99_MS:.0f})"
+    )
+    print(f"targets: {'met' if figures['met'] else 'NOT met'}")
+    return figures
 
 
 if __name__ == "__main__":
-    main()
+    record("service_timing", main())

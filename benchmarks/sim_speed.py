@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 
 import cv2
+from results import record  # a sibling script: run as python benchmarks/sim_speed.py
 
 from app.control.programs import ScheduleProgram
 from app.rig.simulate import SimSession, sim_session
@@ -105,4 +106,4 @@ def main() -> dict[str, float]:
 
 
 if __name__ == "__main__":
-    main()
+    record("sim_speed", main())

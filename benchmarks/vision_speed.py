@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 
+from results import record  # a sibling script: run as python benchmarks/vision_speed.py
 from sim_speed import pin_to_one_core  # a sibling script: run as python benchmarks/vision_speed.py
 
 from app.rig.config import ActionsSection
@@ -94,4 +95,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    record("vision_speed", main())

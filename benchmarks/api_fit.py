@@ -1,0 +1,114 @@
+"""Fits through the API: POST /api/models on the paper's exploration, the first call included.
+
+    .venv/bin/python benchmarks/api_fit.py [--calls 20]
+
+Records the paper's exploration (two runs of a1^k a0^k a1^k a0^10, k = 1…10: 530 revolutions)
+through a server, then starts `gyre serve` afresh and, as soon as it answers, makes `--calls`
+fits of N_s = 10, 5 seeds, α = 1. Once with the fit worker warmed at start-up (the default),
+once with GYRE_FIT_WARM_UP=false for comparison. Target: every call ≤ 0.5 s wall.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+from results import record  # a sibling script: run as python benchmarks/api_fit.py
+
+TARGET_S = 0.5
+TOKEN = "api-fit-benchmark"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+STARTUP_TIMEOUT_S = 120.0
+
+
+@contextlib.contextmanager
+def gyre_serve(db_url: str, port: int, sim_speed: float, warm_up: bool) -> Iterator[httpx.Client]:
+    """`gyre serve` in its own process, as a user starts it; a client once it answers."""
+    env = os.environ | {
+        "GYRE_DB_URL": db_url,
+        "GYRE_SIM_SPEED": str(sim_speed),
+        "GYRE_TOKEN": TOKEN,
+        "GYRE_FIT_WARM_UP": str(warm_up).lower(),
+        "GYRE_FRONTEND_DIR": "/nonexistent",
+    }
+    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    http = httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=AUTH, timeout=60.0)
+    try:
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        while True:
+            with contextlib.suppress(httpx.TransportError):
+                if http.get("/api/rig").status_code == 200:
+                    break
+            if process.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"gyre serve did not start: {process.stderr.read().decode()}")
+            time.sleep(0.02)
+        yield http
+    finally:
+        http.close()
+        process.terminate()
+        process.wait(timeout=30)
+
+
+def record_exploration(db_url: str, port: int) -> int:
+    with gyre_serve(db_url, port, sim_speed=1000.0, warm_up=False) as http:
+        run = http.post("/api/runs/exploration", json={"schedule": "paper"}).json()
+        while http.get(f"/api/runs/{run['id']}").json()["status"] == "running":
+            time.sleep(0.2)
+        return run["id"]
+
+
+def timed_fits(db_url: str, port: int, run_id: int, calls: int, warm_up: bool) -> list[float]:
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 10, "seeds": [0, 1, 2, 3, 4]}
+    seconds = []
+    with gyre_serve(db_url, port, sim_speed=1.0, warm_up=warm_up) as http:
+        for _ in range(calls):
+            started = time.perf_counter()
+            response = http.post("/api/models", json=body)
+            seconds.append(time.perf_counter() - started)
+            response.raise_for_status()
+        transitions = response.json()["transitions_used"]
+    print(
+        f"POST /api/models ({transitions} transitions, N_s = 10, 5 seeds), warm-up "
+        f"{'on' if warm_up else 'off'}: first {seconds[0]:.3f} s, p50 "
+        f"{statistics.median(seconds):.3f} s, max {max(seconds):.3f} s over {calls} calls"
+    )
+    return seconds
+
+
+def main() -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=20)
+    parser.add_argument("--port", type=int, default=8766)
+    args = parser.parse_args()
+    db_url = f"sqlite:///{Path(tempfile.mkdtemp(prefix='gyre-api-fit-')) / 'gyre.db'}"
+    run_id = record_exploration(db_url, args.port)
+    cold = timed_fits(db_url, args.port, run_id, args.calls, warm_up=False)
+    warm = timed_fits(db_url, args.port, run_id, args.calls, warm_up=True)
+    figures = {
+        "calls": args.calls,
+        "first_s": warm[0],
+        "p50_s": statistics.median(warm),
+        "max_s": max(warm),
+        "first_without_warm_up_s": cold[0],
+        "p50_without_warm_up_s": statistics.median(cold),
+        "met": max(warm) <= TARGET_S,
+    }
+    print(
+        f"target (every call ≤ {TARGET_S} s, the first included): "
+        f"{'met' if figures['met'] else 'NOT met'}"
+    )
+    return figures
+
+
+if __name__ == "__main__":
+    record("api_fit", main())

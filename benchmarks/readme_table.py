@@ -1,0 +1,136 @@
+"""Rewrite the README's speed table from benchmarks/results.json (run by `make bench`).
+
+The table sits between the BEGIN and END markers below in README.md; nothing else is touched.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+RESULTS = Path(__file__).with_name("results.json")
+BEGIN = "<!-- speed table: written by benchmarks/readme_table.py from benchmarks/results.json -->"
+END = "<!-- end of speed table -->"
+
+Row = tuple[str, str, str, Callable[[dict], tuple[str, bool]]]
+
+
+def _sim(r: dict) -> tuple[str, bool]:
+    per_frame_us = 1000 / 8
+    text = (
+        f"{r['sim_x_real_time']:.0f}× ({r['sim_ms_per_revolution']:.2f} ms per 720 ms revolution;"
+        f" CPU: physics {r['sim_physics_cpu_ms']:.2f} ms, render "
+        f"{r['sim_render_cpu_ms'] * per_frame_us:.0f} µs and detect "
+        f"{r['sim_detect_cpu_ms'] * per_frame_us:.0f} µs per frame)"
+    )
+    return text, r["sim_ms_per_revolution"] <= 2.4
+
+
+def _vision(size: str, target_ms: float) -> Callable[[dict], tuple[str, bool]]:
+    def cell(r: dict) -> tuple[str, bool]:
+        v = r[f"vision_{size}"]
+        text = (
+            f"{v['windowed_ms']:.3f} ms (whole frame {v['whole_ms']:.3f} ms); "
+            f"{v['mismatches']} detections differ"
+        )
+        return text, v["windowed_ms"] <= target_ms and v["mismatches"] == 0
+
+    return cell
+
+
+def _reproduce(r: dict) -> tuple[str, bool]:
+    text = f"{r['wall_s']:.1f} s ({r['workers']} workers, {r['oracle_thresholds']} oracle θ)"
+    return text, r["wall_s"] <= 30.0
+
+
+def _api_fit(r: dict) -> tuple[str, bool]:
+    text = (
+        f"first {r['first_s']:.2f} s, p50 {r['p50_s']:.2f} s, max {r['max_s']:.2f} s over "
+        f"{r['calls']} calls (without the warm-up: first {r['first_without_warm_up_s']:.2f} s)"
+    )
+    return text, r["max_s"] <= 0.5
+
+
+def _service(r: dict) -> tuple[str, bool]:
+    text = (
+        f"tick period error p99 {r['tick_error_p99_ms']:.2f} ms (max {r['tick_error_max_ms']:.1f}),"
+        f" {r['overruns']} overruns; {r['jpeg_encodings']} JPEG encodings for {r['frames']} "
+        f"frames, {r['mjpeg_parts_received']} sent; RSS +{r['rss_growth_mb']:.1f} MB; "
+        f"`GET /api/rig` p99 {r['rig_p99_ms']:.1f} ms"
+    )
+    return text, r["met"]
+
+
+def _fit(key: str, target_s: float) -> Callable[[dict], tuple[str, bool]]:
+    return lambda r: (f"{r[key]:.3f} s", r[key] <= target_s)
+
+
+ROWS: list[Row] = [
+    ("simulated rig with rendering and vision, one core", "≥ 300× (≤ 2.4 ms)", "sim_speed", _sim),
+    ("vision, 160×120", "≤ 0.1 ms per frame", "vision_speed", _vision("160x120", 0.1)),
+    ("vision, 640×480 render", "≤ 1 ms per frame", "vision_speed", _vision("640x480", 1.0)),
+    ("`gyre reproduce`, full", "≤ 30 s", "reproduce_time", _reproduce),
+    ("`POST /api/models`, paper's exploration, 5 seeds", "≤ 0.5 s", "api_fit", _api_fit),
+    (
+        "fit of 504 transitions, N_s = 10, 5 seeds (k-means `n_init` = 10)",
+        "≤ 0.2 s",
+        "fit_speed",
+        _fit("paper_fit_s", 0.2),
+    ),
+    (
+        "policy iteration, 1,000 states, 2 actions",
+        "≤ 1 s",
+        "fit_speed",
+        _fit("policy_iteration_1000_states_s", 1.0),
+    ),
+    ("fit of 10⁶ transitions (`n_init` = 1)", "≤ 10 s", "fit_speed", _fit("large_fit_s", 10.0)),
+    (
+        "BallSwing-v0 steps, one core",
+        "≥ 300 per s",
+        "env_speed",
+        lambda r: (f"{r['env_steps_per_s']:.0f} per s", r["env_steps_per_s"] >= 300),
+    ),
+    (
+        "loop at real time, 50 WebSocket + 10 MJPEG clients, 5 × `GET /api/rig` at 20 Hz, 60 s",
+        "p99 ≤ 1 ms, 0 overruns, ≤ 1 encoding per frame, RSS ≤ +20 MB, `GET /api/rig` p99 ≤ 10 ms",
+        "service_timing",
+        _service,
+    ),
+]
+
+
+def table(results: dict) -> str:
+    lines = ["| what | target | measured | met |", "|---|---|---|---|"]
+    for what, target, benchmark, cell in ROWS:
+        if benchmark in results:
+            measured, met = cell(results[benchmark])
+            verdict = "yes" if met else "**no**"
+        else:
+            measured, verdict = "not measured", "–"
+        lines.append(f"| {what} | {target} | {measured} | {verdict} |")
+    loads = sorted({r["load_average_1min"] for r in results.values()})
+    when = min((r["measured_at"] for r in results.values()), default="never")
+    lines.append("")
+    lines.append(
+        f"Measured by `make bench` from {when} (UTC) on {next(iter(results.values()))['cpus']} "
+        f"CPUs, 1-minute load average {loads[0]:g}–{loads[-1]:g} while it ran; every figure "
+        "is in `benchmarks/results.json`."
+        if results
+        else "Not measured yet: run `make bench`."
+    )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    readme = README.read_text()
+    start, end = readme.index(BEGIN) + len(BEGIN), readme.index(END)
+    README.write_text(readme[:start] + "\n" + table(results) + "\n" + readme[end:])
+    print(f"README.md speed table rewritten from {RESULTS.name}")
+
+
+if __name__ == "__main__":
+    main()
