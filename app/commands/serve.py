@@ -5,11 +5,9 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 import typer
-import uvicorn
 from pydantic import ValidationError
 
 from app.config import Settings
-from app.main import create_app
 
 # Open MJPEG streams never end by themselves; they must not hold up a shutdown for long.
 GRACEFUL_SHUTDOWN_S = 5
@@ -86,6 +84,12 @@ def serve(
         allowed_hosts=allowed_host,
         cors_origins=cors_origin,
     )
+    # Imported here, not with the CLI: the fit worker process re-imports the CLI (spawn runs the
+    # `gyre` script again), and it needs neither the web server nor the rig.
+    import uvicorn
+
+    from app.main import create_app
+
     uvicorn.run(
         create_app(settings),
         host=settings.host,

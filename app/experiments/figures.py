@@ -4,15 +4,26 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from app.learning import TransitionSet
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 ALPHA_AXIS = np.linspace(0.0, 2.5, 26)
 # Distinct dashes, so that two policies that coincide both stay visible.
 LINE_STYLES = ("-", "--", "-.", ":", "-", "--")
+
+
+def new_figure(figsize: tuple[float, float]) -> Figure:
+    """A matplotlib Figure; matplotlib is imported on the first one, not with the CLI (every
+    `gyre` command, and the server's fit worker process, imports this module)."""
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=figsize)
 
 
 def transitions_figure(transitions: TransitionSet, path: Path) -> None:
@@ -20,7 +31,7 @@ def transitions_figure(transitions: TransitionSet, path: Path) -> None:
     usable = transitions.usable()
     before, after = transitions.start[usable, 0], transitions.features[usable, 0]
     action = transitions.action[usable]
-    fig = Figure(figsize=(5.5, 5))
+    fig = new_figure(figsize=(5.5, 5))
     ax = fig.subplots()
     ax.scatter(
         before[action == 0],
@@ -48,7 +59,7 @@ def transitions_figure(transitions: TransitionSet, path: Path) -> None:
 
 def performance_figure(measured: Mapping[str, tuple[float, float]], path: Path) -> None:
     """Figure 3: R̄ = H̄ − α·C̄ against α for each policy, from its measured (H̄, C̄)."""
-    fig = Figure(figsize=(6, 4.5))
+    fig = new_figure(figsize=(6, 4.5))
     ax = fig.subplots()
     for (label, (h_bar, c_bar)), style in zip(measured.items(), LINE_STYLES, strict=False):
         ax.plot(ALPHA_AXIS, h_bar - ALPHA_AXIS * c_bar, style, label=label)
@@ -68,7 +79,7 @@ def trace_figure(
 ) -> None:
     """Figure 4: measured H per frame and the control signal (a1 = 1) beneath it."""
     t = np.arange(len(frame_h)) * period_s
-    fig = Figure(figsize=(8, 4.5))
+    fig = new_figure(figsize=(8, 4.5))
     top, bottom = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     top.plot(t, frame_h, "k-", lw=0.8)
     top.set(ylabel="H (px)", title="Height and control under the α = 1 policy")
