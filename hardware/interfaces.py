@@ -97,6 +97,14 @@ class Frame:
 class Camera(ABC):
     """Delivers the newest frame; never a stale one from a driver's buffer."""
 
+    # Frames the driver received but nobody read (a newer one replaced them); None: not counted.
+    dropped_frames: int | None = None
+
+    @property
+    def frame_age_s(self) -> float | None:
+        """Seconds since the newest frame was captured; None where the driver cannot tell."""
+        return None
+
     @abstractmethod
     def read_latest(self) -> Frame:
         """Return the newest frame; raise DriverFault if none arrives in time."""

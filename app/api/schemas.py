@@ -90,6 +90,13 @@ class DetectionOut(BaseModel):
         return cls(ball=d.ball_px, patch=d.patch_px, h=d.h_px, ok=d.ok, reason=d.reason)
 
 
+class CameraOut(BaseModel):
+    """The camera driver's health: how old its newest frame is, how many frames went unread."""
+
+    frame_age_s: float | None
+    dropped_frames: int | None
+
+
 class RigOut(BaseModel):
     mode: Literal["idle", "exploration", "control", "evaluation", "estop"]
     run_id: int | None
@@ -99,6 +106,7 @@ class RigOut(BaseModel):
     faults: list[str]
     stats: LoopStatsOut
     last_detection: DetectionOut | None
+    camera: CameraOut
     rig: str
     rig_name: str
     sim_speed: float

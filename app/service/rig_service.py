@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -11,7 +12,7 @@ from typing import Any
 import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.api.schemas import DetectionOut, LoopStatsOut, RigOut, RunOut
+from app.api.schemas import CameraOut, DetectionOut, LoopStatsOut, RigOut, RunOut
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import LoopConflict
@@ -242,9 +243,18 @@ class RigService:
                 recorder_failures=self.recorder.failures,
             ),
             last_detection=None if detection is None else DetectionOut.of(detection),
+            camera=self._camera_health(),
             rig=self.settings.rig,
             rig_name=self.rig_name,
             sim_speed=self.settings.sim_speed,
+        )
+
+    def _camera_health(self) -> CameraOut:
+        camera = self.rig.camera
+        age = camera.frame_age_s
+        return CameraOut(
+            frame_age_s=age if age is not None and math.isfinite(age) else None,
+            dropped_frames=camera.dropped_frames,
         )
 
     # ----- the loop's listener (loop thread, or the thread of an e-stop / stop command) -----

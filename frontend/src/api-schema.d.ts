@@ -457,6 +457,16 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /**
+         * CameraOut
+         * @description The camera driver's health: how old its newest frame is, how many frames went unread.
+         */
+        CameraOut: {
+            /** Frame Age S */
+            frame_age_s: number | null;
+            /** Dropped Frames */
+            dropped_frames: number | null;
+        };
         /** ConstantPolicyIn */
         ConstantPolicyIn: {
             /**
@@ -819,6 +829,7 @@ export interface components {
             faults: string[];
             stats: components["schemas"]["LoopStatsOut"];
             last_detection: components["schemas"]["DetectionOut"] | null;
+            camera: components["schemas"]["CameraOut"];
             /** Rig */
             rig: string;
             /** Rig Name */

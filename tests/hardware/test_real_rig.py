@@ -148,7 +148,10 @@ def test_an_exploration_sends_exact_bytes_within_limits_and_records_transitions(
     sent = received_targets(emulator, protocol)
     assert contains_run(sent, planned)
     assert all(clamp(targets) == targets for targets in sent)
-    assert client.get("/api/rig").json()["stats"]["clamped_targets"] > 0
+    rig = client.get("/api/rig").json()
+    assert rig["stats"]["clamped_targets"] > 0
+    # The camera driver's health is on the status: a replayed video has a newest frame.
+    assert 0 <= rig["camera"]["frame_age_s"] < 5 and rig["camera"]["dropped_frames"] >= 0
 
 
 def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
