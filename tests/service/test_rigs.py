@@ -9,12 +9,13 @@ import os
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
 from app.storage.migrate import alembic_config
-from tests.service.server import Server, free_port, running_server, wait_for_run
+from tests.service.server import Server, free_port, running_server, start_server, wait_for_run
 
 pytestmark = pytest.mark.slow
 
@@ -107,3 +108,29 @@ def test_two_rigs_record_side_by_side_and_each_server_drives_only_its_own(db_url
         refused = lab2.http.post(f"/api/policies/{policy['id']}/activate")
         assert refused.status_code == 409 and "belongs to rig 'sim'" in refused.json()["detail"]
         assert sim.http.post(f"/api/policies/{policy['id']}/activate").status_code == 200
+
+
+def test_two_servers_starting_together_on_a_fresh_database_migrate_once(db_url, tmp_path):
+    """Both upgrade the new database at the same moment; the migration lock lets one do it."""
+    rigs = ({"GYRE_RIG_NAME": "sim"}, {"GYRE_RIG_NAME": "lab2"})
+    with ThreadPoolExecutor(2) as pool:
+        starting = [
+            pool.submit(
+                start_server, db_url, SIM_SPEED, tmp_path / f"{env['GYRE_RIG_NAME']}.log", env
+            )
+            for env in rigs
+        ]
+        servers = [future.result() for future in starting]
+    try:
+        runs = {
+            explore(server, 20): name for server, name in zip(servers, ("sim", "lab2"), strict=True)
+        }
+        for run_id in runs:
+            assert wait_for_run(servers[0], run_id)["revolutions_done"] == 20
+        listed = servers[1].http.get("/api/runs").json()["items"]
+        assert {run["id"]: run["rig"] for run in listed} == runs
+    finally:
+        for server in servers:
+            server.http.close()
+            server.process.terminate()
+            server.process.wait(timeout=30)
