@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from app.commands.datasets import export, import_
+from app.commands.datasets import export, import_, prune
 from app.commands.evaluate import evaluate
 from app.commands.explore import explore
 from app.commands.fit import fit
@@ -20,6 +20,7 @@ for command in (serve, sim, explore, fit, evaluate, reproduce, study):
 cli.command("jog")(jog_command)
 cli.command("export")(export)
 cli.command("import")(import_)
+cli.command("prune")(prune)
 
 
 def main() -> None:

@@ -1,4 +1,5 @@
-"""`gyre export` and `gyre import`: runs as a dataset (Parquet tables and a JSON manifest)."""
+"""`gyre export`, `gyre import` and `gyre prune`: runs as a dataset (Parquet tables and a JSON
+manifest), and a lab database kept small."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from app.config import Settings
 from app.storage.datasets import DatasetError, export_dataset, import_dataset
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
+from app.storage.prune import prune_frames
 
 DbOption = Annotated[
     str | None, typer.Option("--db", help="SQLAlchemy database URL [GYRE_DB_URL].")
@@ -49,6 +51,18 @@ def import_(
             typer.echo(f"import failed, nothing imported: {error}", err=True)
             raise typer.Exit(1) from None
     typer.echo("imported runs " + ", ".join(f"{old} as {new}" for old, new in new_ids.items()))
+
+
+def prune(
+    frames_older_than: Annotated[
+        float, typer.Option(min=0.0, help="Drop the frames of runs that ended this many days ago.")
+    ],
+    db: DbOption = None,
+) -> None:
+    """Delete old runs' frames; their transitions, and so every fit, stay."""
+    with _session_factory(db).begin() as session:
+        runs, frames = prune_frames(session, frames_older_than)
+    typer.echo(f"deleted {frames} frames of {runs} runs; their transitions are kept")
 
 
 def _session_factory(db: str | None):

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import io
 import json
+import sqlite3
 import zipfile
+from datetime import timedelta
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -18,7 +20,7 @@ from app.learning import fit_model
 from app.storage import queries
 from app.storage.datasets import export_dataset
 from app.storage.db import make_engine, make_session_factory
-from app.storage.models import Run
+from app.storage.models import Run, utc_now
 from tests.api.utils import explore
 
 
@@ -104,3 +106,31 @@ def test_the_api_downloads_a_dataset_that_gyre_imports(client: TestClient, tmp_p
     assert run_count(fresh) == 1
     assert client.get("/api/datasets?run_ids=999").status_code == 404
     assert client.get("/api/datasets?run_ids=1,x").status_code == 422
+
+
+def test_prune_drops_old_runs_frames_and_keeps_their_transitions(client: TestClient) -> None:
+    old, recent = (explore(client, "a1*4")["id"] for _ in range(2))
+    factory = client.app.state.session_factory
+    with factory.begin() as session:
+        session.get(Run, old).ended_at = utc_now() - timedelta(days=40)
+    url = client.app.state.settings.db_url
+    result = CliRunner().invoke(cli, ["prune", "--frames-older-than", "30", "--db", url])
+    assert result.exit_code == 0, result.output
+    assert "deleted 32 frames of 1 runs" in result.output
+    frames = {r: client.get(f"/api/runs/{r}/frames").json()["total"] for r in (old, recent)}
+    assert frames == {old: 0, recent: 32}
+    assert client.get(f"/api/runs/{old}/transitions").json()["total"] == 4
+
+
+def test_the_database_grows_by_at_most_1_5_mb_per_1000_revolutions(client: TestClient) -> None:
+    path = Path(client.app.state.settings.db_url.removeprefix("sqlite:///"))
+    before = checkpointed_bytes(path)
+    explore(client, "a1*100,a0*100")
+    per_1000 = (checkpointed_bytes(path) - before) * 1000 / 200
+    assert per_1000 <= 1.5e6, per_1000
+
+
+def checkpointed_bytes(path: Path) -> int:
+    with sqlite3.connect(path) as connection:
+        connection.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    return path.stat().st_size
