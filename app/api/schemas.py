@@ -11,6 +11,7 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationInfo,
+    computed_field,
     create_model,
     field_validator,
     model_validator,
@@ -66,6 +67,15 @@ class RunOut(BaseModel):
     r_bar: float | None = None
     # What produced the run (app.storage.provenance); None for runs recorded before it existed.
     provenance: dict[str, Any] | None = None
+    # H̄ of the revolutions held before the first transition so that the run begins at rest
+    # (explorations and evaluations; docs/safety.md): never among its transitions.
+    settle_h_bars: list[float | None] = Field(default_factory=list)
+
+    @computed_field
+    @property
+    def settling(self) -> bool:
+        """Still holding for the ball to come to rest: no transition recorded yet."""
+        return self.status == "running" and self.kind != "control" and self.revolutions_done == 0
 
 
 # The loop's own LoopStats, field for field, and the recorder's health beside them.

@@ -43,6 +43,7 @@ class RevolutionEvent:
     start: RevolutionFeatures
     features: RevolutionFeatures
     frames: tuple[FrameEvent, ...]
+    settling: bool = False  # a hold before the program's first transition (SettleFirst)
 
     @property
     def valid(self) -> bool:

@@ -89,6 +89,7 @@ class ControlLoop:
         self._action: Action = self.hold
         self._frames: list[FrameEvent] = []
         self._revolution_open = False  # frames after a revolution's commands belong to it
+        self._settling = False  # this revolution's hold only brings the ball to rest
         self._revolution = 0
         self._program_revolutions = 0
         self._previous = NO_FEATURES
@@ -303,12 +304,13 @@ class ControlLoop:
             start=self._previous,
             features=features,
             frames=tuple(self._frames),
+            settling=self._settling,
         )
         self._frames = []
         self._previous = features
         self._revolution += 1
         self.last_revolution = event
-        if self._program is not None:
+        if self._program is not None and not self._settling:
             self._program_revolutions += 1
         self._emit(event)
 
@@ -321,9 +323,10 @@ class ControlLoop:
         if self._program is None and self._pending is not None:
             self._program, self._pending = self._pending, None
             self._program_revolutions = 0
-        name = None
+        name, self._settling = None, False
         if self._program is not None:
             name = self._program.next_action(self._previous)
+            self._settling = self._program.settling
             if name is None:
                 self._end_program(ProgramStatus.COMPLETED)
         self._action = self.actions[name] if name is not None else self.hold

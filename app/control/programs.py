@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -30,6 +30,7 @@ class Program(Protocol):
     mode: Mode
     label: str
     planned_revolutions: int | None
+    settling: bool  # the action just chosen only brings the ball to rest: not a transition
 
     def next_action(self, last: RevolutionFeatures) -> str | None: ...
 
@@ -41,6 +42,7 @@ class ScheduleProgram:
     actions: Sequence[str]
     label: str = "schedule"
     mode: Mode = Mode.EXPLORATION
+    settling: ClassVar[bool] = False
     _position: int = field(default=0, init=False)
 
     @property
@@ -63,6 +65,7 @@ class PolicyProgram:
     revolutions: int | None = None
     label: str = "policy"
     mode: Mode = Mode.CONTROL
+    settling: ClassVar[bool] = False
     lost_ball_revolutions: int = field(default=0, init=False)
     _decided: int = field(default=0, init=False)
 
@@ -79,3 +82,50 @@ class PolicyProgram:
             return SAFE_ACTION
         index = int(self.policy.decide(np.asarray(last.vector(self.policy.features))))
         return ACTION_NAMES[index]
+
+
+@dataclass
+class SettleFirst:
+    """Holds (a0) until the ball is at rest, then plays `program`.
+
+    Exploration and evaluation assume they start at rest (the fit takes each run's first start
+    state as the rest state). At rest: H̄ within `rest_h_bar_px` for `revolutions` revolutions
+    in a row, or `max_revolutions` of hold, whichever comes first. `settle_h_bars` keeps the
+    H̄ (None where invalid) of each revolution held.
+    """
+
+    program: Program
+    rest_h_bar_px: float
+    revolutions: int = 2
+    max_revolutions: int = 30
+    settling: bool = field(default=True, init=False)
+    settle_h_bars: list[float | None] = field(default_factory=list, init=False)
+    _held: int = field(default=0, init=False)
+
+    @property
+    def mode(self) -> Mode:
+        return self.program.mode
+
+    @property
+    def label(self) -> str:
+        return self.program.label
+
+    @property
+    def planned_revolutions(self) -> int | None:
+        return self.program.planned_revolutions
+
+    def next_action(self, last: RevolutionFeatures) -> str | None:
+        if self.settling:
+            if self._held:  # `last` is the revolution just held
+                self.settle_h_bars.append(last.h_bar if last.valid else None)
+            if not self._at_rest() and self._held < self.max_revolutions:
+                self._held += 1
+                return SAFE_ACTION
+            self.settling = False
+        return self.program.next_action(last)
+
+    def _at_rest(self) -> bool:
+        recent = self.settle_h_bars[-self.revolutions :]
+        return len(recent) == self.revolutions and all(
+            h is not None and h <= self.rest_h_bar_px for h in recent
+        )

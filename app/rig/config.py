@@ -60,6 +60,18 @@ class LoopSection(_Section):
     period_s: float = Field(LOOP_PERIOD_S, gt=0)
 
 
+class SettleSection(_Section):
+    """How an exploration or evaluation waits for the ball to rest before its first transition:
+    hold until H̄ <= rest_h_bar_px for `revolutions` revolutions in a row, at most
+    `max_revolutions`. The defaults fit the simulated rig (`python benchmarks/settle.py`): a ball
+    left hanging stirs to H̄ p95 6.1 px (max 7.2), and from the a1 orbit two revolutions in a
+    row within 6.5 px come after 10–15 of hold. Set a real rig's band from its own camera."""
+
+    rest_h_bar_px: float = Field(6.5, gt=0)
+    revolutions: int = Field(2, ge=1)
+    max_revolutions: int = Field(30, ge=0)
+
+
 class ActionsSection(_Section):
     a1_amplitudes_notches: tuple[float, float] = A1_AMPLITUDES_NOTCHES
     frames_per_revolution: int = Field(FRAMES_PER_REVOLUTION, ge=3)
@@ -92,6 +104,7 @@ class RigConfig(_Section):
     camera: OpenCVCameraConfig | None = None
     vision: VisionThresholds = VisionThresholds()
     loop: LoopSection = LoopSection()
+    settle: SettleSection = SettleSection()
     actions: ActionsSection = ActionsSection()
 
     @model_validator(mode="after")

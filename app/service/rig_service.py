@@ -16,14 +16,20 @@ from app.api.schemas import CameraOut, DetectionOut, LoopStatsOut, RigOut, RunOu
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import LoopConflict
-from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program
+from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program, SettleFirst
 from app.learning.fit import FittedModel
 from app.learning.policies import ConstantPolicy, Policy, ThresholdPolicy
 from app.rig.config import RigConfig, load_rig_config, open_rig
 from app.rig.simulate import rig_loop
 from app.storage.models import PolicyRow, Run, utc_now
 from app.storage.provenance import code_version
-from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
+from app.storage.recorder import (
+    Recorder,
+    RecorderLimits,
+    RevolutionRecord,
+    RunEnded,
+    SettleRecord,
+)
 from app.vision.features import RevolutionFeatures
 
 Publish = Callable[[dict[str, Any]], None]
@@ -97,6 +103,13 @@ class LiveRun:
             update |= {"h_bar": h_bar, "c_bar": c_bar, "r_bar": h_bar - self.out.alpha * c_bar}
         self.out = self.out.model_copy(update=update)
 
+    def settle(self, event: RevolutionEvent, recorder: Recorder) -> None:
+        """A hold before the first transition: recorded on the run, never as a transition."""
+        h_bar = event.features.h_bar if event.features.valid else None
+        h_bars = [*self.out.settle_h_bars, h_bar]
+        recorder.put(SettleRecord(self.id, tuple(h_bars)))
+        self.out = self.out.model_copy(update={"settle_h_bars": h_bars})
+
     def state(self, features: RevolutionFeatures) -> int | None:
         return self.state_of(features) if self.state_of and features.valid else None
 
@@ -163,6 +176,7 @@ class RigService:
                 raise LoopConflict("a run is in progress; stop it first")
             if self.loop.mode is Mode.ESTOP:
                 raise LoopConflict(f"the rig is in e-stop ({self.loop.estop_reason}); reset it")
+            program = self._from_rest(program)
             live = self._store(session, run, program, state_of)
             self._run = live
             try:
@@ -173,6 +187,15 @@ class RigService:
                 raise
         self._publish({"type": "run", "run": live.out})
         return live.out
+
+    def _from_rest(self, program: Program) -> Program:
+        """Explorations and evaluations begin at rest ([settle]); control starts at once."""
+        if program.mode not in (Mode.EXPLORATION, Mode.EVALUATION):
+            return program
+        settle = self.config.settle
+        return SettleFirst(
+            program, settle.rest_h_bar_px, settle.revolutions, settle.max_revolutions
+        )
 
     def switch_control(
         self, session: Session, run: Run, program: Program, state_of: StateOf | None = None
@@ -265,7 +288,9 @@ class RigService:
             self._publish(frame_message(event, live.id if mine else None))
         elif isinstance(event, RevolutionEvent):
             state = None
-            if mine:
+            if mine and event.settling:
+                live.settle(event, self.recorder)
+            elif mine:
                 self.recorder.put(RevolutionRecord(live.id, event))
                 live.record(event)
                 state = live.state(event.features)

@@ -47,6 +47,8 @@ class Run(Base):
     reason: Mapped[str | None] = mapped_column(String(200))
     # The columns of its transitions' feature vectors, so a fit can pick any it recorded.
     feature_names: Mapped[list[Any]] = mapped_column(default=lambda: list(FEATURE_NAMES))
+    # H̄ of each revolution held before the first transition to bring the ball to rest.
+    settle_h_bars: Mapped[list[Any]] = mapped_column(default=list)
     # What produced it: rig file, thresholds, loop, actions, simulator, code (storage.provenance).
     provenance: Mapped[dict[str, Any] | None]
 

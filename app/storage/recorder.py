@@ -87,7 +87,20 @@ class RunEnded:
         )
 
 
-Record = RevolutionRecord | RunEnded
+@dataclass(frozen=True)
+class SettleRecord:
+    """The H̄ (None where invalid) of every revolution a run has held so far to come to rest."""
+
+    run_id: int
+    h_bars: tuple[float | None, ...]
+
+    def write(self, session: Session) -> None:
+        session.execute(
+            update(Run).where(Run.id == self.run_id).values(settle_h_bars=list(self.h_bars))
+        )
+
+
+Record = RevolutionRecord | SettleRecord | RunEnded
 OnFault = Callable[[str], None]
 _STOP = object()
 

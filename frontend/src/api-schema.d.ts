@@ -893,6 +893,13 @@ export interface components {
             provenance?: {
                 [key: string]: unknown;
             } | null;
+            /** Settle H Bars */
+            settle_h_bars?: (number | null)[];
+            /**
+             * Settling
+             * @description Still holding for the ball to come to rest: no transition recorded yet.
+             */
+            readonly settling: boolean;
         };
         /** SeedModelOut */
         SeedModelOut: {
