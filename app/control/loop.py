@@ -14,7 +14,7 @@ import numpy as np
 from app.control.actions import Action, Hold
 from app.control.clock import Clock
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, ProgramStatus, RevolutionEvent
-from app.control.programs import ACTION_NAMES, Mode, Program
+from app.control.programs import ACTION_NAMES, Mode, Program, SettleFirst
 from app.vision.detect import Detection
 from app.vision.features import NO_FEATURES, revolution_features
 from app.vision.thresholds import VisionThresholds
@@ -326,7 +326,7 @@ class ControlLoop:
         name, self._settling = None, False
         if self._program is not None:
             name = self._program.next_action(self._previous)
-            self._settling = self._program.settling
+            self._settling = isinstance(self._program, SettleFirst) and self._program.settling
             if name is None:
                 self._end_program(ProgramStatus.COMPLETED)
         self._action = self.actions[name] if name is not None else self.hold

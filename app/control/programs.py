@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import ClassVar, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -30,7 +30,6 @@ class Program(Protocol):
     mode: Mode
     label: str
     planned_revolutions: int | None
-    settling: bool  # the action just chosen only brings the ball to rest: not a transition
 
     def next_action(self, last: RevolutionFeatures) -> str | None: ...
 
@@ -42,7 +41,6 @@ class ScheduleProgram:
     actions: Sequence[str]
     label: str = "schedule"
     mode: Mode = Mode.EXPLORATION
-    settling: ClassVar[bool] = False
     _position: int = field(default=0, init=False)
 
     @property
@@ -65,7 +63,6 @@ class PolicyProgram:
     revolutions: int | None = None
     label: str = "policy"
     mode: Mode = Mode.CONTROL
-    settling: ClassVar[bool] = False
     lost_ball_revolutions: int = field(default=0, init=False)
     _decided: int = field(default=0, init=False)
 
@@ -89,8 +86,10 @@ class SettleFirst:
     """Holds (a0) until the ball is at rest, then plays `program`.
 
     Exploration and evaluation assume they start at rest (the fit takes each run's first start
-    state as the rest state). At rest: H̄ within `rest_h_bar_px` for `revolutions` revolutions
-    in a row, or `max_revolutions` of hold, whichever comes first. `settle_h_bars` keeps the
+    state as the rest state). While `settling`, the action just chosen is such a hold, which the
+    control loop reports as a settle revolution, not a transition. At rest: H̄ within
+    `rest_h_bar_px` for `revolutions` revolutions in a row, or `max_revolutions` of hold,
+    whichever comes first. `settle_h_bars` keeps the
     H̄ (None where invalid) of each revolution held.
     """
 

@@ -294,7 +294,8 @@ class RigService:
                 self.recorder.put(RevolutionRecord(live.id, event))
                 live.record(event)
                 state = live.state(event.features)
-            self._publish(revolution_message(event, live.id if mine else None, state))
+            of_run = live.id if mine and not event.settling else None  # a hold is no transition
+            self._publish(revolution_message(event, of_run, state))
             if mine:
                 self._publish({"type": "run", "run": live.out})
         elif mine:
@@ -346,4 +347,5 @@ def revolution_message(
         "action": event.action,
         "state": state,
         "valid": event.valid,
+        "settling": event.settling,
     }
