@@ -15,6 +15,7 @@ from fastapi.staticfiles import StaticFiles
 from sqlalchemy import select
 
 from app.api.body_limit import BodySizeLimit
+from app.api.client_slots import ClientSlots
 from app.api.edge import BrowserGuard
 from app.api.log_scrub import scrub_access_log
 from app.api.main import api_router
@@ -108,6 +109,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.token_generated = generated
     app.state.sessions = SessionStore()
+    app.state.live_slots = ClientSlots(
+        settings.max_live_clients, "live clients", "GYRE_MAX_LIVE_CLIENTS"
+    )
+    app.state.mjpeg_slots = ClientSlots(
+        settings.max_mjpeg_clients, "camera streams", "GYRE_MAX_MJPEG_CLIENTS"
+    )
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_exception_handler(LoopConflict, conflict)
     app.include_router(api_router)

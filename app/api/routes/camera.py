@@ -5,10 +5,12 @@ from __future__ import annotations
 import asyncio
 from collections.abc import AsyncIterator
 
-from fastapi import APIRouter, HTTPException, Response
+from fastapi import APIRouter, HTTPException, Request, Response
 from fastapi.responses import StreamingResponse
 
+from app.api.client_slots import ClientSlots, SlotStreamingResponse
 from app.api.deps import CameraFeedDep, RigDep
+from app.api.errors import errors
 from app.service.camera_feed import CameraFeed
 from app.service.rig_service import RigService
 from app.vision.detect import Detection
@@ -48,16 +50,32 @@ async def _mjpeg(feed: CameraFeed, interval_s: float) -> AsyncIterator[bytes]:
         await asyncio.sleep(interval_s)
 
 
-@router.get("/camera.jpg", response_class=Response)
+@router.get(
+    "/camera.jpg",
+    response_class=Response,
+    responses={200: {"content": {"image/jpeg": {}}, "description": "a JPEG"}, **errors(503)},
+)
 async def camera_jpeg(feed: CameraFeedDep) -> Response:
     _, jpeg = await newest_jpeg(feed)
     return Response(jpeg, media_type="image/jpeg")
 
 
-@router.get("/camera.mjpg", response_class=StreamingResponse)
-async def camera_mjpeg(rig: RigDep, feed: CameraFeedDep) -> StreamingResponse:
+@router.get(
+    "/camera.mjpg",
+    response_class=StreamingResponse,
+    responses={
+        200: {"content": {f"multipart/x-mixed-replace; boundary={BOUNDARY}": {}}},
+        **errors(429, 503),
+    },
+)
+async def camera_mjpeg(request: Request, rig: RigDep, feed: CameraFeedDep) -> StreamingResponse:
+    """The stream; past `max_mjpeg_clients` streams at once, 429 with the reason."""
     await newest_jpeg(feed)
+    slots: ClientSlots = request.app.state.mjpeg_slots
+    slots.acquire_or_429()
     interval_s = max(rig.loop.clock.period_s / rig.settings.sim_speed, 1.0 / MAX_STREAM_FPS)
-    return StreamingResponse(
-        _mjpeg(feed, interval_s), media_type=f"multipart/x-mixed-replace; boundary={BOUNDARY}"
+    return SlotStreamingResponse(
+        slots,
+        _mjpeg(feed, interval_s),
+        media_type=f"multipart/x-mixed-replace; boundary={BOUNDARY}",
     )

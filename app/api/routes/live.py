@@ -7,7 +7,12 @@ import contextlib
 
 from fastapi import APIRouter, WebSocket
 
+from app.api.client_slots import ClientSlots
+from app.service.broadcast import Broadcaster
+
 router = APIRouter(tags=["live"])
+# "Try again later": the server is at its cap of live clients.
+TRY_AGAIN_LATER = 1013
 
 
 async def _send_all(websocket: WebSocket, queue: asyncio.Queue[str | None]) -> None:
@@ -23,8 +28,20 @@ async def _until_disconnect(websocket: WebSocket) -> None:
 
 @router.websocket("/live")
 async def live(websocket: WebSocket) -> None:
+    """The stream; past `max_live_clients` at once, closed with code 1013 and the reason."""
     broadcaster = websocket.app.state.broadcaster
+    slots: ClientSlots = websocket.app.state.live_slots
     await websocket.accept()
+    if not slots.acquire():
+        await websocket.close(TRY_AGAIN_LATER, slots.full_reason)
+        return
+    try:
+        await _stream(websocket, broadcaster)
+    finally:
+        slots.release()
+
+
+async def _stream(websocket: WebSocket, broadcaster: Broadcaster) -> None:
     queue = broadcaster.subscribe()
     tasks = [
         asyncio.create_task(_send_all(websocket, queue)),

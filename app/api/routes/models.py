@@ -13,6 +13,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import FitJobsDep, FitWorkerDep, IdPath, SessionDep, get_or_404, unprocessable
+from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import FitJobOut, ModelIn, ModelOut, SeedModelOut
 from app.control.schedules import MAX_REVOLUTIONS
@@ -219,6 +220,6 @@ def list_models(session: SessionDep, paged: ModelsPaging) -> Page[ModelOut]:
     return paged.page([model_out(row) for row in rows], total)
 
 
-@router.get("/{model_id}")
+@router.get("/{model_id}", responses=errors(404))
 def read_model(model_id: IdPath, session: SessionDep) -> ModelOut:
     return model_out(get_or_404(session, ModelRow, model_id, "model"))

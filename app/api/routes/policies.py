@@ -7,6 +7,7 @@ from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, own_policy
+from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
 from app.service.rig_service import control_run
@@ -54,7 +55,7 @@ def list_policies(session: SessionDep, paged: PoliciesPaging) -> Page[PolicyOut]
     return paged.page([PolicyOut.model_validate(r, from_attributes=True) for r in rows], total)
 
 
-@router.post("", status_code=201)
+@router.post("", status_code=201, responses=errors(404))
 def create_policy(body: PolicyIn, session: SessionDep, rig: RigDep) -> PolicyOut:
     """A policy for this server's rig (a model fitted on any rigs' runs may become one)."""
     row = new_policy(session, body)
@@ -64,7 +65,7 @@ def create_policy(body: PolicyIn, session: SessionDep, rig: RigDep) -> PolicyOut
     return PolicyOut.model_validate(row, from_attributes=True)
 
 
-@router.post("/{policy_id}/activate")
+@router.post("/{policy_id}/activate", responses=errors(404, 409))
 def activate_policy(policy_id: IdPath, session: SessionDep, rig: RigDep) -> PolicyOut:
     """Make the policy its rig's active one; a control run going on switches to it at once."""
     row = own_policy(session, rig, policy_id)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException
 
 from app.api.deps import RigDep
+from app.api.errors import errors
 from app.api.schemas import RigOut
 from app.api.security import VIEWER_MAY_CALL
 from app.control.programs import Mode
@@ -25,7 +26,7 @@ def estop(rig: RigDep) -> RigOut:
     return rig.status()
 
 
-@router.post("/reset")
+@router.post("/reset", responses=errors(409))
 def reset(rig: RigDep) -> RigOut:
     """Leave e-stop once the drivers answer and the recorder writes again; outside e-stop nothing
     is touched."""

@@ -13,6 +13,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import sessionmaker
 
 from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, own_policy, unprocessable
+from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import (
     ControlIn,
@@ -62,7 +63,7 @@ def exploration_actions(body: ExplorationIn) -> list[str]:
         raise unprocessable(SCHEDULE_FIELD[body.schedule], str(error)) from None
 
 
-@router.post("/exploration", status_code=201)
+@router.post("/exploration", status_code=201, responses=errors(409))
 def start_exploration(body: ExplorationIn, session: SessionDep, rig: RigDep) -> RunOut:
     actions = exploration_actions(body)
     run = Run(
@@ -75,7 +76,7 @@ def start_exploration(body: ExplorationIn, session: SessionDep, rig: RigDep) -> 
     return rig.start_run(session, run, ScheduleProgram(actions, label=body.schedule))
 
 
-@router.post("/evaluation", status_code=201)
+@router.post("/evaluation", status_code=201, responses=errors(404, 409))
 def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> RunOut:
     policy = own_policy(session, rig, body.policy_id)
     rule, state_of = policy_rule(policy)
@@ -91,7 +92,7 @@ def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> Ru
     return rig.start_run(session, run, program, state_of)
 
 
-@router.post("/control", status_code=201)
+@router.post("/control", status_code=201, responses=errors(404, 409))
 def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     """Control with the given policy, or with the active one when no policy_id is given."""
     policy_id = body.policy_id if body.policy_id is not None else rig.active_policy_id
@@ -117,7 +118,7 @@ def list_runs(
     return paged.page([run_out(run, summaries.get(run.id)) for run in runs], total)
 
 
-@router.get("/{run_id}")
+@router.get("/{run_id}", responses=errors(404))
 def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
     run = get_or_404(session, Run, run_id, "run")
     return run_out(run, queries.mean_h_bar_and_cost(session, [run_id]).get(run_id))
@@ -139,7 +140,10 @@ def transitions_csv(session_factory: sessionmaker, run_id: int) -> Iterator[str]
 
 @router.get(
     "/{run_id}/transitions",
-    responses={200: {"content": {"text/csv": {}}, "description": "a page, or all of them as CSV"}},
+    responses={
+        200: {"content": {"text/csv": {}}, "description": "a page, or all of them as CSV"},
+        **errors(404),
+    },
 )
 def read_transitions(
     run_id: IdPath,
@@ -160,7 +164,7 @@ def read_transitions(
     return paged.page([TransitionOut.model_validate(r, from_attributes=True) for r in rows], total)
 
 
-@router.get("/{run_id}/frames")
+@router.get("/{run_id}/frames", responses=errors(404))
 def read_frames(run_id: IdPath, session: SessionDep, paged: FramesPaging) -> Page[FrameOut]:
     get_or_404(session, Run, run_id, "run")
     total, rows = queries.page(session, queries.frames_in_order(run_id), **paged.window)

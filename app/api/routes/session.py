@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, Field
 
+from app.api.errors import errors
 from app.api.security import (
     CSRF_COOKIE,
     SESSION_COOKIE,
@@ -32,7 +33,7 @@ class SessionOut(BaseModel):
     )
 
 
-@sign_in_router.post("", responses={401: {"description": "the token is not valid"}})
+@sign_in_router.post("", responses=errors(401))
 def sign_in(body: SessionIn, request: Request, response: Response) -> SessionOut:
     """Open a session: sets `gyre_session` (HttpOnly) and `gyre_csrf` (readable by the page)."""
     caller = authenticate(request, body.token, None)

@@ -6,6 +6,7 @@ import cv2
 from fastapi import APIRouter, Response
 
 from app.api.deps import RigDep, SessionDep
+from app.api.errors import errors
 from app.api.routes.camera import newest_frame
 from app.api.schemas import VisionThresholdsIn
 from app.storage.rig_settings import store_thresholds
@@ -32,7 +33,11 @@ def set_thresholds(body: VisionThresholdsIn, session: SessionDep, rig: RigDep) -
     return body
 
 
-@router.get("/mask.png", response_class=Response)
+@router.get(
+    "/mask.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}, "description": "a PNG"}, **errors(503)},
+)
 def mask_png(rig: RigDep) -> Response:
     """The newest frame with ball and patch pixels painted, classified by the current thresholds."""
     frame, _ = newest_frame(rig)

@@ -1,0 +1,48 @@
+"""The error body every route answers with, and the OpenAPI declaration of each error status.
+
+Routes declare their statuses through `errors(...)`, so the schema (and the fuzzer reading it)
+knows every status a route can return and that its body is `ErrorOut`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict
+
+
+class ValidationErrorItem(BaseModel):
+    """One problem with the request; `loc` names where, e.g. ["body", "theta"]."""
+
+    model_config = ConfigDict(extra="allow")
+
+    loc: list[str | int]
+    msg: str
+    type: str
+
+
+class ErrorOut(BaseModel):
+    """`detail`: a message, or (422) the list of what is wrong with the request."""
+
+    detail: str | list[ValidationErrorItem]
+
+
+ERROR_DESCRIPTIONS = {
+    400: "the Host header is not one this server answers to",
+    401: "no valid credentials",
+    403: "a viewer's or a cross-site request, or a signed-in change without its CSRF token",
+    404: "no such id",
+    409: "the rig's state does not allow it (a run is on, e-stop, drivers still lost)",
+    413: "the request body is over the limit (GYRE_MAX_BODY_BYTES)",
+    422: "a parameter is invalid; the field is named",
+    429: "too many clients of this stream at once",
+    503: "not available yet (no camera frame) or the fit worker died",
+}
+
+
+def errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """`responses=` for these error statuses, each with ErrorOut as its body."""
+    return {
+        status: {"model": ErrorOut, "description": ERROR_DESCRIPTIONS[status]}
+        for status in statuses
+    }
