@@ -17,6 +17,7 @@ from sqlalchemy import select
 from app.api.body_limit import BodySizeLimit
 from app.api.client_slots import ClientSlots
 from app.api.edge import BrowserGuard
+from app.api.errors import method_not_allowed
 from app.api.log_scrub import scrub_access_log
 from app.api.main import api_router
 from app.api.security import (
@@ -117,6 +118,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_exception_handler(LoopConflict, conflict)
+    app.add_exception_handler(405, method_not_allowed)
     app.include_router(api_router)
     if settings.frontend_dir.is_dir():
         app.mount("/", StaticFiles(directory=settings.frontend_dir, html=True))

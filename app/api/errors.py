@@ -9,6 +9,10 @@ from __future__ import annotations
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict
+from starlette.exceptions import HTTPException
+from starlette.requests import Request
+from starlette.responses import JSONResponse
+from starlette.routing import Match, Mount
 
 
 class ValidationErrorItem(BaseModel):
@@ -27,6 +31,7 @@ class ErrorOut(BaseModel):
     detail: str | list[ValidationErrorItem]
 
 
+HTTP_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
 ERROR_DESCRIPTIONS = {
     400: "the Host header is not one this server answers to",
     401: "no valid credentials",
@@ -46,3 +51,20 @@ def errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
         status: {"model": ErrorOut, "description": ERROR_DESCRIPTIONS[status]}
         for status in statuses
     }
+
+
+async def method_not_allowed(request: Request, error: HTTPException) -> JSONResponse:
+    """405 with every method of the path in `Allow`: a path's methods may be separate routes
+    (GET and PUT /api/vision/thresholds), and Starlette names only the first one's."""
+    allowed = [
+        method
+        for method in HTTP_METHODS
+        if any(
+            route.matches({**request.scope, "method": method})[0] is Match.FULL
+            for route in request.app.router.routes
+            if not isinstance(route, Mount)  # the UI's static files take any path
+        )
+    ]
+    return JSONResponse(
+        {"detail": "Method Not Allowed"}, 405, headers={"Allow": ", ".join(allowed)}
+    )

@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal, get_type_hints
 from pydantic import (
     AfterValidator,
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Field,
     ValidationInfo,
@@ -18,6 +19,7 @@ from pydantic import (
 )
 
 from app.control.loop import LoopStats
+from app.control.programs import ACTION_NAMES
 from app.control.schedules import MAX_REVOLUTIONS, paper_schedule
 from app.learning.fit import MAX_SEEDS, MAX_STATE_SEEDS, MAX_STATES
 from app.vision.detect import Detection
@@ -31,12 +33,23 @@ def _as_utc(value: datetime) -> datetime:
 
 
 UtcDatetime = Annotated[datetime, AfterValidator(_as_utc)]
-# Ids are the databases' 64-bit integers (SQLite INTEGER, PostgreSQL BIGINT); beyond, a driver
-# raises OverflowError instead of finding nothing.
-MAX_ID = 2**63 - 1
-Id = Annotated[int, Field(ge=1, le=MAX_ID)]
+
+
+def _integral_float(value: Any) -> Any:
+    """7.0 is the integer 7 (as in JSON Schema); 7.5, "7" and true stay wrong."""
+    return int(value) if isinstance(value, float) and value.is_integer() else value
+
+
+# After an int's constraints (so that they stay JSON Schema's minimum and maximum): a request
+# body's integer is strict (no bools, no strings), but 7.0 counts as 7.
+INTEGRAL_FLOAT = BeforeValidator(_integral_float)
+Int = Annotated[int, INTEGRAL_FLOAT]
+# Ids stay within the databases' int64 (beyond it a driver raises OverflowError instead of
+# finding nothing) and within what the UI's JavaScript numbers hold exactly (2⁵³ − 1).
+MAX_ID = 2**53 - 1
+Id = Annotated[int, Field(ge=1, le=MAX_ID), INTEGRAL_FLOAT]
 # Seeds of NumPy's generators and scikit-learn's random_state: 32-bit unsigned.
-Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]
+Seed = Annotated[int, Field(ge=0, le=2**32 - 1), INTEGRAL_FLOAT]
 # α beyond this makes every cost dominate H̄ by more than float precision can tell apart.
 MAX_ALPHA = 1e6
 Alpha = Annotated[float, Field(ge=0, le=MAX_ALPHA, allow_inf_nan=False)]
@@ -130,9 +143,11 @@ class StrictIn(BaseModel):
 
 class PaperExploration(StrictIn):
     schedule: Literal["paper"]
-    runs: int = Field(2, ge=1, le=100)
-    k_min: int = Field(1, ge=1, le=100)
-    k_max: int = Field(10, ge=1, le=100)
+    # At most the paper's six runs: 6 runs of k = 1..100 are 96 900 revolutions, within
+    # MAX_REVOLUTIONS, so every schedule the schema allows can be played.
+    runs: Int = Field(2, ge=1, le=6)
+    k_min: Int = Field(1, ge=1, le=100)
+    k_max: Int = Field(10, ge=1, le=100)
 
     @model_validator(mode="after")
     def _k_range(self) -> PaperExploration:
@@ -147,14 +162,19 @@ class PaperExploration(StrictIn):
 
 class RandomExploration(StrictIn):
     schedule: Literal["random"]
-    revolutions: int = Field(ge=1, le=MAX_REVOLUTIONS)
+    revolutions: Int = Field(ge=1, le=MAX_REVOLUTIONS)
     p_a1: float = Field(0.5, ge=0, le=1)
     seed: Seed = 0
 
 
+_PLAN_ITEM = rf"\s*(?:{'|'.join(ACTION_NAMES)})\s*(?:\*\s*[1-9][0-9]{{0,5}}\s*)?"
+# What parse_plan reads, so that a plan the schema allows parses (the total is checked there).
+PLAN_PATTERN = rf"^{_PLAN_ITEM}(?:,{_PLAN_ITEM})*$"
+
+
 class PlanExploration(StrictIn):
     schedule: Literal["plan"]
-    plan: str = Field(min_length=1, max_length=10_000)
+    plan: str = Field(min_length=1, max_length=10_000, pattern=PLAN_PATTERN)
 
 
 ExplorationIn = Annotated[
@@ -164,7 +184,7 @@ ExplorationIn = Annotated[
 
 class EvaluationIn(StrictIn):
     policy_id: Id
-    revolutions: int = Field(1000, ge=1, le=MAX_REVOLUTIONS)
+    revolutions: Int = Field(1000, ge=1, le=MAX_REVOLUTIONS)
     alpha: Alpha
 
 
@@ -200,7 +220,7 @@ FeatureName = Literal["h_bar", "h_std", "phase", "h_slope", "prev_action"]
 class ModelIn(StrictIn):
     run_ids: list[Id] = Field(min_length=1, max_length=MAX_FIT_RUNS)
     alpha: Alpha
-    n_states: int = Field(10, ge=1, le=MAX_STATES)
+    n_states: Int = Field(10, ge=1, le=MAX_STATES)
     method: Literal["kmeans", "uniform", "product"] = "kmeans"
     seeds: list[Seed] = Field(
         default_factory=lambda: [0, 1, 2, 3, 4], min_length=1, max_length=MAX_SEEDS
@@ -314,7 +334,10 @@ VisionThresholdsIn = create_model(
     "VisionThresholdsIn",
     __base__=_StrictThresholds,
     **{
-        name: (Annotated[field.annotation, *field.metadata], ...)
+        name: (
+            Annotated[field.annotation, *field.metadata, INTEGRAL_FLOAT],
+            ...,
+        )
         for name, field in VisionThresholds.model_fields.items()
     },
 )

@@ -10,6 +10,7 @@ from app.main import create_app
 from tests.api.utils import TEST_ACCESS, operator_client
 
 INT64_MAX = 2**63 - 1
+MAX_ID = 2**53 - 1  # ids: within int64, and exact as the UI's JavaScript numbers
 
 
 def named_fields(response) -> set[str]:
@@ -23,8 +24,9 @@ def named_fields(response) -> set[str]:
     [
         ({"schedule": "plan", "plan": "a1*1000000000000"}, "plan"),
         ({"schedule": "plan", "plan": "a1*100001"}, "plan"),
+        ({"schedule": "plan", "plan": "a1*99999,a0*2"}, "plan"),
         ({"schedule": "plan", "plan": "a1*60000,a0*40001"}, "plan"),
-        ({"schedule": "paper", "runs": 100, "k_min": 1, "k_max": 100}, "runs"),
+        ({"schedule": "paper", "runs": 7, "k_min": 1, "k_max": 100}, "runs"),
         ({"schedule": "random", "revolutions": 100_001}, "revolutions"),
         ({"schedule": "random", "revolutions": 10, "seed": 2**32}, "seed"),
     ],
@@ -62,6 +64,7 @@ def test_an_evaluation_past_100k_revolutions_is_refused(client: TestClient) -> N
         ({"seeds": [2**32]}, "seeds"),
         ({"run_ids": list(range(1, 102))}, "run_ids"),
         ({"run_ids": [INT64_MAX + 1]}, "run_ids"),
+        ({"run_ids": [MAX_ID + 1]}, "run_ids"),
         ({"run_ids": [0]}, "run_ids"),
         ({"alpha": 1e7}, "alpha"),
     ],
@@ -80,15 +83,15 @@ def test_fit_bounds(client: TestClient, changes: dict, field: str) -> None:
         "/api/models/{id}",
     ],
 )
-@pytest.mark.parametrize("id_", [INT64_MAX + 1, 10**30, 0, -1])
+@pytest.mark.parametrize("id_", [MAX_ID + 1, INT64_MAX + 1, 10**30, 0, -1])
 def test_ids_outside_int64_in_paths_are_422(client: TestClient, path: str, id_: int) -> None:
     response = client.get(path.format(id=id_))
     assert "run_id" in named_fields(response) or "model_id" in named_fields(response)
 
 
-def test_the_largest_int64_id_is_simply_not_found(client: TestClient) -> None:
-    assert client.get(f"/api/runs/{INT64_MAX}").status_code == 404
-    assert client.post(f"/api/policies/{INT64_MAX}/activate").status_code == 404
+def test_the_largest_id_is_simply_not_found(client: TestClient) -> None:
+    assert client.get(f"/api/runs/{MAX_ID}").status_code == 404
+    assert client.post(f"/api/policies/{MAX_ID}/activate").status_code == 404
     assert "policy_id" in named_fields(client.post(f"/api/policies/{INT64_MAX + 1}/activate"))
     response = client.post("/api/runs/control", json={"policy_id": INT64_MAX + 1})
     assert "policy_id" in named_fields(response)
@@ -102,7 +105,7 @@ def test_the_largest_int64_id_is_simply_not_found(client: TestClient) -> None:
         ("/api/policies", {"kind": "model", "model_id": "1"}, "model_id"),
         ("/api/runs/exploration", {"schedule": "random", "revolutions": "7"}, "revolutions"),
         ("/api/runs/exploration", {"schedule": "random", "revolutions": True}, "revolutions"),
-        ("/api/runs/exploration", {"schedule": "random", "revolutions": 7.0}, "revolutions"),
+        ("/api/runs/exploration", {"schedule": "random", "revolutions": 7.5}, "revolutions"),
         ("/api/runs/control", {"policy_id": True}, "policy_id"),
         ("/api/models", {"run_ids": [1], "alpha": True}, "alpha"),
     ],
@@ -120,9 +123,21 @@ def test_vision_thresholds_are_strict(client: TestClient) -> None:
     assert client.get("/api/vision/thresholds").json() == thresholds
 
 
-def test_a_real_number_for_a_float_field_may_be_written_as_an_integer(client: TestClient) -> None:
+def test_numbers_are_read_as_json_schema_reads_them(client: TestClient) -> None:
+    # A real number may be written as an integer, and an integer with a zero fraction (7.0).
     response = client.post("/api/policies", json={"kind": "threshold", "theta": 27})
     assert response.status_code == 201 and response.json()["params"]["theta"] == 27.0
+    response = client.post("/api/runs/exploration", json={"schedule": "random", "revolutions": 2.0})
+    assert response.status_code == 201 and response.json()["revolutions_planned"] == 2
+
+
+@pytest.mark.parametrize("plan", ["a2*3", "a1*0", "a1*x", "a1,,a0", "a1*1000000"])
+def test_the_schema_says_what_a_plan_looks_like(client: TestClient, plan: str) -> None:
+    assert "plan" in named_fields(
+        client.post("/api/runs/exploration", json={"schedule": "plan", "plan": plan})
+    )
+    pattern = client.get("/openapi.json").json()["components"]["schemas"]["PlanExploration"]
+    assert pattern["properties"]["plan"]["pattern"].startswith("^")
 
 
 def test_a_body_over_the_limit_is_413_json(client: TestClient) -> None:

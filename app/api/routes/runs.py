@@ -7,7 +7,7 @@ import io
 from collections.abc import Iterator
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 from sqlalchemy.orm import sessionmaker
@@ -97,7 +97,8 @@ def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     """Control with the given policy, or with the active one when no policy_id is given."""
     policy_id = body.policy_id if body.policy_id is not None else rig.active_policy_id
     if policy_id is None:
-        raise unprocessable("policy_id", "no policy is active; give one or activate one")
+        # The body is valid; the rig's state (no active policy) is what refuses it.
+        raise HTTPException(409, "policy_id: no policy is active; give one or activate one")
     return rig.start_run(session, *control_run(own_policy(session, rig, policy_id)))
 
 

@@ -44,7 +44,7 @@ def test_activating_a_policy_switches_a_running_control_run_without_a_hold(
     always_a1 = client.post("/api/policies", json={"kind": "constant", "action": "a1"}).json()
     always_a0 = client.post("/api/policies", json={"kind": "constant", "action": "a0"}).json()
     no_active = client.post("/api/runs/control", json={})
-    assert no_active.status_code == 422 and error_fields(no_active) == ["policy_id"]
+    assert no_active.status_code == 409 and "policy_id" in no_active.json()["detail"]
 
     client.post(f"/api/policies/{always_a1['id']}/activate")
     first = client.post("/api/runs/control", json={}).json()  # the active policy
