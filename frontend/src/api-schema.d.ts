@@ -248,8 +248,49 @@ export interface paths {
          */
         get: operations["list_models_api_models_get"];
         put?: never;
-        /** Create Model */
+        /**
+         * Create Model
+         * @description Fit and answer with the model; the fit's stages also go to WS /api/live as a fit job.
+         */
         post: operations["create_model_api_models_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/models/jobs": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Start Fit Job
+         * @description Start a fit and answer at once with its job; follow it at GET /api/models/jobs/{id} or
+         *     by the `fit` messages of WS /api/live. Missing runs are refused here, a failed fit in the job.
+         */
+        post: operations["start_fit_job_api_models_jobs_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/models/jobs/{job_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Read Fit Job */
+        get: operations["read_fit_job_api_models_jobs__job_id__get"];
+        put?: never;
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
@@ -419,6 +460,16 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /**
+         * CameraOut
+         * @description The camera driver's health: how old its newest frame is, how many frames went unread.
+         */
+        CameraOut: {
+            /** Frame Age S */
+            frame_age_s: number | null;
+            /** Dropped Frames */
+            dropped_frames: number | null;
+        };
         /** ConstantPolicyIn */
         ConstantPolicyIn: {
             /**
@@ -475,6 +526,38 @@ export interface components {
             revolutions: number;
             /** Alpha */
             alpha: number;
+        };
+        /**
+         * FitJobOut
+         * @description A fit as it goes: the stage it is in, stages done of all, then the model or the error.
+         */
+        FitJobOut: {
+            /** Id */
+            id: number;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "running" | "done" | "failed";
+            /**
+             * Stage
+             * @description what the fit does now, e.g. "seed 2: estimated the MDP"
+             */
+            stage: string;
+            /**
+             * Done
+             * @description stages of the fit done
+             */
+            done: number;
+            /**
+             * Total
+             * @description stages of the fit: three per k-means seed
+             */
+            total: number;
+            /** Model Id */
+            model_id?: number | null;
+            /** Error */
+            error?: string | null;
         };
         /** FrameOut */
         FrameOut: {
@@ -752,6 +835,7 @@ export interface components {
             faults: string[];
             stats: components["schemas"]["LoopStatsOut"];
             last_detection: components["schemas"]["DetectionOut"] | null;
+            camera: components["schemas"]["CameraOut"];
             /** Rig */
             rig: string;
             /** Rig Name */
@@ -815,6 +899,13 @@ export interface components {
             provenance?: {
                 [key: string]: unknown;
             } | null;
+            /** Settle H Bars */
+            settle_h_bars?: (number | null)[];
+            /**
+             * Settling
+             * @description Still holding for the ball to come to rest: no transition recorded yet.
+             */
+            readonly settling: boolean;
         };
         /** SeedModelOut */
         SeedModelOut: {
@@ -2163,14 +2254,178 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
             };
-            /** @description no such id */
+            /** @description a run is not found */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
+            };
+            /** @description the fit cannot be made from these runs (named field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the fit worker died during the fit; it was restarted */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    start_fit_job_api_models_jobs_post: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ModelIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FitJobOut"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a run is not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the fit cannot be made from these runs (named field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the fit worker died during the fit; it was restarted */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    read_fit_job_api_models_jobs__job_id__get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                job_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FitJobOut"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such fit job (or forgotten) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
             413: {
@@ -2183,15 +2438,6 @@ export interface operations {
             };
             /** @description a parameter is invalid; the field is named */
             422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["ErrorOut"];
-                };
-            };
-            /** @description not available yet (no camera frame) or the fit worker died */
-            503: {
                 headers: {
                     [name: string]: unknown;
                 };
