@@ -1,7 +1,8 @@
 """A rig's lease: one server drives a rig at a time, and proves it is alive by a heartbeat.
 
 A second server for the same rig refuses to start while the lease is live, naming its holder; a
-lease whose holder stopped renewing expires, and the next server takes it over. Only the lease
+lease whose holder stopped renewing expires, and the next server takes it over (at once when the
+holder ran on the same host and its process is gone). Only the lease
 holder may close its rig's runs left "running", so a second server never ends a live run.
 """
 
@@ -70,7 +71,7 @@ def acquire(
             if current is None:
                 session.execute(insert(RigLease).values(rig=rig, **values))
                 return
-            if _aware(current.expires_at) > now:
+            if _aware(current.expires_at) > now and not _died_here(current, holder):
                 raise RigLeaseHeld(_held_message(rig, current))
             taken = session.execute(
                 update(RigLease)
@@ -142,6 +143,22 @@ class Heartbeat:
                 log.error("the lease of rig %r was taken over by another server", self.rig)
                 self.on_lost()
                 return
+
+
+def _died_here(lease: RigLease, holder: Holder) -> bool:
+    """The lease's server ran on this host and its process is gone (killed, crashed): the lease
+    is stale at once, as a pid file would be, with no need to wait for it to expire."""
+    if lease.host != holder.host:
+        return False
+    if lease.pid == holder.pid:  # this very process id: an earlier life (a restarted container)
+        return True
+    try:
+        os.kill(lease.pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, another user's
+        return False
+    return False
 
 
 def _held_message(rig: str, lease: RigLease) -> str:

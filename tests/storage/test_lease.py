@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 from datetime import timedelta
 from pathlib import Path
@@ -65,3 +68,13 @@ def test_only_the_rigs_own_runs_left_running_are_closed(session_factory):
     with session_factory() as session:
         status = {run.rig: run.status for run in session.query(Run)}
     assert status == {"sim": "aborted", "lab2": "running"}
+
+
+def test_a_lease_of_a_process_gone_on_this_host_is_taken_over_at_once(session_factory):
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    here = Holder.this_process()
+    acquire(session_factory, "sim", Holder("killed", here.host, gone.pid))
+    acquire(session_factory, "sim", here)  # no need to wait for the lease to expire
+    with pytest.raises(RigLeaseHeld):  # but a live process's lease holds
+        acquire(session_factory, "sim", Holder("other", here.host, os.getpid()))
