@@ -76,5 +76,5 @@ def test_a_lease_of_a_process_gone_on_this_host_is_taken_over_at_once(session_fa
     here = Holder.this_process()
     acquire(session_factory, "sim", Holder("killed", here.host, gone.pid))
     acquire(session_factory, "sim", here)  # no need to wait for the lease to expire
-    with pytest.raises(RigLeaseHeld):  # but a live process's lease holds
-        acquire(session_factory, "sim", Holder("other", here.host, os.getpid()))
+    with pytest.raises(RigLeaseHeld):  # but the lease of a live process (this one) holds
+        acquire(session_factory, "sim", Holder("other", here.host, os.getppid()))
