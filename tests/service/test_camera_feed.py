@@ -3,12 +3,24 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Coroutine
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, TypeVar
 
 import cv2
 import numpy as np
 
 from app.rig.simulate import sim_session
 from app.service.camera_feed import CameraFeed
+
+T = TypeVar("T")
+
+
+def run_apart(coroutine: Coroutine[Any, Any, T]) -> T:
+    """asyncio.run on a thread of its own: the browser tests' Playwright keeps an event loop
+    running on the main thread for the whole session."""
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coroutine).result()
 
 
 def decode(jpeg: bytes) -> np.ndarray:
@@ -22,13 +34,13 @@ def test_each_frame_is_encoded_once_for_all_viewers_and_again_for_a_new_frame():
     async def viewers(n: int) -> list[tuple[int, bytes]]:
         return await asyncio.gather(*(feed.newest() for _ in range(n)))
 
-    first = asyncio.run(viewers(10))
+    first = run_apart(viewers(10))
     assert {index for index, _ in first} == {loop.last_frame.index}
     assert len({jpeg for _, jpeg in first}) == 1 and feed.encoded == 1
     assert decode(first[0][1]).shape == loop.last_frame.image.shape
 
     loop.tick()
-    second = asyncio.run(viewers(3))
+    second = run_apart(viewers(3))
     assert feed.encoded == 2
     assert {index for index, _ in second} == {loop.last_frame.index} != {first[0][0]}
 
@@ -43,5 +55,5 @@ def test_a_viewer_that_leaves_does_not_cancel_the_encoding_of_the_others():
         leaving.cancel()
         return await feed.newest()
 
-    index, jpeg = asyncio.run(leave_early_then_ask())
+    index, jpeg = run_apart(leave_early_then_ask())
     assert index == loop.last_frame.index and decode(jpeg) is not None and feed.encoded == 1
