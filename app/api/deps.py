@@ -55,10 +55,10 @@ def get_or_404(session: Session, table: type[T], id_: int, name: str) -> T:
     return row
 
 
-def unprocessable(field: str, message: str) -> HTTPException:
-    """A 422 shaped like FastAPI's validation errors, naming the field in the body."""
+def unprocessable(field: str, message: str, where: str = "body") -> HTTPException:
+    """A 422 shaped like FastAPI's validation errors, naming the field in the body (or query)."""
     return HTTPException(
-        422, [{"loc": ["body", field], "msg": f"{field}: {message}", "type": "value_error"}]
+        422, [{"loc": [where, field], "msg": f"{field}: {message}", "type": "value_error"}]
     )
 
 

@@ -254,6 +254,7 @@ class FitJobOut(BaseModel):
     total: int = Field(description="stages of the fit: three per k-means seed")
     model_id: int | None = None
     error: str | None = None
+    error_field: str | None = Field(None, description="the request field a failed fit names")
 
 
 class SeedModelOut(BaseModel):
@@ -292,6 +293,49 @@ class ModelOut(BaseModel):
     per_seed: list[SeedModelOut]
     # The code and the exact inputs of the fit; None for fits from before it was recorded.
     provenance: dict[str, Any] | None = None
+
+
+# One literal per recorded feature column ("phase" is two: phase_cos, phase_sin).
+FeatureColumn = Literal[FEATURE_NAMES]
+# The most grid cells along one axis of GET /api/models/{id}/regions.
+MAX_REGION_CELLS = 200
+
+
+class RegionsQuery(BaseModel):
+    """A grid over two feature columns, [x_min, x_max] × [y_min, y_max] in nx × ny cells."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    x: FeatureColumn = "h_bar"
+    y: FeatureColumn
+    x_min: float = Field(allow_inf_nan=False)
+    x_max: float = Field(allow_inf_nan=False)
+    y_min: float = Field(allow_inf_nan=False)
+    y_max: float = Field(allow_inf_nan=False)
+    nx: int = Field(80, ge=1, le=MAX_REGION_CELLS)
+    ny: int = Field(60, ge=1, le=MAX_REGION_CELLS)
+    seed_index: int = Field(0, ge=0, le=MAX_SEEDS - 1, description="which of per_seed")
+
+    @field_validator("x_max", "y_max")
+    @classmethod
+    def _above_min(cls, high: float, info: ValidationInfo) -> float:
+        low = info.data.get(f"{info.field_name[0]}_min")
+        if low is not None and not high > low:
+            raise ValueError(f"{info.field_name} must be more than {low}, got {high}")
+        return high
+
+
+class RegionsOut(BaseModel):
+    """One seed's states and the action its table takes, per cell of the grid (rows along y)."""
+
+    x_column: str
+    y_column: str
+    seed: int | None
+    x: list[float] = Field(description="the cells' centres along x")
+    y: list[float] = Field(description="the cells' centres along y")
+    states: list[list[int]] = Field(description="[y][x] the grounded state of each cell")
+    actions: list[list[ActionName]] = Field(description="[y][x] the action the policy takes")
+    held: dict[str, float] = Field(description="the value of each other column the policy reads")
 
 
 class ModelPolicyIn(StrictIn):

@@ -75,8 +75,11 @@ class TablePolicy:
         return cls(grounding.subset(acting), np.asarray(policy)[acting], features)
 
     def decide(self, features: np.ndarray) -> int:
-        point = np.asarray(features, dtype=float).reshape(1, -1)
-        return int(self.actions[self.grounding.assign(point)[0]])
+        return int(self.decide_rows(np.asarray(features, dtype=float).reshape(1, -1))[0])
+
+    def decide_rows(self, rows: np.ndarray) -> np.ndarray:
+        """(n,) the action of each row of features (n, k): `decide` for many points at once."""
+        return self.actions[self.grounding.assign(rows)]
 
 
 @dataclass(frozen=True)

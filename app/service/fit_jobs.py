@@ -52,8 +52,8 @@ class FitJobs:
     def finish(self, job_id: int, model_id: int) -> FitJobOut | None:
         return self.update(job_id, status="done", stage="stored", model_id=model_id)
 
-    def fail(self, job_id: int, error: str) -> FitJobOut | None:
-        return self.update(job_id, status="failed", stage="failed", error=error)
+    def fail(self, job_id: int, error: str, field: str | None = None) -> FitJobOut | None:
+        return self.update(job_id, status="failed", stage="failed", error=error, error_field=field)
 
     def update(self, job_id: int, **changes: Any) -> FitJobOut | None:
         with self._lock:

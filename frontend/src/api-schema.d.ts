@@ -314,6 +314,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/models/{model_id}/regions": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Regions
+         * @description One seed's states and its table's action over a grid of two feature columns: the coloured
+         *     regions of a plot of y against x. Columns the policy reads besides x and y are held (`held`).
+         */
+        get: operations["read_regions_api_models__model_id__regions_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/policies": {
         parameters: {
             query?: never;
@@ -558,6 +579,11 @@ export interface components {
             model_id?: number | null;
             /** Error */
             error?: string | null;
+            /**
+             * Error Field
+             * @description the request field a failed fit names
+             */
+            error_field?: string | null;
         };
         /** FrameOut */
         FrameOut: {
@@ -816,6 +842,45 @@ export interface components {
              * @default 0
              */
             seed: number;
+        };
+        /**
+         * RegionsOut
+         * @description One seed's states and the action its table takes, per cell of the grid (rows along y).
+         */
+        RegionsOut: {
+            /** X Column */
+            x_column: string;
+            /** Y Column */
+            y_column: string;
+            /** Seed */
+            seed: number | null;
+            /**
+             * X
+             * @description the cells' centres along x
+             */
+            x: number[];
+            /**
+             * Y
+             * @description the cells' centres along y
+             */
+            y: number[];
+            /**
+             * States
+             * @description [y][x] the grounded state of each cell
+             */
+            states: number[][];
+            /**
+             * Actions
+             * @description [y][x] the action the policy takes
+             */
+            actions: ("a0" | "a1")[][];
+            /**
+             * Held
+             * @description the value of each other column the policy reads
+             */
+            held: {
+                [key: string]: number;
+            };
         };
         /** RigOut */
         RigOut: {
@@ -2523,6 +2588,94 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
+            };
+        };
+    };
+    read_regions_api_models__model_id__regions_get: {
+        parameters: {
+            query: {
+                x?: "h_bar" | "h_std" | "phase_cos" | "phase_sin" | "h_slope" | "prev_action";
+                y: "h_bar" | "h_std" | "phase_cos" | "phase_sin" | "h_slope" | "prev_action";
+                x_min: number;
+                x_max: number;
+                y_min: number;
+                y_max: number;
+                nx?: number;
+                ny?: number;
+                /** @description which of per_seed */
+                seed_index?: number;
+            };
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                model_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RegionsOut"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a bad grid, or no such seed (named field) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
         };
     };

@@ -5,9 +5,9 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from functools import partial
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, HTTPException, Query, Request
 from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 from starlette.concurrency import run_in_threadpool
@@ -15,11 +15,20 @@ from starlette.concurrency import run_in_threadpool
 from app.api.deps import FitJobsDep, FitWorkerDep, IdPath, SessionDep, get_or_404, unprocessable
 from app.api.errors import errors
 from app.api.paging import Page, paging
-from app.api.schemas import FitJobOut, ModelIn, ModelOut, SeedModelOut
+from app.api.schemas import (
+    FitJobOut,
+    ModelIn,
+    ModelOut,
+    RegionsOut,
+    RegionsQuery,
+    SeedModelOut,
+)
+from app.control.programs import ACTION_NAMES
 from app.control.schedules import MAX_REVOLUTIONS
 from app.learning.errors import FitInputError
-from app.learning.fit import FittedModel, fit_model
+from app.learning.fit import FittedModel, SeedModel, fit_model
 from app.learning.jsonable import finite_or_none
+from app.learning.regions import policy_regions
 from app.learning.transitions import TransitionSet
 from app.progress import Progress
 from app.service.fit_jobs import FitJobs
@@ -156,7 +165,7 @@ async def create_model(
     try:
         row = await fit_and_store(body, transitions, session, worker, jobs.progress(job.id))
     except HTTPException as error:
-        jobs.fail(job.id, error_text(error))
+        jobs.fail(job.id, error_text(error), error_field(error))
         raise
     jobs.finish(job.id, row.id)
     return model_out(row)
@@ -188,7 +197,7 @@ async def _fit_job(
         try:
             row = await fit_and_store(body, transitions, session, worker, jobs.progress(job_id))
         except HTTPException as error:
-            jobs.fail(job_id, error_text(error))
+            jobs.fail(job_id, error_text(error), error_field(error))
             return
         except Exception as error:  # the job must end, whatever went wrong
             log.exception("fit job %d failed", job_id)
@@ -212,6 +221,14 @@ def error_text(error: HTTPException) -> str:
     return str(error.detail)
 
 
+def error_field(error: HTTPException) -> str | None:
+    """The body field a 422 names (its first), so that the UI shows the error by that field."""
+    if isinstance(error.detail, list) and error.detail:
+        location = error.detail[0].get("loc", [])
+        return str(location[1]) if len(location) > 1 and location[0] == "body" else None
+    return None
+
+
 @router.get("")
 def list_models(session: SessionDep, paged: ModelsPaging) -> Page[ModelOut]:
     """Newest first."""
@@ -223,3 +240,40 @@ def list_models(session: SessionDep, paged: ModelsPaging) -> Page[ModelOut]:
 @router.get("/{model_id}", responses=errors(404))
 def read_model(model_id: IdPath, session: SessionDep) -> ModelOut:
     return model_out(get_or_404(session, ModelRow, model_id, "model"))
+
+
+@router.get(
+    "/{model_id}/regions",
+    responses={**errors(404), 422: {"description": "a bad grid, or no such seed (named field)"}},
+)
+def read_regions(
+    model_id: IdPath, session: SessionDep, grid: Annotated[RegionsQuery, Query()]
+) -> RegionsOut:
+    """One seed's states and its table's action over a grid of two feature columns: the coloured
+    regions of a plot of y against x. Columns the policy reads besides x and y are held (`held`)."""
+    row = get_or_404(session, ModelRow, model_id, "model")
+    seeds = row.fit["seed_models"]
+    if grid.seed_index >= len(seeds):
+        message = f"model {model_id} has {len(seeds)} seeds"
+        raise unprocessable("seed_index", message, where="query")
+    seed = SeedModel.from_dict(seeds[grid.seed_index])
+    regions = policy_regions(
+        seed,
+        tuple(row.fit.get("features", ["h_bar"])),
+        grid.x,
+        grid.y,
+        (grid.x_min, grid.x_max),
+        (grid.y_min, grid.y_max),
+        grid.nx,
+        grid.ny,
+    )
+    return RegionsOut(
+        x_column=grid.x,
+        y_column=grid.y,
+        seed=seed.seed,
+        x=regions.x.tolist(),
+        y=regions.y.tolist(),
+        states=regions.states.tolist(),
+        actions=[[ACTION_NAMES[a] for a in row_] for row_ in regions.actions.tolist()],
+        held=regions.held,
+    )

@@ -243,5 +243,54 @@ def test_a_fit_job_that_cannot_fit_fails_naming_the_field(explored: tuple[TestCl
     job = client.post("/api/models/jobs", json=body).json()
     failed = wait_for_job(client, job["id"])
     assert failed["status"] == "failed" and failed["error"].startswith("n_states")
+    assert failed["error_field"] == "n_states"
     assert failed["model_id"] is None
     assert client.get("/api/models/jobs/999999").status_code == 404
+
+
+def test_regions_give_each_cell_of_a_grid_the_state_and_action_of_the_seeds_table(
+    explored: tuple[TestClient, int],
+) -> None:
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 4, "seeds": [0, 1]}
+    model = client.post("/api/models", json=body | {"features": ["h_bar", "phase"]}).json()
+    grid = {"y": "phase_cos", "x_min": 0, "x_max": 40, "y_min": -1, "y_max": 1, "nx": 10, "ny": 4}
+    response = client.get(f"/api/models/{model['id']}/regions", params=grid | {"seed_index": 1})
+    assert response.status_code == 200, response.text
+    regions = response.json()
+    assert (regions["x_column"], regions["y_column"], regions["seed"]) == ("h_bar", "phase_cos", 1)
+    assert regions["x"][0] == pytest.approx(2.0) and regions["y"] == pytest.approx(
+        [-0.75, -0.25, 0.25, 0.75]
+    )
+    seed = model["per_seed"][1]
+    assert regions["held"] == {"phase_sin": pytest.approx(seed["mean"][2])}
+    assert [len(row) for row in regions["states"]] == [10] * 4
+    cells = [
+        (state, action)
+        for states, actions in zip(regions["states"], regions["actions"], strict=True)
+        for state, action in zip(states, actions, strict=True)
+    ]
+    assert len({state for state, _ in cells}) > 1
+    for state, action in cells:
+        if seed["policy"][state] >= 0:  # a state without an action takes its nearest acting one's
+            assert action == ["a0", "a1"][seed["policy"][state]]
+
+
+def test_bad_regions_queries_are_422_naming_the_parameter(explored: tuple[TestClient, int]) -> None:
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 3, "seeds": [0]}
+    model_id = client.post("/api/models", json=body).json()["id"]
+    grid = {"y": "h_slope", "x_min": 0, "x_max": 40, "y_min": -1, "y_max": 1}
+    regions = f"/api/models/{model_id}/regions"
+    assert client.get(regions, params=grid).status_code == 200
+    for change, field in (
+        ({"y": "speed"}, "y"),
+        ({"x_max": 0}, "x_max"),
+        ({"y_max": "nan"}, "y_max"),
+        ({"nx": 201}, "nx"),
+        ({"seed_index": 1}, "seed_index"),
+    ):
+        response = client.get(regions, params=grid | change)
+        assert response.status_code == 422, change
+        assert [item["loc"] for item in response.json()["detail"]] == [["query", field]]
+    assert client.get("/api/models/999999/regions", params=grid).status_code == 404
