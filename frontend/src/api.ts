@@ -11,6 +11,7 @@ import type {
   ExplorationRequest,
   FitRequest,
   PolicyRequest,
+  RegionsQuery,
   VisionThresholds,
 } from "./types";
 
@@ -18,6 +19,8 @@ export class ApiError extends Error {
   constructor(
     readonly status: number,
     message: string,
+    /** The request fields (of the body or query) a 422 names, each with its message. */
+    readonly fields: ReadonlyMap<string, string> = new Map(),
   ) {
     super(message);
     this.name = "ApiError";
@@ -27,6 +30,21 @@ export class ApiError extends Error {
 interface ValidationItem {
   loc?: (string | number)[];
   msg?: string;
+}
+
+/** The fields a FastAPI validation `detail` names ("body"/"query" and the field), each with its message. */
+export function detailFields(detail: unknown): Map<string, string> {
+  const fields = new Map<string, string>();
+  if (!Array.isArray(detail)) return fields;
+  for (const item of detail as ValidationItem[]) {
+    const [where, name] = item.loc ?? [];
+    if ((where === "body" || where === "query") && name !== undefined) {
+      const previous = fields.get(String(name));
+      const message = item.msg ?? "";
+      fields.set(String(name), previous ? `${previous}; ${message}` : message);
+    }
+  }
+  return fields;
 }
 
 /** The server's `detail` as one line of text (FastAPI validation lists joined as "loc: msg"). */
@@ -100,7 +118,7 @@ async function unwrap<T>(what: string, pending: Promise<Answer<T>>): Promise<T> 
   if (!response.ok) {
     const detail = (error as { detail?: unknown } | undefined)?.detail;
     const message = detail !== undefined ? detailText(detail) : `${response.status} ${response.statusText}`;
-    throw new ApiError(response.status, message);
+    throw new ApiError(response.status, message, detailFields(detail));
   }
   return data as T;
 }
@@ -163,7 +181,17 @@ export const api = {
       `GET /api/models/${id}`,
       client.GET("/api/models/{model_id}", { params: { path: { model_id: id } } }),
     ),
-  fitModel: (body: FitRequest) => unwrap("POST /api/models", client.POST("/api/models", { body })),
+  startFit: (body: FitRequest) => unwrap("POST /api/models/jobs", client.POST("/api/models/jobs", { body })),
+  fitJob: (id: number) =>
+    unwrap(
+      `GET /api/models/jobs/${id}`,
+      client.GET("/api/models/jobs/{job_id}", { params: { path: { job_id: id } } }),
+    ),
+  regions: (id: number, query: RegionsQuery) =>
+    unwrap(
+      `GET /api/models/${id}/regions`,
+      client.GET("/api/models/{model_id}/regions", { params: { path: { model_id: id }, query } }),
+    ),
 
   policies: (query: PageQuery = {}) =>
     unwrap("GET /api/policies", client.GET("/api/policies", { params: { query } })),

@@ -1,4 +1,4 @@
-/** A progress bar of revolutions done of planned, with its numbers as data attributes for tests. */
+/** A progress bar of work done of planned (revolutions, a fit's stages), its numbers as data attributes for tests. */
 import { h } from "./dom";
 
 export class ProgressBar {
@@ -18,8 +18,8 @@ export class ProgressBar {
     this.clear();
   }
 
-  /** Shows `done` of `planned`; a null `planned` means open-ended (a control run). */
-  set(done: number, planned: number | null, text = ""): void {
+  /** Shows `done` of `planned` `unit`; a null `planned` means open-ended (a control run). */
+  set(done: number, planned: number | null, text = "", unit = "revolutions"): void {
     const fraction = planned ? Math.min(1, done / planned) : 0;
     this.element.classList.toggle("indeterminate", planned === null);
     this.fill.style.width = planned === null ? "100%" : `${(fraction * 100).toFixed(1)}%`;
@@ -27,17 +27,8 @@ export class ProgressBar {
     this.element.dataset.planned = planned === null ? "" : String(planned);
     this.element.setAttribute("aria-valuenow", String(done));
     if (planned !== null) this.element.setAttribute("aria-valuemax", String(planned));
-    const count = planned === null ? `${done} revolutions` : `${done} / ${planned} revolutions`;
+    const count = planned === null ? `${done} ${unit}` : `${done} / ${planned} ${unit}`;
     this.label.textContent = text ? `${count} · ${text}` : count;
-  }
-
-  /** Shows work of unknown length (a model fit) with the seconds it has taken so far. */
-  busy(text: string): void {
-    this.element.classList.add("indeterminate");
-    this.fill.style.width = "100%";
-    this.element.dataset.done = "";
-    this.element.dataset.planned = "";
-    this.label.textContent = text;
   }
 
   clear(text = "no run"): void {

@@ -25,10 +25,15 @@ export type ModelsPage = Get<"/api/models">;
 export type SeedFit = Model["per_seed"][number];
 export type Policy = Get<"/api/policies">["items"][number];
 export type VisionThresholds = Get<"/api/vision/thresholds">;
+export type FitJob = Get<"/api/models/jobs/{job_id}">;
+export type Regions = Get<"/api/models/{model_id}/regions">;
+export type RegionsQuery = paths["/api/models/{model_id}/regions"]["get"]["parameters"]["query"];
+export type FeatureColumn = RegionsQuery["y"];
 
 export type ExplorationRequest = JsonBody<paths["/api/runs/exploration"]["post"]>;
 export type EvaluationRequest = JsonBody<paths["/api/runs/evaluation"]["post"]>;
 export type FitRequest = JsonBody<paths["/api/models"]["post"]>;
+export type FeatureName = NonNullable<FitRequest["features"]>[number];
 export type PolicyRequest = JsonBody<paths["/api/policies"]["post"]>;
 
 // The live WebSocket's messages (WS /api/live is not in the OpenAPI schema).
@@ -60,4 +65,9 @@ export interface RunMessage {
   run: Run;
 }
 
-export type LiveMessage = FrameMessage | RevolutionMessage | RunMessage;
+export interface FitMessage {
+  type: "fit";
+  job: FitJob;
+}
+
+export type LiveMessage = FrameMessage | RevolutionMessage | RunMessage | FitMessage;

@@ -125,19 +125,30 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="session")
-def base_url(frontend_dist: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+def server_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The server's working directory: its database and its log."""
+    return tmp_path_factory.mktemp("server")
+
+
+@pytest.fixture(scope="session")
+def database_url(server_dir: Path) -> str:
+    """The server's SQLite database, for tests that record what the server cannot (an old run)."""
+    return f"sqlite:///{server_dir / 'gyre.db'}"
+
+
+@pytest.fixture(scope="session")
+def base_url(frontend_dist: Path, server_dir: Path, database_url: str) -> Iterator[str]:
     """A real uvicorn serving the API and the built UI on the simulated rig, with a new database."""
-    workdir = tmp_path_factory.mktemp("server")
     port = _free_port()
     env = os.environ | {
-        "GYRE_DB_URL": f"sqlite:///{workdir / 'gyre.db'}",
+        "GYRE_DB_URL": database_url,
         "GYRE_SIM_SPEED": str(SIM_SPEED),
         "GYRE_FRONTEND_DIR": str(frontend_dist),
         "GYRE_RIG": "sim",
         "GYRE_TOKEN": OPERATOR_TOKEN,
         "GYRE_VIEWER_TOKEN": VIEWER_TOKEN,
     }
-    log_path = workdir / "server.log"
+    log_path = server_dir / "server.log"
     with log_path.open("w") as log:
         server = subprocess.Popen(
             [*UVICORN, "--host", "127.0.0.1", "--port", str(port)],

@@ -1,25 +1,33 @@
 /**
- * Models view: the fit form (runs, α, N_s, method, seeds) with progress, the fitted models, and one model's
- * page.
+ * Models view: the fit form (runs, features, grounding, α, N_s, seeds) with the fit's stages as they go and the
+ * model it fitted, the fitted models, and one model's page.
  */
-import { api } from "../api";
+import { api, ApiError } from "../api";
 import type { AppContext, View } from "../context";
 import { field, h, numberInput, select, table } from "../dom";
+import { FieldErrors } from "../field-errors";
+import { runFitJob } from "../fit-job";
 import { date, num, theta } from "../format";
 import { ProgressBar } from "../progress";
 import { Pager } from "../pager";
-import type { ModelsPage } from "../types";
+import type { FitJob, FitRequest, Model, ModelsPage, Run } from "../types";
+import { FeaturePicker } from "./feature-picker";
 import { modelPage } from "./model-page";
 import { runPicker } from "./runs-table";
 
+const ELAPSED_TICK_MS = 200;
+
 export const modelsView: View = (root, ctx, args) => {
   if (args[0]) return showModel(root, ctx, Number(args[0]));
-  const picker = runPicker(ctx, "fit-runs", { kind: "exploration" });
+  const runs = new Map<number, Run>();
+  const features = new FeaturePicker();
+  const picker = runPicker(ctx, "fit-runs", { kind: "exploration", onChange: () => void showRunFeatures() });
   const alpha = numberInput("alpha", 1, { min: 0, step: "any" });
   const nStates = numberInput("n_states", 10, { min: 1 });
   const method = select("method", [
-    ["kmeans", "k-means (LVQ)"],
-    ["uniform", "uniform"],
+    ["kmeans", "k-means (LVQ) on the standardised features"],
+    ["uniform", "uniform H̄ grid"],
+    ["product", "k-means × the previous action (product)"],
   ]);
   const seeds = h("input", {
     type: "text",
@@ -28,9 +36,12 @@ export const modelsView: View = (root, ctx, args) => {
     testid: "input-seeds",
     size: 12,
   });
+  const errors = new FieldErrors();
   const fitButton = h("button", { class: "primary", testid: "fit-model" }, "Fit model");
   const progress = new ProgressBar("fit-progress");
   progress.clear("idle");
+  const stages = h("ol", { class: "fit-stages", testid: "fit-stages" });
+  const fitted = h("section", { class: "panel", testid: "fitted-model", hidden: true });
   const list = h("div", { class: "table-wrap", testid: "models-table" });
   const pager = new Pager("models-pager", "models", () => void loadModels());
 
@@ -40,51 +51,114 @@ export const modelsView: View = (root, ctx, args) => {
       { class: "panel" },
       h("h2", {}, "Fit a model"),
       h("p", { class: "muted small" }, "Exploration runs whose transitions ground the states:"),
-      picker.element,
+      errors.attach("run_ids", picker.element),
+      h("div", { class: "row" }, errors.attach("features", field("state features", features.element))),
       h(
         "div",
         { class: "row", "data-operator": true },
-        field("α", alpha),
-        field("N_s", nStates),
-        field("method", method),
-        field("seeds", seeds),
+        errors.attach("method", field("grounding", method)),
+        errors.attach("alpha", field("α", alpha)),
+        errors.attach("n_states", field("N_s", nStates)),
+        errors.attach("seeds", field("seeds", seeds)),
         fitButton,
       ),
       progress.element,
+      stages,
     ),
+    fitted,
     h("section", { class: "panel" }, h("h2", {}, "Models"), list, pager.element),
   );
 
-  let fitTimer: number | undefined;
-  fitButton.addEventListener("click", async () => {
+  const teardown = new AbortController();
+  fitButton.addEventListener("click", () => void fit());
+
+  function request(): FitRequest {
+    return {
+      run_ids: picker.selected(),
+      alpha: alpha.valueAsNumber,
+      n_states: nStates.valueAsNumber,
+      method: method.value as FitRequest["method"],
+      seeds: seeds.value
+        .split(/[\s,]+/)
+        .filter(Boolean)
+        .map(Number),
+      features: features.selected(),
+    };
+  }
+
+  async function fit(): Promise<void> {
     const started = performance.now();
+    const elapsed = () => `${((performance.now() - started) / 1000).toFixed(1)} s`;
+    let job: FitJob | null = null;
+    const draw = () => {
+      if (job) progress.set(job.done, job.total || null, `${job.stage} · ${elapsed()}`, "stages");
+    };
+    const onUpdate = (update: FitJob) => {
+      const isNewStage = update.stage !== job?.stage;
+      job = update;
+      draw();
+      if (isNewStage && (update.done > 0 || update.status !== "running")) {
+        stages.append(
+          h("li", { "data-done": update.done }, h("span", { class: "muted" }, elapsed()), " ", update.stage),
+        );
+      }
+    };
     fitButton.disabled = true;
-    progress.busy("fitting…");
-    fitTimer = window.setInterval(
-      () => progress.busy(`fitting… ${((performance.now() - started) / 1000).toFixed(0)} s`),
-      500,
-    );
-    const model = await ctx.errors.guard("Fit model", () =>
-      api.fitModel({
-        run_ids: picker.selected(),
-        alpha: alpha.valueAsNumber,
-        n_states: nStates.valueAsNumber,
-        method: method.value as "kmeans" | "uniform",
-        seeds: seeds.value
-          .split(/[\s,]+/)
-          .filter(Boolean)
-          .map(Number),
-      }),
-    );
-    window.clearInterval(fitTimer);
-    fitButton.disabled = false;
-    if (!model) {
+    ctx.errors.clear();
+    errors.clear();
+    stages.replaceChildren();
+    fitted.hidden = true;
+    progress.clear("starting the fit…");
+    const ticker = window.setInterval(draw, ELAPSED_TICK_MS);
+    let last: FitJob | null;
+    try {
+      last = await runFitJob(ctx.live, request(), onUpdate, teardown.signal);
+    } catch (err) {
+      ctx.errors.show("Fit model", err);
+      if (err instanceof ApiError) errors.show(err.fields);
       progress.clear("fit refused");
       return;
+    } finally {
+      window.clearInterval(ticker);
+      fitButton.disabled = false;
     }
-    progress.clear(`model ${model.id} fitted in ${((performance.now() - started) / 1000).toFixed(1)} s`);
-    window.location.hash = `#/models/${model.id}`;
-  });
+    if (last === null) return;
+    if (last.status === "failed" || last.model_id === null || last.model_id === undefined) {
+      const message = last.error ?? "the fit failed";
+      ctx.errors.show("Fit model", new Error(message));
+      if (last.error_field) errors.show(new Map([[last.error_field, message]]));
+      progress.set(last.done, last.total || null, `failed after ${elapsed()}`, "stages");
+      return;
+    }
+    progress.set(last.done, last.total, `model ${last.model_id} fitted in ${elapsed()}`, "stages");
+    const modelId = last.model_id;
+    const model = await ctx.errors.guard("Load model", () => api.model(modelId));
+    if (model) showFitted(model);
+    void loadModels();
+  }
+
+  const showFitted = (model: Model) => {
+    fitted.replaceChildren(
+      h(
+        "div",
+        { class: "panel-head" },
+        h("h2", {}, `Fitted: model ${model.id}`),
+        h("a", { href: `#/models/${model.id}`, testid: "open-fitted-model" }, "its page"),
+      ),
+      modelPage(model),
+    );
+    fitted.hidden = false;
+  };
+
+  /** Offers the features that the chosen runs recorded (fetching the runs not on the page shown). */
+  async function showRunFeatures(): Promise<void> {
+    const unknown = picker.selected().filter((id) => !runs.has(id));
+    if (unknown.length) {
+      const loaded = await ctx.errors.guard("Load runs", () => Promise.all(unknown.map((id) => api.run(id))));
+      for (const run of loaded ?? []) runs.set(run.id, run);
+    }
+    features.showRuns(picker.selected().flatMap((id) => runs.get(id) ?? []));
+  }
 
   const showModels = (page: ModelsPage) => {
     pager.show(page);
@@ -92,11 +166,12 @@ export const modelsView: View = (root, ctx, args) => {
     list.replaceChildren(
       models.length
         ? table(
-            ["model", "fitted", "runs", "α", "N_s", "method", "θ", "R̂", "transitions", ""],
+            ["model", "fitted", "runs", "features", "α", "N_s", "method", "θ", "R̂", "transitions", ""],
             models.map((m) => [
               String(m.id),
               date(m.created_at),
               m.run_ids.join(", "),
+              m.features.join(", "),
               String(m.alpha),
               String(m.n_states),
               m.method,
@@ -114,13 +189,17 @@ export const modelsView: View = (root, ctx, args) => {
     if (page) showModels(page);
   }
 
-  void picker.load((explorations) => {
-    const newest = explorations.find((run) => run.status !== "running");
-    return newest ? [newest.id] : [];
-  });
+  void (async () => {
+    const page = await picker.load((explorations) => {
+      const newest = explorations.find((run) => run.status !== "running");
+      return newest ? [newest.id] : [];
+    });
+    for (const run of page ?? []) runs.set(run.id, run);
+    await showRunFeatures();
+  })();
   void loadModels();
 
-  return () => window.clearInterval(fitTimer);
+  return () => teardown.abort();
 };
 
 function showModel(root: HTMLElement, ctx: AppContext, id: number): () => void {
