@@ -20,6 +20,7 @@ from app.api.edge import BrowserGuard
 from app.api.errors import method_not_allowed
 from app.api.log_scrub import scrub_access_log
 from app.api.main import api_router
+from app.api.routes.live import message_json
 from app.api.security import (
     CSRF_HEADER,
     NO_AUTH_WARNING,
@@ -33,7 +34,7 @@ from app.service.broadcast import Broadcaster
 from app.service.camera_feed import CameraFeed
 from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
-from app.service.rig_service import RigService, rig_name
+from app.service.rig_service import RigService, rig_config, rig_name
 from app.storage import lease
 from app.storage.db import make_engine, make_session_factory
 from app.storage.lease import Holder
@@ -53,7 +54,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         cleanup.callback(fit_worker.shutdown)
         if settings.fit_warm_up:  # in its own process, while the server starts: no delay here
             fit_worker.warm_up()
-        name = rig_name(settings)
+        config = rig_config(settings)
+        name = rig_name(settings, config)
         upgrade(settings.db_url, name)
         engine = make_engine(settings.db_url)
         cleanup.callback(engine.dispose)
@@ -73,9 +75,9 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
                 select(PolicyRow.id).where(PolicyRow.rig == name, PolicyRow.active)
             )
             thresholds = stored_thresholds(session, name)
-        broadcaster = Broadcaster(asyncio.get_running_loop())
+        broadcaster = Broadcaster(asyncio.get_running_loop(), message_json)
         cleanup.callback(broadcaster.close)
-        rig = RigService(settings, session_factory, broadcaster.publish)
+        rig = RigService(settings, config, session_factory, broadcaster.publish)
         cleanup.callback(rig.close)
         heartbeat.on_lost = lambda: rig.loop.estop(f"the lease of rig {name!r} was taken over")
         rig.active_policy_id = active_policy_id

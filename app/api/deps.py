@@ -1,4 +1,4 @@
-"""Dependencies of the routes: a database session, the rig service, and error helpers."""
+"""Dependencies of the routes: a database session, the services, the newest camera frame, errors."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
 from app.service.rig_service import RigService
 from app.storage.models import PolicyRow
+from hardware.interfaces import Frame
 
 T = TypeVar("T")
 
@@ -44,6 +45,17 @@ RigDep = Annotated[RigService, Depends(get_rig)]
 CameraFeedDep = Annotated[CameraFeed, Depends(get_camera_feed)]
 FitJobsDep = Annotated[FitJobs, Depends(get_fit_jobs)]
 FitWorkerDep = Annotated[FitWorker, Depends(get_fit_worker)]
+
+
+def get_newest_frame(rig: RigDep) -> Frame:
+    """The loop's newest camera frame; 503 before the first."""
+    frame = rig.loop.last_frame
+    if frame is None:
+        raise HTTPException(503, "no camera frame yet")
+    return frame
+
+
+NewestFrameDep = Annotated[Frame, Depends(get_newest_frame)]
 # Every `{..._id}` path parameter: a database id, so 422 beyond int64 rather than a driver error.
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]
 

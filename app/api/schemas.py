@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal, get_type_hints
 
@@ -22,6 +23,9 @@ from app.control.loop import LoopStats
 from app.control.programs import ACTION_NAMES
 from app.control.schedules import MAX_REVOLUTIONS, paper_schedule
 from app.learning.fit import MAX_SEEDS, MAX_STATE_SEEDS, MAX_STATES
+from app.learning.jsonable import finite_or_none
+from app.service.fit_jobs import FitJob, FitJobStatus
+from app.service.rig_service import RigStatus, RunState
 from app.vision.detect import Detection
 from app.vision.features import FEATURE_NAMES
 from app.vision.thresholds import VisionThresholds
@@ -90,6 +94,11 @@ class RunOut(BaseModel):
         """Still holding for the ball to come to rest: no transition recorded yet."""
         return self.status == "running" and self.kind != "control" and self.revolutions_done == 0
 
+    @classmethod
+    def of(cls, run: RunState) -> RunOut:
+        """The run on the rig, as the service keeps it."""
+        return cls.model_validate(run, from_attributes=True)
+
 
 # The loop's own LoopStats, field for field, and the recorder's health beside them.
 LoopStatsOut = create_model(
@@ -133,6 +142,31 @@ class RigOut(BaseModel):
     rig: str
     rig_name: str
     sim_speed: float
+
+    @classmethod
+    def of(cls, status: RigStatus) -> RigOut:
+        run, detection = status.run, status.last_detection
+        return cls(
+            mode=status.mode,
+            run_id=None if run is None else run.id,
+            run=None if run is None else RunOut.of(run),
+            active_policy_id=status.active_policy_id,
+            estop_reason=status.estop_reason,
+            faults=list(status.faults),
+            stats=LoopStatsOut(
+                **asdict(status.stats),
+                recorder_backlog=status.recorder_backlog,
+                recorder_failures=status.recorder_failures,
+            ),
+            last_detection=None if detection is None else DetectionOut.of(detection),
+            camera=CameraOut(
+                frame_age_s=finite_or_none(status.frame_age_s),
+                dropped_frames=status.dropped_frames,
+            ),
+            rig=status.rig,
+            rig_name=status.rig_name,
+            sim_speed=status.sim_speed,
+        )
 
 
 class StrictIn(BaseModel):
@@ -241,9 +275,6 @@ class ModelIn(StrictIn):
         return seeds
 
 
-FitJobStatus = Literal["running", "done", "failed"]
-
-
 class FitJobOut(BaseModel):
     """A fit as it goes: the stage it is in, stages done of all, then the model or the error."""
 
@@ -255,6 +286,10 @@ class FitJobOut(BaseModel):
     model_id: int | None = None
     error: str | None = None
     error_field: str | None = Field(None, description="the request field a failed fit names")
+
+    @classmethod
+    def of(cls, job: FitJob) -> FitJobOut:
+        return cls.model_validate(job, from_attributes=True)
 
 
 class SeedModelOut(BaseModel):

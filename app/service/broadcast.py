@@ -3,22 +3,31 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable
 from typing import Any
 
 import pydantic_core
 
 CLIENT_QUEUE_SIZE = 256
+Encode = Callable[[dict[str, Any]], bytes]
 
 
 class Broadcaster:
     """Messages handed over from any thread reach every client's queue on the event loop.
 
     `publish` never blocks: without clients it returns at once; otherwise it schedules the
-    fan-out on the event loop, where a full client queue loses its oldest message.
+    fan-out on the event loop, where `encode` writes the message once as JSON for all clients
+    and a full client queue loses its oldest message.
     """
 
-    def __init__(self, loop: asyncio.AbstractEventLoop, queue_size: int = CLIENT_QUEUE_SIZE):
+    def __init__(
+        self,
+        loop: asyncio.AbstractEventLoop,
+        encode: Encode = pydantic_core.to_json,
+        queue_size: int = CLIENT_QUEUE_SIZE,
+    ):
         self._loop = loop
+        self._encode = encode
         self._queue_size = queue_size
         self._clients: set[asyncio.Queue[str | None]] = set()
         self._closed = False
@@ -46,7 +55,7 @@ class Broadcaster:
     def _fan_out(self, message: dict[str, Any]) -> None:
         if self._closed:
             return
-        text = pydantic_core.to_json(message).decode()
+        text = self._encode(message).decode()
         for queue in self._clients:
             self._put(queue, text)
 

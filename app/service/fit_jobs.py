@@ -7,29 +7,43 @@ import itertools
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Coroutine
-from typing import Any
-
-from app.api.schemas import FitJobOut
+from dataclasses import dataclass, replace
+from typing import Any, Literal
 
 Publish = Callable[[dict[str, Any]], None]
 KEPT_JOBS = 100
+FitJobStatus = Literal["running", "done", "failed"]
+
+
+@dataclass(frozen=True)
+class FitJob:
+    """One fit's progress: its stage, stages done of all, then the model or the error."""
+
+    id: int
+    status: FitJobStatus
+    stage: str
+    done: int
+    total: int
+    model_id: int | None = None
+    error: str | None = None
+    error_field: str | None = None  # the request field a failed fit names
 
 
 class FitJobs:
     """The newest `KEPT_JOBS` fit jobs. Each change is published to WS /api/live as
-    `{"type": "fit", "job": FitJobOut}`; updates come from the fit worker's reader thread."""
+    `{"type": "fit", "job": FitJob}`; updates come from the fit worker's reader thread."""
 
     def __init__(self, publish: Publish, kept: int = KEPT_JOBS) -> None:
         self._publish = publish
         self._kept = kept
-        self._jobs: OrderedDict[int, FitJobOut] = OrderedDict()
+        self._jobs: OrderedDict[int, FitJob] = OrderedDict()
         self._ids = itertools.count(1)
         self._lock = threading.Lock()
         self._tasks: set[asyncio.Task] = set()
 
-    def create(self) -> FitJobOut:
+    def create(self) -> FitJob:
         with self._lock:
-            job = FitJobOut(id=next(self._ids), status="running", stage="queued", done=0, total=0)
+            job = FitJob(next(self._ids), status="running", stage="queued", done=0, total=0)
             self._jobs[job.id] = job
             while len(self._jobs) > self._kept:
                 self._jobs.popitem(last=False)
@@ -42,20 +56,20 @@ class FitJobs:
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
 
-    def get(self, job_id: int) -> FitJobOut | None:
+    def get(self, job_id: int) -> FitJob | None:
         return self._jobs.get(job_id)
 
     def progress(self, job_id: int) -> JobProgress:
         """The Progress that the fit of this job reports to."""
         return JobProgress(self, job_id)
 
-    def finish(self, job_id: int, model_id: int) -> FitJobOut | None:
+    def finish(self, job_id: int, model_id: int) -> FitJob | None:
         return self.update(job_id, status="done", stage="stored", model_id=model_id)
 
-    def fail(self, job_id: int, error: str, field: str | None = None) -> FitJobOut | None:
+    def fail(self, job_id: int, error: str, field: str | None = None) -> FitJob | None:
         return self.update(job_id, status="failed", stage="failed", error=error, error_field=field)
 
-    def update(self, job_id: int, **changes: Any) -> FitJobOut | None:
+    def update(self, job_id: int, **changes: Any) -> FitJob | None:
         with self._lock:
             job = self._jobs.get(job_id)
             if job is None:
@@ -64,7 +78,7 @@ class FitJobs:
                 return job
             if changes.get("status") == "done":
                 changes["done"] = job.total
-            job = self._jobs[job_id] = job.model_copy(update=changes)
+            job = self._jobs[job_id] = replace(job, **changes)
         self._publish({"type": "fit", "job": job})
         return job
 

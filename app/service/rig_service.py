@@ -2,20 +2,19 @@
 
 from __future__ import annotations
 
-import math
 import threading
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.api.schemas import CameraOut, DetectionOut, LoopStatsOut, RigOut, RunOut
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
-from app.control.loop import LoopConflict
+from app.control.loop import LoopConflict, LoopStats
 from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program, SettleFirst
 from app.learning.fit import FittedModel
 from app.learning.policies import ConstantPolicy, Policy, ThresholdPolicy
@@ -30,6 +29,7 @@ from app.storage.recorder import (
     RunEnded,
     SettleRecord,
 )
+from app.vision.detect import Detection
 from app.vision.features import RevolutionFeatures
 
 Publish = Callable[[dict[str, Any]], None]
@@ -49,9 +49,9 @@ def rig_config(settings: Settings) -> RigConfig:
     return config
 
 
-def rig_name(settings: Settings) -> str:
+def rig_name(settings: Settings, config: RigConfig) -> str:
     """The rig's name in the database: `--rig-name`, else the rig file's `name` (sim: "sim")."""
-    return settings.rig_name or rig_config(settings).name
+    return settings.rig_name or config.name
 
 
 def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
@@ -79,17 +79,51 @@ def control_run(policy: PolicyRow) -> tuple[Run, PolicyProgram, StateOf | None]:
     return run, program, state_of
 
 
+@dataclass(frozen=True)
+class RunState:
+    """A run as the service knows it while it goes: the stored run's columns, kept up to date in
+    memory, and an evaluation's H̄, C̄ and R̄ = H̄ − α·C̄ over its valid revolutions so far."""
+
+    id: int
+    rig: str
+    kind: str
+    status: str
+    schedule: str | None
+    params: dict[str, Any]
+    policy_id: int | None
+    alpha: float | None
+    started_at: datetime
+    ended_at: datetime | None
+    revolutions_done: int
+    revolutions_planned: int | None
+    reason: str | None
+    feature_names: list[str]
+    settle_h_bars: list[float | None]
+    provenance: dict[str, Any] | None
+    h_bar: float | None = None
+    c_bar: float | None = None
+    r_bar: float | None = None
+
+    @classmethod
+    def of(cls, run: Run) -> RunState:
+        """The stored run as it starts (every column; TypeError if the table gained one)."""
+        return cls(**{column.key: getattr(run, column.key) for column in Run.__table__.columns})
+
+
 @dataclass
 class LiveRun:
     """The run on the rig now, kept in memory so status and stream never wait on the database."""
 
-    id: int
     program: Program
-    out: RunOut
+    run: RunState
     state_of: StateOf | None = None
     valid_revolutions: int = 0
     sum_h_bar: float = 0.0
     sum_cost: float = 0.0
+
+    @property
+    def id(self) -> int:
+        return self.run.id
 
     def record(self, event: RevolutionEvent) -> None:
         update: dict[str, Any] = {"revolutions_done": event.index + 1}
@@ -97,21 +131,42 @@ class LiveRun:
             self.valid_revolutions += 1
             self.sum_h_bar += event.features.h_bar
             self.sum_cost += event.cost
-        if self.out.kind == "evaluation" and self.valid_revolutions:
+        if self.run.kind == "evaluation" and self.valid_revolutions:
             h_bar = self.sum_h_bar / self.valid_revolutions
             c_bar = self.sum_cost / self.valid_revolutions
-            update |= {"h_bar": h_bar, "c_bar": c_bar, "r_bar": h_bar - self.out.alpha * c_bar}
-        self.out = self.out.model_copy(update=update)
+            update |= {"h_bar": h_bar, "c_bar": c_bar, "r_bar": h_bar - self.run.alpha * c_bar}
+        self.run = replace(self.run, **update)
 
     def settle(self, event: RevolutionEvent, recorder: Recorder) -> None:
         """A hold before the first transition: recorded on the run, never as a transition."""
         h_bar = event.features.h_bar if event.features.valid else None
-        h_bars = [*self.out.settle_h_bars, h_bar]
+        h_bars = [*self.run.settle_h_bars, h_bar]
         recorder.put(SettleRecord(self.id, tuple(h_bars)))
-        self.out = self.out.model_copy(update={"settle_h_bars": h_bars})
+        self.run = replace(self.run, settle_h_bars=h_bars)
 
     def state(self, features: RevolutionFeatures) -> int | None:
         return self.state_of(features) if self.state_of and features.valid else None
+
+
+@dataclass(frozen=True)
+class RigStatus:
+    """The rig now: its mode and run, the loop's and the recorder's health, the last detection
+    and the camera's health (how old its newest frame is, how many frames went unread)."""
+
+    mode: Mode
+    run: RunState | None
+    active_policy_id: int | None
+    estop_reason: str | None
+    faults: tuple[str, ...]
+    stats: LoopStats
+    recorder_backlog: int
+    recorder_failures: int
+    last_detection: Detection | None
+    frame_age_s: float | None
+    dropped_frames: int | None
+    rig: str
+    rig_name: str
+    sim_speed: float
 
 
 class RigService:
@@ -120,11 +175,17 @@ class RigService:
     The loop's listener only updates memory and puts to queues (recorder, broadcaster).
     """
 
-    def __init__(self, settings: Settings, session_factory: sessionmaker, publish: Publish):
+    def __init__(
+        self,
+        settings: Settings,
+        config: RigConfig,
+        session_factory: sessionmaker,
+        publish: Publish,
+    ):
         self.settings = settings
-        self.config = rig_config(settings)
-        self.rig_name = rig_name(settings)
-        self.rig = open_rig(self.config, sim_speed=settings.sim_speed)
+        self.config = config
+        self.rig_name = rig_name(settings, config)
+        self.rig = open_rig(config, sim_speed=settings.sim_speed)
         rig = self.rig
         self.loop = rig_loop(rig)
         limits = RecorderLimits(settings.record_max_backlog, settings.record_give_up_s)
@@ -163,13 +224,13 @@ class RigService:
         self.loop.estop(reason)
 
     @property
-    def run(self) -> RunOut | None:
+    def run(self) -> RunState | None:
         live = self._run
-        return live.out if live is not None else None
+        return live.run if live is not None else None
 
     def start_run(
         self, session: Session, run: Run, program: Program, state_of: StateOf | None = None
-    ) -> RunOut:
+    ) -> RunState:
         """Store the run and queue its program; LoopConflict (nothing stored) if the rig is busy."""
         with self._lock:
             if self._run is not None or self.loop.program is not None:
@@ -185,8 +246,8 @@ class RigService:
                 self._run = None
                 _discard(session, run)
                 raise
-        self._publish({"type": "run", "run": live.out})
-        return live.out
+        self._publish({"type": "run", "run": live.run})
+        return live.run
 
     def _from_rest(self, program: Program) -> Program:
         """Explorations and evaluations begin at rest ([settle]); control starts at once."""
@@ -199,7 +260,7 @@ class RigService:
 
     def switch_control(
         self, session: Session, run: Run, program: Program, state_of: StateOf | None = None
-    ) -> RunOut | None:
+    ) -> RunState | None:
         """Hand a running control run over to a new one at the next revolution boundary.
 
         The rig never holds in between; the old run completes ("replaced by …"). Returns None,
@@ -207,7 +268,7 @@ class RigService:
         """
         with self._lock:
             live = self._run
-            if live is None or live.out.kind != "control":
+            if live is None or live.run.kind != "control":
                 return None
             if self._next_run is not None:
                 raise LoopConflict("a policy switch is already queued; wait for it")
@@ -221,7 +282,7 @@ class RigService:
                     self._run = None
                 _discard(session, run)
                 raise
-        return following.out
+        return following.run
 
     def provenance(self) -> dict[str, Any]:
         """What a run started now is produced by: the rig file as parsed, the thresholds and
@@ -246,38 +307,26 @@ class RigService:
         run.provenance = self.provenance()
         session.add(run)
         session.commit()
-        out = RunOut.model_validate(run, from_attributes=True)
-        return LiveRun(run.id, program, out, state_of=state_of)
+        return LiveRun(program, RunState.of(run), state_of=state_of)
 
-    def status(self) -> RigOut:
-        stats = self.loop.stats()
-        detection = self.loop.last_detection
+    def status(self) -> RigStatus:
         live = self._run
-        return RigOut(
+        camera = self.rig.camera
+        return RigStatus(
             mode=self.loop.mode,
-            run_id=live.id if live else None,
-            run=live.out if live else None,
+            run=live.run if live else None,
             active_policy_id=self.active_policy_id,
             estop_reason=self.loop.estop_reason,
-            faults=list(self.loop.faults),
-            stats=LoopStatsOut(
-                **asdict(stats),
-                recorder_backlog=self.recorder.backlog,
-                recorder_failures=self.recorder.failures,
-            ),
-            last_detection=None if detection is None else DetectionOut.of(detection),
-            camera=self._camera_health(),
+            faults=tuple(self.loop.faults),
+            stats=self.loop.stats(),
+            recorder_backlog=self.recorder.backlog,
+            recorder_failures=self.recorder.failures,
+            last_detection=self.loop.last_detection,
+            frame_age_s=camera.frame_age_s,
+            dropped_frames=camera.dropped_frames,
             rig=self.settings.rig,
             rig_name=self.rig_name,
             sim_speed=self.settings.sim_speed,
-        )
-
-    def _camera_health(self) -> CameraOut:
-        camera = self.rig.camera
-        age = camera.frame_age_s
-        return CameraOut(
-            frame_age_s=age if age is not None and math.isfinite(age) else None,
-            dropped_frames=camera.dropped_frames,
         )
 
     # ----- the loop's listener (loop thread, or the thread of an e-stop / stop command) -----
@@ -297,12 +346,12 @@ class RigService:
             of_run = live.id if mine and not event.settling else None  # a hold is no transition
             self._publish(revolution_message(event, of_run, state))
             if mine:
-                self._publish({"type": "run", "run": live.out})
+                self._publish({"type": "run", "run": live.run})
         elif mine:
             self._run, self._next_run = self._next_run, None
             self._record_end(live, event)
             if self._run is not None:
-                self._publish({"type": "run", "run": self._run.out})
+                self._publish({"type": "run", "run": self._run.run})
         elif (following := self._next_run) is not None and event.program is following.program:
             self._next_run = None  # a queued switch dropped by a stop: it never ran
             self._record_end(following, event)
@@ -310,10 +359,8 @@ class RigService:
     def _record_end(self, live: LiveRun, event: ProgramEnded) -> None:
         ended_at = utc_now()
         self.recorder.put(RunEnded(live.id, event.status.value, event.reason, ended_at))
-        out = live.out.model_copy(
-            update={"status": event.status.value, "reason": event.reason, "ended_at": ended_at}
-        )
-        self._publish({"type": "run", "run": out})
+        ended = replace(live.run, status=event.status.value, reason=event.reason, ended_at=ended_at)
+        self._publish({"type": "run", "run": ended})
 
 
 def _discard(session: Session, run: Run) -> None:

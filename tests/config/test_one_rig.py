@@ -26,7 +26,8 @@ def served(monkeypatch) -> RigService:
     for name in ("GYRE_RIG", "GYRE_SEED", "GYRE_LOOP_PERIOD_S", "GYRE_SIM_SPEED"):
         monkeypatch.delenv(name, raising=False)
     assert rig_config(Settings()) == rig_config(Settings(sim_speed=math.inf))
-    service = RigService(Settings(sim_speed=math.inf), sessionmaker(), lambda message: None)
+    settings = Settings(sim_speed=math.inf)
+    service = RigService(settings, rig_config(settings), sessionmaker(), lambda message: None)
     yield service
     service.rig.close()
 

@@ -12,20 +12,10 @@ from app.api.client_slots import ClientSlots, SlotStreamingResponse
 from app.api.deps import CameraFeedDep, RigDep
 from app.api.errors import errors
 from app.service.camera_feed import CameraFeed
-from app.service.rig_service import RigService
-from app.vision.detect import Detection
-from hardware.interfaces import Frame
 
 router = APIRouter(tags=["camera"])
 BOUNDARY = "frame"
 MAX_STREAM_FPS = 30.0
-
-
-def newest_frame(rig: RigService) -> tuple[Frame, Detection | None]:
-    frame = rig.loop.last_frame
-    if frame is None:
-        raise HTTPException(503, "no camera frame yet")
-    return frame, rig.loop.last_detection
 
 
 async def newest_jpeg(feed: CameraFeed) -> tuple[int, bytes]:

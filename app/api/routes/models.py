@@ -182,7 +182,7 @@ async def start_fit_job(
     job = jobs.create()
     factory = request.app.state.session_factory
     jobs.keep_running(_fit_job(body, transitions, factory, worker, jobs, job.id))
-    return job
+    return FitJobOut.of(job)
 
 
 async def _fit_job(
@@ -211,7 +211,7 @@ def read_fit_job(job_id: IdPath, jobs: FitJobsDep) -> FitJobOut:
     job = jobs.get(job_id)
     if job is None:
         raise HTTPException(404, f"fit job {job_id} not found")
-    return job
+    return FitJobOut.of(job)
 
 
 def error_text(error: HTTPException) -> str:

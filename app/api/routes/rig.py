@@ -16,14 +16,14 @@ router = APIRouter(prefix="/rig", tags=["rig"])
 
 @router.get("")
 def read_rig(rig: RigDep) -> RigOut:
-    return rig.status()
+    return RigOut.of(rig.status())
 
 
 @router.post("/estop", openapi_extra=VIEWER_MAY_CALL)
 def estop(rig: RigDep) -> RigOut:
     """Hold the arm where it is; a viewer may press it too: a stop is always safe."""
     rig.loop.estop()
-    return rig.status()
+    return RigOut.of(rig.status())
 
 
 @router.post("/reset", responses=errors(409))
@@ -31,15 +31,15 @@ def reset(rig: RigDep) -> RigOut:
     """Leave e-stop once the drivers answer and the recorder writes again; outside e-stop nothing
     is touched."""
     if rig.loop.mode is not Mode.ESTOP:
-        return rig.status()
+        return RigOut.of(rig.status())
     try:
         rig.reset()
     except DriverFault as fault:
         raise HTTPException(409, f"the drivers are still lost: {fault}") from None
-    return rig.status()
+    return RigOut.of(rig.status())
 
 
 @router.post("/stop")
 def stop(rig: RigDep) -> RigOut:
     rig.loop.stop_program()
-    return rig.status()
+    return RigOut.of(rig.status())

@@ -73,7 +73,7 @@ def start_exploration(body: ExplorationIn, session: SessionDep, rig: RigDep) -> 
         params=body.model_dump(),
         revolutions_planned=len(actions),
     )
-    return rig.start_run(session, run, ScheduleProgram(actions, label=body.schedule))
+    return RunOut.of(rig.start_run(session, run, ScheduleProgram(actions, label=body.schedule)))
 
 
 @router.post("/evaluation", status_code=201, responses=errors(404, 409))
@@ -89,7 +89,7 @@ def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> Ru
         alpha=body.alpha,
         revolutions_planned=body.revolutions,
     )
-    return rig.start_run(session, run, program, state_of)
+    return RunOut.of(rig.start_run(session, run, program, state_of))
 
 
 @router.post("/control", status_code=201, responses=errors(404, 409))
@@ -99,7 +99,7 @@ def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     if policy_id is None:
         # The body is valid; the rig's state (no active policy) is what refuses it.
         raise HTTPException(409, "policy_id: no policy is active; give one or activate one")
-    return rig.start_run(session, *control_run(own_policy(session, rig, policy_id)))
+    return RunOut.of(rig.start_run(session, *control_run(own_policy(session, rig, policy_id))))
 
 
 @router.get("")

@@ -5,9 +5,8 @@ from __future__ import annotations
 import cv2
 from fastapi import APIRouter, Response
 
-from app.api.deps import RigDep, SessionDep
+from app.api.deps import NewestFrameDep, RigDep, SessionDep
 from app.api.errors import errors
-from app.api.routes.camera import newest_frame
 from app.api.schemas import VisionThresholdsIn
 from app.storage.rig_settings import store_thresholds
 from app.vision.annotate import draw_detection
@@ -38,9 +37,8 @@ def set_thresholds(body: VisionThresholdsIn, session: SessionDep, rig: RigDep) -
     response_class=Response,
     responses={200: {"content": {"image/png": {}}, "description": "a PNG"}, **errors(503)},
 )
-def mask_png(rig: RigDep) -> Response:
+def mask_png(frame: NewestFrameDep, rig: RigDep) -> Response:
     """The newest frame with ball and patch pixels painted, classified by the current thresholds."""
-    frame, _ = newest_frame(rig)
     thresholds = rig.loop.thresholds
     masks = classify(frame.image, thresholds)
     image = frame.image.copy()
