@@ -169,6 +169,26 @@ class RigOut(BaseModel):
         )
 
 
+class LeaseOut(BaseModel):
+    """Which server drives a rig: where it runs, since when, and its last heartbeat."""
+
+    host: str
+    pid: int
+    since: UtcDatetime
+    renewed_at: UtcDatetime
+    expires_at: UtcDatetime
+    live: bool
+
+
+class RigListingOut(BaseModel):
+    """A rig with data in this database; `this_server`: the one this server drives."""
+
+    name: str
+    this_server: bool
+    runs: int
+    lease: LeaseOut | None
+
+
 class StrictIn(BaseModel):
     """A request body: a bool is not a number and a numeric string is not a number either."""
 

@@ -71,7 +71,7 @@ def acquire(
             if current is None:
                 session.execute(insert(RigLease).values(rig=rig, **values))
                 return
-            if _aware(current.expires_at) > now and not _died_here(current, holder):
+            if is_live(current) and not _died_here(current, holder):
                 raise RigLeaseHeld(_held_message(rig, current))
             taken = session.execute(
                 update(RigLease)
@@ -143,6 +143,11 @@ class Heartbeat:
                 log.error("the lease of rig %r was taken over by another server", self.rig)
                 self.on_lost()
                 return
+
+
+def is_live(lease: RigLease) -> bool:
+    """Not expired: its server renewed it within the lease's time."""
+    return _aware(lease.expires_at) > utc_now()
 
 
 def _died_here(lease: RigLease, holder: Holder) -> bool:

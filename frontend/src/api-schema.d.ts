@@ -107,6 +107,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/rigs": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Rigs
+         * @description By name: rigs that recorded runs, own policies or settings, or hold a lease (a server
+         *     running now), with the lease's holder and last heartbeat; `live` once it has not expired.
+         */
+        get: operations["list_rigs_api_rigs_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs/exploration": {
         parameters: {
             query?: never;
@@ -244,7 +265,7 @@ export interface paths {
         };
         /**
          * List Models
-         * @description Newest first.
+         * @description Newest first (`rig`: those fitted on runs of that rig, among others).
          */
         get: operations["list_models_api_models_get"];
         put?: never;
@@ -613,6 +634,33 @@ export interface components {
             /** Revolution */
             revolution: number;
         };
+        /**
+         * LeaseOut
+         * @description Which server drives a rig: where it runs, since when, and its last heartbeat.
+         */
+        LeaseOut: {
+            /** Host */
+            host: string;
+            /** Pid */
+            pid: number;
+            /**
+             * Since
+             * Format: date-time
+             */
+            since: string;
+            /**
+             * Renewed At
+             * Format: date-time
+             */
+            renewed_at: string;
+            /**
+             * Expires At
+             * Format: date-time
+             */
+            expires_at: string;
+            /** Live */
+            live: boolean;
+        };
         /** LoopStatsOut */
         LoopStatsOut: {
             /** Ticks */
@@ -881,6 +929,19 @@ export interface components {
             held: {
                 [key: string]: number;
             };
+        };
+        /**
+         * RigListingOut
+         * @description A rig with data in this database; `this_server`: the one this server drives.
+         */
+        RigListingOut: {
+            /** Name */
+            name: string;
+            /** This Server */
+            this_server: boolean;
+            /** Runs */
+            runs: number;
+            lease: components["schemas"]["LeaseOut"] | null;
         };
         /** RigOut */
         RigOut: {
@@ -1609,6 +1670,74 @@ export interface operations {
             };
         };
     };
+    list_rigs_api_rigs_get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RigListingOut"][];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
     start_exploration_api_runs_exploration_post: {
         parameters: {
             query?: never;
@@ -2197,6 +2326,8 @@ export interface operations {
     list_models_api_models_get: {
         parameters: {
             query?: {
+                /** @description only models fitted on this rig's runs */
+                rig?: string | null;
                 /** @description items per page */
                 limit?: number;
                 /** @description items skipped */

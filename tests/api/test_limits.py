@@ -7,7 +7,7 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
-from tests.api.utils import TEST_ACCESS, operator_client
+from tests.api.utils import TEST_ACCESS, explore, operator_client
 
 INT64_MAX = 2**63 - 1
 MAX_ID = 2**53 - 1  # ids: within int64, and exact as the UI's JavaScript numbers
@@ -168,3 +168,14 @@ def test_a_streamed_body_is_counted_too(tmp_path) -> None:
         assert response.json() == {"detail": "request body larger than 1000 bytes"}
         small = client.post("/api/policies", json={"kind": "constant", "action": "a1"})
         assert small.status_code == 201
+
+
+def test_a_fit_past_the_transition_cap_is_refused_naming_the_runs(settings: Settings) -> None:
+    capped = settings.model_copy(update={"max_fit_transitions": 6})
+    with operator_client(create_app(capped)) as client:
+        runs = [explore(client, "a1*3,a0*1")["id"] for _ in range(2)]
+        body = {"run_ids": runs, "alpha": 1.0, "n_states": 2}
+        refused = client.post("/api/models", json=body)
+        assert "run_ids" in named_fields(refused)
+        assert "8 transitions, more than 6" in refused.text
+        assert client.post("/api/models", json=body | {"run_ids": runs[:1]}).status_code == 201

@@ -24,7 +24,6 @@ from app.api.schemas import (
     SeedModelOut,
 )
 from app.control.programs import ACTION_NAMES
-from app.control.schedules import MAX_REVOLUTIONS
 from app.learning.errors import FitInputError
 from app.learning.fit import FittedModel, SeedModel, fit_model
 from app.learning.jsonable import finite_or_none
@@ -45,8 +44,6 @@ FIT_ERRORS: dict[int | str, dict[str, Any]] = {
     422: {"description": "the fit cannot be made from these runs (named field)"},
     503: {"description": "the fit worker died during the fit; it was restarted"},
 }
-# The most transitions one fit reads into memory: two schedules of the maximum length.
-MAX_FIT_TRANSITIONS = 2 * MAX_REVOLUTIONS
 # A stored model is up to 3.4 MB of JSON (N_s = 200, 5 seeds), so pages of models are short.
 ModelsPaging = paging(default=10, maximum=20)
 
@@ -79,22 +76,26 @@ def model_out(row: ModelRow) -> ModelOut:
 
 
 def load_transitions(
-    session: Session, run_ids: Sequence[int], features: Sequence[str]
+    session: Session, run_ids: Sequence[int], features: Sequence[str], cap: int
 ) -> TransitionSet:
-    """The runs' transitions with the features; 404 for a missing run, 422 for a missing feature."""
+    """The runs' transitions with the features; 404 for a missing run, 422 for a missing feature
+    or for more than `cap` transitions (Settings.max_fit_transitions)."""
     found = set(session.scalars(select(Run.id).where(Run.id.in_(run_ids))))
     missing = sorted(set(run_ids) - found)
     if missing:
         raise HTTPException(404, f"runs {missing} not found")
     total = queries.count_transitions(session, run_ids)
-    if total > MAX_FIT_TRANSITIONS:
-        raise unprocessable(
-            "run_ids", f"the runs hold {total} transitions, more than {MAX_FIT_TRANSITIONS}"
-        )
+    if total > cap:
+        raise unprocessable("run_ids", f"the runs hold {total} transitions, more than {cap}")
     try:
         return queries.transition_set(session, run_ids, features)
     except MissingFeature as error:
         raise unprocessable("features", str(error)) from None
+
+
+def load_request_transitions(request: Request, session: Session, body: ModelIn) -> TransitionSet:
+    cap = request.app.state.settings.max_fit_transitions
+    return load_transitions(session, body.run_ids, body.features, cap)
 
 
 def store_model(
@@ -157,10 +158,10 @@ async def fit_and_store(
 
 @router.post("", status_code=201, responses=FIT_ERRORS)
 async def create_model(
-    body: ModelIn, session: SessionDep, worker: FitWorkerDep, jobs: FitJobsDep
+    body: ModelIn, request: Request, session: SessionDep, worker: FitWorkerDep, jobs: FitJobsDep
 ) -> ModelOut:
     """Fit and answer with the model; the fit's stages also go to WS /api/live as a fit job."""
-    transitions = await run_in_threadpool(load_transitions, session, body.run_ids, body.features)
+    transitions = await run_in_threadpool(load_request_transitions, request, session, body)
     job = jobs.create()
     try:
         row = await fit_and_store(body, transitions, session, worker, jobs.progress(job.id))
@@ -178,7 +179,7 @@ async def start_fit_job(
     """Start a fit and answer at once with its job; follow it at GET /api/models/jobs/{id} or
     by the `fit` messages of WS /api/live. Missing runs are refused here, a failed fit in the job.
     """
-    transitions = await run_in_threadpool(load_transitions, session, body.run_ids, body.features)
+    transitions = await run_in_threadpool(load_request_transitions, request, session, body)
     job = jobs.create()
     factory = request.app.state.session_factory
     jobs.keep_running(_fit_job(body, transitions, factory, worker, jobs, job.id))
@@ -230,9 +231,18 @@ def error_field(error: HTTPException) -> str | None:
 
 
 @router.get("")
-def list_models(session: SessionDep, paged: ModelsPaging) -> Page[ModelOut]:
-    """Newest first."""
+def list_models(
+    session: SessionDep,
+    paged: ModelsPaging,
+    rig: Annotated[
+        str | None, Query(max_length=64, description="only models fitted on this rig's runs")
+    ] = None,
+) -> Page[ModelOut]:
+    """Newest first (`rig`: those fitted on runs of that rig, among others)."""
     statement = select(ModelRow).order_by(ModelRow.id.desc())
+    if rig is not None:  # a JSON list: read the short column, not the fits, and pick here
+        rigs = session.execute(select(ModelRow.id, ModelRow.rigs)).all()
+        statement = statement.where(ModelRow.id.in_([id_ for id_, names in rigs if rig in names]))
     total, rows = queries.page(session, statement, **paged.window)
     return paged.page([model_out(row) for row in rows], total)
 
