@@ -61,7 +61,7 @@ export function detailText(detail: unknown): string {
   return JSON.stringify(detail);
 }
 
-// Typed for the JSON answers (a CSV download is a link, never fetched through the client).
+// Typed for the JSON answers (a CSV or dataset download is fetched apart from the client).
 const client = createClient<paths, "application/json">({ headers: { Accept: "application/json" } });
 export type ApiClient = typeof client;
 
@@ -129,6 +129,11 @@ export interface PageQuery {
   offset?: number;
 }
 
+/** A page of a list that one rig's items can be picked from (`rig`: only that rig's). */
+export interface RigPageQuery extends PageQuery {
+  rig?: string;
+}
+
 interface Paged<T> {
   items: T[];
   total: number;
@@ -158,8 +163,9 @@ export const api = {
   estop: () => unwrap("POST /api/rig/estop", client.POST("/api/rig/estop")),
   reset: () => unwrap("POST /api/rig/reset", client.POST("/api/rig/reset")),
   stop: () => unwrap("POST /api/rig/stop", client.POST("/api/rig/stop")),
+  rigs: () => unwrap("GET /api/rigs", client.GET("/api/rigs")),
 
-  runs: (query: PageQuery = {}) => unwrap("GET /api/runs", client.GET("/api/runs", { params: { query } })),
+  runs: (query: RigPageQuery = {}) => unwrap("GET /api/runs", client.GET("/api/runs", { params: { query } })),
   run: (id: number) => unwrap(`GET /api/runs/${id}`, client.GET("/api/runs/{run_id}", runPath(id))),
   transitions: (id: number, query: PageQuery = {}) =>
     unwrap(
@@ -167,6 +173,8 @@ export const api = {
       client.GET("/api/runs/{run_id}/transitions", { params: { path: { run_id: id }, query } }),
     ),
   transitionsCsvUrl: (id: number) => `/api/runs/${id}/transitions?format=csv`,
+  /** The runs as a dataset (a zip of Parquet tables and a manifest), for `gyre import`. */
+  datasetUrl: (ids: number[]) => `/api/datasets?run_ids=${ids.join(",")}`,
   startExploration: (body: ExplorationRequest) =>
     unwrap("POST /api/runs/exploration", client.POST("/api/runs/exploration", { body })),
   startEvaluation: (body: EvaluationRequest) =>
@@ -174,7 +182,7 @@ export const api = {
   startControl: (policyId: number) =>
     unwrap("POST /api/runs/control", client.POST("/api/runs/control", { body: { policy_id: policyId } })),
 
-  models: (query: PageQuery = {}) =>
+  models: (query: RigPageQuery = {}) =>
     unwrap("GET /api/models", client.GET("/api/models", { params: { query } })),
   model: (id: number) =>
     unwrap(

@@ -19,6 +19,7 @@ import { dataView } from "./views/data";
 import { liveView } from "./views/live";
 import { modelsView } from "./views/models";
 import { policiesView } from "./views/policies";
+import { runView } from "./views/run-page";
 
 const routes: Route[] = [
   { name: "live", title: "Live", view: liveView },
@@ -27,6 +28,9 @@ const routes: Route[] = [
   { name: "policies", title: "Policies", view: policiesView },
   { name: "calibration", title: "Calibration", view: calibrationView },
 ];
+
+// Pages opened from a list rather than the header: #/runs/<id>.
+const pages: Route[] = [{ name: "runs", title: "Run", view: runView }];
 
 const TRACE_WINDOW_S = 30;
 
@@ -111,7 +115,7 @@ session.subscribe((state) => {
   ctx.rig.start();
   if (redraw) redraw();
   else
-    redraw = startRouter(routes, viewRoot, ctx, (name) => {
+    redraw = startRouter([...routes, ...pages], viewRoot, ctx, (name) => {
       for (const link of links) link.classList.toggle("active", link.dataset.testid === `nav-${name}`);
     });
 });

@@ -1,4 +1,4 @@
-/** Hash routing (the returned function draws the current view afresh): `#/live`, `#/data`, `#/models`, `#/models/<id>`, `#/policies`, `#/calibration`. */
+/** Hash routing (the returned function draws the current view afresh): `#/live`, `#/data`, `#/runs/<id>`, `#/models`, `#/models/<id>`, `#/policies`, `#/calibration`. */
 import type { AppContext, View } from "./context";
 
 export interface Route {

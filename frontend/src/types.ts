@@ -15,6 +15,7 @@ type JsonBody<Operation> = Operation extends { requestBody: { content: { "applic
 export type Role = Get<"/api/session">["role"];
 export type Rig = Get<"/api/rig">;
 export type Mode = Rig["mode"];
+export type RigListing = Get<"/api/rigs">[number];
 export type Detection = NonNullable<Rig["last_detection"]>;
 export type Run = Get<"/api/runs/{run_id}">;
 export type RunsPage = Get<"/api/runs">;

@@ -7,6 +7,7 @@ import type { View } from "../context";
 import { field, h, replace } from "../dom";
 import { seedTheta } from "../format";
 import type { Model, Transition } from "../types";
+import { datasetDownload } from "./dataset-download";
 import { runPicker } from "./runs-table";
 
 export const dataView: View = (root, ctx) => {
@@ -16,6 +17,7 @@ export const dataView: View = (root, ctx) => {
   const plotBox = h("div", { class: "chart", testid: "fig2-plot", "data-points": 0 });
   const picker = runPicker(ctx, "runs-table", { onChange: () => void plotSelected(), csv: true });
   const refresh = h("button", { testid: "refresh-runs" }, "Refresh");
+  const download = datasetDownload(ctx, picker.selected, picker.element);
   let models: Model[] = [];
   let plotToken = 0;
 
@@ -23,7 +25,7 @@ export const dataView: View = (root, ctx) => {
     h(
       "section",
       { class: "panel" },
-      h("div", { class: "panel-head" }, h("h2", {}, "Runs"), refresh),
+      h("div", { class: "panel-head" }, h("h2", {}, "Runs"), download, refresh),
       picker.element,
     ),
     h(

@@ -1,11 +1,12 @@
 /**
  * One model's page: centres, counts per (state, action) with low-count warnings, P heat maps, policy, θ, R̂,
- * bias.
+ * bias, and its provenance (the rigs, code and inputs of the fit).
  */
 import { heatmap } from "../charts/heatmap";
 import { h, replace, table } from "../dom";
 import { date, num, seedTheta, theta } from "../format";
 import type { Model, SeedFit } from "../types";
+import { provenancePanel } from "./provenance";
 
 const LOW_COUNT = 3;
 const ACTIONS = ["a0", "a1"];
@@ -41,6 +42,7 @@ export function modelPage(model: Model): HTMLElement {
         ...fact("N_s", String(model.n_states), "model-n-states"),
         ...fact("method", model.method),
         ...fact("runs", model.run_ids.join(", ")),
+        ...fact("rigs", model.rigs.join(", "), "model-rigs"),
         ...fact("seeds", model.seeds.join(", ")),
         ...fact("transitions used", String(model.transitions_used)),
         ...fact("fitted", date(model.created_at)),
@@ -62,6 +64,7 @@ export function modelPage(model: Model): HTMLElement {
       h("div", { class: "panel-head" }, h("h2", {}, "Per seed"), seedTabs),
       seedBox,
     ),
+    provenancePanel("model", model.provenance),
   );
   if (model.per_seed.length) show(0);
   return element;

@@ -4,15 +4,14 @@
  */
 import { api, ApiError } from "../api";
 import type { AppContext, View } from "../context";
-import { field, h, numberInput, select, table } from "../dom";
+import { field, h, numberInput, select } from "../dom";
 import { FieldErrors } from "../field-errors";
 import { runFitJob } from "../fit-job";
-import { date, num, theta } from "../format";
 import { ProgressBar } from "../progress";
-import { Pager } from "../pager";
-import type { FitJob, FitRequest, Model, ModelsPage, Run } from "../types";
+import type { FitJob, FitRequest, Model, Run } from "../types";
 import { FeaturePicker } from "./feature-picker";
 import { modelPage } from "./model-page";
+import { modelsList } from "./models-list";
 import { runPicker } from "./runs-table";
 
 const ELAPSED_TICK_MS = 200;
@@ -42,8 +41,7 @@ export const modelsView: View = (root, ctx, args) => {
   progress.clear("idle");
   const stages = h("ol", { class: "fit-stages", testid: "fit-stages" });
   const fitted = h("section", { class: "panel", testid: "fitted-model", hidden: true });
-  const list = h("div", { class: "table-wrap", testid: "models-table" });
-  const pager = new Pager("models-pager", "models", () => void loadModels());
+  const models = modelsList(ctx);
 
   root.append(
     h(
@@ -66,7 +64,7 @@ export const modelsView: View = (root, ctx, args) => {
       stages,
     ),
     fitted,
-    h("section", { class: "panel" }, h("h2", {}, "Models"), list, pager.element),
+    h("section", { class: "panel" }, h("h2", {}, "Models"), models.element),
   );
 
   const teardown = new AbortController();
@@ -134,7 +132,7 @@ export const modelsView: View = (root, ctx, args) => {
     const modelId = last.model_id;
     const model = await ctx.errors.guard("Load model", () => api.model(modelId));
     if (model) showFitted(model);
-    void loadModels();
+    void models.load();
   }
 
   const showFitted = (model: Model) => {
@@ -160,35 +158,6 @@ export const modelsView: View = (root, ctx, args) => {
     features.showRuns(picker.selected().flatMap((id) => runs.get(id) ?? []));
   }
 
-  const showModels = (page: ModelsPage) => {
-    pager.show(page);
-    const models = page.items;
-    list.replaceChildren(
-      models.length
-        ? table(
-            ["model", "fitted", "runs", "features", "α", "N_s", "method", "θ", "R̂", "transitions", ""],
-            models.map((m) => [
-              String(m.id),
-              date(m.created_at),
-              m.run_ids.join(", "),
-              m.features.join(", "),
-              String(m.alpha),
-              String(m.n_states),
-              m.method,
-              theta(m.theta, m.theta_is_infinite),
-              num(m.r_hat),
-              String(m.transitions_used),
-              h("a", { href: `#/models/${m.id}`, testid: `open-model-${m.id}` }, "open"),
-            ]),
-          )
-        : h("p", { class: "muted" }, "no models yet"),
-    );
-  };
-  async function loadModels(): Promise<void> {
-    const page = await ctx.errors.guard("Load models", () => api.models({ offset: pager.offset }));
-    if (page) showModels(page);
-  }
-
   void (async () => {
     const page = await picker.load((explorations) => {
       const newest = explorations.find((run) => run.status !== "running");
@@ -197,7 +166,7 @@ export const modelsView: View = (root, ctx, args) => {
     for (const run of page ?? []) runs.set(run.id, run);
     await showRunFeatures();
   })();
-  void loadModels();
+  void models.load();
 
   return () => teardown.abort();
 };

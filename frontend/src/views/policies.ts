@@ -1,6 +1,6 @@
 /**
  * Policies view: the policies with the active one marked, create / activate, evaluations with progress,
- * Figure 3.
+ * Figure 3. Every rig's policies are listed; only this server's rig's can be activated, evaluated or run.
  */
 import { allPages, api } from "../api";
 import { PerformancePlot, type PolicyPerformance } from "../charts/performance";
@@ -74,6 +74,7 @@ export const policiesView: View = (root, ctx) => {
   const plot = new PerformancePlot(plotBox);
 
   let policies: Policy[] = [];
+  let ownRig: string | undefined;
   let models: Model[] = [];
   const evaluations = new Map<number, Run>();
   let trackedRun: number | null = null;
@@ -83,9 +84,10 @@ export const policiesView: View = (root, ctx) => {
     policyList.replaceChildren(
       policies.length
         ? table(
-            ["policy", "label", "kind", "parameters", "model", "created", "active", ""],
+            ["policy", "rig", "label", "kind", "parameters", "model", "created", "active", ""],
             policies.map((p) => [
               String(p.id),
+              h("span", { class: p.rig === ownRig ? "rig own" : "rig" }, p.rig),
               p.label,
               p.kind,
               params(p.params),
@@ -94,20 +96,32 @@ export const policiesView: View = (root, ctx) => {
               p.active
                 ? h("span", { class: "badge active", testid: `policy-active-${p.id}` }, "● active")
                 : "",
-              p.active
-                ? ""
-                : h(
-                    "button",
-                    { testid: `activate-${p.id}`, "data-operator": true, onclick: () => void activate(p.id) },
-                    "Activate",
-                  ),
+              p.active ? "" : activateButton(p),
             ]),
             { class: "policies" },
           )
         : h("p", { class: "muted" }, "no policies yet"),
     );
-    evalForm.setPolicies(policies, models);
+    evalForm.setPolicies(policies, models, ownRig);
   };
+
+  // Another rig's policy is shown but greyed out: only its own server may activate it (the API says 409).
+  const activateButton = (p: Policy) =>
+    p.rig === ownRig
+      ? h(
+          "button",
+          { testid: `activate-${p.id}`, "data-operator": true, onclick: () => void activate(p.id) },
+          "Activate",
+        )
+      : h(
+          "button",
+          {
+            testid: `activate-${p.id}`,
+            disabled: true,
+            title: `a policy of rig ${p.rig}: only its own server activates it (this one drives ${ownRig})`,
+          },
+          "Activate",
+        );
 
   const renderEvaluations = () => {
     renderPending = false;
@@ -149,10 +163,10 @@ export const policiesView: View = (root, ctx) => {
   async function load(): Promise<void> {
     // Every policy, model (any may become a policy) and run (for the evaluations among them).
     const result = await ctx.errors.guard("Load policies", () =>
-      Promise.all([allPages(api.policies), allPages(api.models), allPages(api.runs)]),
+      Promise.all([allPages(api.policies), allPages(api.models), allPages(api.runs), api.rig()]),
     );
     if (!result) return;
-    [policies, models] = [result[0], result[1]];
+    [policies, models, ownRig] = [result[0], result[1], result[3].rig_name];
     const runs = result[2].sort((a, b) => b.id - a.id);
     for (const run of runs) if (run.kind === "evaluation") evaluations.set(run.id, run);
     const newest = runs.find((run) => run.kind === "evaluation");

@@ -66,7 +66,8 @@ export function createPolicyForm(): {
 export function evaluationForm(): {
   element: HTMLElement;
   values: () => { policy_id: number; revolutions: number; alpha: number };
-  setPolicies: (policies: Policy[], models: Model[]) => void;
+  /** Another rig's policies are listed but disabled: only this server's rig (`ownRig`) can run them. */
+  setPolicies: (policies: Policy[], models: Model[], ownRig: string | undefined) => void;
 } {
   const policy = h("select", { name: "policy_id", testid: "select-eval-policy" });
   const revolutions = numberInput("eval_revolutions", 1000, { min: 1 });
@@ -89,8 +90,9 @@ export function evaluationForm(): {
       revolutions: revolutions.valueAsNumber,
       alpha: alpha.valueAsNumber,
     }),
-    setPolicies: (policies, models) => {
+    setPolicies: (all, models, ownRig) => {
       const previous = policy.value;
+      const policies = all.filter((p) => p.rig === ownRig);
       modelAlpha = new Map(
         policies.flatMap((p) => {
           const m = models.find((model) => model.id === p.model_id);
@@ -99,8 +101,10 @@ export function evaluationForm(): {
       );
       replace(
         policy,
-        ...policies.map((p) =>
-          h("option", { value: p.id }, `${p.id}: ${p.label}${p.active ? " (active)" : ""}`),
+        ...all.map((p) =>
+          p.rig === ownRig
+            ? h("option", { value: p.id }, `${p.id}: ${p.label}${p.active ? " (active)" : ""}`)
+            : h("option", { value: p.id, disabled: true }, `${p.id}: ${p.label} (rig ${p.rig})`),
         ),
       );
       const active = policies.find((p) => p.active);

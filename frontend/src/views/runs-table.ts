@@ -1,10 +1,14 @@
-/** A page of runs with a checkbox per run, shared by the Data view and the model-fit form. */
+/**
+ * A page of runs with a checkbox per run, every rig's or one rig's, shared by the Data view and the
+ * model-fit form. Each run's id opens its page (#/runs/<id>).
+ */
 import { api } from "../api";
 import type { AppContext } from "../context";
 import { h, table } from "../dom";
 import { date, num, params, revolutions } from "../format";
 import { Pager } from "../pager";
 import type { Run } from "../types";
+import { RigFilter } from "./rig-filter";
 
 export interface RunPicker {
   element: HTMLElement;
@@ -30,9 +34,24 @@ export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): 
   const tableBox = h("div", { class: "table-wrap", testid });
   const checked = new Set<number>();
   const pager = new Pager(`${testid}-pager`, "runs", () => void load());
+  const rigFilter = new RigFilter(ctx, `${testid}-rig`, () => {
+    pager.offset = 0;
+    void load();
+  });
 
   const draw = (runs: Run[]) => {
-    const headers = ["", "run", "kind", "status", "schedule / policy", "revolutions", "started", "ended"];
+    const ownRig = ctx.rig.current?.rig_name;
+    const headers = [
+      "",
+      "run",
+      "rig",
+      "kind",
+      "status",
+      "schedule / policy",
+      "revolutions",
+      "started",
+      "ended",
+    ];
     if (opts.evaluation) headers.push("α", "H̄", "C̄", "R̄");
     if (opts.csv) headers.push("transitions");
     const rows = runs.map((run) => {
@@ -49,7 +68,16 @@ export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): 
       });
       const cells: (Node | string)[] = [
         box,
-        String(run.id),
+        h("a", { href: `#/runs/${run.id}`, testid: `open-run-${run.id}` }, String(run.id)),
+        h(
+          "span",
+          {
+            class: run.rig === ownRig ? "rig own" : "rig",
+            testid: `run-rig-${run.id}`,
+            title: run.rig === ownRig ? "this server's rig" : "another server's rig: shown, not driven here",
+          },
+          run.rig,
+        ),
         run.kind,
         h("span", { class: `status ${run.status}` }, run.status),
         run.kind === "exploration"
@@ -73,7 +101,10 @@ export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): 
   };
 
   async function load(preselect?: (runs: Run[]) => number[]): Promise<Run[] | undefined> {
-    const page = await ctx.errors.guard("Load runs", () => api.runs({ offset: pager.offset }));
+    const [page] = await Promise.all([
+      ctx.errors.guard("Load runs", () => api.runs({ offset: pager.offset, rig: rigFilter.rig })),
+      rigFilter.load(),
+    ]);
     if (!page) return undefined;
     pager.show(page);
     const runs = opts.kind ? page.items.filter((run) => run.kind === opts.kind) : page.items;
@@ -82,5 +113,6 @@ export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): 
     return runs;
   }
 
-  return { element: h("div", {}, tableBox, pager.element), selected: () => [...checked], load };
+  const element = h("div", {}, h("div", { class: "row" }, rigFilter.element), tableBox, pager.element);
+  return { element, selected: () => [...checked], load };
 }

@@ -1,0 +1,103 @@
+/**
+ * One run's page (#/runs/<id>): what it was, how it went, its downloads, and what produced it (its rig, the
+ * settings in force and the code). Any rig's run is shown; only its own server drives it.
+ */
+import { api } from "../api";
+import type { View } from "../context";
+import { h } from "../dom";
+import { date, num, params, revolutions } from "../format";
+import type { Run } from "../types";
+import { datasetDownload } from "./dataset-download";
+import { provenancePanel } from "./provenance";
+
+function fact(label: string, value: Node | string, testid?: string): HTMLElement[] {
+  return [h("dt", {}, label), h("dd", { testid }, value)];
+}
+
+function runPage(run: Run, ownRig: string | undefined, download: HTMLElement): HTMLElement {
+  const own = run.rig === ownRig;
+  const evaluation = run.kind === "evaluation";
+  return h(
+    "div",
+    { testid: "run-page", "data-run-id": run.id },
+    h(
+      "section",
+      { class: "panel" },
+      h(
+        "div",
+        { class: "panel-head" },
+        h("h2", {}, `Run ${run.id}: ${run.kind}`),
+        h(
+          "div",
+          { class: "row" },
+          h(
+            "a",
+            { href: api.transitionsCsvUrl(run.id), download: `run-${run.id}-transitions.csv` },
+            "transitions CSV",
+          ),
+          download,
+        ),
+      ),
+      h(
+        "dl",
+        { class: "facts" },
+        ...fact("rig", h("span", { class: own ? "rig own" : "rig" }, run.rig), "run-rig"),
+        ...fact("status", h("span", { class: `status ${run.status}` }, run.status), "run-status"),
+        ...fact("reason", run.reason ?? "—"),
+        ...fact(
+          run.kind === "exploration" ? "schedule" : "policy",
+          run.kind === "exploration"
+            ? `${run.schedule ?? ""} ${params(run.params)}`
+            : run.policy_id === null
+              ? "—"
+              : h("span", {}, `${run.policy_id}: ${String(run.params.policy ?? "")}`),
+        ),
+        ...fact("revolutions", revolutions(run.revolutions_done, run.revolutions_planned), "run-revolutions"),
+        ...fact("settle holds", String(run.settle_h_bars?.length ?? 0)),
+        ...fact("started", date(run.started_at)),
+        ...fact("ended", date(run.ended_at)),
+        ...(evaluation
+          ? [
+              ...fact("α", num(run.alpha)),
+              ...fact("H̄", num(run.h_bar)),
+              ...fact("C̄", num(run.c_bar)),
+              ...fact("R̄", num(run.r_bar)),
+            ]
+          : []),
+      ),
+      own
+        ? null
+        : h(
+            "p",
+            { class: "muted small", testid: "run-other-rig" },
+            `Recorded by rig ${run.rig}: this server drives ${ownRig ?? "another rig"}, so it shows this run ` +
+              "but cannot control that rig.",
+          ),
+    ),
+    provenancePanel("run", run.provenance),
+  );
+}
+
+export const runView: View = (root, ctx, args) => {
+  const id = Number(args[0]);
+  root.append(h("p", {}, h("a", { href: "#/data" }, "← all runs")));
+  if (!Number.isInteger(id) || id < 1) {
+    root.append(h("p", { class: "muted" }, "no such run"));
+    return () => undefined;
+  }
+  void (async () => {
+    const [run, rig] = await Promise.all([
+      ctx.errors.guard(`Load run ${id}`, () => api.run(id)),
+      ctx.rig.current ?? api.rig().catch(() => null),
+    ]);
+    if (run)
+      root.append(
+        runPage(
+          run,
+          rig?.rig_name,
+          datasetDownload(ctx, () => [run.id]),
+        ),
+      );
+  })();
+  return () => undefined;
+};
