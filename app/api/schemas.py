@@ -390,6 +390,7 @@ class RegionsOut(BaseModel):
     y: list[float] = Field(description="the cells' centres along y")
     states: list[list[int]] = Field(description="[y][x] the grounded state of each cell")
     actions: list[list[ActionName]] = Field(description="[y][x] the action the policy takes")
+    reads: list[str] = Field(description="the columns the seed's policy reads (H̄ first)")
     held: dict[str, float] = Field(description="the value of each other column the policy reads")
 
 

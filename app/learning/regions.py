@@ -16,12 +16,14 @@ DISCRETE_COLUMNS = frozenset({"prev_action"})
 @dataclass(frozen=True, eq=False)
 class Regions:
     """x (nx,), y (ny,): the grid cells' centres; states, actions (ny, nx): the grounded state
-    and the policy's action index of each cell; held: the value each other column is held at."""
+    and the policy's action index of each cell; reads: the columns the policy reads; held: the
+    value each of those besides x and y is held at."""
 
     x: np.ndarray
     y: np.ndarray
     states: np.ndarray
     actions: np.ndarray
+    reads: tuple[str, ...]
     held: dict[str, float]
 
 
@@ -64,7 +66,7 @@ def policy_regions(
     rows = np.column_stack(columns)
     states = grounding.assign(rows).reshape(ny, nx)
     actions = model.table_policy(read).decide_rows(rows).reshape(ny, nx)
-    return Regions(x, y, states, actions, held)
+    return Regions(x, y, states, actions, read, held)
 
 
 def _cell_centres(bounds: tuple[float, float], n: int) -> np.ndarray:

@@ -923,6 +923,11 @@ export interface components {
              */
             actions: ("a0" | "a1")[][];
             /**
+             * Reads
+             * @description the columns the seed's policy reads (H̄ first)
+             */
+            reads: string[];
+            /**
              * Held
              * @description the value of each other column the policy reads
              */

@@ -95,5 +95,5 @@ def test_state_space_plots_h_bar_against_a_chosen_feature_over_the_models_region
 
     page.get_by_test_id("select-second-feature").select_option("h_slope")
     expect(plot).to_have_attribute("data-y", "h_slope")
-    expect(note).to_contain_text("does not read h_slope")
+    expect(note).to_contain_text("policy does not read h_slope")
     expect(plot).to_have_attribute("data-region-cells", str(120 * 60))

@@ -52,7 +52,7 @@ def test_a_column_the_policy_does_not_read_changes_nothing_along_it():
     h_bar_only = paper_like_transitions([probing_run(range(1, 9))] * 3, random_state=1)
     seed = fit_model(h_bar_only, 1.0, 5, seeds=(0,)).seed_models[0]
     regions = policy_regions(seed, ("h_bar",), "h_bar", "h_slope", (0.0, 40.0), (-1, 1), 30, 5)
-    assert regions.held == {}
+    assert regions.reads == ("h_bar",) and regions.held == {}
     assert (regions.states == regions.states[0]).all()
     assert set(np.unique(regions.actions)) == {0, 1}  # a1 low, a0 on the orbit at α = 1
 
@@ -69,3 +69,10 @@ def test_a_grid_needs_ranges_and_cells(with_spread):
         policy_regions(seed, ("h_bar",), "h_bar", "h_std", (5.0, 5.0), (0, 1), 4, 4)
     with pytest.raises(ValueError, match="nx, ny"):
         policy_regions(seed, ("h_bar",), "h_bar", "h_std", (0, 5), (0, 1), 0, 4)
+
+
+def test_the_uniform_grid_reads_h_bar_alone_whatever_the_features(with_spread):
+    seed = fit_model(with_spread, 1.0, 5, "uniform", features=FEATURES).seed_models[0]
+    regions = policy_regions(seed, FEATURES, "h_bar", "h_std", (0.0, 40.0), (0.0, 4.0), 30, 5)
+    assert regions.reads == ("h_bar",) and regions.held == {}
+    assert (regions.states == regions.states[0]).all()

@@ -285,5 +285,6 @@ def read_regions(
         y=regions.y.tolist(),
         states=regions.states.tolist(),
         actions=[[ACTION_NAMES[a] for a in row_] for row_ in regions.actions.tolist()],
+        reads=list(regions.reads),
         held=regions.held,
     )

@@ -181,9 +181,9 @@ export const dataView: View = (root, ctx) => {
       `Model ${model.id}, seed ${regions.seed ?? "(grid)"}: shaded blue where its policy takes a0, orange where a1; ` +
       "lines are the borders of its states." +
       (held.length ? ` Held: ${held.join(", ")}.` : "") +
-      (model.features.includes(column)
+      (regions.reads.includes(column)
         ? ""
-        : ` The model does not read ${column}: its states change along H̄ only.`);
+        : ` Its policy does not read ${column}: its states change along H̄ only.`);
   }
 
   async function plotSelected(): Promise<void> {

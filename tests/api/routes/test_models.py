@@ -263,6 +263,7 @@ def test_regions_give_each_cell_of_a_grid_the_state_and_action_of_the_seeds_tabl
         [-0.75, -0.25, 0.25, 0.75]
     )
     seed = model["per_seed"][1]
+    assert regions["reads"] == ["h_bar", "phase_cos", "phase_sin"]
     assert regions["held"] == {"phase_sin": pytest.approx(seed["mean"][2])}
     assert [len(row) for row in regions["states"]] == [10] * 4
     cells = [
