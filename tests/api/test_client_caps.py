@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 
 import pytest
@@ -13,6 +12,7 @@ from app.api.client_slots import ClientSlots
 from app.config import Settings
 from app.main import create_app
 from tests.api.utils import operator_client, wait_for_first_frame
+from tests.waiting import wait_until
 
 
 @pytest.fixture
@@ -23,10 +23,7 @@ def capped(settings: Settings) -> Iterator[TestClient]:
 
 
 def wait_for_free(slots: ClientSlots, in_use: int, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while slots.in_use > in_use:
-        assert time.monotonic() < deadline, f"{slots.in_use} slots still held"
-        time.sleep(0.01)
+    wait_until(lambda: slots.in_use <= in_use, what=f"{in_use} slots held", timeout_s=timeout_s)
 
 
 def test_the_websocket_past_the_cap_is_closed_with_1013_and_the_reason(capped: TestClient) -> None:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-import time
+from collections.abc import Callable
 
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
+
+from tests.waiting import wait_until
 
 OPERATOR_TOKEN = "operator-token-of-the-tests"
 VIEWER_TOKEN = "viewer-token-of-the-tests"
@@ -23,38 +25,47 @@ def operator_client(app: FastAPI) -> TestClient:
     return TestClient(app, headers=OPERATOR_HEADERS)
 
 
+def getter(client: TestClient, path: str) -> Callable[[], dict]:
+    return lambda: client.get(path).json()
+
+
 def wait_for_run(client: TestClient, run_id: int, timeout_s: float = 60.0) -> dict:
     """Poll the run until it is no longer running; return it."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        run = client.get(f"/api/runs/{run_id}").json()
-        if run["status"] != "running":
-            return run
-        time.sleep(0.05)
-    raise TimeoutError(f"run {run_id} still running after {timeout_s} s")
+    return wait_until(
+        getter(client, f"/api/runs/{run_id}"),
+        lambda run: run["status"] != "running",
+        f"run {run_id} to end",
+        timeout_s,
+        interval_s=0.05,
+    )
+
+
+def wait_for_job(client: TestClient, job_id: int, timeout_s: float = 60.0) -> dict:
+    """Poll the fit job until it is no longer running; return it."""
+    return wait_until(
+        getter(client, f"/api/models/jobs/{job_id}"),
+        lambda job: job["status"] != "running",
+        f"fit job {job_id} to end",
+        timeout_s,
+    )
 
 
 def wait_for_revolutions(
     client: TestClient, run_id: int, revolutions: int, timeout_s: float = 30.0
 ) -> dict:
     """Poll the run until that many of its revolutions are recorded; return it."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        run = client.get(f"/api/runs/{run_id}").json()
-        if run["revolutions_done"] >= revolutions:
-            return run
-        time.sleep(0.02)
-    raise TimeoutError(f"run {run_id} recorded fewer than {revolutions} revolutions")
+    return wait_until(
+        getter(client, f"/api/runs/{run_id}"),
+        lambda run: run["revolutions_done"] >= revolutions,
+        f"run {run_id} to record {revolutions} revolutions",
+        timeout_s,
+    )
 
 
 def wait_for_mode(client: TestClient, mode: str, timeout_s: float = 10.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        rig = client.get("/api/rig").json()
-        if rig["mode"] == mode:
-            return rig
-        time.sleep(0.02)
-    raise TimeoutError(f"rig not in mode {mode} after {timeout_s} s")
+    return wait_until(
+        getter(client, "/api/rig"), lambda rig: rig["mode"] == mode, f"mode {mode}", timeout_s
+    )
 
 
 def explore(client: TestClient, plan: str = "a1*20,a0*15") -> dict:
@@ -71,8 +82,5 @@ def error_fields(response) -> list[str]:
 
 def wait_for_first_frame(client: TestClient, timeout_s: float = 10.0) -> None:
     """Wait until the loop has read a frame (the camera endpoints answer 503 before)."""
-    deadline = time.monotonic() + timeout_s
-    while client.app.state.rig.loop.last_frame is None:
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"no camera frame after {timeout_s} s")
-        time.sleep(0.01)
+    loop = client.app.state.rig.loop
+    wait_until(lambda: loop.last_frame is not None, what="a camera frame", timeout_s=timeout_s)

@@ -16,6 +16,7 @@ from pathlib import Path
 import httpx
 
 from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
+from tests.waiting import wait_until
 
 STARTUP_TIMEOUT_S = 60.0
 
@@ -103,10 +104,10 @@ def running_server(
 
 
 def wait_for_run(server: Server, run_id: int, timeout_s: float = 120.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        run = server.http.get(f"/api/runs/{run_id}").json()
-        if run["status"] != "running":
-            return run
-        time.sleep(0.1)
-    raise TimeoutError(f"run {run_id} still running after {timeout_s} s")
+    return wait_until(
+        lambda: server.http.get(f"/api/runs/{run_id}").json(),
+        lambda run: run["status"] != "running",
+        f"run {run_id} to end",
+        timeout_s,
+        interval_s=0.1,
+    )

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from tests.service.server import running_server
+from tests.waiting import wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(180)]
 
@@ -31,10 +32,13 @@ def test_a_database_locked_mid_run_estops_and_loses_no_revolution(tmp_path: Path
         lock = sqlite3.connect(db, isolation_level=None)
         lock.execute("BEGIN IMMEDIATE")
         looped = http.get("/api/rig").json()["run"]["revolutions_done"]
-        deadline = time.monotonic() + 60
-        while (rig := http.get("/api/rig", timeout=2.0).json())["mode"] != "estop":
-            assert time.monotonic() < deadline, "the rig kept moving without recording"
-            time.sleep(0.1)
+        rig = wait_until(
+            lambda: http.get("/api/rig", timeout=2.0).json(),
+            lambda rig: rig["mode"] == "estop",
+            "the rig to stop when it cannot record",
+            timeout_s=60,
+            interval_s=0.1,
+        )
         reason = rig["estop_reason"]
         assert reason.startswith("cannot record: database is locked"), reason
         assert rig["run"] is None and reason in rig["faults"]
@@ -52,10 +56,13 @@ def test_a_database_locked_mid_run_estops_and_loses_no_revolution(tmp_path: Path
         lock.execute("ROLLBACK")
         lock.close()
 
-        deadline = time.monotonic() + 60
-        while (run := http.get(f"/api/runs/{run_id}").json())["status"] == "running":
-            assert time.monotonic() < deadline, "the run's end was never written"
-            time.sleep(0.1)
+        run = wait_until(
+            lambda: http.get(f"/api/runs/{run_id}").json(),
+            lambda run: run["status"] != "running",
+            "the run's end to be written",
+            timeout_s=60,
+            interval_s=0.1,
+        )
         assert run["status"] == "failed" and run["reason"] == reason
         transitions = http.get(f"/api/runs/{run_id}/transitions").json()["items"]  # ≤ 530
         frames = http.get(f"/api/runs/{run_id}/frames", params={"limit": 1}).json()

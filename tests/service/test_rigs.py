@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import pytest
 
 from app.storage.migrate import alembic_config
 from tests.service.server import Server, free_port, running_server, start_server, wait_for_run
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.slow
 
@@ -72,10 +72,12 @@ def test_a_second_server_for_a_rig_refuses_to_start_and_the_first_records_on(db_
 
 
 def wait_for_revolutions(server: Server, run_id: int, revolutions: int) -> None:
-    deadline = time.monotonic() + 120
-    while server.http.get(f"/api/runs/{run_id}").json()["revolutions_done"] < revolutions:
-        assert time.monotonic() < deadline, f"run {run_id} stopped recording"
-        time.sleep(0.1)
+    wait_until(
+        lambda: server.http.get(f"/api/runs/{run_id}").json()["revolutions_done"] >= revolutions,
+        what=f"run {run_id} to record {revolutions} revolutions",
+        timeout_s=120,
+        interval_s=0.1,
+    )
 
 
 def test_two_rigs_record_side_by_side_and_each_server_drives_only_its_own(db_url, tmp_path):

@@ -19,6 +19,7 @@ from app.storage import db
 from app.storage.migrate import upgrade
 from app.storage.models import Run, TransitionRow, utc_now
 from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -60,13 +61,6 @@ class WriteLock:
 def transition_indices(factory: sessionmaker) -> list[int]:
     with factory() as session:
         return list(session.scalars(select(TransitionRow.index).order_by(TransitionRow.index)))
-
-
-def wait_until(condition, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, "timed out"
-        time.sleep(0.02)
 
 
 def faults_of(recorder_faults: list[str]):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,7 +12,14 @@ from app.config import Settings
 from app.main import create_app
 from app.storage.models import Run, TransitionRow
 from tests.api.conftest import FAST_SIM_SPEED
-from tests.api.utils import TEST_ACCESS, error_fields, explore, operator_client, wait_for_run
+from tests.api.utils import (
+    TEST_ACCESS,
+    error_fields,
+    explore,
+    operator_client,
+    wait_for_job,
+    wait_for_run,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -187,16 +193,6 @@ def fit_messages_until_done(websocket) -> list[dict]:
         if message["type"] == "fit":
             jobs.append(message["job"])
     return jobs
-
-
-def wait_for_job(client: TestClient, job_id: int, timeout_s: float = 60.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        job = client.get(f"/api/models/jobs/{job_id}").json()
-        if job["status"] != "running":
-            return job
-        time.sleep(0.02)
-    raise TimeoutError(f"fit job {job_id} still running after {timeout_s} s")
 
 
 def test_a_fit_job_reports_each_stage_live_and_ends_with_its_model(

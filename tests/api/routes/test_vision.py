@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import cv2
@@ -17,6 +16,7 @@ from app.vision.annotate import draw_detection
 from app.vision.detect import classify, detect
 from app.vision.thresholds import VisionThresholds
 from tests.api.utils import error_fields, operator_client
+from tests.waiting import wait_until
 
 DEFAULTS = {
     "min_brightness": 160,
@@ -32,13 +32,13 @@ CYAN_BGR, MAGENTA_BGR = (255, 255, 0), (255, 0, 255)
 def next_detection(client: TestClient) -> dict:
     """The detection of a frame read wholly after now (the tick in flight may predate it)."""
     ticks = client.get("/api/rig").json()["stats"]["ticks"]
-    deadline = time.monotonic() + 10.0
-    while time.monotonic() < deadline:
-        rig = client.get("/api/rig").json()
-        if rig["stats"]["ticks"] >= ticks + 2:
-            return rig["last_detection"]
-        time.sleep(0.01)
-    raise TimeoutError("the loop did not tick")
+    rig = wait_until(
+        lambda: client.get("/api/rig").json(),
+        lambda rig: rig["stats"]["ticks"] >= ticks + 2,
+        "the loop to tick",
+        interval_s=0.01,
+    )
+    return rig["last_detection"]
 
 
 def painted(image: np.ndarray, bgr: tuple[int, int, int]) -> np.ndarray:
