@@ -17,10 +17,11 @@ from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
-from sqlalchemy import insert, select
+from sqlalchemy import JSON, Boolean, Float, Integer, String, insert, select
 from sqlalchemy.orm import Session
+from sqlalchemy.types import TypeEngine
 
-from app.storage.models import FrameRow, ImportedDataset, Run, TransitionRow
+from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow
 from app.storage.provenance import code_version
 
 FORMAT = "gyre-dataset"
@@ -49,36 +50,34 @@ RUN_FIELDS = (
     "feature_names",
     "provenance",
 )
-TRANSITIONS = pa.schema(
-    [
-        ("run_id", pa.int64()),
-        ("index", pa.int64()),
-        ("action", pa.string()),
-        ("cost", pa.float64()),
-        ("start_h_bar", pa.float64()),
-        ("h_bar", pa.float64()),
-        ("start_features", pa.list_(pa.float64())),
-        ("features", pa.list_(pa.float64())),
-        ("valid", pa.bool_()),
-    ]
+# Each SQL column type as an Arrow type; the tables' only JSON columns are feature vectors.
+ARROW_TYPES: tuple[tuple[type[TypeEngine], pa.DataType], ...] = (
+    (Boolean, pa.bool_()),
+    (Integer, pa.int64()),
+    (Float, pa.float64()),
+    (String, pa.string()),
+    (JSON, pa.list_(pa.float64())),
 )
-FRAMES = pa.schema(
-    [
-        ("run_id", pa.int64()),
-        ("index", pa.int64()),
-        ("revolution", pa.int64()),
-        ("t", pa.float64()),
-        ("h", pa.float64()),
-        ("ball_x", pa.float64()),
-        ("ball_y", pa.float64()),
-        ("patch_x", pa.float64()),
-        ("patch_y", pa.float64()),
-        ("ok", pa.bool_()),
-        ("target_1", pa.int64()),
-        ("target_2", pa.int64()),
-    ]
-)
-TABLES = {"transitions": (TransitionRow, TRANSITIONS), "frames": (FrameRow, FRAMES)}
+
+
+def arrow_schema(row_type: type[Base]) -> pa.Schema:
+    """The Parquet table of a row type: its columns in order, so the two cannot drift apart."""
+    return pa.schema(
+        [(column.key, _arrow_type(column.type)) for column in row_type.__table__.columns]
+    )
+
+
+def _arrow_type(sql_type: TypeEngine) -> pa.DataType:
+    for sql, arrow in ARROW_TYPES:
+        if isinstance(sql_type, sql):
+            return arrow
+    raise TypeError(f"no Parquet type for the column type {sql_type!r}")
+
+
+TABLES = {
+    "transitions": (TransitionRow, arrow_schema(TransitionRow)),
+    "frames": (FrameRow, arrow_schema(FrameRow)),
+}
 
 
 class DatasetError(ValueError):
