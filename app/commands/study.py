@@ -12,6 +12,7 @@ import typer
 
 from app.commands.progress import QuietOption, progress_bars
 from app.experiments.study import run_study, settings_of
+from app.experiments.study_curves_report import within_markdown, write_curve_figure
 from app.experiments.study_grid import GridError, load_grid
 from app.experiments.study_report import summary_markdown, write_cells, write_figures
 
@@ -41,9 +42,15 @@ def study(
     command = shlex.join(["gyre", "study", "--grid", str(grid), "--out", str(out)])
     command += " --quick" * quick
     write_cells(rows, out)
-    (out / "summary.md").write_text(summary_markdown(rows, command))
+    summary = summary_markdown(rows, command)
+    if settings.snapshots is None:
+        figures = write_figures(rows, out)
+    else:
+        summary += "\n## Experience to come within 3 % of the best fixed threshold\n\n"
+        summary += within_markdown(rows, settings.alphas)
+        figures = [write_curve_figure(rows, settings.alphas, out / "fig_sample_efficiency.png")]
+    (out / "summary.md").write_text(summary)
     (out / "settings.json").write_text(json.dumps(settings_of(settings), indent=2, default=str))
-    figures = write_figures(rows, out)
     typer.echo(
         f"{len(rows)} cells in {time.perf_counter() - started:.0f} s → {out}/cells.parquet, "
         f"cells.csv, summary.md, {len(figures)} figures"

@@ -23,9 +23,9 @@ import joblib
 from app.control.schedules import probing_run, probing_run_length
 from app.experiments.dataset import transitions_from_revolutions
 from app.experiments.runs import EVALUATION_RUN, evaluate, explore_run, run_seed
+from app.experiments.study_curves import CurveTask, curve_rows, curve_tasks, evaluation_of
 from app.experiments.study_grid import Config, Grid
 from app.learning import ThresholdPolicy, fit_model
-from app.learning.policies import Policy
 from app.progress import SILENT, Progress
 from app.vision.features import FEATURE_NAMES, feature_columns
 
@@ -55,7 +55,7 @@ class LearnerTask:
         return f"cell-s{self.seed}-{digest}"
 
 
-Task = OracleTask | LearnerTask
+Task = OracleTask | LearnerTask | CurveTask
 
 
 def oracle_rows(task: OracleTask, grid: Grid) -> list[dict[str, Any]]:
@@ -81,7 +81,7 @@ def learner_rows(task: LearnerTask, grid: Grid) -> list[dict[str, Any]]:
     columns = feature_columns(config.features)
     transitions = transitions_from_revolutions(recorded, columns)
     rows = []
-    evaluated: list[tuple[Policy, Any]] = []
+    evaluated: list = []
     for alpha in grid.alphas:
         model = fit_model(
             transitions,
@@ -92,9 +92,10 @@ def learner_rows(task: LearnerTask, grid: Grid) -> list[dict[str, Any]]:
             features=columns,
         )
         policy = model.policy()
-        summary = _evaluation(policy, evaluated, grid, task.seed).summary(alpha)
+        summary = evaluation_of(policy, evaluated, grid, task.seed).summary(alpha)
         rows.append(
             {
+                "learner": config.learner,
                 "features": "+".join(config.features),
                 "grounding": config.grounding,
                 "n_states": config.n_states,
@@ -114,24 +115,20 @@ def learner_rows(task: LearnerTask, grid: Grid) -> list[dict[str, Any]]:
     return [row | {"seconds": seconds / len(rows)} for row in rows]
 
 
-def _evaluation(policy: Policy, evaluated: list, grid: Grid, seed: int):
-    """The evaluation of `policy`, reusing one of an equal policy (ThresholdPolicy is a value)."""
-    for done, evaluation in evaluated:
-        if isinstance(policy, ThresholdPolicy) and done == policy:
-            return evaluation
-    evaluation = evaluate(policy, grid.revolutions, run_seed(seed, EVALUATION_RUN))
-    evaluated.append((policy, evaluation))
-    return evaluation
-
-
 def run_task(task: Task, grid: Grid) -> tuple[str, list[dict[str, Any]]]:
-    rows = oracle_rows(task, grid) if isinstance(task, OracleTask) else learner_rows(task, grid)
-    return task.key, rows
+    if isinstance(task, OracleTask):
+        return task.key, oracle_rows(task, grid)
+    if isinstance(task, CurveTask):
+        return task.key, curve_rows(task, grid)
+    return task.key, learner_rows(task, grid)
 
 
 def tasks_of(grid: Grid) -> list[Task]:
-    """The oracle's evaluations first (each shared by every cell of its seed), then the cells."""
+    """The oracle's evaluations first (each shared by every cell of its seed), then the cells:
+    one per configuration and seed, or in a snapshot grid the learning curves."""
     oracle: list[Task] = [OracleTask(s, t) for s in range(grid.seeds) for t in grid.thresholds]
+    if grid.snapshots is not None:
+        return oracle + curve_tasks(grid, range(grid.seeds))
     cells: list[Task] = [LearnerTask(c, s) for c in grid.configs() for s in range(grid.seeds)]
     return oracle + cells
 
@@ -159,7 +156,12 @@ class StudyStore:
 
     def rows(self, task: Task) -> list[dict[str, Any]]:
         rows = json.loads((self.directory / f"{task.key}.json").read_text())
-        return [{k: math.inf if v == "inf" else v for k, v in row.items()} for row in rows]
+        return [{k: _number(v) for k, v in row.items()} for row in rows]
+
+
+def _number(value: Any) -> Any:
+    """A stored value as it was: "inf" is ∞ and null is NaN (see _jsonable)."""
+    return math.inf if value == "inf" else math.nan if value is None else value
 
 
 def _jsonable(row: dict[str, Any]) -> dict[str, Any]:
@@ -206,7 +208,7 @@ def run_study(
                 store.save(key, rows)
                 progress.advance(stage=key)
     oracle = [row for t in tasks if isinstance(t, OracleTask) for row in store.rows(t)]
-    cells = [row for t in tasks if isinstance(t, LearnerTask) for row in store.rows(t)]
+    cells = [row for t in tasks if not isinstance(t, OracleTask) for row in store.rows(t)]
     return compare_with_oracle(cells, oracle)
 
 
@@ -237,8 +239,11 @@ def compare_with_oracle(
 
 def settings_of(grid: Grid) -> dict[str, Any]:
     """The grid's fixed sizes, for the report."""
-    fixed = asdict(Config(tuple(grid.features), grid.grounding, grid.n_states, grid.budget))
+    fixed = asdict(
+        Config(tuple(grid.features), grid.grounding, grid.n_states, grid.budget, grid.learner)
+    )
     return fixed | {
+        "snapshots": grid.snapshots,
         "alphas": grid.alphas,
         "seeds": grid.seeds,
         "revolutions": grid.revolutions,

@@ -1,4 +1,10 @@
-"""A study's grid (TOML): sweeps over learner configurations, each run on every α and seed."""
+"""A study's grid (TOML): sweeps over learner configurations, each run on every α and seed.
+
+Two kinds of grid. Without `snapshots`, each cell explores `budget` runs of the probing schedule,
+fits and is evaluated. With `snapshots` (revolutions of experience), each configuration learns
+once per seed up to `budget` revolutions and is evaluated at every snapshot on the way: the
+learning curve of the sample-efficiency experiment, where model-free learners take part.
+"""
 
 from __future__ import annotations
 
@@ -9,13 +15,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from app.learning.grounding import GroundingMethod
 from app.vision.features import FEATURE_GROUPS, feature_columns
 
-Axis = Literal["features", "grounding", "n_states", "budget"]
-AXES: tuple[Axis, ...] = ("features", "grounding", "n_states", "budget")
+Axis = Literal["features", "grounding", "n_states", "budget", "learner"]
+AXES: tuple[Axis, ...] = ("features", "grounding", "n_states", "budget", "learner")
+# model_based: the paper's (explore with the probing schedule, then fit); the rest are
+# app.learning.model_free's, and PPO of Stable-Baselines3 (the optional extra gyre[rl]).
+Learner = Literal["model_based", "q_learning", "tile_q", "ppo"]
+MODEL_FREE: tuple[Learner, ...] = ("q_learning", "tile_q", "ppo")
+MAX_PROBING_RUNS = 64
+MAX_EXPERIENCE = 100_000
 
 
 class GridError(ValueError):
@@ -24,16 +36,21 @@ class GridError(ValueError):
 
 @dataclass(frozen=True, order=True)
 class Config:
-    """One learner: state features, grounding, N_s and exploration budget (probing runs)."""
+    """One learner: state features, grounding, N_s, exploration budget (probing runs, or the
+    most revolutions of experience in a snapshot grid) and the learning method."""
 
     features: tuple[str, ...]
     grounding: GroundingMethod
     n_states: int
     budget: int
+    learner: Learner = "model_based"
 
     @property
     def label(self) -> str:
-        return f"{'+'.join(self.features)} {self.grounding} N_s={self.n_states} b={self.budget}"
+        return (
+            f"{self.learner} {'+'.join(self.features)} {self.grounding} N_s={self.n_states} "
+            f"b={self.budget}"
+        )
 
 
 class Sweep(BaseModel):
@@ -45,6 +62,7 @@ class Sweep(BaseModel):
     grounding: list[GroundingMethod] | None = None
     n_states: list[int] | None = None
     budget: list[int] | None = None
+    learner: list[Learner] | None = None
 
     @field_validator("features")
     @classmethod
@@ -58,14 +76,16 @@ class Grid(BaseModel):
     """The grid file: defaults of each axis, the sweeps, α values, seeds and evaluation sizes.
 
     budget is counted in runs of the paper's probing schedule a1^k a0^k a1^k a0^10, k = 1…k_max
-    (265 revolutions each for k_max = 10; 2 runs are the paper's ≈ 530 transitions).
+    (265 revolutions each for k_max = 10; 2 runs are the paper's ≈ 530 transitions), or, in a
+    grid with `snapshots`, in revolutions of experience (the most a configuration learns from).
     """
 
     model_config = ConfigDict(extra="forbid")
     features: list[str] = ["h_bar"]
     grounding: GroundingMethod = "kmeans"
     n_states: int = Field(10, ge=1, le=200)
-    budget: int = Field(2, ge=1, le=64)
+    budget: int = Field(2, ge=1, le=MAX_EXPERIENCE)
+    learner: Learner = "model_based"
     alphas: list[float] = Field([1.0, 2.0], min_length=1)
     seeds: int = Field(10, ge=1, le=1000)
     k_max: int = Field(10, ge=1, le=20)
@@ -75,6 +95,8 @@ class Grid(BaseModel):
     oracle_thresholds: list[float] = Field(
         default_factory=lambda: [25.0, 26.0, 26.5, 27.0, 27.5, 28.0], min_length=1
     )
+    # Revolutions of experience at which each learner is evaluated (a learning-curve grid).
+    snapshots: list[int] | None = Field(None, min_length=1)
     sweeps: list[Sweep] = Field(min_length=1)
 
     @field_validator("features")
@@ -83,15 +105,39 @@ class Grid(BaseModel):
         feature_columns(features)
         return features
 
+    @field_validator("snapshots")
+    @classmethod
+    def _experience(cls, snapshots: list[int] | None) -> list[int] | None:
+        if snapshots is not None and not all(1 <= s <= MAX_EXPERIENCE for s in snapshots):
+            raise ValueError(f"snapshots must lie within 1..{MAX_EXPERIENCE} revolutions")
+        return None if snapshots is None else sorted(set(snapshots))
+
+    @model_validator(mode="after")
+    def _budgets(self) -> Grid:
+        for config in self.configs():
+            if self.snapshots is None and config.learner in MODEL_FREE:
+                raise ValueError(f"learner {config.learner!r} needs a grid with snapshots")
+            if self.snapshots is None and config.budget > MAX_PROBING_RUNS:
+                raise ValueError(f"budget must be at most {MAX_PROBING_RUNS} probing runs")
+            if self.snapshots is not None and config.budget < self.snapshots[0]:
+                raise ValueError(
+                    f"budget {config.budget} is fewer revolutions than the first of snapshots"
+                )
+        return self
+
     def configs(self) -> list[Config]:
         """Every distinct configuration of every sweep, in a stable order."""
         found: dict[Config, None] = {}
         for sweep in self.sweeps:
             axes = [getattr(sweep, axis) or [self._default(axis)] for axis in AXES]
-            for features, grounding, n_states, budget in itertools.product(*axes):
+            for features, grounding, n_states, budget, learner in itertools.product(*axes):
                 names = tuple(n for n in FEATURE_GROUPS if n in feature_columns_of(features))
-                found[Config(names, grounding, n_states, budget)] = None
+                found[Config(names, grounding, n_states, budget, learner)] = None
         return list(found)
+
+    def snapshots_of(self, config: Config) -> list[int]:
+        """The revolutions of experience at which a configuration is evaluated (its budget last)."""
+        return sorted({s for s in self.snapshots or () if s <= config.budget} | {config.budget})
 
     def _default(self, axis: Axis) -> Any:
         return self.features if axis == "features" else getattr(self, axis)
@@ -123,12 +169,15 @@ def load_grid(path: Path, quick: bool = False) -> Grid:
 
 def quick_grid(grid: Grid) -> Grid:
     """The grid's sweeps on a smoke-test scale: 2 seeds, short probing, 60-revolution
-    evaluations, one fit seed, three oracle thresholds, N_s and budgets capped."""
+    evaluations, one fit seed, three oracle thresholds, N_s and budgets capped (a snapshot
+    grid keeps its first two snapshots, and learns up to the second)."""
+    snapshots = None if grid.snapshots is None else grid.snapshots[:2]
+    cap = 2 if snapshots is None else snapshots[-1]
     sweeps = [
         s.model_copy(
             update={
                 "n_states": None if s.n_states is None else sorted({min(n, 6) for n in s.n_states}),
-                "budget": None if s.budget is None else sorted({min(b, 2) for b in s.budget}),
+                "budget": None if s.budget is None else sorted({min(b, cap) for b in s.budget}),
             }
         )
         for s in grid.sweeps
@@ -141,7 +190,8 @@ def quick_grid(grid: Grid) -> Grid:
             "revolutions": 60,
             "fit_seeds": 1,
             "n_states": min(grid.n_states, 6),
-            "budget": min(grid.budget, 2),
+            "budget": min(grid.budget, cap),
+            "snapshots": snapshots,
             "oracle_thresholds": [thresholds[0], thresholds[len(thresholds) // 2], thresholds[-1]],
             "sweeps": sweeps,
         }

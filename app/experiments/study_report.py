@@ -15,7 +15,7 @@ import pyarrow.parquet
 from matplotlib.figure import Figure
 from scipy.stats import bootstrap
 
-CONFIG_COLUMNS = ("features", "grounding", "n_states", "budget", "alpha")
+CONFIG_COLUMNS = ("learner", "features", "grounding", "n_states", "budget", "alpha")
 SUMMARY_COLUMNS = (
     ("r_bar", "R̄"),
     ("h_bar", "H̄"),
@@ -42,8 +42,11 @@ def groups(rows: Sequence[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
 
 
 def mean_ci(values: Sequence[float], seed: int = 0) -> tuple[float, float, float]:
-    """The mean and its 95 % bootstrap CI (BCa, SciPy); the CI is NaN with fewer than 3 values."""
+    """The mean and its 95 % bootstrap CI (BCa, SciPy); the CI is NaN with fewer than 3 values,
+    and all three are NaN where a value is (R̂ of a model-free learner, which has no model)."""
     data = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(data)):
+        return math.nan, math.nan, math.nan
     mean = float(data.mean())
     if data.size < 3 or np.ptp(data) == 0:
         return mean, (mean if data.size >= 3 else math.nan), (mean if data.size >= 3 else math.nan)
@@ -62,25 +65,26 @@ def summary_markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
         f"{BOOTSTRAP_RESAMPLES} resamples). Regret = R̄ of the best fixed threshold at the same α "
         "and seed − the learner's R̄: negative where the learner beats every threshold.",
         "",
-        "| features | grounding | N_s | budget | α | seeds | "
+        "| learner | features | grounding | N_s | budget | α | seeds | "
         + " | ".join(label for _, label in SUMMARY_COLUMNS)
         + " | threshold policies |",
-        "|---|---|---|---|---|---|" + "---|" * len(SUMMARY_COLUMNS) + "---|",
+        "|---|---|---|---|---|---|---|" + "---|" * len(SUMMARY_COLUMNS) + "---|",
     ]
     for key, cells in groups(rows).items():
-        features, grounding, n_states, budget, alpha = key
+        learner, features, grounding, n_states, budget, alpha = key
         stats = [_cell(mean_ci([c[column] for c in cells])) for column, _ in SUMMARY_COLUMNS]
         thresholds = sum(bool(c["is_threshold"]) for c in cells)
         lines.append(
-            f"| {features} | {grounding} | {n_states} | {budget} | {alpha:g} | {len(cells)} | "
-            + " | ".join(stats)
-            + f" | {thresholds}/{len(cells)} |"
+            f"| {learner} | {features} | {grounding} | {n_states} | {budget} | {alpha:g} | "
+            f"{len(cells)} | " + " | ".join(stats) + f" | {thresholds}/{len(cells)} |"
         )
     return "\n".join(lines) + "\n"
 
 
 def _cell(stat: tuple[float, float, float]) -> str:
     mean, low, high = stat
+    if math.isnan(mean):
+        return "—"
     if math.isnan(low):
         return f"{mean:.3f}"
     return f"{mean:.3f} [{low:.3f}, {high:.3f}]"
@@ -95,7 +99,7 @@ def write_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
         ("fig_r_bar_vs_alpha.png", "alpha", "α", lambda key: True),
         ("fig_learning_curve.png", "budget", "exploration (probing runs)", lambda key: True),
         ("fig_r_bar_vs_n_states.png", "n_states", "N_s", lambda key: True),
-        ("fig_kmeans_vs_uniform.png", "n_states", "N_s", lambda key: key[0] == "h_bar"),
+        ("fig_kmeans_vs_uniform.png", "n_states", "N_s", lambda key: key[1] == "h_bar"),
     ]
     written = []
     for name, axis, label, keep in figures:

@@ -41,8 +41,9 @@ def test_sweeps_cross_their_axes_and_share_the_defaults(tmp_path):
     configs = grid.configs()
     assert len(configs) == len(set(configs))  # the sweeps' common cell is run once
     assert Config(("h_bar",), "kmeans", 10, 2) in configs
-    assert Config(("h_bar", "prev_action"), "product", 10, 4) in configs
-    assert {c.grounding for c in configs if c.n_states == 14} == {"kmeans", "uniform"}
+    assert Config(("h_bar", "prev_action"), "product", 14, 2) in configs
+    assert Config(("h_bar",), "kmeans", 10, 4) in configs
+    assert {c.grounding for c in configs if c.n_states == 14} == {"kmeans", "uniform", "product"}
     assert grid.thresholds[-1] == math.inf and grid.seeds >= 10
     quick = load_grid(Path("examples/study-default.toml"), quick=True)
     assert quick.seeds == 2 and max(c.n_states for c in quick.configs()) <= 6
@@ -140,3 +141,30 @@ def test_the_quick_study_from_the_command_line(tmp_path):
     assert json.loads((out / "settings.json").read_text())["seeds"] == 2
     for figure in ("fig_r_bar_vs_alpha.png", "fig_learning_curve.png"):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("learner = 'q_learning'\n[[sweeps]]\nname = 'x'\n", "snapshots"),
+        ("budget = 100\n[[sweeps]]\nname = 'x'\n", "probing runs"),
+        ("snapshots = [100, 1000]\nbudget = 50\n[[sweeps]]\nname = 'x'\n", "budget"),
+        ("snapshots = [0]\nbudget = 50\n[[sweeps]]\nname = 'x'\n", "snapshots"),
+        ("[[sweeps]]\nname = 'x'\nlearner = ['dqn']\n", "learner"),
+    ],
+)
+def test_a_bad_learner_axis_names_the_key(tmp_path, text, key):
+    with pytest.raises(GridError, match=key):
+        load_grid(write(tmp_path, text))
+
+
+def test_a_snapshot_grid_evaluates_each_learner_up_to_its_own_budget(tmp_path):
+    grid = load_grid(Path("examples/study-sample-efficiency.toml"))
+    learners = {c.learner for c in grid.configs()}
+    assert learners == {"model_based", "q_learning", "tile_q", "ppo"}
+    assert grid.seeds >= 5 and grid.snapshots[0] == 100
+    capped = load_grid(
+        write(tmp_path, "snapshots = [100, 300, 1000]\nbudget = 300\n[[sweeps]]\nname = 'x'\n")
+    )
+    (config,) = capped.configs()
+    assert capped.snapshots_of(config) == [100, 300]

@@ -1,0 +1,150 @@
+"""The cells of a snapshot grid: each learner learns once per seed and is evaluated at every
+snapshot of its experience, so one run gives the whole learning curve.
+
+- The model-based learner explores with the probing schedule up to its budget (each run on a
+  fresh rig from rest) and is fitted on the first `experience` revolutions, for every α.
+- A model-free learner learns on-line, one run per α (its reward depends on α), and its greedy
+  policy is frozen at each snapshot (app.experiments.model_free_runs).
+
+Every policy is evaluated like the study's other cells: `grid.revolutions` from rest on the
+seed's evaluation rig (common random numbers with the best fixed threshold).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from app.control.schedules import probing_run
+from app.experiments.dataset import transitions_from_revolutions
+from app.experiments.model_free_runs import learn_with_snapshots
+from app.experiments.runs import EVALUATION_RUN, evaluate, explore_run, run_seed
+from app.experiments.study_grid import Config, Grid
+from app.learning import ThresholdPolicy, fit_model
+from app.learning.policies import Policy
+from app.vision.features import feature_columns
+
+
+@dataclass(frozen=True)
+class CurveTask:
+    """One configuration on one seed, learning up to its budget; alpha None: every α at once."""
+
+    config: Config
+    seed: int
+    alpha: float | None
+
+    @property
+    def key(self) -> str:
+        digest = hashlib.sha1(repr(self.config).encode()).hexdigest()[:12]
+        alpha = "all" if self.alpha is None else f"{self.alpha:g}"
+        return f"curve-s{self.seed}-a{alpha}-{digest}"
+
+
+def curve_tasks(grid: Grid, seeds: range) -> list[CurveTask]:
+    """A model-based task per configuration and seed; a model-free one per α too."""
+    tasks = []
+    for config in grid.configs():
+        alphas = [None] if config.learner == "model_based" else grid.alphas
+        tasks += [CurveTask(config, seed, alpha) for seed in seeds for alpha in alphas]
+    return tasks
+
+
+def curve_rows(task: CurveTask, grid: Grid) -> list[dict[str, Any]]:
+    """One row per snapshot and α: R̄, H̄, C̄ of the policy learnt from that much experience."""
+    started = time.perf_counter()
+    config = task.config
+    columns = feature_columns(config.features)
+    snapshots = grid.snapshots_of(config)
+    if config.learner == "model_based":
+        rows = _model_based(config, columns, task.seed, snapshots, grid)
+    else:
+        learnt = learn_with_snapshots(
+            config.learner,
+            columns,
+            config.grounding,
+            config.n_states,
+            task.alpha,
+            task.seed,
+            snapshots,
+            grid.k_max,
+        )
+        evaluated: list = []
+        rows = []
+        for experience, policy in learnt:
+            summary = evaluation_of(policy, evaluated, grid, task.seed).summary(task.alpha)
+            rows.append(_row(config, task.seed, task.alpha, experience, summary, math.nan, policy))
+    seconds = time.perf_counter() - started
+    return [row | {"seconds": seconds / len(rows)} for row in rows]
+
+
+def _model_based(
+    config: Config, columns: tuple[str, ...], seed: int, snapshots: Sequence[int], grid: Grid
+) -> list[dict[str, Any]]:
+    """Probing runs up to the budget, fitted on each snapshot's first revolutions, every α."""
+    actions = probing_run(range(1, grid.k_max + 1))
+    run_ids = (run for run in range(10 * config.budget) if run != EVALUATION_RUN)
+    recorded: list[list] = []
+    while sum(map(len, recorded)) < config.budget:
+        recorded.append(explore_run(actions, seed, next(run_ids)))
+    rows, evaluated = [], []
+    for experience in snapshots:
+        transitions = transitions_from_revolutions(_first(recorded, experience), columns)
+        for alpha in grid.alphas:
+            model = fit_model(
+                transitions,
+                alpha,
+                config.n_states,
+                config.grounding,
+                tuple(range(grid.fit_seeds)),
+                features=columns,
+            )
+            policy = model.policy()
+            summary = evaluation_of(policy, evaluated, grid, seed).summary(alpha)
+            rows.append(_row(config, seed, alpha, experience, summary, model.policy_r_hat, policy))
+    return rows
+
+
+def _first(runs: Sequence[list], revolutions: int) -> list[list]:
+    """The runs' first `revolutions` revolutions, in order (the last run cut short)."""
+    kept, left = [], revolutions
+    for run in runs:
+        if left <= 0:
+            break
+        kept.append(run[:left])
+        left -= len(run)
+    return kept
+
+
+def _row(config: Config, seed: int, alpha: float, experience: int, summary, r_hat, policy):
+    threshold = isinstance(policy, ThresholdPolicy)
+    return {
+        "learner": config.learner,
+        "features": "+".join(config.features),
+        "grounding": config.grounding,
+        "n_states": config.n_states,
+        "budget": experience,
+        "alpha": alpha,
+        "seed": seed,
+        "transitions": experience,
+        "is_threshold": threshold,
+        "theta": policy.theta if threshold else math.nan,
+        "h_bar": summary.h_bar,
+        "c_bar": summary.c_bar,
+        "r_bar": summary.r_bar,
+        "r_hat": r_hat,
+    }
+
+
+def evaluation_of(policy: Policy, evaluated: list, grid: Grid, seed: int):
+    """The evaluation of `policy`, reusing that of an equal threshold (ThresholdPolicy is a
+    value; other policies are evaluated each time)."""
+    for done, evaluation in evaluated:
+        if isinstance(policy, ThresholdPolicy) and done == policy:
+            return evaluation
+    evaluation = evaluate(policy, grid.revolutions, run_seed(seed, EVALUATION_RUN))
+    evaluated.append((policy, evaluation))
+    return evaluation

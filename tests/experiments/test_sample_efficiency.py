@@ -1,0 +1,83 @@
+"""The learner axis of `gyre study`: snapshots of one learning run, and the 3 % table."""
+
+import math
+
+import numpy as np
+import pytest
+
+from app.experiments.model_free_runs import learn_with_snapshots
+from app.experiments.study import run_study
+from app.experiments.study_curves_report import experience_to_within, within_markdown
+from app.experiments.study_grid import load_grid
+
+TINY = """
+alphas = [1.0]
+seeds = 2
+k_max = 2
+revolutions = 30
+fit_seeds = 1
+n_states = 4
+budget = 120
+oracle_thresholds = [26.0, 27.5]
+snapshots = [60, 120]
+
+[[sweeps]]
+name = "model-based and tabular Q"
+learner = ["model_based", "q_learning"]
+"""
+
+
+def cell(experience: int, r_bar: float, best: float = 20.0) -> dict:
+    return {"budget": experience, "r_bar": r_bar, "best_r_bar": best, "regret": best - r_bar}
+
+
+def test_the_experience_to_within_3_percent_is_where_the_curve_stays_within():
+    points = {
+        100: [cell(100, 15.0), cell(100, 16.0)],
+        300: [cell(300, 19.8), cell(300, 19.6)],  # within, but it leaves again
+        1000: [cell(1000, 18.0), cell(1000, 18.5)],
+        3000: [cell(3000, 19.5), cell(3000, 19.9)],  # 1.5 % below on average
+        10000: [cell(10000, 20.2), cell(10000, 19.0)],  # 2 % below
+    }
+    assert experience_to_within(points) == 3000
+    assert experience_to_within({100: [cell(100, 10.0)], 300: [cell(300, 19.0)]}) is None
+    assert experience_to_within(points, tolerance=0.25) == 100
+
+
+def frozen(learner: str, snapshots: list[int]) -> list:
+    return learn_with_snapshots(learner, ("h_bar", "h_std"), "kmeans", 4, 1.0, 3, snapshots, 2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("learner", ["q_learning", "tile_q"])
+def test_a_snapshot_is_the_policy_of_a_run_stopped_there(learner):
+    (early, short), (late, later) = frozen(learner, [40, 120])
+    ((alone, stopped),) = frozen(learner, [40])
+    assert (early, late, alone) == (40, 120, 40)
+    if learner == "q_learning":
+        np.testing.assert_array_equal(short.actions, stopped.actions)
+        np.testing.assert_array_equal(short.grounding.centers, stopped.grounding.centers)
+    else:
+        np.testing.assert_array_equal(short.weights, stopped.weights)
+        assert not np.array_equal(short.weights, later.weights)  # learning went on after it
+    point = np.array([25.0, 1.0])
+    assert short.decide(point) == stopped.decide(point) in (0, 1)
+
+
+@pytest.mark.slow
+def test_a_snapshot_grid_gives_every_learner_a_point_per_snapshot(tmp_path):
+    path = tmp_path / "grid.toml"
+    path.write_text(TINY)
+    grid = load_grid(path)
+    rows = run_study(grid, tmp_path / "curves", jobs=2)
+    assert len(rows) == 2 * 2 * 2  # two learners × two snapshots × two seeds
+    learners = ("model_based", "q_learning")
+    assert {(r["learner"], r["budget"]) for r in rows} == {
+        (learner, experience) for learner in learners for experience in (60, 120)
+    }
+    for row in rows:
+        assert row["regret"] == pytest.approx(row["best_r_bar"] - row["r_bar"])
+        assert math.isnan(row["r_hat"]) == (row["learner"] == "q_learning")
+    table = within_markdown(rows, grid.alphas)
+    assert table.count("\n") == 2 + 2  # header, rule, one line per learner
+    assert "q_learning (h_bar, kmeans, N_s=4) | 1 | 2 |" in table
