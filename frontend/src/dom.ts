@@ -76,3 +76,8 @@ export function table(headers: string[], rows: Child[][], attrs: Attrs = {}): HT
     h("tbody", {}, ...rows.map((cells) => h("tr", {}, ...cells.map((cell) => h("td", {}, cell))))),
   );
 }
+
+/** The table, or a muted line saying there is nothing to list yet (`none`, e.g. "no runs yet"). */
+export function tableOr(none: string, headers: string[], rows: Child[][], attrs: Attrs = {}): HTMLElement {
+  return rows.length ? table(headers, rows, attrs) : h("p", { class: "muted" }, none);
+}

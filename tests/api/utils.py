@@ -29,25 +29,19 @@ def getter(client: TestClient, path: str) -> Callable[[], dict]:
     return lambda: client.get(path).json()
 
 
+def wait_for_end(client: TestClient, path: str, timeout_s: float = 60.0) -> dict:
+    """Poll a run or a fit job until it is no longer running; return it."""
+    return wait_until(
+        getter(client, path), lambda it: it["status"] != "running", f"{path} to end", timeout_s
+    )
+
+
 def wait_for_run(client: TestClient, run_id: int, timeout_s: float = 60.0) -> dict:
-    """Poll the run until it is no longer running; return it."""
-    return wait_until(
-        getter(client, f"/api/runs/{run_id}"),
-        lambda run: run["status"] != "running",
-        f"run {run_id} to end",
-        timeout_s,
-        interval_s=0.05,
-    )
+    return wait_for_end(client, f"/api/runs/{run_id}", timeout_s)
 
 
-def wait_for_job(client: TestClient, job_id: int, timeout_s: float = 60.0) -> dict:
-    """Poll the fit job until it is no longer running; return it."""
-    return wait_until(
-        getter(client, f"/api/models/jobs/{job_id}"),
-        lambda job: job["status"] != "running",
-        f"fit job {job_id} to end",
-        timeout_s,
-    )
+def wait_for_job(client: TestClient, job_id: int) -> dict:
+    return wait_for_end(client, f"/api/models/jobs/{job_id}")
 
 
 def wait_for_revolutions(

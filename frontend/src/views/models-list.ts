@@ -1,7 +1,7 @@
 /** The fitted models, newest first, every rig's or those fitted on one rig's runs; each opens its page. */
 import { api } from "../api";
 import type { AppContext } from "../context";
-import { h, table } from "../dom";
+import { h, tableOr } from "../dom";
 import { date, num, theta } from "../format";
 import { Pager } from "../pager";
 import { RigFilter } from "./rig-filter";
@@ -22,38 +22,24 @@ export function modelsList(ctx: AppContext): { element: HTMLElement; load: () =>
     if (!page) return;
     pager.show(page);
     list.replaceChildren(
-      page.items.length
-        ? table(
-            [
-              "model",
-              "fitted",
-              "runs",
-              "rigs",
-              "features",
-              "α",
-              "N_s",
-              "method",
-              "θ",
-              "R̂",
-              "transitions",
-              "",
-            ],
-            page.items.map((m) => [
-              String(m.id),
-              date(m.created_at),
-              m.run_ids.join(", "),
-              h("span", { class: "rig", testid: `model-rigs-${m.id}` }, m.rigs.join(", ")),
-              m.features.join(", "),
-              String(m.alpha),
-              String(m.n_states),
-              m.method,
-              theta(m.theta, m.theta_is_infinite),
-              num(m.r_hat),
-              String(m.transitions_used),
-              h("a", { href: `#/models/${m.id}`, testid: `open-model-${m.id}` }, "open"),
-            ]),
-          )
-        : h("p", { class: "muted" }, "no models yet"),
+      tableOr(
+        "no models yet",
+        ["model", "fitted", "runs", "rigs", "features", "α", "N_s", "method", "θ", "R̂", "transitions", ""],
+        page.items.map((m) => [
+          String(m.id),
+          date(m.created_at),
+          m.run_ids.join(", "),
+          h("span", { class: "rig", testid: `model-rigs-${m.id}` }, m.rigs.join(", ")),
+          m.features.join(", "),
+          String(m.alpha),
+          String(m.n_states),
+          m.method,
+          theta(m.theta, m.theta_is_infinite),
+          num(m.r_hat),
+          String(m.transitions_used),
+          h("a", { href: `#/models/${m.id}`, testid: `open-model-${m.id}` }, "open"),
+        ]),
+      ),
     );
   }
 

@@ -5,7 +5,7 @@
 import { allPages, api } from "../api";
 import { PerformancePlot, type PolicyPerformance } from "../charts/performance";
 import type { View } from "../context";
-import { h, table } from "../dom";
+import { h, tableOr } from "../dom";
 import { date, num, params, revolutions } from "../format";
 import { ProgressBar } from "../progress";
 import type { Model, Policy, Run } from "../types";
@@ -82,25 +82,22 @@ export const policiesView: View = (root, ctx) => {
 
   const renderPolicies = () => {
     policyList.replaceChildren(
-      policies.length
-        ? table(
-            ["policy", "rig", "label", "kind", "parameters", "model", "created", "active", ""],
-            policies.map((p) => [
-              String(p.id),
-              h("span", { class: p.rig === ownRig ? "rig own" : "rig" }, p.rig),
-              p.label,
-              p.kind,
-              params(p.params),
-              p.model_id === null ? "—" : h("a", { href: `#/models/${p.model_id}` }, `model ${p.model_id}`),
-              date(p.created_at),
-              p.active
-                ? h("span", { class: "badge active", testid: `policy-active-${p.id}` }, "● active")
-                : "",
-              p.active ? "" : activateButton(p),
-            ]),
-            { class: "policies" },
-          )
-        : h("p", { class: "muted" }, "no policies yet"),
+      tableOr(
+        "no policies yet",
+        ["policy", "rig", "label", "kind", "parameters", "model", "created", "active", ""],
+        policies.map((p) => [
+          String(p.id),
+          h("span", { class: p.rig === ownRig ? "rig own" : "rig" }, p.rig),
+          p.label,
+          p.kind,
+          params(p.params),
+          p.model_id === null ? "—" : h("a", { href: `#/models/${p.model_id}` }, `model ${p.model_id}`),
+          date(p.created_at),
+          p.active ? h("span", { class: "badge active", testid: `policy-active-${p.id}` }, "● active") : "",
+          p.active ? "" : activateButton(p),
+        ]),
+        { class: "policies" },
+      ),
     );
     evalForm.setPolicies(policies, models, ownRig);
   };
@@ -128,22 +125,21 @@ export const policiesView: View = (root, ctx) => {
     const runs = [...evaluations.values()].sort((a, b) => b.id - a.id);
     const label = (id: number | null) => policies.find((p) => p.id === id)?.label ?? `policy ${id}`;
     evalList.replaceChildren(
-      runs.length
-        ? table(
-            ["run", "policy", "α", "revolutions", "H̄", "C̄", "R̄", "status", "started"],
-            runs.map((r) => [
-              String(r.id),
-              label(r.policy_id),
-              num(r.alpha),
-              revolutions(r.revolutions_done, r.revolutions_planned),
-              num(r.h_bar),
-              num(r.c_bar),
-              num(r.r_bar),
-              h("span", { class: `status ${r.status}` }, r.status),
-              date(r.started_at),
-            ]),
-          )
-        : h("p", { class: "muted" }, "no evaluations yet"),
+      tableOr(
+        "no evaluations yet",
+        ["run", "policy", "α", "revolutions", "H̄", "C̄", "R̄", "status", "started"],
+        runs.map((r) => [
+          String(r.id),
+          label(r.policy_id),
+          num(r.alpha),
+          revolutions(r.revolutions_done, r.revolutions_planned),
+          num(r.h_bar),
+          num(r.c_bar),
+          num(r.r_bar),
+          h("span", { class: `status ${r.status}` }, r.status),
+          date(r.started_at),
+        ]),
+      ),
     );
     plot.set(performanceOf(runs, label));
     const tracked = trackedRun === null ? undefined : evaluations.get(trackedRun);

@@ -4,7 +4,7 @@
  */
 import { api } from "../api";
 import type { AppContext } from "../context";
-import { h, table } from "../dom";
+import { h, tableOr } from "../dom";
 import { date, num, params, revolutions } from "../format";
 import { Pager } from "../pager";
 import type { Run } from "../types";
@@ -95,9 +95,7 @@ export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): 
       }
       return cells;
     });
-    tableBox.replaceChildren(
-      runs.length ? table(headers, rows, { class: "runs" }) : h("p", { class: "muted" }, "no runs yet"),
-    );
+    tableBox.replaceChildren(tableOr("no runs yet", headers, rows, { class: "runs" }));
   };
 
   async function load(preselect?: (runs: Run[]) => number[]): Promise<Run[] | undefined> {
