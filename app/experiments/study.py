@@ -23,9 +23,15 @@ import joblib
 from app.control.schedules import probing_run, probing_run_length
 from app.experiments.dataset import transitions_from_revolutions
 from app.experiments.runs import EVALUATION_RUN, evaluate, explore_run, run_seed
-from app.experiments.study_curves import CurveTask, curve_rows, curve_tasks, evaluation_of
+from app.experiments.study_curves import (
+    CurveTask,
+    curve_rows,
+    curve_tasks,
+    evaluation_of,
+    fit_cell,
+)
 from app.experiments.study_grid import Config, Grid
-from app.learning import ThresholdPolicy, fit_model
+from app.learning import ThresholdPolicy
 from app.progress import SILENT, Progress
 from app.vision.features import FEATURE_NAMES, feature_columns
 
@@ -83,14 +89,7 @@ def learner_rows(task: LearnerTask, grid: Grid) -> list[dict[str, Any]]:
     rows = []
     evaluated: list = []
     for alpha in grid.alphas:
-        model = fit_model(
-            transitions,
-            alpha,
-            config.n_states,
-            config.grounding,
-            tuple(range(grid.fit_seeds)),
-            features=columns,
-        )
+        model = fit_cell(transitions, alpha, config, grid)
         policy = model.policy()
         summary = evaluation_of(policy, evaluated, grid, task.seed).summary(alpha)
         rows.append(

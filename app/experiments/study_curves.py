@@ -25,7 +25,9 @@ from app.experiments.model_free_runs import learn_with_snapshots
 from app.experiments.runs import EVALUATION_RUN, evaluate, explore_run, run_seed
 from app.experiments.study_grid import Config, Grid
 from app.learning import ThresholdPolicy, fit_model
+from app.learning.fit import FittedModel
 from app.learning.policies import Policy
+from app.learning.transitions import TransitionSet
 from app.vision.features import feature_columns
 
 
@@ -94,14 +96,7 @@ def _model_based(
     for experience in snapshots:
         transitions = transitions_from_revolutions(_first(recorded, experience), columns)
         for alpha in grid.alphas:
-            model = fit_model(
-                transitions,
-                alpha,
-                config.n_states,
-                config.grounding,
-                tuple(range(grid.fit_seeds)),
-                features=columns,
-            )
+            model = fit_cell(transitions, alpha, config, grid)
             policy = model.policy()
             summary = evaluation_of(policy, evaluated, grid, seed).summary(alpha)
             rows.append(_row(config, seed, alpha, experience, summary, model.policy_r_hat, policy))
@@ -137,6 +132,18 @@ def _row(config: Config, seed: int, alpha: float, experience: int, summary, r_ha
         "r_bar": summary.r_bar,
         "r_hat": r_hat,
     }
+
+
+def fit_cell(transitions: TransitionSet, alpha: float, config: Config, grid: Grid) -> FittedModel:
+    """The configuration's model of the transitions at α, fitted with the grid's seeds."""
+    return fit_model(
+        transitions,
+        alpha,
+        config.n_states,
+        config.grounding,
+        tuple(range(grid.fit_seeds)),
+        features=feature_columns(config.features),
+    )
 
 
 def evaluation_of(policy: Policy, evaluated: list, grid: Grid, seed: int):
