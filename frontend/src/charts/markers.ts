@@ -1,7 +1,16 @@
 /** uPlot path builders that draw a series as markers: 'o' circles or '+' crosses (the paper's Figure 2). */
 import type uPlot from "uplot";
+import { colors } from "./common";
 
 type Shape = "circle" | "plus";
+
+/** The series of transitions by their action, as in Figure 2: a0 as 'o' circles, a1 as '+'. */
+export function actionSeries(a0Label: string, a1Label: string): uPlot.Series[] {
+  return [
+    { label: a0Label, stroke: colors.a0, width: 1.2, paths: markers("circle", 3.2), points: { show: false } },
+    { label: a1Label, stroke: colors.a1, width: 1.5, paths: markers("plus", 4), points: { show: false } },
+  ];
+}
 
 export function markers(shape: Shape, radiusCssPx = 3.5): uPlot.Series.PathBuilder {
   return (u, seriesIdx, idx0, idx1) => {

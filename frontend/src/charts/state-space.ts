@@ -4,8 +4,8 @@
  */
 import uPlot from "uplot";
 import type { ActionName, Regions } from "../types";
-import { axis, colors, fitWidth, initialWidth, paddedRange } from "./common";
-import { markers } from "./markers";
+import { axis, fitWidth, initialWidth, paddedRange } from "./common";
+import { actionSeries } from "./markers";
 
 const HEIGHT_PX = 420;
 const REGION_FILL: Record<ActionName, string> = {
@@ -49,20 +49,7 @@ export class StateSpacePlot {
         axes: [axis("H̄ (px)"), axis("", { size: 50, label: () => this.yLabel })],
         series: [
           { label: "H̄", value: (_u, v) => (v === null ? "—" : v.toFixed(2)) },
-          {
-            label: "a0 taken (o)",
-            stroke: colors.a0,
-            width: 1.2,
-            paths: markers("circle", 3.2),
-            points: { show: false },
-          },
-          {
-            label: "a1 taken (+)",
-            stroke: colors.a1,
-            width: 1.5,
-            paths: markers("plus", 4),
-            points: { show: false },
-          },
+          ...actionSeries("a0 taken (o)", "a1 taken (+)"),
         ],
         hooks: { drawClear: [(u) => this.drawRegions(u)] },
       },

@@ -5,7 +5,7 @@
 import uPlot from "uplot";
 import type { Transition } from "../types";
 import { axis, colors, fitWidth, initialWidth, paddedRange } from "./common";
-import { markers } from "./markers";
+import { actionSeries } from "./markers";
 
 const HEIGHT_PX = 460;
 
@@ -39,20 +39,7 @@ export class TransitionPlot {
         axes: [axis("H̄ before (px)"), axis("H̄ after (px)", { size: 50 })],
         series: [
           { label: "H̄ before", value: (_u, v) => (v === null ? "—" : v.toFixed(2)) },
-          {
-            label: "a0 (o)",
-            stroke: colors.a0,
-            width: 1.2,
-            paths: markers("circle", 3.2),
-            points: { show: false },
-          },
-          {
-            label: "a1 (+)",
-            stroke: colors.a1,
-            width: 1.5,
-            paths: markers("plus", 4),
-            points: { show: false },
-          },
+          ...actionSeries("a0 (o)", "a1 (+)"),
           { label: "H̄ after = H̄ before", stroke: colors.diagonal, width: 1, points: { show: false } },
         ],
         hooks: { draw: [(u) => this.drawStates(u)] },
