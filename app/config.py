@@ -63,8 +63,9 @@ class Settings(BaseSettings):
     )
     fit_warm_up: bool = Field(
         True,
-        description="start the fit worker and run a small fit at start-up, so that the "
-        "first fit does not pay for the process and its imports",
+        description="start the fit worker and run a small fit at start-up (the server answers "
+        "once it is done, or after 60 s), so that the first fit does not pay for the process "
+        "and its imports",
     )
     frontend_dir: Path = Field(
         Path("frontend/dist"), description="built UI, served at / if present"

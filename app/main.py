@@ -44,6 +44,8 @@ from app.storage.recorder import end_interrupted_runs
 from app.storage.rig_settings import stored_thresholds
 
 log = logging.getLogger(__name__)
+# A worker that is not warm by then makes the first fit slow, not the server unavailable.
+FIT_WARM_UP_WAIT_S = 60.0
 
 
 @asynccontextmanager
@@ -52,7 +54,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     with ExitStack() as cleanup:
         fit_worker = FitWorker()
         cleanup.callback(fit_worker.shutdown)
-        if settings.fit_warm_up:  # in its own process, while the server starts: no delay here
+        if settings.fit_warm_up:  # in its own process, alongside the rest of the start-up
             fit_worker.warm_up()
         config = rig_config(settings)
         name = rig_name(settings, config)
@@ -90,6 +92,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.fit_jobs = FitJobs(broadcaster.publish)
         app.state.camera_feed = CameraFeed(rig.loop)
         rig.start()
+        # Ready means ready to fit at full speed, the first fit included.
+        await fit_worker.until_warm(FIT_WARM_UP_WAIT_S)
         if settings.no_auth:
             print(NO_AUTH_WARNING, file=sys.stderr, flush=True)
         elif app.state.token_generated:  # the one place a token is ever written out

@@ -5,7 +5,8 @@
 Records the paper's exploration (two runs of a1^k a0^k a1^k a0^10, k = 1…10: 530 revolutions)
 through a server, then starts `gyre serve` afresh and, as soon as it answers, makes `--calls`
 fits of N_s = 10, 5 seeds, α = 1. Once with the fit worker warmed at start-up (the default),
-once with GYRE_FIT_WARM_UP=false for comparison. Target: every call ≤ 0.5 s wall.
+once with GYRE_FIT_WARM_UP=false for comparison, each with the seconds until the server answered.
+Target: every call ≤ 0.5 s wall.
 """
 
 from __future__ import annotations
@@ -31,8 +32,11 @@ STARTUP_TIMEOUT_S = 120.0
 
 
 @contextlib.contextmanager
-def gyre_serve(db_url: str, port: int, sim_speed: float, warm_up: bool) -> Iterator[httpx.Client]:
-    """`gyre serve` in its own process, as a user starts it; a client once it answers."""
+def gyre_serve(
+    db_url: str, port: int, sim_speed: float, warm_up: bool
+) -> Iterator[tuple[httpx.Client, float]]:
+    """`gyre serve` in its own process, as a user starts it; a client once it answers, and the
+    seconds it took to answer."""
     env = os.environ | {
         "GYRE_DB_URL": db_url,
         "GYRE_SIM_SPEED": str(sim_speed),
@@ -41,6 +45,7 @@ def gyre_serve(db_url: str, port: int, sim_speed: float, warm_up: bool) -> Itera
         "GYRE_FRONTEND_DIR": "/nonexistent",
     }
     command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]
+    started = time.perf_counter()
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     http = httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=AUTH, timeout=60.0)
     try:
@@ -52,7 +57,7 @@ def gyre_serve(db_url: str, port: int, sim_speed: float, warm_up: bool) -> Itera
             if process.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"gyre serve did not start: {process.stderr.read().decode()}")
             time.sleep(0.02)
-        yield http
+        yield http, time.perf_counter() - started
     finally:
         http.close()
         process.terminate()
@@ -60,17 +65,20 @@ def gyre_serve(db_url: str, port: int, sim_speed: float, warm_up: bool) -> Itera
 
 
 def record_exploration(db_url: str, port: int) -> int:
-    with gyre_serve(db_url, port, sim_speed=1000.0, warm_up=False) as http:
+    with gyre_serve(db_url, port, sim_speed=1000.0, warm_up=False) as (http, _):
         run = http.post("/api/runs/exploration", json={"schedule": "paper"}).json()
         while http.get(f"/api/runs/{run['id']}").json()["status"] == "running":
             time.sleep(0.2)
         return run["id"]
 
 
-def timed_fits(db_url: str, port: int, run_id: int, calls: int, warm_up: bool) -> list[float]:
+def timed_fits(
+    db_url: str, port: int, run_id: int, calls: int, warm_up: bool
+) -> tuple[list[float], float]:
+    """Each call's seconds, and the seconds the server took to start."""
     body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 10, "seeds": [0, 1, 2, 3, 4]}
     seconds = []
-    with gyre_serve(db_url, port, sim_speed=1.0, warm_up=warm_up) as http:
+    with gyre_serve(db_url, port, sim_speed=1.0, warm_up=warm_up) as (http, start_s):
         for _ in range(calls):
             started = time.perf_counter()
             response = http.post("/api/models", json=body)
@@ -79,10 +87,10 @@ def timed_fits(db_url: str, port: int, run_id: int, calls: int, warm_up: bool) -
         transitions = response.json()["transitions_used"]
     print(
         f"POST /api/models ({transitions} transitions, N_s = 10, 5 seeds), warm-up "
-        f"{'on' if warm_up else 'off'}: first {seconds[0]:.3f} s, p50 "
+        f"{'on' if warm_up else 'off'}: started in {start_s:.2f} s; first {seconds[0]:.3f} s, p50 "
         f"{statistics.median(seconds):.3f} s, max {max(seconds):.3f} s over {calls} calls"
     )
-    return seconds
+    return seconds, start_s
 
 
 def main() -> dict:
@@ -92,8 +100,8 @@ def main() -> dict:
     args = parser.parse_args()
     db_url = f"sqlite:///{Path(tempfile.mkdtemp(prefix='gyre-api-fit-')) / 'gyre.db'}"
     run_id = record_exploration(db_url, args.port)
-    cold = timed_fits(db_url, args.port, run_id, args.calls, warm_up=False)
-    warm = timed_fits(db_url, args.port, run_id, args.calls, warm_up=True)
+    cold, cold_start_s = timed_fits(db_url, args.port, run_id, args.calls, warm_up=False)
+    warm, warm_start_s = timed_fits(db_url, args.port, run_id, args.calls, warm_up=True)
     figures = {
         "calls": args.calls,
         "first_s": warm[0],
@@ -101,6 +109,8 @@ def main() -> dict:
         "max_s": max(warm),
         "first_without_warm_up_s": cold[0],
         "p50_without_warm_up_s": statistics.median(cold),
+        "start_s": warm_start_s,
+        "start_without_warm_up_s": cold_start_s,
         "met": max(warm) <= TARGET_S,
     }
     print(

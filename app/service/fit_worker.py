@@ -5,61 +5,28 @@ from __future__ import annotations
 import asyncio
 import itertools
 import logging
-import multiprocessing
 import threading
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
-from typing import Any, TypeVar
+from typing import TypeVar
 
-from app.control.schedules import probing_run
-from app.learning.fit import fit_model
-from app.learning.synthetic import paper_like_transitions
+from loky import ProcessPoolExecutor
+from loky.backend.context import get_context
+
 from app.progress import Progress
+from app.service.fit_process import install_reports, reporting, warm_up_fit
 
 T = TypeVar("T")
 log = logging.getLogger(__name__)
-SPAWN = multiprocessing.get_context("spawn")
-
-
-def warm_up_fit() -> None:
-    """A small fit: the worker imports and first runs scikit-learn and the solver here, not in the
-    first request (that cost 3.6 s of a 0.2 s fit)."""
-    fit_model(paper_like_transitions([probing_run(range(1, 11))]), 1.0, seeds=(0,))
+# loky starts a fresh interpreter (fork and exec, never a fork of the server's threads) without
+# running the parent's main module: the worker imports the fit's code, not `gyre` and the server.
+LOKY = get_context("loky")
 
 
 class FitWorkerCrashed(RuntimeError):
     """The worker process died during a job (killed, out of memory); a new one is ready."""
-
-
-# ----- in the worker process: progress goes back to the server through one queue -----
-_reports: Any = None
-
-
-def _install_reports(queue: Any) -> None:
-    global _reports
-    _reports = queue
-
-
-class _QueuedProgress:
-    """A job's Progress in the worker: each call becomes a message (job key, method, args)."""
-
-    def __init__(self, key: int) -> None:
-        self._key = key
-
-    def start(self, phase: str, total: int) -> None:
-        _reports.put((self._key, "start", (phase, total)))
-
-    def advance(self, steps: int = 1, stage: str | None = None) -> None:
-        _reports.put((self._key, "advance", (steps, stage)))
-
-
-def _reporting(key: int, job: Callable[..., T]) -> T:
-    try:
-        return job(progress=_QueuedProgress(key))
-    finally:
-        _reports.put((key, "end", ()))  # after every report of the job, on the same queue
 
 
 # ----- in the server -----
@@ -82,17 +49,18 @@ def _resolve(future: asyncio.Future[None]) -> None:
 
 
 class FitWorker:
-    """One spawned worker process (never forked from the server's threads), started again if it
-    dies, so that one crashed fit does not break every fit after it.
+    """One worker process, started again if it dies, so that one crashed fit does not break every
+    fit after it.
 
     A job may report progress: its calls reach the caller's Progress on a reader thread.
     """
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._reports = SPAWN.Queue()
+        self._reports = LOKY.Queue()
         self._listeners: dict[int, _Listener] = {}
         self._keys = itertools.count()
+        self.warming: Future[None] | None = None  # warm_up's future
         self._reader = threading.Thread(target=self._read_reports, name="fit-progress", daemon=True)
         self._reader.start()
         self._pool = self._new_pool()
@@ -100,14 +68,25 @@ class FitWorker:
     def _new_pool(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(
             max_workers=1,
-            mp_context=SPAWN,
-            initializer=_install_reports,
+            context=LOKY,
+            initializer=install_reports,
             initargs=(self._reports,),
         )
 
     def warm_up(self) -> None:
-        """Start the worker process and run `warm_up_fit` in it, without waiting for either."""
-        self._pool.submit(warm_up_fit).add_done_callback(_log_warm_up_failure)
+        """Start the worker process and run `warm_up_fit` in it; `until_warm` waits for it."""
+        self.warming = self._pool.submit(warm_up_fit)
+        self.warming.add_done_callback(_log_warm_up_failure)
+
+    async def until_warm(self, timeout_s: float) -> None:
+        """Return once the warm-up has ended (at once without one), or after `timeout_s`."""
+        if self.warming is None:
+            return
+        warming = asyncio.wrap_future(self.warming)
+        await asyncio.wait({warming}, timeout=timeout_s)
+        if not warming.done():
+            log.warning("the fit worker is not warm after %.0f s; serving anyway", timeout_s)
+            warming.cancel()  # stop waiting; a warm-up already running carries on in the worker
 
     async def run(self, job: Callable[..., T], progress: Progress | None = None) -> T:
         """The job's result; its own exceptions propagate, a dead worker is FitWorkerCrashed.
@@ -119,7 +98,7 @@ class FitWorker:
         loop = asyncio.get_running_loop()
         if progress is not None:
             listener = self._listeners[key] = _Listener(progress, loop)
-            job = partial(_reporting, key, job)
+            job = partial(reporting, key, job)
         try:
             result = await loop.run_in_executor(pool, job)
             if progress is not None:  # the result overtakes the reports: let them arrive first
@@ -150,11 +129,11 @@ class FitWorker:
     def _replace(self, broken: ProcessPoolExecutor) -> None:
         with self._lock:
             if self._pool is broken:  # concurrent failures restart it once
-                broken.shutdown(wait=False, cancel_futures=True)
+                broken.shutdown(wait=False, kill_workers=True)
                 self._pool = self._new_pool()
 
     def shutdown(self) -> None:
-        self._pool.shutdown(cancel_futures=True)
+        self._pool.shutdown(kill_workers=True)  # a fit in progress is not waited for
         self._reports.put(None)
         self._reader.join(timeout=5.0)
 

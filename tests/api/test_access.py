@@ -64,7 +64,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     ui = directory / "ui"
     ui.mkdir()
     (ui / "index.html").write_text("<title>Gyre</title>")
-    env = QUIET | {"GYRE_FRONTEND_DIR": str(ui)}
+    env = {"GYRE_FRONTEND_DIR": str(ui)}
     with running_server(
         f"sqlite:///{directory / 'gyre.db'}", SIM_SPEED, directory / "log", env
     ) as s:
@@ -234,7 +234,7 @@ def test_a_websocket_from_a_foreign_origin_is_refused(server: Server) -> None:
 def test_no_cors_unless_an_origin_is_opted_in(server: Server, tmp_path: Path) -> None:
     preflight = {"Origin": "http://dash.example", "Access-Control-Request-Method": "POST"}
     assert server.http.options("/api/rig/estop", headers=preflight).status_code == 403
-    env = QUIET | {"GYRE_CORS_ORIGINS": "http://dash.example", "GYRE_ALLOWED_HOSTS": "gyre.lab"}
+    env = {"GYRE_CORS_ORIGINS": "http://dash.example", "GYRE_ALLOWED_HOSTS": "gyre.lab"}
     with running_server(f"sqlite:///{tmp_path / 'gyre.db'}", SIM_SPEED, tmp_path / "log", env) as s:
         answer = s.http.options("/api/rig/estop", headers=preflight)
         assert answer.status_code == 200
@@ -247,7 +247,7 @@ def test_no_cors_unless_an_origin_is_opted_in(server: Server, tmp_path: Path) ->
 
 @pytest.mark.slow  # a server of its own
 def test_no_auth_on_loopback_warns_and_still_checks_origins(tmp_path: Path) -> None:
-    env = QUIET | {"GYRE_NO_AUTH": "true", "GYRE_TOKEN": None, "GYRE_VIEWER_TOKEN": None}
+    env = {"GYRE_NO_AUTH": "true", "GYRE_TOKEN": None, "GYRE_VIEWER_TOKEN": None}
     log = tmp_path / "log"
     with running_server(f"sqlite:///{tmp_path / 'gyre.db'}", SIM_SPEED, log, env) as s:
         with anonymous(s) as client:

@@ -51,8 +51,8 @@ class Server:
 def start_server(
     db_url: str, sim_speed: float, log: Path, env: dict[str, str | None] | None = None
 ) -> Server:
-    """A server with the tests' operator and viewer tokens and no UI (`env` may override any of
-    these settings, None unsets one); `http` sends the operator's token."""
+    """A server with the tests' operator and viewer tokens, no UI and no fit warm-up (`env` may
+    override any of these settings, None unsets one); `http` sends the operator's token."""
     port = free_port()
     environment = (
         os.environ
@@ -62,6 +62,8 @@ def start_server(
             "GYRE_FRONTEND_DIR": str(log.parent / "no-frontend"),
             "GYRE_TOKEN": OPERATOR_TOKEN,
             "GYRE_VIEWER_TOKEN": VIEWER_TOKEN,
+            # The server answers once its fit worker is warm; these tests need no fast first fit.
+            "GYRE_FIT_WARM_UP": "false",
         }
         | (env or {})
     )

@@ -8,12 +8,16 @@ import os
 from collections.abc import Coroutine
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import psutil
 import pytest
 
+from app.config import Settings
+from app.main import create_app
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
+from tests.api.utils import TEST_ACCESS, operator_client
 
 
 def run_async(coroutine: Coroutine[Any, Any, Any]) -> Any:
@@ -75,3 +79,18 @@ def test_every_progress_report_of_a_job_reaches_the_caller_before_its_result() -
         worker.shutdown()
     assert pid != os.getpid()
     assert recorded.calls == [("start", "count", 2), ("advance", 1, "one"), ("advance", 1, "two")]
+
+
+def test_the_server_answers_once_its_fit_worker_is_warm(tmp_path: Path) -> None:
+    """So that the first fit after start-up is as fast as the later ones."""
+    settings = Settings(
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        fit_warm_up=True,
+        frontend_dir=tmp_path / "no-frontend",
+        **TEST_ACCESS,
+    )
+    app = create_app(settings)
+    with operator_client(app) as client:
+        assert client.get("/api/rig").status_code == 200
+        warming = app.state.fit_worker.warming
+        assert warming.done() and warming.exception() is None
