@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
@@ -151,10 +152,17 @@ def import_dataset(session: Session, directory: Path) -> dict[int, int]:
             )
         for row in rows:
             row["run_id"] = new_ids[row["run_id"]]
+            for vector in ("start_features", "features"):
+                if vector in row:  # not measured is None, as the recorder stores it
+                    row[vector] = [_finite_or_none(value) for value in row[vector]]
         if rows:
             session.execute(insert(TABLES[name][0]), rows)
     session.add(ImportedDataset(id=manifest["dataset_id"], run_ids=list(new_ids.values())))
     return new_ids
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    return value if value is not None and math.isfinite(value) else None
 
 
 def read_manifest(directory: Path) -> dict[str, Any]:

@@ -19,33 +19,54 @@ def transition_set(
     session: Session, run_ids: Sequence[int], features: Sequence[str] = PAPER_FEATURES
 ) -> TransitionSet:
     """The transitions of the runs with the named features' columns (H̄ first; see
-    app.vision.features.feature_columns). MissingFeature if a run did not record one."""
+    app.vision.features.feature_columns). MissingFeature if a run did not record one.
+
+    The database picks the columns out of each stored feature vector (JSON_EXTRACT, ->>), run by
+    run, and no row object is built: 10⁶ transitions read in a fraction of the time and memory
+    (benchmarks/fit_scale.py)."""
     columns = feature_columns(features)
     recorded = session.execute(
         select(Run.id, Run.feature_names).where(Run.id.in_(run_ids)).order_by(Run.id)
     ).all()
-    position = {}
+    runs = []
     for run_id, names in recorded:
         require_features(features, names, f"run {run_id}")
-        position[run_id] = [names.index(column) for column in columns]
-    rows = session.scalars(
-        select(TransitionRow)
-        .where(TransitionRow.run_id.in_(run_ids))
-        .order_by(TransitionRow.run_id, TransitionRow.index)
-    ).all()
+        positions = [names.index(column) for column in columns]
+        runs.append(_run_transitions(session, run_id, positions))
+    if not runs:
+        runs.append(_as_arrays(0, [], len(columns)))
+    return TransitionSet(**{name: np.concatenate([run[name] for run in runs]) for name in runs[0]})
 
-    def pick(vector: list, run_id: int) -> list[float]:
-        return [_nan(vector[i]) for i in position[run_id]]
 
-    return TransitionSet(
-        start=np.array([pick(r.start_features, r.run_id) for r in rows]).reshape(-1, len(columns)),
-        action=np.array([ACTION_NAMES.index(r.action) for r in rows], dtype=int),
-        features=np.array([pick(r.features, r.run_id) for r in rows]).reshape(-1, len(columns)),
-        cost=np.array([r.cost for r in rows], dtype=float),
-        run=np.array([r.run_id for r in rows], dtype=int),
-        index=np.array([r.index for r in rows], dtype=int),
-        valid=np.array([r.valid for r in rows], dtype=bool),
+def _run_transitions(session: Session, run_id: int, positions: list[int]) -> dict[str, np.ndarray]:
+    statement = (
+        select(
+            TransitionRow.index,
+            TransitionRow.action,
+            TransitionRow.cost,
+            TransitionRow.valid,
+            *(TransitionRow.start_features[i].as_float() for i in positions),
+            *(TransitionRow.features[i].as_float() for i in positions),
+        )
+        .where(TransitionRow.run_id == run_id)
+        .order_by(TransitionRow.index)
     )
+    return _as_arrays(run_id, session.execute(statement).all(), len(positions))
+
+
+def _as_arrays(run_id: int, rows: Sequence[Row], d: int) -> dict[str, np.ndarray]:
+    """TransitionSet's columns from rows of (index, action, cost, valid, start…, features…);
+    a feature not measured (None) becomes NaN."""
+    vectors = np.array([row[4:] for row in rows], dtype=float).reshape(-1, 2 * d)
+    return {
+        "start": vectors[:, :d],
+        "action": np.array([ACTION_NAMES.index(row[1]) for row in rows], dtype=int),
+        "features": vectors[:, d:],
+        "cost": np.array([row[2] for row in rows], dtype=float),
+        "run": np.full(len(rows), run_id, dtype=int),
+        "index": np.array([row[0] for row in rows], dtype=int),
+        "valid": np.array([row[3] for row in rows], dtype=bool),
+    }
 
 
 def count_transitions(session: Session, run_ids: Sequence[int]) -> int:
@@ -88,10 +109,6 @@ def stream_transition_columns(
         .execution_options(yield_per=batch)
     )
     yield from session.execute(statement).partitions()
-
-
-def _nan(value: float | None) -> float:
-    return float("nan") if value is None else value
 
 
 def rigs_of(session: Session, run_ids: Sequence[int]) -> list[str]:

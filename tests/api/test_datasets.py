@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
+import math
 import sqlite3
 import zipfile
 from datetime import timedelta
 from pathlib import Path
 
+import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from fastapi.testclient import TestClient
@@ -92,6 +96,26 @@ def test_a_corrupt_or_foreign_dataset_is_named_and_nothing_is_imported(exported,
     refused = import_into(fresh, foreign)
     assert refused.exit_code == 1 and "not a Gyre dataset" in refused.output
     assert run_count(fresh) == 0
+
+
+def test_a_non_finite_feature_is_imported_as_not_measured(exported, tmp_path):
+    """A dataset from elsewhere may hold NaN where Gyre stores null: the fit reads it as NaN."""
+    _, directory = exported
+    path = directory / "transitions.parquet"
+    rows = pq.read_table(path).to_pylist()
+    rows[3]["start_features"][0] = math.nan  # a revolution not measured
+    rows[3]["valid"] = False
+    pq.write_table(pa.Table.from_pylist(rows, schema=pq.read_schema(path)), path)
+    manifest = json.loads((directory / "manifest.json").read_text())
+    manifest["files"]["transitions"]["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    (directory / "manifest.json").write_text(json.dumps(manifest))
+    fresh = f"sqlite:///{tmp_path / 'fresh.db'}"
+    result = import_into(fresh, directory)
+    assert result.exit_code == 0, result.output
+    with make_session_factory(make_engine(fresh))() as session:
+        transitions = queries.transition_set(session, [1, 2])
+    assert math.isnan(transitions.start[3, 0])
+    assert np.isfinite(np.delete(transitions.start[:, 0], 3)).all()
 
 
 def test_the_api_downloads_a_dataset_that_gyre_imports(client: TestClient, tmp_path: Path) -> None:
