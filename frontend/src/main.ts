@@ -1,6 +1,6 @@
 /**
- * Gyre's browser UI: the header (views, rig mode, live link, who is signed in), the error banner, and the
- * routed view — or the sign-in box while nobody is signed in.
+ * Gyre's browser UI: the header (views, the rig this server drives and its mode, live link, who is signed
+ * in), the error banner, and the routed view — or the sign-in box while nobody is signed in.
  */
 import "uplot/dist/uPlot.min.css";
 import "./style.css";
@@ -49,6 +49,7 @@ live.subscribe((message) => {
 const links = routes.map((route) =>
   h("a", { href: `#/${route.name}`, testid: `nav-${route.name}` }, route.title),
 );
+const rigName = h("span", { class: "rig", testid: "rig-name", title: "the rig this server drives" }, "…");
 const mode = h("span", { class: "mode", testid: "mode" }, "…");
 const estopReason = h("span", { class: "estop-reason", testid: "estop-reason" });
 const socketState = h("span", { class: "socket", testid: "live-connection" }, "live: connecting");
@@ -57,6 +58,8 @@ const viewRoot = h("main", { id: "view", hidden: true });
 const signedInOnly = [
   h("nav", {}, ...links),
   h("span", { class: "spacer" }),
+  h("span", { class: "muted" }, "rig"),
+  rigName,
   h("span", { class: "muted" }, "mode"),
   mode,
   estopReason,
@@ -81,6 +84,7 @@ document
   );
 
 ctx.rig.subscribe((rig) => {
+  rigName.textContent = rig.rig_name;
   mode.textContent = rig.mode;
   mode.dataset.mode = rig.mode;
   estopReason.textContent = rig.estop_reason ?? "";

@@ -75,6 +75,7 @@ def test_the_runs_table_lists_both_rigs_and_filters_by_rig(
     page: Page, explored_run: int, other_rig: dict
 ) -> None:
     page.goto("/#/data")
+    expect(page.get_by_test_id("rig-name")).to_have_text("sim")  # the rig this server drives
     table = page.get_by_test_id("runs-table")
     expect(table.get_by_test_id(f"run-rig-{explored_run}")).to_have_text("sim")
     expect(table.get_by_test_id(f"run-rig-{other_rig['run']}")).to_have_text(OTHER_RIG)
