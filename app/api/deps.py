@@ -7,6 +7,7 @@ from typing import Annotated, TypeVar
 
 from fastapi import Depends, HTTPException, Path, Request
 from sqlalchemy.orm import Session
+from starlette.convertors import Convertor, register_url_convertor
 
 from app.api.schemas import MAX_ID
 from app.service.camera_feed import CameraFeed
@@ -56,7 +57,24 @@ def get_newest_frame(rig: RigDep) -> Frame:
 
 
 NewestFrameDep = Annotated[Frame, Depends(get_newest_frame)]
-# Every `{..._id}` path parameter: a database id, so 422 beyond int64 rather than a driver error.
+
+
+class IdConvertor(Convertor[str]):
+    """`{name:id}`: a path segment that reads as an integer, signed and of any length, so that
+    `/api/runs/control` is not a run id (GET on it is 405, not 422) while `/api/runs/-1` or
+    `/api/runs/99999999999999999999` still reach the route and get 422 naming the parameter."""
+
+    regex = "-?[0-9]+"
+
+    def convert(self, value: str) -> str:
+        return value  # FastAPI parses and bounds it (IdPath)
+
+    def to_string(self, value: str) -> str:
+        return str(value)
+
+
+register_url_convertor("id", IdConvertor())
+# Every `{..._id:id}` path parameter: a database id, so 422 beyond int64 rather than a driver error.
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]
 
 

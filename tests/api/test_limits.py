@@ -97,6 +97,18 @@ def test_the_largest_id_is_simply_not_found(client: TestClient) -> None:
     assert "policy_id" in named_fields(response)
 
 
+def test_a_word_where_an_id_goes_is_no_id(client: TestClient) -> None:
+    """`/api/runs/control` has POST only: GET is 405 naming it, not a run id "control" (422)."""
+    for path, allowed in [("/api/runs/control", "POST"), ("/api/models/jobs", "POST")]:
+        response = client.get(path)
+        assert response.status_code == 405, response.text
+        assert response.headers["allow"] == allowed
+    assert client.get("/api/runs/abc").status_code == 404
+    assert client.get("/api/models/1.5").status_code == 404
+    assert client.post("/api/policies/x/activate").status_code == 404
+    assert "run_ids" in named_fields(client.get(f"/api/datasets?run_ids={MAX_ID + 1}"))
+
+
 @pytest.mark.parametrize(
     ("path", "body", "field"),
     [

@@ -10,13 +10,31 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Response
 
-from app.api.deps import SessionDep, unprocessable
+from app.api.deps import SessionDep
+from app.api.errors import errors
 from app.api.schemas import MAX_ID
 from app.storage.datasets import DatasetError, export_dataset
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 MAX_DATASET_RUNS = 100
-RUN_IDS = r"^[1-9][0-9]{0,18}(,[1-9][0-9]{0,18}){0,99}$"
+
+
+def decimal_up_to(bound: int) -> str:
+    """A regex for the integers 1 … bound written without leading zeros, so that the schema
+    itself bounds the ids (a fuzzer's schema-valid ids are then ids the route accepts)."""
+    digits = str(bound)
+    options = [f"[1-9][0-9]{{0,{len(digits) - 2}}}"] if len(digits) > 1 else []  # fewer digits
+    for i, digit in enumerate(digits):  # the bound's first i digits, then a smaller one
+        lowest = 1 if i == 0 else 0
+        if int(digit) > lowest:
+            rest = len(digits) - i - 1
+            options.append(f"{digits[:i]}[{lowest}-{int(digit) - 1}][0-9]{{{rest}}}")
+    options.append(digits)
+    return "(?:" + "|".join(options) + ")"
+
+
+RUN_ID = decimal_up_to(MAX_ID)
+RUN_IDS = f"^{RUN_ID}(,{RUN_ID}){{0,{MAX_DATASET_RUNS - 1}}}$"
 
 
 @router.get(
@@ -24,7 +42,7 @@ RUN_IDS = r"^[1-9][0-9]{0,18}(,[1-9][0-9]{0,18}){0,99}$"
     response_class=Response,
     responses={
         200: {"content": {"application/zip": {}}, "description": "the dataset as a zip file"},
-        404: {"description": "a run is not found"},
+        **errors(404),  # a run is not found
     },
 )
 def download_dataset(
@@ -38,8 +56,6 @@ def download_dataset(
 ) -> Response:
     """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, manifest.json."""
     ids = [int(part) for part in run_ids.split(",")]
-    if max(ids) > MAX_ID:
-        raise unprocessable("run_ids", f"run ids are at most {MAX_ID}")
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch) / "dataset"
         try:

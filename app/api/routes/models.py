@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import FitJobsDep, FitWorkerDep, IdPath, SessionDep, get_or_404, unprocessable
-from app.api.errors import errors
+from app.api.errors import ErrorOut, errors
 from app.api.paging import Page, paging
 from app.api.schemas import (
     FitJobOut,
@@ -40,9 +40,9 @@ from app.vision.features import MissingFeature, feature_columns
 log = logging.getLogger(__name__)
 router = APIRouter(prefix="/models", tags=["models"])
 FIT_ERRORS: dict[int | str, dict[str, Any]] = {
-    404: {"description": "a run is not found"},
-    422: {"description": "the fit cannot be made from these runs (named field)"},
-    503: {"description": "the fit worker died during the fit; it was restarted"},
+    404: {"model": ErrorOut, "description": "a run is not found"},
+    422: {"model": ErrorOut, "description": "the fit cannot be made from these runs (named field)"},
+    503: {"model": ErrorOut, "description": "the fit worker died during the fit; it was restarted"},
 }
 # A stored model is up to 3.4 MB of JSON (N_s = 200, 5 seeds), so pages of models are short.
 ModelsPaging = paging(default=10, maximum=20)
@@ -207,7 +207,7 @@ async def _fit_job(
         jobs.finish(job_id, row.id)
 
 
-@router.get("/jobs/{job_id}", responses={404: {"description": "no such fit job (or forgotten)"}})
+@router.get("/jobs/{job_id:id}", responses=errors(404))  # unknown, or forgotten
 def read_fit_job(job_id: IdPath, jobs: FitJobsDep) -> FitJobOut:
     job = jobs.get(job_id)
     if job is None:
@@ -247,7 +247,7 @@ def list_models(
     return paged.page([model_out(row) for row in rows], total)
 
 
-@router.get("/{model_id}", responses=errors(404))
+@router.get("/{model_id:id}", responses=errors(404))
 def read_model(model_id: IdPath, session: SessionDep) -> ModelOut:
     return model_out(get_or_404(session, ModelRow, model_id, "model"))
 

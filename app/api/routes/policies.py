@@ -65,7 +65,7 @@ def create_policy(body: PolicyIn, session: SessionDep, rig: RigDep) -> PolicyOut
     return PolicyOut.model_validate(row, from_attributes=True)
 
 
-@router.post("/{policy_id}/activate", responses=errors(404, 409))
+@router.post("/{policy_id:id}/activate", responses=errors(404, 409))
 def activate_policy(policy_id: IdPath, session: SessionDep, rig: RigDep) -> PolicyOut:
     """Make the policy its rig's active one; a control run going on switches to it at once."""
     row = own_policy(session, rig, policy_id)

@@ -119,7 +119,7 @@ def list_runs(
     return paged.page([run_out(run, summaries.get(run.id)) for run in runs], total)
 
 
-@router.get("/{run_id}", responses=errors(404))
+@router.get("/{run_id:id}", responses=errors(404))
 def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
     run = get_or_404(session, Run, run_id, "run")
     return run_out(run, queries.mean_h_bar_and_cost(session, [run_id]).get(run_id))
@@ -140,7 +140,7 @@ def transitions_csv(session_factory: sessionmaker, run_id: int) -> Iterator[str]
 
 
 @router.get(
-    "/{run_id}/transitions",
+    "/{run_id:id}/transitions",
     responses={
         200: {"content": {"text/csv": {}}, "description": "a page, or all of them as CSV"},
         **errors(404),
@@ -165,7 +165,7 @@ def read_transitions(
     return paged.page([TransitionOut.model_validate(r, from_attributes=True) for r in rows], total)
 
 
-@router.get("/{run_id}/frames", responses=errors(404))
+@router.get("/{run_id:id}/frames", responses=errors(404))
 def read_frames(run_id: IdPath, session: SessionDep, paged: FramesPaging) -> Page[FrameOut]:
     get_or_404(session, Run, run_id, "run")
     total, rows = queries.page(session, queries.frames_in_order(run_id), **paged.window)
