@@ -57,6 +57,10 @@ EXCLUDED_CHECKS = {
         "positive_data_acceptance": "the same inputs as POST /api/models, checked before the "
         "job starts",
     },
+    "GET /api/models/{model_id}/regions": {
+        "positive_data_acceptance": "x_max must be above x_min and y_max above y_min, and "
+        "seed_index below the model's number of seeds",
+    },
 }
 
 

@@ -253,8 +253,11 @@ def read_model(model_id: IdPath, session: SessionDep) -> ModelOut:
 
 
 @router.get(
-    "/{model_id}/regions",
-    responses={**errors(404), 422: {"description": "a bad grid, or no such seed (named field)"}},
+    "/{model_id:id}/regions",
+    responses={
+        **errors(404),
+        422: {"model": ErrorOut, "description": "a bad grid, or no such seed (named field)"},
+    },
 )
 def read_regions(
     model_id: IdPath, session: SessionDep, grid: Annotated[RegionsQuery, Query()]
