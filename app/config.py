@@ -10,6 +10,9 @@ from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 WILDCARD_HOSTS = frozenset({"", "0.0.0.0", "::"})
+# A browser session ends this long after sign-in (a working day): a browser left signed in does
+# not stay so.
+SESSION_LIFETIME_S = 12 * 3600.0
 
 # A list from the environment is comma-separated: GYRE_ALLOWED_HOSTS=lab-pc,lab-pc.local
 CommaList = Annotated[list[str], NoDecode]
@@ -77,6 +80,12 @@ class Settings(BaseSettings):
         None, description="a read-only token: GET routes, the live stream, the camera and e-stop"
     )
     no_auth: bool = Field(False, description="no tokens at all; refused unless host is loopback")
+    session_lifetime_s: float = Field(
+        SESSION_LIFETIME_S, gt=0, description="a browser session ends this long after sign-in"
+    )
+    sign_in_failures_per_minute: int = Field(
+        10, ge=1, description="wrong tokens a client may send POST /api/session in a minute"
+    )
     allowed_hosts: CommaList = Field(
         [], description="Host header names accepted besides localhost and the bound host"
     )

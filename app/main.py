@@ -28,6 +28,7 @@ from app.api.security import (
     generate_token,
     ready_url,
 )
+from app.api.sign_in_limit import SignInLimit
 from app.config import Settings
 from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
@@ -115,7 +116,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="Gyre", lifespan=lifespan)
     app.state.settings = settings
     app.state.token_generated = generated
-    app.state.sessions = SessionStore()
+    app.state.sessions = SessionStore(lifetime_s=settings.session_lifetime_s)
+    app.state.sign_in_limit = SignInLimit(settings.sign_in_failures_per_minute)
     app.state.live_slots = ClientSlots(
         settings.max_live_clients, "live clients", "GYRE_MAX_LIVE_CLIENTS"
     )

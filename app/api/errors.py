@@ -40,7 +40,7 @@ ERROR_DESCRIPTIONS = {
     409: "the rig's state does not allow it (a run is on, e-stop, drivers still lost)",
     413: "the request body is over the limit (GYRE_MAX_BODY_BYTES)",
     422: "a parameter is invalid; the field is named",
-    429: "too many clients of this stream at once",
+    429: "too many clients of this stream at once, or too many wrong tokens at sign-in",
     503: "not available yet (no camera frame) or the fit worker died",
 }
 

@@ -12,6 +12,7 @@ import enum
 import hmac
 import secrets
 import threading
+import time
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Annotated
@@ -21,7 +22,7 @@ from fastapi.security import APIKeyCookie, APIKeyHeader, HTTPAuthorizationCreden
 from pydantic import SecretStr
 from starlette.requests import HTTPConnection
 
-from app.config import WILDCARD_HOSTS, Settings
+from app.config import SESSION_LIFETIME_S, WILDCARD_HOSTS, Settings
 
 SESSION_COOKIE = "gyre_session"
 CSRF_COOKIE = "gyre_csrf"
@@ -53,6 +54,7 @@ class BrowserSession:
     id: str
     role: Role
     csrf_token: str
+    expires_at: float  # time.monotonic()
 
 
 @dataclass(frozen=True)
@@ -64,15 +66,24 @@ class Caller:
 
 
 class SessionStore:
-    """Browser sessions in memory (a restart signs everyone out); the oldest go past the cap."""
+    """Browser sessions in memory (a restart signs everyone out); the oldest go past the cap, and
+    each ends `lifetime_s` after sign-in whatever the browser does with its cookie."""
 
-    def __init__(self, capacity: int = MAX_SESSIONS) -> None:
+    def __init__(
+        self, capacity: int = MAX_SESSIONS, lifetime_s: float = SESSION_LIFETIME_S
+    ) -> None:
         self._capacity = capacity
+        self.lifetime_s = lifetime_s
         self._sessions: OrderedDict[str, BrowserSession] = OrderedDict()
         self._lock = threading.Lock()
 
     def open(self, role: Role) -> BrowserSession:
-        session = BrowserSession(secrets.token_urlsafe(32), role, secrets.token_urlsafe(32))
+        session = BrowserSession(
+            secrets.token_urlsafe(32),
+            role,
+            secrets.token_urlsafe(32),
+            time.monotonic() + self.lifetime_s,
+        )
         with self._lock:
             self._sessions[session.id] = session
             while len(self._sessions) > self._capacity:
@@ -81,7 +92,11 @@ class SessionStore:
 
     def get(self, session_id: str) -> BrowserSession | None:
         with self._lock:
-            return self._sessions.get(session_id)
+            session = self._sessions.get(session_id)
+            if session is not None and time.monotonic() >= session.expires_at:
+                del self._sessions[session_id]
+                return None
+            return session
 
     def close(self, session_id: str) -> None:
         with self._lock:

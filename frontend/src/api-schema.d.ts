@@ -1326,6 +1326,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
             };
+            /** @description too many clients of this stream at once, or too many wrong tokens at sign-in */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
         };
     };
     sign_out_api_session_delete: {
@@ -3296,7 +3305,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
             };
-            /** @description too many clients of this stream at once */
+            /** @description too many clients of this stream at once, or too many wrong tokens at sign-in */
             429: {
                 headers: {
                     [name: string]: unknown;

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request, Response
+import math
+
+from fastapi import APIRouter, HTTPException, Request, Response
 from pydantic import BaseModel, Field
 
 from app.api.errors import errors
@@ -14,6 +16,7 @@ from app.api.security import (
     Role,
     authenticate,
 )
+from app.api.sign_in_limit import SignInLimit
 
 # POST /api/session is the one /api route that takes no credentials: it is how one gets them.
 sign_in_router = APIRouter(prefix="/session", tags=["session"])
@@ -33,18 +36,39 @@ class SessionOut(BaseModel):
     )
 
 
-@sign_in_router.post("", responses=errors(401))
+@sign_in_router.post("", responses=errors(401, 429))
 def sign_in(body: SessionIn, request: Request, response: Response) -> SessionOut:
     """Open a session: sets `gyre_session` (HttpOnly) and `gyre_csrf` (readable by the page)."""
-    caller = authenticate(request, body.token, None)
+    limit: SignInLimit = request.app.state.sign_in_limit
+    client = request.client.host if request.client is not None else ""
+    retry_after = limit.retry_after_s(client)
+    if retry_after is not None:
+        raise HTTPException(
+            429,
+            f"too many wrong tokens: at most {limit.max_failures} a minute "
+            f"(GYRE_SIGN_IN_FAILURES_PER_MINUTE); try again in {retry_after} s",
+            headers={"Retry-After": str(retry_after)},
+        )
+    try:
+        caller = authenticate(request, body.token, None)
+    except HTTPException:
+        limit.failed(client)
+        raise
     session = request.app.state.sessions.open(caller.role)
     secure = request.url.scheme == "https"
+    max_age = math.ceil(request.app.state.sessions.lifetime_s)  # the server ends it then too
     for name, value, httponly in (
         (SESSION_COOKIE, session.id, True),
         (CSRF_COOKIE, session.csrf_token, False),
     ):
         response.set_cookie(
-            name, value, httponly=httponly, samesite="strict", secure=secure, path="/"
+            name,
+            value,
+            max_age=max_age,
+            httponly=httponly,
+            samesite="strict",
+            secure=secure,
+            path="/",
         )
     return SessionOut(role=session.role, csrf_token=session.csrf_token)
 

@@ -1,0 +1,63 @@
+"""Sign-in: a session ends after its lifetime, and wrong tokens at sign-in are rate-limited."""
+
+from __future__ import annotations
+
+import time
+
+from fastapi.testclient import TestClient
+
+from app.api.security import SESSION_COOKIE
+from app.api.sign_in_limit import SignInLimit
+from app.config import Settings
+from app.main import create_app
+from tests.api.utils import OPERATOR_TOKEN
+
+
+def test_a_session_ends_after_its_lifetime_even_if_the_browser_keeps_the_cookie(
+    settings: Settings,
+) -> None:
+    app = create_app(settings.model_copy(update={"session_lifetime_s": 1.0}))
+    with TestClient(app) as browser:
+        signed_in = browser.post("/api/session", json={"token": OPERATOR_TOKEN})
+        assert signed_in.status_code == 200, signed_in.text
+        cookies = signed_in.headers.get_list("set-cookie")
+        assert len(cookies) == 2 and all("Max-Age=1;" in cookie for cookie in cookies)
+        kept = {"Cookie": f"{SESSION_COOKIE}={signed_in.cookies[SESSION_COOKIE]}"}
+        assert browser.get("/api/session", headers=kept).json()["role"] == "operator"
+        time.sleep(1.2)
+        ended = browser.get("/api/session", headers=kept)
+        assert ended.status_code == 401
+        assert "sign in again" in ended.json()["detail"]
+
+
+def test_the_default_session_lasts_a_working_day(client: TestClient) -> None:
+    signed_in = client.post("/api/session", json={"token": OPERATOR_TOKEN})
+    assert f"Max-Age={12 * 3600};" in signed_in.headers["set-cookie"]
+
+
+def test_wrong_tokens_at_sign_in_are_429_past_the_limit(settings: Settings) -> None:
+    app = create_app(settings.model_copy(update={"sign_in_failures_per_minute": 3}))
+    with TestClient(app) as browser:
+        for _ in range(3):
+            wrong = browser.post("/api/session", json={"token": "a guess"})
+            assert wrong.status_code == 401
+        limited = browser.post("/api/session", json={"token": "a guess"})
+        assert limited.status_code == 429
+        assert "GYRE_SIGN_IN_FAILURES_PER_MINUTE" in limited.json()["detail"]
+        assert 1 <= int(limited.headers["retry-after"]) <= 60
+        # The right token waits as well: else the guess that hits would get through.
+        assert browser.post("/api/session", json={"token": OPERATOR_TOKEN}).status_code == 429
+        # Token headers are no sign-in: the operator's programs go on.
+        headers = {"Authorization": f"Bearer {OPERATOR_TOKEN}"}
+        assert browser.get("/api/rig", headers=headers).status_code == 200
+
+
+def test_a_client_may_sign_in_again_once_its_wrong_tokens_are_a_minute_old() -> None:
+    limit = SignInLimit(2, window_s=0.5)
+    limit.failed("10.0.0.7")
+    assert limit.retry_after_s("10.0.0.7") is None
+    limit.failed("10.0.0.7")
+    assert limit.retry_after_s("10.0.0.7") == 1
+    assert limit.retry_after_s("10.0.0.8") is None  # per client
+    time.sleep(0.6)
+    assert limit.retry_after_s("10.0.0.7") is None
