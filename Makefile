@@ -64,6 +64,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/api_fit.py
 	$(BIN)/python benchmarks/service_timing.py
 	$(BIN)/python benchmarks/db_growth.py
+	$(BIN)/python benchmarks/fit_scale.py
 	$(BIN)/python benchmarks/readme_table.py
 
 clean:

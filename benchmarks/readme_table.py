@@ -54,6 +54,17 @@ def _api_fit(r: dict) -> tuple[str, bool]:
     return text, r["max_s"] <= 0.5
 
 
+def _fit_scale(r: dict) -> tuple[str, bool]:
+    full, fifth = r["full"], r["fifth"]
+    text = (
+        f"{full['wall_s']:.0f} s ({full['cpu_s']:.0f} CPU s); peak RSS server "
+        f"{full['server_peak_rss_mb']:.0f} MB, fit worker {full['worker_peak_rss_mb']:.0f} MB "
+        f"({fifth['transitions']:,}: {fifth['wall_s']:.0f} s, {fifth['cpu_s']:.0f} CPU s)"
+    )
+    peak = max(full["server_peak_rss_mb"], full["worker_peak_rss_mb"])
+    return text, full["wall_s"] <= 60.0 and peak <= 1000.0
+
+
 def _service(r: dict) -> tuple[str, bool]:
     text = (
         f"tick period error p99 {r['tick_error_p99_ms']:.2f} ms (max {r['tick_error_max_ms']:.1f}),"
@@ -87,6 +98,12 @@ ROWS: list[Row] = [
         _fit("policy_iteration_1000_states_s", 1.0),
     ),
     ("fit of 10⁶ transitions (`n_init` = 1)", "≤ 10 s", "fit_speed", _fit("large_fit_s", 10.0)),
+    (
+        "`POST /api/models` on 10⁶ stored transitions, N_s = 10, 5 seeds",
+        "≤ 60 s, ≤ 1 GB per process",
+        "fit_scale",
+        _fit_scale,
+    ),
     (
         "BallSwing-v0 steps, one core",
         "≥ 300 per s",
