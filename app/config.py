@@ -59,10 +59,10 @@ class Settings(BaseSettings):
     max_live_clients: int = Field(64, ge=1, description="WS /api/live clients at once")
     max_mjpeg_clients: int = Field(16, ge=1, description="camera.mjpg streams at once")
     max_fit_transitions: int = Field(
-        200_000,
+        1_000_000,
         ge=1,
-        description="the most transitions one fit reads into memory (two of the longest "
-        "schedules); benchmarks/fit_scale.py measures the time and memory of 10⁶",
+        description="the most transitions one fit reads into memory (10 of the longest "
+        "schedules; benchmarks/fit_scale.py measures the time and memory of 10⁶)",
     )
     fit_warm_up: bool = Field(
         True,
