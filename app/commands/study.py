@@ -13,8 +13,32 @@ import typer
 from app.commands.progress import QuietOption, progress_bars
 from app.experiments.study import run_study, settings_of
 from app.experiments.study_curves_report import within_markdown, write_curve_figure
-from app.experiments.study_grid import GridError, load_grid
-from app.experiments.study_report import summary_markdown, write_cells, write_figures
+from app.experiments.study_grid import Grid, GridError, load_grid
+from app.experiments.study_report import (
+    CONFIG_COLUMNS,
+    summary_markdown,
+    write_cells,
+    write_figures,
+)
+
+
+def unfinished_note(grid: Grid, rows: list[dict]) -> str:
+    """The sentence a report of a stopped study ends with: the configurations it leaves out."""
+
+    def key(learner: str, features: str, grounding: str, n_states: int, budget: int) -> tuple:
+        return (learner, features, grounding, n_states, budget if grid.snapshots is None else 0)
+
+    done = {key(*(r[c] for c in CONFIG_COLUMNS[:5])) for r in rows}
+    configs = grid.configs()
+    left = [
+        c.label
+        for c in configs
+        if key(c.learner, "+".join(c.features), c.grounding, c.n_states, c.budget) not in done
+    ]
+    return (
+        f"\nThe study was stopped early: {len(configs) - len(left)} of {len(configs)} "
+        f"configurations have every seed done; not finished: {'; '.join(left) or 'none'}.\n"
+    )
 
 
 def study(
@@ -25,6 +49,10 @@ def study(
         str | None, typer.Option(help="Run on a Dask cluster: tcp://HOST:PORT of its scheduler.")
     ] = None,
     quick: Annotated[bool, typer.Option(help="The grid at smoke-test size.")] = False,
+    finished_only: Annotated[
+        bool,
+        typer.Option(help="Run nothing: report the configurations with every seed done in OUT."),
+    ] = False,
     quiet: QuietOption = False,
 ) -> None:
     """Explore, fit and evaluate every cell; finished cells in OUT are kept (a rerun resumes)."""
@@ -36,13 +64,15 @@ def study(
     out.mkdir(parents=True, exist_ok=True)
     try:
         with progress_bars(quiet) as progress:
-            rows = run_study(settings, out, jobs, scheduler, progress)
+            rows = run_study(settings, out, jobs, scheduler, progress, finished_only)
     except ValueError as error:
         raise typer.BadParameter(str(error), param_hint="--out") from None
     command = shlex.join(["gyre", "study", "--grid", str(grid), "--out", str(out)])
-    command += " --quick" * quick
+    command += " --quick" * quick + " --finished-only" * finished_only
     write_cells(rows, out)
     summary = summary_markdown(rows, command)
+    if finished_only:
+        summary += unfinished_note(settings, rows)
     if settings.snapshots is None:
         figures = write_figures(rows, out)
     else:

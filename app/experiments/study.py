@@ -188,15 +188,19 @@ def run_study(
     jobs: int = 2,
     scheduler: str | None = None,
     progress: Progress = SILENT,
+    finished_only: bool = False,
 ) -> list[dict[str, Any]]:
     """Run the grid's unfinished tasks, keep each in `out`, and return every cell's row.
 
     Rows: one per configuration × α × seed, with R̄, H̄, C̄, R̂, |R̂ − R̄|/R̄, and the best fixed
     threshold's θ and R̄ at that α and seed, and the regret R̄_best − R̄ (negative where the
-    learner beats every threshold).
+    learner beats every threshold). finished_only: run nothing, and return the rows of the
+    configurations whose every seed is done (the report of a study stopped early).
     """
     store = StudyStore(out, grid)
     tasks = tasks_of(grid)
+    if finished_only:
+        tasks = finished_tasks(tasks, store)
     todo = [task for task in tasks if not store.done(task)]
     progress.start("study cells", len(tasks))
     progress.advance(len(tasks) - len(todo))
@@ -209,6 +213,16 @@ def run_study(
     oracle = [row for t in tasks if isinstance(t, OracleTask) for row in store.rows(t)]
     cells = [row for t in tasks if not isinstance(t, OracleTask) for row in store.rows(t)]
     return compare_with_oracle(cells, oracle)
+
+
+def finished_tasks(tasks: Sequence[Task], store: StudyStore) -> list[Task]:
+    """The done oracle tasks, and the cells of the configurations with every seed done."""
+    unfinished = {t.config for t in tasks if not isinstance(t, OracleTask) and not store.done(t)}
+    return [
+        t
+        for t in tasks
+        if store.done(t) and (isinstance(t, OracleTask) or t.config not in unfinished)
+    ]
 
 
 def compare_with_oracle(

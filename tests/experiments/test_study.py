@@ -103,6 +103,9 @@ def test_a_study_writes_its_outputs_and_resumes_where_it_stopped(tmp_path):
     lost, kept = tasks[0], tasks[1:]
     stamps = {path: path.stat().st_mtime_ns for path in kept}
     lost.unlink()  # a study killed before this task finished
+    finished = run_study(grid, out, finished_only=True)
+    assert not lost.exists()
+    assert len(finished) == 4 and len({r["features"] for r in finished}) == 1
     again = run_study(grid, out, jobs=1)
     assert lost.exists()
     assert all(path.stat().st_mtime_ns == stamp for path, stamp in stamps.items())
