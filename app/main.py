@@ -11,7 +11,6 @@ from contextlib import ExitStack, asynccontextmanager
 from fastapi import FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
-from fastapi.staticfiles import StaticFiles
 from sqlalchemy import select
 
 from app.api.body_limit import BodySizeLimit
@@ -29,6 +28,7 @@ from app.api.security import (
     ready_url,
 )
 from app.api.sign_in_limit import SignInLimit
+from app.api.ui_mount import ui_mount
 from app.config import Settings
 from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
@@ -129,7 +129,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_exception_handler(405, method_not_allowed)
     app.include_router(api_router)
     if settings.frontend_dir.is_dir():
-        app.mount("/", StaticFiles(directory=settings.frontend_dir, html=True))
+        app.router.routes.append(ui_mount(settings.frontend_dir))
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,

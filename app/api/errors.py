@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict
 from starlette.exceptions import HTTPException
 from starlette.requests import Request
 from starlette.responses import JSONResponse
-from starlette.routing import Match, Mount
+from starlette.routing import Match
 
 
 class ValidationErrorItem(BaseModel):
@@ -62,7 +62,6 @@ async def method_not_allowed(request: Request, error: HTTPException) -> JSONResp
         if any(
             route.matches({**request.scope, "method": method})[0] is Match.FULL
             for route in request.app.router.routes
-            if not isinstance(route, Mount)  # the UI's static files take any path
         )
     ]
     return JSONResponse(

@@ -116,6 +116,16 @@ def test_without_credentials_every_api_route_is_401(server: Server) -> None:
         assert "Gyre" in client.get("/").text
 
 
+def test_with_the_ui_served_an_api_path_keeps_its_own_answers(server: Server) -> None:
+    """The UI's files at / take no /api path: a method the path lacks is 405, naming the
+    methods it has, and an unknown API path is the API's 404."""
+    wrong_method = server.http.get("/api/rig/stop")
+    assert wrong_method.status_code == 405 and wrong_method.headers["allow"] == "POST"
+    unknown = server.http.get("/api/no-such-thing")
+    assert unknown.status_code == 404 and unknown.json() == {"detail": "Not Found"}
+    assert "Gyre" in server.http.get("/").text
+
+
 def test_a_wrong_token_is_401_in_every_header(server: Server) -> None:
     with anonymous(server) as client:
         for headers in (

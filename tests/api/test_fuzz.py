@@ -117,7 +117,10 @@ schema = load_schema()
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     directory = tmp_path_factory.mktemp("fuzz")
-    env = {"GYRE_FIT_WARM_UP": "false"}
+    ui = directory / "ui"  # with a UI, as `make run` serves it: its files must take no API path
+    ui.mkdir()
+    (ui / "index.html").write_text("<title>Gyre</title>")
+    env = {"GYRE_FIT_WARM_UP": "false", "GYRE_FRONTEND_DIR": str(ui)}
     db_url = f"sqlite:///{directory / 'gyre.db'}"
     with running_server(db_url, SIM_SPEED, directory / "log", env) as running:
         yield running
