@@ -4,8 +4,8 @@
         [--pollers 5] [--poll-hz 20]
 
 The server runs in this process (the sim rig at speed 1, recording a random exploration); the
-clients run in another: WebSocket clients of /api/live, MJPEG clients of /api/camera.mjpg,
-pollers of GET /api/rig, and one of GET /api/camera.jpg. Prints (and records in
+clients run in another: WebSocket clients of /api/live, MJPEG clients of /api/camera.mjpg and
+one of GET /api/camera.jpg; the pollers of GET /api/rig in a third. Prints (and records in
 benchmarks/results.json) the tick period error, overruns, JPEG encodings per frame, the server's
 RSS growth and the latency of GET /api/rig, against the targets of issue 12.
 """
@@ -86,21 +86,33 @@ async def _load(url: str, args: argparse.Namespace, results) -> None:
     async with httpx.AsyncClient(base_url=url, headers=AUTH, limits=limits, timeout=30) as http:
         results.put("ready")
         d = args.duration
-        rig_polls = [_poller(http, "/api/rig", args.poll_hz, d) for _ in range(args.pollers)]
         outcome = await asyncio.gather(
-            asyncio.gather(*rig_polls),
             _poller(http, "/api/camera.jpg", CAMERA_JPEG_HZ, d),
             asyncio.gather(*(_mjpeg_client(http, d) for _ in range(args.mjpeg))),
             asyncio.gather(*(_websocket_client(ws, d) for ws in websockets)),
         )
-    rig_latencies, jpeg_latencies, mjpeg_parts, ws_messages = outcome
-    results.put(
-        ([x for p in rig_latencies for x in p], len(jpeg_latencies), mjpeg_parts, ws_messages)
-    )
+    jpeg_latencies, mjpeg_parts, ws_messages = outcome
+    results.put((len(jpeg_latencies), mjpeg_parts, ws_messages))
+
+
+async def _poll_rig(url: str, args: argparse.Namespace, results) -> None:
+    """The pollers of GET /api/rig, in a process of their own: the latency they measure is the
+    server's, not the queueing of a client process busy with 60 streams on the same two cores."""
+    async with httpx.AsyncClient(base_url=url, headers=AUTH, timeout=30) as http:
+        results.put("ready")
+        polls = [
+            _poller(http, "/api/rig", args.poll_hz, args.duration) for _ in range(args.pollers)
+        ]
+        latencies = await asyncio.gather(*polls)
+    results.put([x for p in latencies for x in p])
 
 
 def load_process(url: str, args: argparse.Namespace, results) -> None:
     asyncio.run(_load(url, args, results))
+
+
+def poll_process(url: str, args: argparse.Namespace, results) -> None:
+    asyncio.run(_poll_rig(url, args, results))
 
 
 def record_tick_starts(rig: RigService) -> list[float]:
@@ -147,20 +159,24 @@ def main() -> dict:
     httpx.post(f"{url}/api/runs/exploration", json=body, headers=AUTH).raise_for_status()
 
     spawn = multiprocessing.get_context("spawn")
-    results = spawn.Queue()
+    results, polls = spawn.Queue(), spawn.Queue()
     load = spawn.Process(target=load_process, args=(url, args, results))
+    pollers = spawn.Process(target=poll_process, args=(url, args, polls))
     load.start()
-    assert results.get() == "ready"
+    pollers.start()
+    assert results.get() == "ready" and polls.get() == "ready"
     server_process = psutil.Process()
     rss_before = server_process.memory_info().rss
     starts = record_tick_starts(rig)
     overruns_before = rig.loop.clock.overruns
     frames_before, encoded_before = rig.loop.last_frame.index, app.state.camera_feed.encoded
-    rig_latencies, jpeg_polls, mjpeg_parts, ws_messages = results.get()
+    jpeg_polls, mjpeg_parts, ws_messages = results.get()
+    rig_latencies = polls.get()
     frames = rig.loop.last_frame.index - frames_before
     encoded = app.state.camera_feed.encoded - encoded_before
     rss_growth_mb = (server_process.memory_info().rss - rss_before) / 2**20
     load.join()
+    pollers.join()
     overruns = rig.loop.clock.overruns - overruns_before
     ticks = np.array(starts)
     server.should_exit = True

@@ -25,19 +25,21 @@ def get_db(request: Request) -> Iterator[Session]:
         yield session
 
 
-def get_rig(request: Request) -> RigService:
+# The services' dependencies are async: FastAPI runs a sync one on a worker thread, and each hop
+# to a thread and back waits for the GIL behind the event loop (GET /api/rig at 100 Hz, say).
+async def get_rig(request: Request) -> RigService:
     return request.app.state.rig
 
 
-def get_camera_feed(request: Request) -> CameraFeed:
+async def get_camera_feed(request: Request) -> CameraFeed:
     return request.app.state.camera_feed
 
 
-def get_fit_jobs(request: Request) -> FitJobs:
+async def get_fit_jobs(request: Request) -> FitJobs:
     return request.app.state.fit_jobs
 
 
-def get_fit_worker(request: Request) -> FitWorker:
+async def get_fit_worker(request: Request) -> FitWorker:
     return request.app.state.fit_worker
 
 
@@ -48,7 +50,7 @@ FitJobsDep = Annotated[FitJobs, Depends(get_fit_jobs)]
 FitWorkerDep = Annotated[FitWorker, Depends(get_fit_worker)]
 
 
-def get_newest_frame(rig: RigDep) -> Frame:
+async def get_newest_frame(rig: RigDep) -> Frame:
     """The loop's newest camera frame; 503 before the first."""
     frame = rig.loop.last_frame
     if frame is None:

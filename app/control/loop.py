@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 import time
 from collections import deque
@@ -25,6 +26,7 @@ log = logging.getLogger(__name__)
 
 Listener = Callable[[LoopEvent], None]
 SECTIONS = ("read", "detect", "decide", "command")
+LOOP_SWITCH_INTERVAL_S = 0.0005
 
 
 class LoopConflict(RuntimeError):
@@ -97,6 +99,8 @@ class ControlLoop:
         self._section_ms = {name: deque(maxlen=2000) for name in SECTIONS}
         self.detection_failures = 0
         self.ticks = 0
+        self._stats: tuple[tuple, LoopStats] | None = None  # stats() of the state in the key
+        self._switch_interval_s = sys.getswitchinterval()  # the interpreter's, restored by close
 
     # ----- commands (any thread) -----
     def subscribe(self, listener: Listener) -> None:
@@ -189,7 +193,14 @@ class ControlLoop:
 
     # ----- running -----
     def start(self) -> None:
-        """Run ticks on a background thread until `close`."""
+        """Run ticks on a background thread until `close`.
+
+        Meanwhile the interpreter's switch interval is `LOOP_SWITCH_INTERVAL_S`: the loop thread,
+        woken at its deadline, waits at most about that long for the GIL behind the server's
+        threads (the default 5 ms was the loop's p99 tick error under 65 viewers).
+        """
+        self._switch_interval_s = sys.getswitchinterval()
+        sys.setswitchinterval(min(LOOP_SWITCH_INTERVAL_S, self._switch_interval_s))
         self._stop_thread.clear()
         self._thread = threading.Thread(target=self._run_forever, name="control-loop", daemon=True)
         self._thread.start()
@@ -199,6 +210,7 @@ class ControlLoop:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
             self._thread = None
+            sys.setswitchinterval(self._switch_interval_s)
 
     def run_until_idle(self) -> None:
         """Tick on the caller's thread until no program is running or pending (CLI, tests)."""
@@ -356,6 +368,20 @@ class ControlLoop:
 
     # ----- status -----
     def stats(self) -> LoopStats:
+        """The loop's stats, computed again only once they have changed (at most once a tick):
+        status is polled faster than the loop ticks, and the percentiles are the costly part."""
+        key = (
+            self.ticks,
+            self.clock.overruns,
+            self.clock.last_lateness_s,
+            self.detection_failures,
+            self.servo.clamped_count,
+        )
+        if self._stats is None or self._stats[0] != key:
+            self._stats = key, self._compute_stats()
+        return self._stats[1]
+
+    def _compute_stats(self) -> LoopStats:
         ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
         sections = {
             name: float(np.percentile(values, 99)) if values else 0.0

@@ -2,6 +2,7 @@
 
 import itertools
 import math
+import sys
 
 import pytest
 
@@ -201,3 +202,23 @@ def test_an_estop_from_a_listener_commands_nothing_more_and_releases_if_configur
     stopped_at = servo.log.index("release") if release else len(servo.log)
     assert servo.log[stopped_at + 1 :] == [] and "release" not in servo.log[:stopped_at]
     assert len([t for t in servo.log if t != "release"]) == 8  # the one a1 revolution recorded
+
+
+def test_the_stats_follow_every_tick_though_they_are_computed_once_per_change():
+    loop, _, _, _ = make_loop()
+    loop.run_revolutions(1)
+    first = loop.stats()
+    assert loop.stats() is first  # nothing changed: the same stats, not computed again
+    loop.tick()
+    assert loop.stats().ticks == first.ticks + 1
+
+
+def test_while_the_loop_thread_runs_another_thread_holds_the_gil_for_at_most_half_a_ms():
+    loop, _, _, _ = make_loop()
+    default = sys.getswitchinterval()
+    loop.start()
+    try:
+        assert sys.getswitchinterval() <= 0.0005
+    finally:
+        loop.close()
+    assert sys.getswitchinterval() == default
