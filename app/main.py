@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 import sys
 from collections.abc import AsyncIterator
@@ -92,6 +93,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.fit_worker = fit_worker
         app.state.fit_jobs = FitJobs(broadcaster.publish)
         app.state.camera_feed = CameraFeed(rig.loop)
+        keep_out_of_full_collections(cleanup)  # before the loop thread runs: no pause for it
         rig.start()
         # Ready means ready to fit at full speed, the first fit included.
         await fit_worker.until_warm(FIT_WARM_UP_WAIT_S)
@@ -100,6 +102,15 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         elif app.state.token_generated:  # the one place a token is ever written out
             print(f"Gyre is ready; open {ready_url(settings)}", flush=True)
         yield
+
+
+def keep_out_of_full_collections(cleanup: ExitStack) -> None:
+    """Freeze what start-up made (modules, the app, the rig) until shutdown: the collector's full
+    passes then skip it. Each such pass over it held the GIL for 270 ms while serving, an overrun
+    of the control loop."""
+    gc.collect()
+    gc.freeze()
+    cleanup.callback(gc.unfreeze)  # collectable again once the app is gone (tests make many)
 
 
 async def conflict(_request: Request, error: Exception) -> JSONResponse:

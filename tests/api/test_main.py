@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 import pytest
@@ -90,3 +91,13 @@ def test_serve_runs_uvicorn_with_the_flags(monkeypatch: pytest.MonkeyPatch, tmp_
     app, options = calls[0]
     assert options["port"] == 8123 and options["host"] == "127.0.0.1"
     assert app.state.settings.db_url == db and app.state.settings.sim_speed == 3.0
+
+
+def test_what_start_up_made_skips_full_collections_while_serving_and_is_freed_after(
+    settings: Settings,
+) -> None:
+    """A full collection over it paused every thread, the control loop's too, for 270 ms."""
+    with operator_client(create_app(settings)) as client:
+        assert client.get("/api/rig").status_code == 200
+        assert gc.get_freeze_count() > 0
+    assert gc.get_freeze_count() == 0
