@@ -1,16 +1,21 @@
 """Bring a database to the newest Alembic revision (run before serving).
 
-On PostgreSQL the upgrade holds an advisory lock, so that of several servers starting together
-on one database exactly one migrates and the others wait, then find it at head.
+Of several servers starting together on one database exactly one migrates, and the others wait,
+then find it at head: on PostgreSQL the upgrade holds an advisory lock, and on an SQLite file an
+exclusive lock on a file beside it (SQLite's DDL is not transactional under Alembic, so two
+upgrades at once would race on the version table).
 """
 
 from __future__ import annotations
 
+import fcntl
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
-from sqlalchemy import func, select
+from sqlalchemy import func, make_url, select
 
 import migrations
 from app.storage.db import make_engine
@@ -30,11 +35,28 @@ def alembic_config(db_url: str, rig_name: str = "sim") -> Config:
     return config
 
 
+@contextmanager
+def sqlite_file_lock(db_url: str) -> Iterator[None]:
+    """Hold an exclusive lock on `DATABASE.migrate-lock` for an SQLite file (none in memory)."""
+    url = make_url(db_url)
+    if url.get_backend_name() != "sqlite" or not url.database or url.database == ":memory:":
+        yield
+        return
+    lock_path = Path(url.database).with_name(Path(url.database).name + ".migrate-lock")
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    with lock_path.open("a") as lock_file:
+        fcntl.flock(lock_file, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock_file, fcntl.LOCK_UN)
+
+
 def upgrade(db_url: str, rig_name: str = "sim") -> None:
     config = alembic_config(db_url, rig_name)
     engine = make_engine(db_url)
     try:
-        with engine.connect() as connection:
+        with sqlite_file_lock(db_url), engine.connect() as connection:
             postgres = connection.dialect.name == "postgresql"
             if postgres:
                 connection.execute(select(func.pg_advisory_lock(MIGRATION_LOCK_KEY)))

@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from pathlib import Path
 
 import pytest
@@ -122,8 +122,10 @@ def test_two_servers_starting_together_on_a_fresh_database_migrate_once(db_url, 
             )
             for env in rigs
         ]
-        servers = [future.result() for future in starting]
+        wait(starting)
+    servers = [future.result() for future in starting if future.exception() is None]
     try:
+        assert len(servers) == 2, [str(future.exception()) for future in starting]
         runs = {
             explore(server, 20): name for server, name in zip(servers, ("sim", "lab2"), strict=True)
         }
