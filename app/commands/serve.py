@@ -84,8 +84,8 @@ def serve(
         allowed_hosts=allowed_host,
         cors_origins=cors_origin,
     )
-    # Imported here, not with the CLI: the fit worker process re-imports the CLI (spawn runs the
-    # `gyre` script again), and it needs neither the web server nor the rig.
+    # Imported here, not with the CLI: the other commands (fit, study, reproduce) need neither
+    # the web server nor the service.
     import uvicorn
 
     from app.main import create_app
