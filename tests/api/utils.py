@@ -6,7 +6,9 @@ from collections.abc import Callable
 
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
+from sqlalchemy.orm import Session
 
+from app.storage.models import Run, TransitionRow
 from tests.waiting import wait_until
 
 OPERATOR_TOKEN = "operator-token-of-the-tests"
@@ -78,3 +80,32 @@ def wait_for_first_frame(client: TestClient, timeout_s: float = 10.0) -> None:
     """Wait until the loop has read a frame (the camera endpoints answer 503 before)."""
     loop = client.app.state.rig.loop
     wait_until(lambda: loop.last_frame is not None, what="a camera frame", timeout_s=timeout_s)
+
+
+def add_run_without_richer_features(session: Session) -> Run:
+    """An exploration recorded before the richer features (30 transitions of H̄ and std H only)."""
+    run = Run(
+        kind="exploration",
+        status="completed",
+        params={},
+        revolutions_done=30,
+        feature_names=["h_bar", "h_std"],
+    )
+    session.add(run)
+    session.flush()
+    h_bars = [3.0 + (i % 10) * 2.5 for i in range(31)]
+    session.add_all(
+        TransitionRow(
+            run_id=run.id,
+            index=i,
+            action="a1" if i % 10 < 6 else "a0",
+            cost=5.0 if i % 10 < 6 else 0.0,
+            start_h_bar=h_bars[i],
+            h_bar=h_bars[i + 1],
+            start_features=[h_bars[i], 0.1 * i],
+            features=[h_bars[i + 1], 0.1 * (i + 1)],
+            valid=True,
+        )
+        for i in range(30)
+    )
+    return run

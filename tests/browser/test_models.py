@@ -9,7 +9,7 @@ import pytest
 from playwright.sync_api import Page, expect
 
 from app.storage.db import make_engine, make_session_factory
-from app.storage.models import Run, TransitionRow
+from tests.api.utils import add_run_without_richer_features
 from tests.browser.conftest import FIT_ALPHA, FIT_STATES, Rest
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
@@ -80,30 +80,7 @@ def old_run(database_url: str, base_url: str) -> int:
     engine = make_engine(database_url)
     try:
         with make_session_factory(engine).begin() as session:
-            run = Run(
-                kind="exploration",
-                status="completed",
-                params={},
-                revolutions_done=30,
-                feature_names=["h_bar", "h_std"],
-            )
-            session.add(run)
-            session.flush()
-            h_bars = [3.0 + (i % 10) * 2.5 for i in range(31)]
-            session.add_all(
-                TransitionRow(
-                    run_id=run.id,
-                    index=i,
-                    action="a1" if i % 10 < 6 else "a0",
-                    cost=5.0 if i % 10 < 6 else 0.0,
-                    start_h_bar=h_bars[i],
-                    h_bar=h_bars[i + 1],
-                    start_features=[h_bars[i], 0.1 * i],
-                    features=[h_bars[i + 1], 0.1 * (i + 1)],
-                    valid=True,
-                )
-                for i in range(30)
-            )
+            run = add_run_without_richer_features(session)
         return run.id
     finally:
         engine.dispose()

@@ -10,10 +10,11 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
-from app.storage.models import Run, TransitionRow
+from app.storage.models import Run
 from tests.api.conftest import FAST_SIM_SPEED
 from tests.api.utils import (
     TEST_ACCESS,
+    add_run_without_richer_features,
     error_fields,
     explore,
     operator_client,
@@ -147,30 +148,7 @@ def test_a_feature_the_runs_lack_is_422_naming_it(explored: tuple[TestClient, in
     """A run recorded before the richer features has H̄ and std H only; it refits with those."""
     client, _ = explored
     with client.app.state.session_factory.begin() as session:
-        old = Run(
-            kind="exploration",
-            status="completed",
-            params={},
-            revolutions_done=30,
-            feature_names=["h_bar", "h_std"],
-        )
-        session.add(old)
-        session.flush()
-        h_bars = [3.0 + (i % 10) * 2.5 for i in range(31)]
-        session.add_all(
-            TransitionRow(
-                run_id=old.id,
-                index=i,
-                action="a1" if i % 10 < 6 else "a0",
-                cost=5.0 if i % 10 < 6 else 0.0,
-                start_h_bar=h_bars[i],
-                h_bar=h_bars[i + 1],
-                start_features=[h_bars[i], 0.1 * i],
-                features=[h_bars[i + 1], 0.1 * (i + 1)],
-                valid=True,
-            )
-            for i in range(30)
-        )
+        old = add_run_without_richer_features(session)
     body = {"run_ids": [old.id], "alpha": 1.0, "n_states": 3, "seeds": [0]}
     refit = client.post("/api/models", json=body | {"features": ["h_bar", "h_std"]})
     assert refit.status_code == 201, refit.text
