@@ -47,6 +47,13 @@ class Settings(BaseSettings):
     # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).
     seed: int | None = None
     loop_period_s: float | None = Field(None, gt=0)
+    loop_fifo_priority: int = Field(
+        20,
+        ge=0,
+        le=99,
+        description="SCHED_FIFO priority of the control-loop thread at real time (Linux; 0: the "
+        "normal scheduler); refused without CAP_SYS_NICE, the loop runs at normal priority",
+    )
     record_max_backlog: int = Field(
         500, ge=1, description="records waiting to be written before the rig e-stops"
     )

@@ -70,7 +70,7 @@ def _service(r: dict) -> tuple[str, bool]:
         f"tick period error p99 {r['tick_error_p99_ms']:.2f} ms (max {r['tick_error_max_ms']:.1f}),"
         f" {r['overruns']} overruns; {r['jpeg_encodings']} JPEG encodings for {r['frames']} "
         f"frames, {r['mjpeg_parts_received']} sent; RSS +{r['rss_growth_mb']:.1f} MB; "
-        f"`GET /api/rig` p99 {r['rig_p99_ms']:.1f} ms"
+        f"`GET /api/rig` p99 {r['rig_p99_ms']:.1f} ms; loop thread {r['scheduling']}"
     )
     return text, r["met"]
 

@@ -5,7 +5,7 @@
 
 The server runs in this process (the sim rig at speed 1, recording a random exploration); the
 clients run in another: WebSocket clients of /api/live, MJPEG clients of /api/camera.mjpg and
-one of GET /api/camera.jpg; the pollers of GET /api/rig in a third. Prints (and records in
+one of GET /api/camera.jpg; each poller of GET /api/rig in one of its own. Prints (and records in
 benchmarks/results.json) the tick period error, overruns, JPEG encodings per frame, the server's
 RSS growth and the latency of GET /api/rig, against the targets of issue 12.
 """
@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import http.client
 import multiprocessing
 import tempfile
 import threading
 import time
+import urllib.parse
 from pathlib import Path
 
 import httpx
@@ -95,24 +97,34 @@ async def _load(url: str, args: argparse.Namespace, results) -> None:
     results.put((len(jpeg_latencies), mjpeg_parts, ws_messages))
 
 
-async def _poll_rig(url: str, args: argparse.Namespace, results) -> None:
-    """The pollers of GET /api/rig, in a process of their own: the latency they measure is the
-    server's, not the queueing of a client process busy with 60 streams on the same two cores."""
-    async with httpx.AsyncClient(base_url=url, headers=AUTH, timeout=30) as http:
-        results.put("ready")
-        polls = [
-            _poller(http, "/api/rig", args.poll_hz, args.duration) for _ in range(args.pollers)
-        ]
-        latencies = await asyncio.gather(*polls)
-    results.put([x for p in latencies for x in p])
+def poll_rig_process(url: str, args: argparse.Namespace, phase: float, results) -> None:
+    """One viewer polling GET /api/rig, in a process of its own with the standard library's
+    client: the latency it measures is the server's, not the queueing of a client process busy
+    with other streams on the same two cores. Its phase in the period is its own, as independent
+    viewers' are: in step, every poll would queue behind the others."""
+    parts = urllib.parse.urlsplit(url)
+    connection = http.client.HTTPConnection(parts.hostname, parts.port, timeout=30)
+    results.put("ready")
+    latencies = []
+    period_s = 1.0 / args.poll_hz
+    next_poll = time.monotonic() + phase * period_s
+    end = time.monotonic() + args.duration
+    while next_poll < end:
+        time.sleep(max(0.0, next_poll - time.monotonic()))
+        started = time.perf_counter()
+        connection.request("GET", "/api/rig", headers=AUTH)
+        response = connection.getresponse()
+        response.read()
+        if response.status != 200:
+            raise RuntimeError(f"GET /api/rig answered {response.status}")
+        latencies.append(1000.0 * (time.perf_counter() - started))
+        next_poll += period_s
+    connection.close()
+    results.put(latencies)
 
 
 def load_process(url: str, args: argparse.Namespace, results) -> None:
     asyncio.run(_load(url, args, results))
-
-
-def poll_process(url: str, args: argparse.Namespace, results) -> None:
-    asyncio.run(_poll_rig(url, args, results))
 
 
 def record_tick_starts(rig: RigService) -> list[float]:
@@ -161,22 +173,25 @@ def main() -> dict:
     spawn = multiprocessing.get_context("spawn")
     results, polls = spawn.Queue(), spawn.Queue()
     load = spawn.Process(target=load_process, args=(url, args, results))
-    pollers = spawn.Process(target=poll_process, args=(url, args, polls))
-    load.start()
-    pollers.start()
-    assert results.get() == "ready" and polls.get() == "ready"
+    pollers = [
+        spawn.Process(target=poll_rig_process, args=(url, args, i / args.pollers, polls))
+        for i in range(args.pollers)
+    ]
+    for process in (load, *pollers):
+        process.start()
+    assert results.get() == "ready" and all(polls.get() == "ready" for _ in pollers)
     server_process = psutil.Process()
     rss_before = server_process.memory_info().rss
     starts = record_tick_starts(rig)
     overruns_before = rig.loop.clock.overruns
     frames_before, encoded_before = rig.loop.last_frame.index, app.state.camera_feed.encoded
     jpeg_polls, mjpeg_parts, ws_messages = results.get()
-    rig_latencies = polls.get()
+    rig_latencies = [x for _ in pollers for x in polls.get()]
     frames = rig.loop.last_frame.index - frames_before
     encoded = app.state.camera_feed.encoded - encoded_before
     rss_growth_mb = (server_process.memory_info().rss - rss_before) / 2**20
-    load.join()
-    pollers.join()
+    for process in (load, *pollers):
+        process.join()
     overruns = rig.loop.clock.overruns - overruns_before
     ticks = np.array(starts)
     server.should_exit = True
@@ -195,6 +210,7 @@ def main() -> dict:
         "tick_error_max_ms": float(error_ms.max()),
         "overruns": overruns,
         "tick_p99_ms": stats.tick_p99_ms,
+        "scheduling": stats.scheduling,
         "frames": frames,
         "jpeg_encodings": encoded,
         "mjpeg_parts_received": sum(mjpeg_parts),
@@ -209,7 +225,7 @@ def main() -> dict:
     figures["met"] = (
         overruns == 0
         and figures["tick_error_p99_ms"] <= TARGET_P99_MS
-        and encoded <= frames
+        and encoded <= frames + 1  # the frame current as the minute starts may be encoded in it
         and rss_growth_mb <= TARGET_RSS_GROWTH_MB
         and figures["rig_p99_ms"] <= TARGET_RIG_P99_MS
     )
@@ -220,7 +236,7 @@ def main() -> dict:
         f" ms (≤ {TARGET_P99_MS}), max {f['tick_error_max_ms']:.3f} ms; overruns {overruns} (0)"
     )
     print(
-        f"JPEG: {encoded} encodings for {frames} frames (≤ one each), shared by "
+        f"JPEG: {encoded} encodings for {frames} frames (≤ one each, + 1), shared by "
         f"{f['mjpeg_parts_received']} MJPEG parts to {args.mjpeg} clients and {jpeg_polls} "
         f"camera.jpg"
     )
@@ -233,6 +249,7 @@ def main() -> dict:
         f"GET /api/rig ({args.pollers} × {args.poll_hz:g} Hz): {f['rig_polls']} polls, p50 "
         f"{f['rig_p50_ms']:.2f} ms, p99 {f['rig_p99_ms']:.2f} ms (≤ {TARGET_RIG_P99_MS:.0f})"
     )
+    print(f"loop thread: {stats.scheduling}")
     print(f"targets: {'met' if figures['met'] else 'NOT met'}")
     return figures
 

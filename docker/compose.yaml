@@ -10,6 +10,10 @@ services:
       - "8000:8000"  # every interface of the host; "127.0.0.1:8000:8000" keeps it to this machine
     volumes:
       - ../data:/srv/gyre/data
+    # The control loop's thread runs on SCHED_FIFO (GYRE_LOOP_FIFO_PRIORITY), which needs this;
+    # without it the loop runs at normal priority and says so in GET /api/rig's stats.
+    cap_add:
+      - SYS_NICE
     devices:
       - /dev/ttyUSB0:/dev/ttyUSB0
       - /dev/video0:/dev/video0

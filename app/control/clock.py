@@ -30,6 +30,11 @@ class Clock(ABC):
     def reset(self) -> None:
         """Start counting deadlines afresh from now (after a pause such as an e-stop)."""
 
+    @property
+    def at_real_time(self) -> bool:
+        """Whether ticks keep wall-clock deadlines a period or more apart (a robot's pace)."""
+        return True
+
 
 class _Deadlines:
     """Deadlines `t0 + k·period` on a wall clock: lateness never accumulates into drift."""
@@ -106,3 +111,7 @@ class SimulatedClock(Clock):
     def reset(self) -> None:
         if self._deadlines is not None:
             self._deadlines = _Deadlines(self.period_s / self.speed)
+
+    @property
+    def at_real_time(self) -> bool:
+        return self.speed <= 1

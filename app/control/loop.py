@@ -10,12 +10,12 @@ from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-import numpy as np
-
 from app.control.actions import Action, Hold
 from app.control.clock import Clock
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, ProgramStatus, RevolutionEvent
 from app.control.programs import ACTION_NAMES, Mode, Program, SettleFirst
+from app.control.realtime import request_fifo
+from app.control.samples import RecentSamples
 from app.vision.detect import Detection
 from app.vision.features import NO_FEATURES, revolution_features
 from app.vision.thresholds import VisionThresholds
@@ -26,7 +26,7 @@ log = logging.getLogger(__name__)
 
 Listener = Callable[[LoopEvent], None]
 SECTIONS = ("read", "detect", "decide", "command")
-LOOP_SWITCH_INTERVAL_S = 0.0005
+LOOP_SWITCH_INTERVAL_S = 0.00025
 
 
 class LoopConflict(RuntimeError):
@@ -45,6 +45,7 @@ class LoopStats:
     tick_p99_ms: float
     lateness_ms: float
     section_p99_ms: dict[str, float]
+    scheduling: str
 
 
 class ControlLoop:
@@ -95,12 +96,13 @@ class ControlLoop:
         self._revolution = 0
         self._program_revolutions = 0
         self._previous = NO_FEATURES
-        self._tick_ms: deque[float] = deque(maxlen=2000)
-        self._section_ms = {name: deque(maxlen=2000) for name in SECTIONS}
+        self._tick_ms = RecentSamples()
+        self._section_ms = {name: RecentSamples() for name in SECTIONS}
         self.detection_failures = 0
         self.ticks = 0
         self._stats: tuple[tuple, LoopStats] | None = None  # stats() of the state in the key
         self._switch_interval_s = sys.getswitchinterval()  # the interpreter's, restored by close
+        self.scheduling = "normal"  # the loop thread's, as request_fifo words it
 
     # ----- commands (any thread) -----
     def subscribe(self, listener: Listener) -> None:
@@ -108,11 +110,13 @@ class ControlLoop:
 
     @property
     def mode(self) -> Mode:
-        with self._lock:
-            if self._estop_reason is not None:
-                return Mode.ESTOP
-            program = self._program or self._pending
-            return program.mode if program is not None else Mode.IDLE
+        """Read without the lock, so that a status served on the event loop never waits behind a
+        tick or a driver reconnect: each read is atomic, at worst a moment old, and every command
+        checks the state again under the lock."""
+        if self._estop_reason is not None:
+            return Mode.ESTOP
+        program = self._program or self._pending
+        return program.mode if program is not None else Mode.IDLE
 
     @property
     def program(self) -> Program | None:
@@ -192,17 +196,22 @@ class ControlLoop:
             self.clock.reset()
 
     # ----- running -----
-    def start(self) -> None:
-        """Run ticks on a background thread until `close`.
+    def start(self, fifo_priority: int = 0) -> None:
+        """Run ticks on a background thread until `close`, on SCHED_FIFO at `fifo_priority`
+        (0: the normal scheduler) if the clock keeps real time (app.control.realtime).
 
         Meanwhile the interpreter's switch interval is `LOOP_SWITCH_INTERVAL_S`: the loop thread,
         woken at its deadline, waits at most about that long for the GIL behind the server's
-        threads (the default 5 ms was the loop's p99 tick error under 65 viewers).
+        threads (the default 5 ms was the loop's p99 tick error under 65 viewers). A simulator
+        faster than real time is not made real-time: it would hold a core at that priority.
         """
         self._switch_interval_s = sys.getswitchinterval()
         sys.setswitchinterval(min(LOOP_SWITCH_INTERVAL_S, self._switch_interval_s))
         self._stop_thread.clear()
-        self._thread = threading.Thread(target=self._run_forever, name="control-loop", daemon=True)
+        fifo = fifo_priority if self.clock.at_real_time else 0
+        self._thread = threading.Thread(
+            target=self._run_forever, args=(fifo,), name="control-loop", daemon=True
+        )
         self._thread.start()
 
     def close(self) -> None:
@@ -225,7 +234,8 @@ class ControlLoop:
             self.tick()
             self.clock.wait_next()
 
-    def _run_forever(self) -> None:
+    def _run_forever(self, fifo_priority: int) -> None:
+        self.scheduling = request_fifo(fifo_priority) if fifo_priority else "normal"
         while not self._stop_thread.is_set():
             try:
                 self.tick()
@@ -376,24 +386,23 @@ class ControlLoop:
             self.clock.last_lateness_s,
             self.detection_failures,
             self.servo.clamped_count,
+            self.scheduling,
         )
         if self._stats is None or self._stats[0] != key:
             self._stats = key, self._compute_stats()
         return self._stats[1]
 
     def _compute_stats(self) -> LoopStats:
-        ticks = np.array(self._tick_ms) if self._tick_ms else np.zeros(1)
-        sections = {
-            name: float(np.percentile(values, 99)) if values else 0.0
-            for name, values in self._section_ms.items()
-        }
+        tick_p50, tick_p99 = self._tick_ms.percentiles(50, 99)
+        sections = {name: values.percentiles(99)[0] for name, values in self._section_ms.items()}
         return LoopStats(
             ticks=self.ticks,
             overruns=self.clock.overruns,
             detection_failures=self.detection_failures,
             clamped_targets=self.servo.clamped_count,
-            tick_p50_ms=float(np.percentile(ticks, 50)),
-            tick_p99_ms=float(np.percentile(ticks, 99)),
+            tick_p50_ms=tick_p50,
+            tick_p99_ms=tick_p99,
             section_p99_ms=sections,
             lateness_ms=1000.0 * self.clock.last_lateness_s,
+            scheduling=self.scheduling,
         )

@@ -201,7 +201,7 @@ class RigService:
 
     def start(self) -> None:
         self.recorder.start()
-        self.loop.start()
+        self.loop.start(self.settings.loop_fifo_priority)
 
     def close(self) -> None:
         self.loop.close()
@@ -310,6 +310,7 @@ class RigService:
         return LiveRun(program, RunState.of(run), state_of=state_of)
 
     def status(self) -> RigStatus:
+        """What the rig is doing, without waiting on any lock (served on the event loop)."""
         live = self._run
         camera = self.rig.camera
         return RigStatus(

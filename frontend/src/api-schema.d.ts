@@ -39,7 +39,11 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Read Rig */
+        /**
+         * Read Rig
+         * @description On the event loop: the status reads the loop without its lock, and a hop to a worker
+         *     thread and back cost more than the status itself (polled at 20 Hz by each viewer).
+         */
         get: operations["read_rig_api_rig_get"];
         put?: never;
         post?: never;
@@ -681,6 +685,8 @@ export interface components {
             section_p99_ms: {
                 [key: string]: number;
             };
+            /** Scheduling */
+            scheduling: string;
             /** Recorder Backlog */
             recorder_backlog: number;
             /** Recorder Failures */

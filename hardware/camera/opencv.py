@@ -72,9 +72,9 @@ class OpenCVCamera(Camera):
 
     @property
     def frame_age_s(self) -> float:
-        """Seconds since the newest frame was captured (inf before the first one)."""
-        with self._lock:
-            captured_s = self._captured_s
+        """Seconds since the newest frame was captured (inf before the first one); read without
+        the lock, which a replayed file's read holds while it decodes."""
+        captured_s = self._captured_s
         return math.inf if captured_s is None else time.monotonic() - captured_s
 
     def _open(self) -> None:

@@ -3,6 +3,7 @@
 import itertools
 import math
 import sys
+import threading
 
 import pytest
 
@@ -16,6 +17,7 @@ from app.rig.simulate import Recording
 from hardware.interfaces import Camera, DriverFault, Frame, JointLimits, ServoBus
 from hardware.sim.camera import SceneStyle
 from hardware.sim.rig import SimCameraSettings, build_sim_rig
+from tests.waiting import wait_until
 
 
 class UnpluggableCamera(Camera):
@@ -213,12 +215,36 @@ def test_the_stats_follow_every_tick_though_they_are_computed_once_per_change():
     assert loop.stats().ticks == first.ticks + 1
 
 
-def test_while_the_loop_thread_runs_another_thread_holds_the_gil_for_at_most_half_a_ms():
+def test_while_the_loop_thread_runs_another_thread_holds_the_gil_for_at_most_a_quarter_ms():
     loop, _, _, _ = make_loop()
     default = sys.getswitchinterval()
     loop.start()
     try:
-        assert sys.getswitchinterval() <= 0.0005
+        assert sys.getswitchinterval() <= 0.00025
     finally:
         loop.close()
     assert sys.getswitchinterval() == default
+
+
+def test_the_status_reads_the_mode_while_a_command_holds_the_loop_lock():
+    """A driver reconnect holds the lock for seconds; the status, served on the event loop,
+    must not wait behind it."""
+    loop, _, _, _ = make_loop()
+    loop.start_program(ScheduleProgram(["a1"] * 5))
+    with loop._lock:
+        answer: list[Mode] = []
+        reader = threading.Thread(target=lambda: answer.append(loop.mode))
+        reader.start()
+        reader.join(timeout=2.0)
+        assert answer == [Mode.EXPLORATION]
+
+
+def test_a_loop_faster_than_real_time_is_not_made_real_time():
+    """At a FIFO priority a simulator that never sleeps would hold a core."""
+    loop, _, _, _ = make_loop()  # speed inf
+    loop.start(fifo_priority=10)
+    try:
+        wait_until(lambda: loop.ticks > 0, timeout_s=10.0)
+        assert loop.stats().scheduling == "normal"
+    finally:
+        loop.close()

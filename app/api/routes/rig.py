@@ -15,7 +15,9 @@ router = APIRouter(prefix="/rig", tags=["rig"])
 
 
 @router.get("")
-def read_rig(rig: RigDep) -> RigOut:
+async def read_rig(rig: RigDep) -> RigOut:
+    """On the event loop: the status reads the loop without its lock, and a hop to a worker
+    thread and back cost more than the status itself (polled at 20 Hz by each viewer)."""
     return RigOut.of(rig.status())
 
 

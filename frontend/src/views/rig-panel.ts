@@ -65,7 +65,11 @@ export function rigPanel(): RigPanel {
         ...fact("recorder failures", String(s.recorder_failures ?? "—")),
       ),
       h("div", { class: "muted small" }, `section p99 (ms): ${sections.join(" · ")}`),
-      h("div", { class: "muted small" }, `rig: ${rig.rig} · sim speed ${rig.sim_speed}×`),
+      h(
+        "div",
+        { class: "muted small" },
+        `rig: ${rig.rig} · sim speed ${rig.sim_speed}× · loop ${s.scheduling}`,
+      ),
     );
     const reason = rig.estop_reason && !rig.faults.includes(rig.estop_reason) ? [rig.estop_reason] : [];
     const lines = [...reason, ...rig.faults];

@@ -1,0 +1,67 @@
+"""Real-time scheduling of the loop thread: granted where the OS allows it, refused with words."""
+
+import logging
+import os
+import threading
+
+import pytest
+
+from app.control.clock import SimulatedClock
+from app.control.loop import ControlLoop
+from app.control.realtime import request_fifo
+from app.rig.config import ActionsSection
+from hardware.sim.rig import build_sim_rig
+from tests.waiting import wait_until
+
+
+def fifo_allowed() -> bool:
+    """Whether this process may use SCHED_FIFO (root, or CAP_SYS_NICE; CI runs as root)."""
+    outcome: list[bool] = []
+
+    def attempt() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            outcome.append(True)
+        except OSError:
+            outcome.append(False)
+
+    thread = threading.Thread(target=attempt)  # a thread of its own: the test's stays normal
+    thread.start()
+    thread.join()
+    return outcome[0]
+
+
+needs_fifo = pytest.mark.skipif(
+    not hasattr(os, "sched_setscheduler") or not fifo_allowed(),
+    reason="SCHED_FIFO needs CAP_SYS_NICE",
+)
+
+
+def test_a_refused_request_leaves_the_thread_normal_and_says_why(monkeypatch, caplog):
+    def refuse(*_args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    with caplog.at_level(logging.WARNING):
+        scheduling = request_fifo(20)
+    assert scheduling == (
+        "normal (SCHED_FIFO 20 refused: Operation not permitted; needs CAP_SYS_NICE)"
+    )
+    assert "normal priority" in caplog.text
+
+
+@needs_fifo
+def test_a_loop_at_real_time_runs_its_thread_on_sched_fifo():
+    rig = build_sim_rig(seed=1)
+    clock = SimulatedClock(0.09, rig.advance, speed=1.0)
+    loop = ControlLoop(rig.servo, rig.camera, clock, ActionsSection().build())
+    policies: list[int] = []
+    loop.subscribe(lambda _event: policies.append(os.sched_getscheduler(0)))  # on the loop thread
+    loop.start(fifo_priority=10)
+    try:
+        wait_until(lambda: policies, what="a tick")
+        assert loop.stats().scheduling == "SCHED_FIFO 10"
+        assert policies[-1] == os.SCHED_FIFO
+    finally:
+        loop.close()
+    assert os.sched_getscheduler(0) != os.SCHED_FIFO  # the caller's thread is left alone
