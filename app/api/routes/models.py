@@ -270,6 +270,9 @@ def read_regions(
         message = f"model {model_id} has {len(seeds)} seeds"
         raise unprocessable("seed_index", message, where="query")
     seed = SeedModel.from_dict(seeds[grid.seed_index])
+    if not (seed.solution.policy >= 0).any():
+        message = f"seed {seed.seed} of model {model_id} has no state with an action, so no regions"
+        raise unprocessable("seed_index", message, where="query")
     regions = policy_regions(
         seed,
         tuple(row.fit.get("features", ["h_bar"])),

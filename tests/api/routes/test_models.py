@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -10,7 +11,7 @@ from fastapi.testclient import TestClient
 
 from app.config import Settings
 from app.main import create_app
-from app.storage.models import Run
+from app.storage.models import ModelRow, Run
 from tests.api.conftest import FAST_SIM_SPEED
 from tests.api.utils import (
     TEST_ACCESS,
@@ -269,3 +270,24 @@ def test_bad_regions_queries_are_422_naming_the_parameter(explored: tuple[TestCl
         assert response.status_code == 422, change
         assert [item["loc"] for item in response.json()["detail"]] == [["query", field]]
     assert client.get("/api/models/999999/regions", params=grid).status_code == 404
+
+
+def test_regions_of_a_seed_whose_every_state_is_a_dead_end_are_422(
+    explored: tuple[TestClient, int],
+) -> None:
+    """Such a seed has no table to colour a plot with (every state masked, say)."""
+    client, run_id = explored
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 3, "seeds": [0, 1]}
+    model_id = client.post("/api/models", json=body).json()["id"]
+    with client.app.state.session_factory.begin() as session:
+        row = session.get(ModelRow, model_id)
+        fit = copy.deepcopy(row.fit)
+        fit["seed_models"][1]["policy"] = [-1, -1, -1]
+        row.fit = fit
+    grid = {"y": "h_slope", "x_min": 0, "x_max": 40, "y_min": -1, "y_max": 1}
+    regions = f"/api/models/{model_id}/regions"
+    assert client.get(regions, params=grid | {"seed_index": 0}).status_code == 200
+    response = client.get(regions, params=grid | {"seed_index": 1})
+    assert response.status_code == 422
+    assert [item["loc"] for item in response.json()["detail"]] == [["query", "seed_index"]]
+    assert "no state with an action" in response.json()["detail"][0]["msg"]
