@@ -12,60 +12,30 @@ Target: every call ≤ 0.5 s wall.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
-import httpx
 from results import record  # a sibling script: run as python benchmarks/api_fit.py
+from serving import gyre_serve
 
 TARGET_S = 0.5
 TOKEN = "api-fit-benchmark"
-AUTH = {"Authorization": f"Bearer {TOKEN}"}
-STARTUP_TIMEOUT_S = 120.0
 
 
-@contextlib.contextmanager
-def gyre_serve(
-    db_url: str, port: int, sim_speed: float, warm_up: bool
-) -> Iterator[tuple[httpx.Client, float]]:
-    """`gyre serve` in its own process, as a user starts it; a client once it answers, and the
-    seconds it took to answer."""
-    env = os.environ | {
+def serve(db_url: str, port: int, sim_speed: float, warm_up: bool):
+    environment = {
         "GYRE_DB_URL": db_url,
         "GYRE_SIM_SPEED": str(sim_speed),
-        "GYRE_TOKEN": TOKEN,
         "GYRE_FIT_WARM_UP": str(warm_up).lower(),
-        "GYRE_FRONTEND_DIR": "/nonexistent",
     }
-    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]
-    started = time.perf_counter()
-    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    http = httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=AUTH, timeout=60.0)
-    try:
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while True:
-            with contextlib.suppress(httpx.TransportError):
-                if http.get("/api/rig").status_code == 200:
-                    break
-            if process.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"gyre serve did not start: {process.stderr.read().decode()}")
-            time.sleep(0.02)
-        yield http, time.perf_counter() - started
-    finally:
-        http.close()
-        process.terminate()
-        process.wait(timeout=30)
+    return gyre_serve(port, TOKEN, environment)
 
 
 def record_exploration(db_url: str, port: int) -> int:
-    with gyre_serve(db_url, port, sim_speed=1000.0, warm_up=False) as (http, _):
+    with serve(db_url, port, sim_speed=1000.0, warm_up=False) as served:
+        http = served.http
         run = http.post("/api/runs/exploration", json={"schedule": "paper"}).json()
         while http.get(f"/api/runs/{run['id']}").json()["status"] == "running":
             time.sleep(0.2)
@@ -78,10 +48,11 @@ def timed_fits(
     """Each call's seconds, and the seconds the server took to start."""
     body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 10, "seeds": [0, 1, 2, 3, 4]}
     seconds = []
-    with gyre_serve(db_url, port, sim_speed=1.0, warm_up=warm_up) as (http, start_s):
+    with serve(db_url, port, sim_speed=1.0, warm_up=warm_up) as served:
+        start_s = served.start_s
         for _ in range(calls):
             started = time.perf_counter()
-            response = http.post("/api/models", json=body)
+            response = served.http.post("/api/models", json=body)
             seconds.append(time.perf_counter() - started)
             response.raise_for_status()
         transitions = response.json()["transitions_used"]

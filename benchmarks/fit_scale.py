@@ -14,19 +14,16 @@ which reads the transitions, and its fit worker, which fits them.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
-import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import numpy as np
 import psutil
 from results import record  # a sibling script: run as python benchmarks/fit_scale.py
+from serving import gyre_serve
 from sqlalchemy import insert
 
 from app.config import Settings
@@ -110,33 +107,12 @@ def high_water_mb(process: psutil.Process) -> float:
     raise RuntimeError(f"no VmHWM for pid {process.pid}")
 
 
-@contextlib.contextmanager
-def gyre_serve(db_url: str, port: int, cap: int) -> Iterator[tuple[httpx.Client, psutil.Process]]:
-    """`gyre serve` with the fit cap at `cap`; a client and the process once it answers."""
-    env = os.environ | {
-        "GYRE_DB_URL": db_url,
-        "GYRE_TOKEN": TOKEN,
-        "GYRE_MAX_FIT_TRANSITIONS": str(cap),
-        "GYRE_FRONTEND_DIR": "/nonexistent",
-    }
-    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]
-    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    headers = {"Authorization": f"Bearer {TOKEN}"}
-    http = httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=FIT_TIMEOUT_S)
-    try:
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while True:
-            with contextlib.suppress(httpx.TransportError):
-                if http.get("/api/rig").status_code == 200:
-                    break
-            if process.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"gyre serve did not start: {process.stderr.read().decode()}")
-            time.sleep(0.1)
-        yield http, psutil.Process(process.pid)
-    finally:
-        http.close()
-        process.terminate()
-        process.wait(timeout=60)
+def serve(db_url: str, port: int, cap: int):
+    """`gyre serve` with the fit cap at `cap`."""
+    environment = {"GYRE_DB_URL": db_url, "GYRE_MAX_FIT_TRANSITIONS": str(cap)}
+    return gyre_serve(
+        port, TOKEN, environment, timeout_s=FIT_TIMEOUT_S, startup_timeout_s=STARTUP_TIMEOUT_S
+    )
 
 
 def cpu_s(processes: list[psutil.Process]) -> float:
@@ -185,11 +161,11 @@ def main() -> dict:
     print(f"seeded {args.transitions:,} transitions in {RUNS} runs: {seed_s:.1f} s")
     cap = max(args.transitions, Settings().max_fit_transitions)
     # A fresh server for each size, so each high-water mark is that fit's own.
-    with gyre_serve(db_url, args.port, cap) as (http, server):
-        idle_mb = high_water_mb(server)
-        fifth = timed_fit(http, server, run_ids[: RUNS // 5])
-    with gyre_serve(db_url, args.port, cap) as (http, server):
-        full = timed_fit(http, server, run_ids)
+    with serve(db_url, args.port, cap) as served:
+        idle_mb = high_water_mb(served.process)
+        fifth = timed_fit(served.http, served.process, run_ids[: RUNS // 5])
+    with serve(db_url, args.port, cap) as served:
+        full = timed_fit(served.http, served.process, run_ids)
     return {
         "seed_s": seed_s,
         "server_idle_peak_rss_mb": idle_mb,
