@@ -3,6 +3,9 @@ fit's own code, never the server or the `gyre` command line that started it."""
 
 from __future__ import annotations
 
+import os
+import threading
+import time
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -14,12 +17,24 @@ T = TypeVar("T")
 
 # Progress goes back to the server through one queue, given to the worker when it starts.
 _reports: Any = None
+# How often the worker checks that the server that started it still runs.
+PARENT_POLL_S = 1.0
 
 
-def install_reports(queue: Any) -> None:
-    """The worker's initializer: keep the server's report queue."""
+def start_worker(queue: Any) -> None:
+    """The worker's initializer: keep the server's report queue, and end with the server."""
     global _reports
     _reports = queue
+    watch = threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True)
+    watch.start()
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Exit once the server is gone (killed, say: nothing told the worker), rather than live on
+    as an orphan holding its memory. The orphan is re-parented, so its parent's pid changes."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
 
 
 def warm_up_fit() -> None:

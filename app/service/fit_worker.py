@@ -16,7 +16,7 @@ from loky import ProcessPoolExecutor
 from loky.backend.context import get_context
 
 from app.progress import Progress
-from app.service.fit_process import install_reports, reporting, warm_up_fit
+from app.service.fit_process import reporting, start_worker, warm_up_fit
 
 T = TypeVar("T")
 log = logging.getLogger(__name__)
@@ -69,7 +69,7 @@ class FitWorker:
         return ProcessPoolExecutor(
             max_workers=1,
             context=LOKY,
-            initializer=install_reports,
+            initializer=start_worker,
             initargs=(self._reports,),
         )
 

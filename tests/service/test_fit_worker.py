@@ -5,6 +5,8 @@ from __future__ import annotations
 import asyncio
 import math
 import os
+import subprocess
+import sys
 from collections.abc import Coroutine
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
@@ -94,3 +96,29 @@ def test_the_server_answers_once_its_fit_worker_is_warm(tmp_path: Path) -> None:
         assert client.get("/api/rig").status_code == 200
         warming = app.state.fit_worker.warming
         assert warming.done() and warming.exception() is None
+
+
+def test_the_worker_ends_when_its_server_is_killed(tmp_path: Path) -> None:
+    """SIGKILL tells the worker nothing; it must not live on as an orphan holding its memory."""
+    script = (
+        "import time\n"
+        "from app.service.fit_worker import FitWorker\n"
+        "worker = FitWorker()\n"
+        "worker.warm_up()\n"
+        "worker.warming.result()\n"
+        "print('warm', flush=True)\n"
+        "time.sleep(600)\n"
+    )
+    server = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        assert server.stdout.readline().strip() == "warm"
+        (worker,) = [
+            child
+            for child in psutil.Process(server.pid).children(recursive=True)
+            if "LokyProcess" in " ".join(child.cmdline())
+        ]
+    finally:
+        server.kill()
+        server.wait()
+    worker.wait(timeout=10)  # psutil.TimeoutExpired if it lives on
+    assert not worker.is_running()
