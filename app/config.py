@@ -60,6 +60,11 @@ class Settings(BaseSettings):
     record_give_up_s: float = Field(
         10.0, gt=0, description="how long a write may keep failing before the rig e-stops"
     )
+    record_spill_dir: Path | None = Field(
+        None,
+        description="where records the database rejects are kept (app.storage.spill); None: "
+        "beside an SQLite file, ./data for PostgreSQL",
+    )
     max_body_bytes: int = Field(
         1024 * 1024, ge=1, description="largest request body; more is refused with 413"
     )

@@ -38,7 +38,7 @@ from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
 from app.service.rig_service import RigService, rig_config, rig_name
 from app.storage import lease
-from app.storage.db import make_engine, make_session_factory
+from app.storage.db import make_engine, make_recording_engine, make_session_factory
 from app.storage.lease import Holder
 from app.storage.migrate import upgrade
 from app.storage.models import PolicyRow
@@ -64,13 +64,17 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         engine = make_engine(settings.db_url)
         cleanup.callback(engine.dispose)
         session_factory = make_session_factory(engine)
+        # The recorder's and the heartbeat's own connections: no request can take them.
+        recording_engine = make_recording_engine(settings.db_url)
+        cleanup.callback(recording_engine.dispose)
+        recording = make_session_factory(recording_engine)
         holder = Holder.this_process()
         try:
-            lease.acquire(session_factory, name, holder)
+            lease.acquire(recording, name, holder)
         except lease.RigLeaseHeld as held:
             log.error("%s", held)
             raise
-        heartbeat = lease.Heartbeat(session_factory, name, holder)
+        heartbeat = lease.Heartbeat(recording, name, holder)
         heartbeat.start()
         cleanup.callback(heartbeat.stop)
         with session_factory.begin() as session:
@@ -81,7 +85,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
             thresholds = stored_thresholds(session, name)
         broadcaster = Broadcaster(asyncio.get_running_loop(), message_json)
         cleanup.callback(broadcaster.close)
-        rig = RigService(settings, config, session_factory, broadcaster.publish)
+        rig = RigService(settings, config, recording, broadcaster.publish)
         cleanup.callback(rig.close)
         heartbeat.on_lost = lambda: rig.loop.estop(f"the lease of rig {name!r} was taken over")
         rig.active_policy_id = active_policy_id

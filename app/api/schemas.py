@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 from datetime import UTC, datetime
+from pathlib import Path
 from typing import Annotated, Any, Literal, get_type_hints
 
 from pydantic import (
@@ -106,6 +107,8 @@ LoopStatsOut = create_model(
     **{name: (kind, ...) for name, kind in get_type_hints(LoopStats).items()},
     recorder_backlog=(int, ...),
     recorder_failures=(int, ...),
+    # The spill file holding records the database rejected (docs/safety.md), once there is one.
+    recorder_spill=(Path | None, ...),
 )
 
 
@@ -157,6 +160,7 @@ class RigOut(BaseModel):
                 **asdict(status.stats),
                 recorder_backlog=status.recorder_backlog,
                 recorder_failures=status.recorder_failures,
+                recorder_spill=status.recorder_spill,
             ),
             last_detection=None if detection is None else DetectionOut.of(detection),
             camera=CameraOut(

@@ -13,6 +13,8 @@ from app.storage.datasets import DatasetError, export_dataset, import_dataset
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
 from app.storage.prune import prune_frames
+from app.storage.recorder import import_spill
+from app.storage.spill import SpillError, is_spill_file
 
 DbOption = Annotated[
     str | None, typer.Option("--db", help="SQLAlchemy database URL [GYRE_DB_URL].")
@@ -40,10 +42,23 @@ def export(
 
 
 def import_(
-    directory: Annotated[Path, typer.Argument(help="A dataset written by `gyre export`.")],
+    directory: Annotated[
+        Path,
+        typer.Argument(help="A dataset written by `gyre export`, or a recorder's spill file."),
+    ],
     db: DbOption = None,
 ) -> None:
-    """Load a dataset into a Gyre database, with new run ids and its provenance kept."""
+    """Load a dataset into a Gyre database, with new run ids and its provenance kept; or the
+    records a server spilled (`…spill.jsonl`), into the runs they belong to."""
+    if is_spill_file(directory):
+        with _session_factory(db).begin() as session:
+            try:
+                count = import_spill(session, directory)
+            except SpillError as error:
+                typer.echo(f"import failed, nothing imported: {error}", err=True)
+                raise typer.Exit(1) from None
+        typer.echo(f"imported {count} spilled records from {directory}")
+        return
     with _session_factory(db).begin() as session:
         try:
             new_ids = import_dataset(session, directory)

@@ -29,6 +29,7 @@ from app.storage.recorder import (
     RunEnded,
     SettleRecord,
 )
+from app.storage.spill import Spill, spill_path
 from app.vision.detect import Detection
 from app.vision.features import RevolutionFeatures
 
@@ -161,6 +162,7 @@ class RigStatus:
     stats: LoopStats
     recorder_backlog: int
     recorder_failures: int
+    recorder_spill: Path | None
     last_detection: Detection | None
     frame_age_s: float | None
     dropped_frames: int | None
@@ -189,7 +191,8 @@ class RigService:
         rig = self.rig
         self.loop = rig_loop(rig)
         limits = RecorderLimits(settings.record_max_backlog, settings.record_give_up_s)
-        self.recorder = Recorder(session_factory, self._cannot_record, limits)
+        spill = Spill(spill_path(settings.db_url, self.rig_name, settings.record_spill_dir))
+        self.recorder = Recorder(session_factory, self._cannot_record, limits, spill=spill)
         self.active_policy_id: int | None = None
         self._publish = publish
         self._run: LiveRun | None = None
@@ -322,6 +325,7 @@ class RigService:
             stats=self.loop.stats(),
             recorder_backlog=self.recorder.backlog,
             recorder_failures=self.recorder.failures,
+            recorder_spill=self.recorder.spill.holding,
             last_detection=self.loop.last_detection,
             frame_age_s=camera.frame_age_s,
             dropped_frames=camera.dropped_frames,

@@ -1,14 +1,30 @@
-"""Engine and sessions: SQLite in WAL mode with a busy timeout, or any other SQLAlchemy URL."""
+"""Engines and sessions: SQLite in WAL mode with a busy timeout, or any other SQLAlchemy URL; the
+recording path's own engine; the database's clock; which write errors are worth retrying."""
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
 from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, create_engine, event, func, select
 from sqlalchemy.engine import make_url
-from sqlalchemy.orm import sessionmaker
+from sqlalchemy.exc import (
+    DataError,
+    DBAPIError,
+    IntegrityError,
+    NotSupportedError,
+    ProgrammingError,
+    SQLAlchemyError,
+)
+from sqlalchemy.orm import Session, sessionmaker
 
 SQLITE_BUSY_TIMEOUT_MS = 5000
+# The recorder and the lease heartbeat each use one connection at a time: a pool of two that
+# only they draw from never makes either wait, whatever the requests hold.
+RECORDING_POOL_SIZE = 2
+# Errors that say the database refused this very statement (a constraint, a value, the SQL):
+# retrying the same record cannot help.
+REJECTED = (IntegrityError, DataError, ProgrammingError, NotSupportedError)
 
 
 def _sqlite_pragmas(dbapi_connection, _record) -> None:
@@ -21,17 +37,47 @@ def _sqlite_pragmas(dbapi_connection, _record) -> None:
     cursor.close()
 
 
-def make_engine(db_url: str) -> Engine:
-    """An engine for `db_url`; for an SQLite file, its directory is created first."""
+def make_engine(db_url: str, **pool: int) -> Engine:
+    """An engine for `db_url` (`pool`: pool_size, max_overflow, …); for an SQLite file, its
+    directory is created first."""
     url = make_url(db_url)
     if url.get_backend_name() != "sqlite":
-        return create_engine(url, pool_pre_ping=True)
+        return create_engine(url, pool_pre_ping=True, **pool)
     if url.database and url.database != ":memory:":
         Path(url.database).parent.mkdir(parents=True, exist_ok=True)
-    engine = create_engine(url, connect_args={"check_same_thread": False})
+    else:
+        pool = {}  # one in-memory database per connection: no pool to size
+    engine = create_engine(url, connect_args={"check_same_thread": False}, **pool)
     event.listen(engine, "connect", _sqlite_pragmas)
     return engine
 
 
+def make_recording_engine(db_url: str) -> Engine:
+    """The engine of the recorder and the lease heartbeat, apart from the requests' engine, so
+    that no request (a fit holding its session, a burst of reads) can take their connections."""
+    return make_engine(db_url, pool_size=RECORDING_POOL_SIZE, max_overflow=0)
+
+
 def make_session_factory(engine: Engine) -> sessionmaker:
     return sessionmaker(engine, expire_on_commit=False)
+
+
+def database_now(session: Session) -> datetime:
+    """The database server's clock (UTC), which every server sharing the database agrees on,
+    unlike their own clocks."""
+    dialect = session.get_bind().dialect.name
+    if dialect == "sqlite":  # CURRENT_TIMESTAMP has whole seconds only
+        text = session.scalar(select(func.strftime("%Y-%m-%d %H:%M:%f", "now")))
+        return datetime.fromisoformat(text).replace(tzinfo=UTC)
+    clock = func.now() if dialect == "postgresql" else func.current_timestamp()
+    now = session.scalar(select(clock))
+    return now.astimezone(UTC) if now.tzinfo is not None else now.replace(tzinfo=UTC)
+
+
+def is_transient(error: BaseException) -> bool:
+    """A write failure that may pass: a pool timeout, a lock, a lost connection, a server
+    restarting, a read-only or full disk. The database's rejections of the statement itself
+    (integrity, data, SQL) and errors outside the database are not."""
+    if isinstance(error, DBAPIError) and error.connection_invalidated:
+        return True
+    return isinstance(error, SQLAlchemyError) and not isinstance(error, REJECTED)

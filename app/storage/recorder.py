@@ -8,18 +8,65 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from datetime import datetime
+from pathlib import Path
+from typing import Any
 
-from sqlalchemy import insert, update
-from sqlalchemy.exc import OperationalError
+from sqlalchemy import case, exists, insert, select, update
+from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.control.events import RevolutionEvent
+from app.storage.db import REJECTED, is_transient
 from app.storage.models import FrameRow, Run, TransitionRow, utc_now
+from app.storage.spill import Spill, SpillError, read_spill
 from app.vision.features import FEATURE_NAMES, RevolutionFeatures
 
 log = logging.getLogger(__name__)
+REASON_LENGTH = Run.__table__.c.reason.type.length
+
+
+@dataclass(frozen=True)
+class RevolutionRows:
+    """A revolution as the rows it adds to its run: what is written, and what a spill keeps."""
+
+    run_id: int
+    index: int
+    frames: tuple[dict[str, Any], ...]
+    transition: dict[str, Any]
+
+    def write(self, session: Session) -> None:
+        session.execute(insert(FrameRow), [{"run_id": self.run_id, **f} for f in self.frames])
+        session.execute(
+            insert(TransitionRow).values(run_id=self.run_id, index=self.index, **self.transition)
+        )
+        done = self.index + 1  # never lowered: a re-imported revolution may be an earlier one
+        session.execute(
+            update(Run)
+            .where(Run.id == self.run_id)
+            .values(
+                revolutions_done=case(
+                    (Run.revolutions_done < done, done), else_=Run.revolutions_done
+                )
+            )
+        )
+
+    def landed(self, session: Session) -> bool:
+        """Already committed: an attempt whose commit went through before its connection was
+        lost, so the retry must not insert it twice."""
+        return bool(
+            session.scalar(
+                select(
+                    exists().where(
+                        TransitionRow.run_id == self.run_id, TransitionRow.index == self.index
+                    )
+                )
+            )
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "revolution", **asdict(self)}
 
 
 @dataclass(frozen=True)
@@ -29,45 +76,44 @@ class RevolutionRecord:
     run_id: int
     event: RevolutionEvent
 
-    def write(self, session: Session) -> None:
+    def rows(self) -> RevolutionRows:
         event = self.event
         frames_per_revolution = len(event.frames)
-        session.execute(
-            insert(FrameRow),
-            [
-                {
-                    "run_id": self.run_id,
-                    "index": event.index * frames_per_revolution + frame.frame_in_revolution,
-                    "revolution": event.index,
-                    "t": frame.t_s,
-                    "h": frame.detection.h_px,
-                    "ball_x": _x(frame.detection.ball_px),
-                    "ball_y": _y(frame.detection.ball_px),
-                    "patch_x": _x(frame.detection.patch_px),
-                    "patch_y": _y(frame.detection.patch_px),
-                    "ok": frame.detection.ok,
-                    "target_1": frame.targets[0],
-                    "target_2": frame.targets[1],
-                }
-                for frame in event.frames
-            ],
+        frames = tuple(
+            {
+                "index": event.index * frames_per_revolution + frame.frame_in_revolution,
+                "revolution": event.index,
+                "t": frame.t_s,
+                "h": frame.detection.h_px,
+                "ball_x": _x(frame.detection.ball_px),
+                "ball_y": _y(frame.detection.ball_px),
+                "patch_x": _x(frame.detection.patch_px),
+                "patch_y": _y(frame.detection.patch_px),
+                "ok": frame.detection.ok,
+                "target_1": frame.targets[0],
+                "target_2": frame.targets[1],
+            }
+            for frame in event.frames
         )
-        session.add(
-            TransitionRow(
-                run_id=self.run_id,
-                index=event.index,
-                action=event.action,
-                cost=event.cost,
-                start_h_bar=_h_bar(event.start),
-                h_bar=_h_bar(event.features),
-                start_features=feature_list(event.start),
-                features=feature_list(event.features),
-                valid=event.valid,
-            )
-        )
-        session.execute(
-            update(Run).where(Run.id == self.run_id).values(revolutions_done=event.index + 1)
-        )
+        transition = {
+            "action": event.action,
+            "cost": event.cost,
+            "start_h_bar": _h_bar(event.start),
+            "h_bar": _h_bar(event.features),
+            "start_features": feature_list(event.start),
+            "features": feature_list(event.features),
+            "valid": event.valid,
+        }
+        return RevolutionRows(self.run_id, event.index, frames, transition)
+
+    def write(self, session: Session) -> None:
+        self.rows().write(session)
+
+    def landed(self, session: Session) -> bool:
+        return self.rows().landed(session)
+
+    def to_json(self) -> dict[str, Any]:
+        return self.rows().to_json()
 
 
 @dataclass(frozen=True)
@@ -80,11 +126,18 @@ class RunEnded:
     ended_at: datetime
 
     def write(self, session: Session) -> None:
+        reason = None if self.reason is None else self.reason[:REASON_LENGTH]  # never rejected
         session.execute(
             update(Run)
             .where(Run.id == self.run_id)
-            .values(status=self.status, reason=self.reason, ended_at=self.ended_at)
+            .values(status=self.status, reason=reason, ended_at=self.ended_at)
         )
+
+    def landed(self, _session: Session) -> bool:
+        return False  # writing it again is harmless
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "run_ended", **asdict(self), "ended_at": self.ended_at.isoformat()}
 
 
 @dataclass(frozen=True)
@@ -99,8 +152,32 @@ class SettleRecord:
             update(Run).where(Run.id == self.run_id).values(settle_h_bars=list(self.h_bars))
         )
 
+    def landed(self, _session: Session) -> bool:
+        return False  # writing it again is harmless
 
-Record = RevolutionRecord | SettleRecord | RunEnded
+    def to_json(self) -> dict[str, Any]:
+        return {"type": "settle", "run_id": self.run_id, "h_bars": list(self.h_bars)}
+
+
+Record = RevolutionRecord | RevolutionRows | SettleRecord | RunEnded
+
+
+def record_from_json(data: dict[str, Any]) -> Record:
+    """The record a spill file's line holds (its `to_json`); KeyError/TypeError/ValueError if
+    the line is not one."""
+    kind = data["type"]
+    fields = {key: value for key, value in data.items() if key != "type"}
+    if kind == "revolution":
+        return RevolutionRows(
+            fields["run_id"], fields["index"], tuple(fields["frames"]), fields["transition"]
+        )
+    if kind == "settle":
+        return SettleRecord(fields["run_id"], tuple(fields["h_bars"]))
+    if kind == "run_ended":
+        return RunEnded(**(fields | {"ended_at": datetime.fromisoformat(fields["ended_at"])}))
+    raise ValueError(f"unknown record type {kind!r}")
+
+
 OnFault = Callable[[str], None]
 _STOP = object()
 
@@ -111,9 +188,10 @@ class RecorderLimits:
 
     max_backlog: records waiting to be written; past it the recorder reports a fault, and
     revolutions that would exceed it are refused (run ends are always queued).
-    give_up_s: how long one record may keep failing with a transient error (database locked,
-    read-only, disk I/O) before the fault is reported; it is retried on after that, with
-    exponential backoff from first_retry_s up to max_retry_s, until it is written.
+    give_up_s: how long one record may keep failing with a transient error (pool timeout,
+    database locked, connection lost, server restarting, read-only, disk I/O) before the fault
+    is reported; it is retried on after that, with exponential backoff from first_retry_s up to
+    max_retry_s, until it is written.
     """
 
     max_backlog: int = 500
@@ -125,10 +203,13 @@ class RecorderLimits:
 class Recorder:
     """Writes records in arrival order on its own thread; `put` never blocks the caller.
 
-    A record is never dropped for a transient error: it is retried until written, so that
-    every committed revolution is followed by the next one and a run's end always lands.
+    A record is never dropped. A transient error is retried until the record is written, so
+    that every committed revolution is followed by the next one and a run's end always lands.
+    A record the database rejects (an integrity or data error), and whatever is still queued
+    when `close` gives up, goes to the spill file, from which `gyre import` loads it again.
     `on_fault` hears "cannot record: ..." (from the caller of `put` or the writer thread) when
-    the backlog reaches its bound or a write keeps failing; the rig service e-stops on it.
+    the backlog reaches its bound, a write keeps failing, or a record was spilled; the rig
+    service e-stops on it.
     """
 
     def __init__(
@@ -136,10 +217,13 @@ class Recorder:
         session_factory: sessionmaker,
         on_fault: OnFault | None = None,
         limits: RecorderLimits | None = None,
+        *,
+        spill: Spill,
     ) -> None:
         self._session_factory = session_factory
         self._on_fault = on_fault or (lambda reason: log.error("%s", reason))
         self.limits = limits or RecorderLimits()
+        self.spill = spill
         self._queue: queue.Queue = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._abandon = threading.Event()
@@ -172,7 +256,7 @@ class Recorder:
         return self._queue.qsize()
 
     def close(self, timeout_s: float = 10.0) -> None:
-        """Write everything queued so far, then stop; after `timeout_s`, give up and log it."""
+        """Write everything queued so far, then stop; after `timeout_s`, spill what is left."""
         self._queue.put(_STOP)
         self._thread.join(timeout_s)
         if self._thread.is_alive():
@@ -188,40 +272,77 @@ class Recorder:
         while (record := self._queue.get()) is not _STOP:
             if self._abandon.is_set() or not self._write(record):
                 unwritten += 1
+                self._keep(record, "the server stopped before the database took it")
         if unwritten:
             log.error(
-                "recorder stopped with %d records unwritten; runs left running are closed as "
-                "aborted at the next start",
+                "recorder stopped with %d records unwritten, kept in %s (`gyre import` loads "
+                "them); runs left running are closed as aborted at the next start",
                 unwritten,
+                self.spill.path,
             )
 
     def _write(self, record: Record) -> bool:
-        """Write one record, retrying transient errors; False if it was given up."""
+        """Write one record, retrying transient errors, or spill it if the database rejects
+        it; False if it was given up (the recorder is closing)."""
         delay_s = self.limits.first_retry_s
         failing_since: float | None = None
         while True:
             try:
                 with self._session_factory.begin() as session:
-                    record.write(session)
-            except OperationalError as error:  # locked, read-only, disk I/O, connection lost
+                    if failing_since is None or not record.landed(session):
+                        record.write(session)
+            except Exception as error:
                 self.failures += 1
+                if not is_transient(error):  # retrying cannot help
+                    log.exception("the database rejected %s", type(record).__name__)
+                    self._keep(record, _cause(error))
+                    self._report(
+                        f"{type(record).__name__} rejected: {_cause(error)}; kept in "
+                        f"{self.spill.path}"
+                    )
+                    return True
                 now = time.monotonic()
                 failing_since = now if failing_since is None else failing_since
                 if now - failing_since >= self.limits.give_up_s and self.fault is None:
                     log.error("recorder: %s", error)
-                    self._report(f"{error.orig} (writes failing for {now - failing_since:.0f} s)")
+                    failing_s = now - failing_since
+                    self._report(f"{_cause(error)} (writes failing for {failing_s:.0f} s)")
                 if self._abandon.wait(delay_s):
                     return False
                 delay_s = min(2.0 * delay_s, self.limits.max_retry_s)
-            except Exception as error:  # a record the database rejects: retrying cannot help
-                self.failures += 1
-                log.exception("recorder could not write %r", type(record).__name__)
-                self._report(f"{type(record).__name__} rejected: {error}")
-                return False
             else:
                 if self._queue.qsize() < self.limits.max_backlog:
                     self.fault = None
                 return True
+
+    def _keep(self, record: Record, why: str) -> None:
+        try:
+            self.spill.keep(record.to_json(), why)
+        except (OSError, TypeError, ValueError):  # the last resort: the record, in the log
+            log.exception("could not spill %r: %s", why, record.to_json())
+
+
+def _cause(error: BaseException) -> str:
+    """The first line of the driver's message for a database error (not the SQL and its
+    parameters), or of the error itself."""
+    cause = error.orig if isinstance(error, DBAPIError) and error.orig is not None else error
+    lines = str(cause).strip().splitlines()
+    return lines[0] if lines else type(cause).__name__
+
+
+def import_spill(session: Session, path: Path) -> int:
+    """Write a spill file's records, in order, in the caller's transaction; how many. SpillError
+    if a line is not a record or the database rejects one (naming it): then nothing is written."""
+    records = read_spill(path, record_from_json)
+    for number, record in enumerate(records, start=1):
+        try:
+            record.write(session)
+        except REJECTED as error:
+            raise SpillError(
+                f"{path}: record {number} ({type(record).__name__} of run {record.run_id}) "
+                f"rejected: {_cause(error)}"
+            ) from None
+    return len(records)
 
 
 def end_interrupted_runs(session: Session, rig: str) -> int:

@@ -691,6 +691,8 @@ export interface components {
             recorder_backlog: number;
             /** Recorder Failures */
             recorder_failures: number;
+            /** Recorder Spill */
+            recorder_spill: string | null;
         };
         /** ModelIn */
         ModelIn: {

@@ -1,24 +1,33 @@
-"""The recorder on a real SQLite file: a locked database is retried, its bound and its
-give-up time e-stop the rig ("cannot record: …"), and nothing queued is dropped."""
+"""The recorder on a real SQLite file: a locked database or a pool timeout is retried, its bound
+and its give-up time e-stop the rig ("cannot record: …"), nothing queued is dropped, and a record
+the database rejects is spilled to a file that `gyre import` loads again."""
 
 from __future__ import annotations
 
 import sqlite3
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from sqlalchemy import func, select
+from sqlalchemy import exc, func, select
 from sqlalchemy.orm import sessionmaker
+from typer.testing import CliRunner
 
+from app.cli import cli
 from app.control.programs import ScheduleProgram
 from app.rig.simulate import sim_session
 from app.storage import db
 from app.storage.migrate import upgrade
-from app.storage.models import Run, TransitionRow, utc_now
-from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
+from app.storage.models import FrameRow, Run, TransitionRow, utc_now
+from app.storage.recorder import (
+    Recorder,
+    RecorderLimits,
+    RevolutionRecord,
+    RunEnded,
+    import_spill,
+)
+from app.storage.spill import Spill, read_spill
 from tests.waiting import wait_until
 
 pytestmark = pytest.mark.timeout(60)
@@ -67,18 +76,29 @@ def faults_of(recorder_faults: list[str]):
     return lambda reason: recorder_faults.append(reason)
 
 
+def recorder_of(
+    factory: sessionmaker, path: Path, faults: list[str], limits: RecorderLimits
+) -> Recorder:
+    """A recorder spilling beside the database file, reporting its faults into `faults`."""
+    return Recorder(factory, faults_of(faults), limits, spill=Spill(spill_file(path)))
+
+
+def spill_file(path: Path) -> Path:
+    return path.with_name("gyre.db-sim.spill.jsonl")
+
+
 def test_a_lock_shorter_than_the_give_up_time_is_retried_and_nothing_is_lost(
     database, revolutions
 ) -> None:
     path, factory = database
     faults: list[str] = []
-    recorder = Recorder(factory, faults_of(faults), RecorderLimits(give_up_s=30.0))
+    recorder = recorder_of(factory, path, faults, RecorderLimits(give_up_s=30.0))
     recorder.start()
     lock = WriteLock(path)
     for event in revolutions:
         recorder.put(RevolutionRecord(1, event))
     recorder.put(RunEnded(1, "completed", None, utc_now()))
-    time.sleep(0.5)  # several attempts fail with "database is locked" meanwhile
+    wait_until(lambda: recorder.failures >= 2, what="attempts failing on the lock")
     assert transition_indices(factory) == []
     lock.release()
     recorder.close()
@@ -94,7 +114,7 @@ def test_writes_failing_past_the_give_up_time_report_cannot_record_then_land(
 ) -> None:
     path, factory = database
     faults: list[str] = []
-    recorder = Recorder(factory, faults_of(faults), RecorderLimits(give_up_s=0.3))
+    recorder = recorder_of(factory, path, faults, RecorderLimits(give_up_s=0.3))
     recorder.start()
     recorder.put(RevolutionRecord(1, revolutions[0]))
     wait_until(lambda: transition_indices(factory) == [0])
@@ -119,16 +139,14 @@ def test_the_backlog_bound_reports_at_once_refuses_revolutions_and_keeps_run_end
 ) -> None:
     path, factory = database
     faults: list[str] = []
-    recorder = Recorder(factory, faults_of(faults), RecorderLimits(max_backlog=3, give_up_s=30))
+    recorder = recorder_of(factory, path, faults, RecorderLimits(max_backlog=3, give_up_s=30))
     lock = WriteLock(path)
     recorder.start()
-    put_took_s = []
     for event in revolutions[:5]:
-        started = time.perf_counter()
         recorder.put(RevolutionRecord(1, event))
-        put_took_s.append(time.perf_counter() - started)
     recorder.put(RunEnded(1, "failed", "cannot record", utc_now()))
-    assert max(put_took_s) < 0.05  # the loop's thread never waits on the database
+    # Every put returned while the database is still locked: the loop never waits on it.
+    assert transition_indices(factory) == [] and recorder.backlog >= 1
     assert faults and all(f.startswith("cannot record: ") for f in faults)
     assert "bound 3" in faults[0]
     assert recorder.refused >= 1
@@ -141,15 +159,102 @@ def test_the_backlog_bound_reports_at_once_refuses_revolutions_and_keeps_run_end
         assert session.scalar(select(func.count()).select_from(TransitionRow)) == len(written)
 
 
-def test_close_gives_up_on_a_database_that_stays_locked(database, revolutions) -> None:
+def test_close_gives_up_on_a_database_that_stays_locked_and_spills_the_rest(
+    database, revolutions
+) -> None:
     path, factory = database
-    recorder = Recorder(factory, lambda reason: None, RecorderLimits(give_up_s=30))
+    recorder = recorder_of(factory, path, [], RecorderLimits(give_up_s=30))
     recorder.start()
     lock = WriteLock(path)
     recorder.put(RevolutionRecord(1, revolutions[0]))
+    recorder.put(RunEnded(1, "completed", None, utc_now()))
     closer = threading.Thread(target=recorder.close, kwargs={"timeout_s": 0.3})
     closer.start()
     closer.join(timeout=5)
     assert not closer.is_alive()
     lock.release()
     assert transition_indices(factory) == []
+    # What was still queued is in the spill file, and loads from it.
+    with factory.begin() as session:
+        assert import_spill(session, spill_file(path)) == 2
+    assert transition_indices(factory) == [0]
+    with factory() as session:
+        assert session.get(Run, 1).status == "completed"
+
+
+def test_a_pool_timeout_is_retried_and_the_record_lands(tmp_path: Path, revolutions) -> None:
+    """The pool's TimeoutError is no rejection: the record waits for a connection."""
+    path = tmp_path / "gyre.db"
+    upgrade(f"sqlite:///{path}")
+    engine = db.make_engine(f"sqlite:///{path}", pool_size=1, max_overflow=0, pool_timeout=0.05)
+    factory = db.make_session_factory(engine)
+    with factory.begin() as session:
+        session.add(Run(id=1, kind="exploration", status="running", params={}))
+    faults: list[str] = []
+    recorder = recorder_of(factory, path, faults, RecorderLimits(give_up_s=30))
+    held = engine.connect()  # the pool's only connection
+    recorder.start()
+    recorder.put(RevolutionRecord(1, revolutions[0]))
+    wait_until(lambda: recorder.failures >= 2, what="attempts timing out on the pool")
+    held.close()
+    recorder.close()
+    assert faults == [] and not spill_file(path).exists()
+    assert transition_indices(factory) == [0]
+    engine.dispose()
+
+
+def test_a_record_the_database_rejects_is_spilled_named_and_imported_again(
+    database, revolutions
+) -> None:
+    path, factory = database
+    faults: list[str] = []
+    recorder = recorder_of(factory, path, faults, RecorderLimits(give_up_s=30))
+    recorder.start()
+    recorder.put(RevolutionRecord(1, revolutions[0]))
+    recorder.put(RevolutionRecord(2, revolutions[0]))  # run 2 does not exist: a foreign key
+    recorder.put(RevolutionRecord(1, revolutions[1]))
+    recorder.close()
+    spill = spill_file(path)
+    assert len(faults) == 1 and "FOREIGN KEY constraint failed" in faults[0]
+    assert (
+        faults[0].startswith("cannot record: RevolutionRecord rejected") and str(spill) in faults[0]
+    )
+    assert recorder.spill.holding == spill
+    assert transition_indices(factory) == [0, 1]  # the others are written
+    (kept,) = read_spill(spill, lambda record: record)
+    assert (kept["type"], kept["run_id"], kept["index"]) == ("revolution", 2, 0)
+
+    refused = CliRunner().invoke(cli, ["import", str(spill), "--db", f"sqlite:///{path}"])
+    assert (
+        refused.exit_code == 1 and "record 1 (RevolutionRows of run 2) rejected" in refused.output
+    )
+    with factory.begin() as session:  # the cause removed: the run it belongs to is there
+        session.add(Run(id=2, kind="exploration", status="running", params={}))
+    result = CliRunner().invoke(cli, ["import", str(spill), "--db", f"sqlite:///{path}"])
+    assert result.exit_code == 0, result.output
+    assert "imported 1 spilled records" in result.output
+    with factory() as session:
+        frames = session.scalar(select(func.count()).where(FrameRow.run_id == 2))
+        run = session.get(Run, 2)
+        transitions = session.scalars(select(TransitionRow).where(TransitionRow.run_id == 2))
+        assert [t.index for t in transitions] == [0]
+        assert frames == len(revolutions[0].frames) and run.revolutions_done == 1
+
+
+def test_a_transient_error_class_is_retried_and_a_rejection_is_not() -> None:
+    lost = exc.DBAPIError("SELECT 1", {}, Exception("server closed the connection"))
+    lost.connection_invalidated = True
+    for transient in (
+        exc.TimeoutError("QueuePool limit of size 5 overflow 10 reached"),
+        exc.OperationalError("INSERT", {}, Exception("database is locked")),
+        exc.InterfaceError("INSERT", {}, Exception("connection already closed")),
+        exc.DisconnectionError("gone"),
+        lost,
+    ):
+        assert db.is_transient(transient), transient
+    for rejected in (
+        exc.IntegrityError("INSERT", {}, Exception("UNIQUE constraint failed")),
+        exc.DataError("INSERT", {}, Exception("value too long")),
+        TypeError("not a number"),
+    ):
+        assert not db.is_transient(rejected), rejected
