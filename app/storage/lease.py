@@ -4,6 +4,9 @@ A second server for the same rig refuses to start while the lease is live, namin
 lease whose holder stopped renewing expires, and the next server takes it over (at once when the
 holder ran on the same host and its process is gone). Only the lease
 holder may close its rig's runs left "running", so a second server never ends a live run.
+
+Every lease time is the database's clock, never a server's own: two lab PCs whose clocks differ
+by more than the lease's time still agree on whether it is live.
 """
 
 from __future__ import annotations
@@ -15,13 +18,14 @@ import socket
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 
 from sqlalchemy import delete, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.storage.models import RigLease, utc_now
+from app.storage.db import database_now
+from app.storage.models import RigLease
 
 log = logging.getLogger(__name__)
 
@@ -54,24 +58,24 @@ def acquire(
     An expired lease is replaced only where it is still the one read (its holder unchanged), and
     a first lease is an insert on the rig's key: of two servers starting together, one wins.
     """
-    now = utc_now()
-    values = {
-        "holder": holder.id,
-        "host": holder.host,
-        "pid": holder.pid,
-        "since": now,
-        "renewed_at": now,
-        "expires_at": now + timedelta(seconds=ttl_s),
-    }
     try:
         with session_factory.begin() as session:
             current = session.scalars(
                 select(RigLease).where(RigLease.rig == rig).with_for_update()
             ).first()
+            now = database_now(session)
+            values = {
+                "holder": holder.id,
+                "host": holder.host,
+                "pid": holder.pid,
+                "since": now,
+                "renewed_at": now,
+                "expires_at": now + timedelta(seconds=ttl_s),
+            }
             if current is None:
                 session.execute(insert(RigLease).values(rig=rig, **values))
                 return
-            if is_live(current) and not _died_here(current, holder):
+            if is_live(current, now) and not _died_here(current, holder):
                 raise RigLeaseHeld(_held_message(rig, current))
             taken = session.execute(
                 update(RigLease)
@@ -89,7 +93,7 @@ def acquire(
 
 def renew(session: Session, rig: str, holder: Holder, ttl_s: float = LEASE_TTL_S) -> bool:
     """Extend the lease if this holder still has it; False if it was lost (taken over)."""
-    now = utc_now()
+    now = database_now(session)
     result = session.execute(
         update(RigLease)
         .where(RigLease.rig == rig, RigLease.holder == holder.id)
@@ -145,9 +149,9 @@ class Heartbeat:
                 return
 
 
-def is_live(lease: RigLease) -> bool:
-    """Not expired: its server renewed it within the lease's time."""
-    return _aware(lease.expires_at) > utc_now()
+def is_live(lease: RigLease, now: datetime) -> bool:
+    """Not expired at `now` (the database's clock): its server renewed it within its time."""
+    return _aware(lease.expires_at) > now
 
 
 def _died_here(lease: RigLease, holder: Holder) -> bool:
@@ -177,4 +181,4 @@ def _held_message(rig: str, lease: RigLease) -> str:
 
 def _aware(value: datetime) -> datetime:
     """SQLite hands back naive datetimes; everything stored is UTC."""
-    return value if value.tzinfo is not None else value.replace(tzinfo=utc_now().tzinfo)
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)

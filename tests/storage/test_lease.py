@@ -1,31 +1,48 @@
-"""A rig's lease: one live holder, taken over only once expired; stale runs closed per rig."""
+"""A rig's lease: one live holder, taken over only once expired, by the database's clock
+whatever the servers' clocks say; stale runs closed per rig. On SQLite, and on PostgreSQL when
+GYRE_TEST_POSTGRES_URL is set."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
-import time
-from datetime import timedelta
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import pytest
-from sqlalchemy import update
+import time_machine
+from sqlalchemy import delete, select, update
 
-from app.storage.db import make_engine, make_session_factory
-from app.storage.lease import Heartbeat, Holder, RigLeaseHeld, acquire, renew
+from app.storage.db import database_now, make_engine, make_session_factory
+from app.storage.lease import Heartbeat, Holder, RigLeaseHeld, acquire, is_live, renew
 from app.storage.migrate import upgrade
-from app.storage.models import RigLease, Run, utc_now
+from app.storage.models import RigLease, Run
 from app.storage.recorder import end_interrupted_runs
+from tests.storage.postgres import postgres_url
+from tests.waiting import wait_until
 
 
-@pytest.fixture
-def session_factory(tmp_path: Path):
-    url = f"sqlite:///{tmp_path / 'gyre.db'}"
+@pytest.fixture(params=["sqlite", "postgresql"])
+def session_factory(request, tmp_path: Path):
+    if request.param == "sqlite":
+        url = f"sqlite:///{tmp_path / 'gyre.db'}"
+    else:
+        url = postgres_url("gyre_store_test")
     upgrade(url)
     engine = make_engine(url)
-    yield make_session_factory(engine)
+    factory = make_session_factory(engine)
+    with factory.begin() as session:  # a PostgreSQL database outlives the test
+        session.execute(delete(RigLease))
+        session.execute(delete(Run).where(Run.rig.in_(["sim", "lab2"])))
+    yield factory
     engine.dispose()
+
+
+def lease_live(session_factory) -> bool:
+    with session_factory() as session:
+        lease = session.scalars(select(RigLease)).one()
+        return is_live(lease, database_now(session))
 
 
 def test_a_live_lease_is_refused_naming_its_holder(session_factory):
@@ -40,7 +57,8 @@ def test_an_expired_lease_is_taken_over_and_its_old_holder_cannot_renew(session_
     crashed = Holder("crashed", "rig-pc", 1)
     acquire(session_factory, "sim", crashed)
     with session_factory.begin() as session:
-        session.execute(update(RigLease).values(expires_at=utc_now() - timedelta(seconds=1)))
+        expired = database_now(session) - timedelta(seconds=1)
+        session.execute(update(RigLease).values(expires_at=expired))
     acquire(session_factory, "sim", Holder("next", "rig-pc", 2))
     with session_factory.begin() as session:
         assert not renew(session, "sim", crashed)
@@ -49,14 +67,40 @@ def test_an_expired_lease_is_taken_over_and_its_old_holder_cannot_renew(session_
 
 def test_the_heartbeat_keeps_the_lease_and_gives_it_back(session_factory):
     holder = Holder.this_process()
-    acquire(session_factory, "sim", holder, ttl_s=0.3)
-    heartbeat = Heartbeat(session_factory, "sim", holder, interval_s=0.05, ttl_s=0.3)
+    acquire(session_factory, "sim", holder)
+    with session_factory.begin() as session:  # as if its time had run out between two beats
+        expired = database_now(session) - timedelta(seconds=1)
+        session.execute(update(RigLease).values(expires_at=expired))
+    assert not lease_live(session_factory)
+    heartbeat = Heartbeat(session_factory, "sim", holder, interval_s=0.01)
     heartbeat.start()
-    time.sleep(0.6)  # twice the lease's time: only the heartbeat keeps it live
+    wait_until(lambda: lease_live(session_factory), what="the heartbeat to renew the lease")
     with pytest.raises(RigLeaseHeld):
         acquire(session_factory, "sim", Holder("other", "x", 3))
     heartbeat.stop()
     acquire(session_factory, "sim", Holder("other", "x", 3))
+
+
+@pytest.mark.parametrize(("holder_skew_s", "other_skew_s"), [(0, 60), (0, -60), (60, 0), (-60, 0)])
+def test_a_server_whose_clock_is_a_minute_off_cannot_take_a_live_lease(
+    session_factory, holder_skew_s, other_skew_s
+):
+    """Lease times are the database's: a holder whose clock runs behind still holds, and a
+    server whose clock runs ahead does not see the lease as expired (15 s < 60 s)."""
+    holder = Holder("holder", "rig-pc", 1)
+    with clock_off_by(holder_skew_s):
+        acquire(session_factory, "sim", holder)
+        with session_factory.begin() as session:
+            assert renew(session, "sim", holder)
+    with clock_off_by(other_skew_s), pytest.raises(RigLeaseHeld, match="rig-pc pid 1"):
+        acquire(session_factory, "sim", Holder("other", "other-pc", 2))
+    assert lease_live(session_factory)
+
+
+def clock_off_by(seconds: float):
+    """This process's clock (time.time, datetime.now) that many seconds off, and ticking; the
+    database server's clock is untouched."""
+    return time_machine.travel(datetime.now(UTC) + timedelta(seconds=seconds), tick=True)
 
 
 def test_only_the_rigs_own_runs_left_running_are_closed(session_factory):
