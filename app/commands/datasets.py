@@ -14,7 +14,7 @@ from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
 from app.storage.prune import prune_frames
 from app.storage.recorder import import_spill
-from app.storage.spill import SpillError, is_spill_file
+from app.storage.spill import SpillError, is_spill_file, mark_imported
 
 DbOption = Annotated[
     str | None, typer.Option("--db", help="SQLAlchemy database URL [GYRE_DB_URL].")
@@ -57,7 +57,8 @@ def import_(
             except SpillError as error:
                 typer.echo(f"import failed, nothing imported: {error}", err=True)
                 raise typer.Exit(1) from None
-        typer.echo(f"imported {count} spilled records from {directory}")
+        done = mark_imported(directory)
+        typer.echo(f"imported {count} spilled records from {directory} (now {done.name})")
         return
     with _session_factory(db).begin() as session:
         try:

@@ -68,6 +68,13 @@ class Spill:
         return self.path if self.kept else None
 
 
+def mark_imported(path: Path) -> Path:
+    """Rename an imported spill file (`….imported-TIME`), so that the next record the server
+    spills starts a new file and no record is imported twice."""
+    done = path.with_name(f"{path.name}.imported-{utc_now().strftime('%Y%m%dT%H%M%SZ')}")
+    return path.rename(done)
+
+
 def read_spill(path: Path, parse: Callable[[dict[str, Any]], Any]) -> list[Any]:
     """The records of a spill file in the order kept, each made by `parse` from its JSON form;
     SpillError naming the line that is not one."""

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+import sqlalchemy
 from sqlalchemy import exc, func, select
 from sqlalchemy.orm import sessionmaker
 from typer.testing import CliRunner
@@ -233,12 +234,36 @@ def test_a_record_the_database_rejects_is_spilled_named_and_imported_again(
     result = CliRunner().invoke(cli, ["import", str(spill), "--db", f"sqlite:///{path}"])
     assert result.exit_code == 0, result.output
     assert "imported 1 spilled records" in result.output
+    assert not spill.exists() and len(list(path.parent.glob(spill.name + ".imported-*"))) == 1
     with factory() as session:
         frames = session.scalar(select(func.count()).where(FrameRow.run_id == 2))
         run = session.get(Run, 2)
         transitions = session.scalars(select(TransitionRow).where(TransitionRow.run_id == 2))
         assert [t.index for t in transitions] == [0]
         assert frames == len(revolutions[0].frames) and run.revolutions_done == 1
+
+
+def test_a_commit_that_went_through_before_its_connection_was_lost_is_not_written_twice(
+    database, revolutions
+) -> None:
+    path, factory = database
+    lost_once = []
+
+    @sqlalchemy.event.listens_for(factory, "after_commit")
+    def connection_lost_after_the_commit(_session) -> None:
+        if not lost_once:
+            lost_once.append(True)
+            raise exc.OperationalError("COMMIT", {}, Exception("server closed the connection"))
+
+    faults: list[str] = []
+    recorder = recorder_of(factory, path, faults, RecorderLimits(give_up_s=30))
+    recorder.start()
+    recorder.put(RevolutionRecord(1, revolutions[0]))
+    recorder.put(RevolutionRecord(1, revolutions[1]))
+    recorder.close()
+    assert lost_once and recorder.failures == 1
+    assert faults == [] and not spill_file(path).exists()
+    assert transition_indices(factory) == [0, 1]
 
 
 def test_a_transient_error_class_is_retried_and_a_rejection_is_not() -> None:
