@@ -53,12 +53,15 @@ def import_(
     if is_spill_file(directory):
         with _session_factory(db).begin() as session:
             try:
-                count = import_spill(session, directory)
+                written, there = import_spill(session, directory)
             except SpillError as error:
                 typer.echo(f"import failed, nothing imported: {error}", err=True)
                 raise typer.Exit(1) from None
         done = mark_imported(directory)
-        typer.echo(f"imported {count} spilled records from {directory} (now {done.name})")
+        typer.echo(
+            f"imported {written} spilled records from {directory} ({there} were already "
+            f"stored); the file is now {done.name}"
+        )
         return
     with _session_factory(db).begin() as session:
         try:

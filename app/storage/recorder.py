@@ -330,11 +330,17 @@ def _cause(error: BaseException) -> str:
     return lines[0] if lines else type(cause).__name__
 
 
-def import_spill(session: Session, path: Path) -> int:
-    """Write a spill file's records, in order, in the caller's transaction; how many. SpillError
-    if a line is not a record or the database rejects one (naming it): then nothing is written."""
+def import_spill(session: Session, path: Path) -> tuple[int, int]:
+    """Write a spill file's records, in order, in the caller's transaction: (written, already
+    there). A revolution already stored (its commit went through although its connection was
+    lost) is skipped. SpillError if a line is not a record or the database rejects one (naming
+    it): then nothing is written."""
     records = read_spill(path, record_from_json)
+    there = 0
     for number, record in enumerate(records, start=1):
+        if record.landed(session):
+            there += 1
+            continue
         try:
             record.write(session)
         except REJECTED as error:
@@ -342,7 +348,7 @@ def import_spill(session: Session, path: Path) -> int:
                 f"{path}: record {number} ({type(record).__name__} of run {record.run_id}) "
                 f"rejected: {_cause(error)}"
             ) from None
-    return len(records)
+    return len(records) - there, there
 
 
 def end_interrupted_runs(session: Session, rig: str) -> int:

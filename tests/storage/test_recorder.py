@@ -176,8 +176,12 @@ def test_close_gives_up_on_a_database_that_stays_locked_and_spills_the_rest(
     lock.release()
     assert transition_indices(factory) == []
     # What was still queued is in the spill file, and loads from it.
+    again = path.with_name("again" + spill_file(path).name)
+    again.write_bytes(spill_file(path).read_bytes())
     with factory.begin() as session:
-        assert import_spill(session, spill_file(path)) == 2
+        assert import_spill(session, spill_file(path)) == (2, 0)
+    with factory.begin() as session:  # the revolution is stored: only the run's end is rewritten
+        assert import_spill(session, again) == (1, 1)
     assert transition_indices(factory) == [0]
     with factory() as session:
         assert session.get(Run, 1).status == "completed"
@@ -233,7 +237,7 @@ def test_a_record_the_database_rejects_is_spilled_named_and_imported_again(
         session.add(Run(id=2, kind="exploration", status="running", params={}))
     result = CliRunner().invoke(cli, ["import", str(spill), "--db", f"sqlite:///{path}"])
     assert result.exit_code == 0, result.output
-    assert "imported 1 spilled records" in result.output
+    assert "imported 1 spilled records" in result.output and "0 were already" in result.output
     assert not spill.exists() and len(list(path.parent.glob(spill.name + ".imported-*"))) == 1
     with factory() as session:
         frames = session.scalar(select(func.count()).where(FrameRow.run_id == 2))
