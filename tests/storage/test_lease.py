@@ -12,11 +12,12 @@ from pathlib import Path
 
 import pytest
 import time_machine
-from sqlalchemy import delete, select, update
+from alembic import command
+from sqlalchemy import select, update
 
 from app.storage.db import database_now, make_engine, make_session_factory
 from app.storage.lease import Heartbeat, Holder, RigLeaseHeld, acquire, is_live, renew
-from app.storage.migrate import upgrade
+from app.storage.migrate import alembic_config, upgrade
 from app.storage.models import RigLease, Run
 from app.storage.recorder import end_interrupted_runs
 from tests.storage.postgres import postgres_url
@@ -27,15 +28,12 @@ from tests.waiting import wait_until
 def session_factory(request, tmp_path: Path):
     if request.param == "sqlite":
         url = f"sqlite:///{tmp_path / 'gyre.db'}"
-    else:
+    else:  # a database that outlives the test: emptied first
         url = postgres_url("gyre_store_test")
+        command.downgrade(alembic_config(url), "base")
     upgrade(url)
     engine = make_engine(url)
-    factory = make_session_factory(engine)
-    with factory.begin() as session:  # a PostgreSQL database outlives the test
-        session.execute(delete(RigLease))
-        session.execute(delete(Run).where(Run.rig.in_(["sim", "lab2"])))
-    yield factory
+    yield make_session_factory(engine)
     engine.dispose()
 
 
