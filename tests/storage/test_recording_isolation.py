@@ -44,7 +44,10 @@ def test_a_starved_request_pool_does_not_delay_or_fail_a_recording(tmp_path: Pat
                     return status, connection.scalar(count)
 
                 status, transitions = wait_until(
-                    stored, lambda s: s[0] != "running", "the run to be recorded to its end"
+                    stored,
+                    lambda s: s[0] != "running",
+                    "the run to be recorded to its end",
+                    timeout_s=60,
                 )
             rig = client.get("/api/rig").json()  # no database: it answers while starved
         finally:

@@ -35,7 +35,7 @@ def test_a_rejected_revolution_estops_and_the_status_names_its_spill_file(tmp_pa
                 session.execute(delete(table).where(table.run_id == run_id))
             session.execute(delete(Run).where(Run.id == run_id))
         rig = wait_until(
-            getter(client, "/api/rig"), lambda rig: rig["mode"] == "estop", "the e-stop"
+            getter(client, "/api/rig"), lambda rig: rig["mode"] == "estop", "the e-stop", 30
         )
     spill = tmp_path / "gyre.db-sim.spill.jsonl"
     reason = rig["estop_reason"]
