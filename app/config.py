@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import ipaddress
+import os
 from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+from app.shipped import ui_dir
 
 WILDCARD_HOSTS = frozenset({"", "0.0.0.0", "::"})
 # A browser session ends this long after sign-in (a working day): a browser left signed in does
@@ -16,6 +19,17 @@ SESSION_LIFETIME_S = 12 * 3600.0
 
 # A list from the environment is comma-separated: GYRE_ALLOWED_HOSTS=lab-pc,lab-pc.local
 CommaList = Annotated[list[str], NoDecode]
+
+
+def data_dir() -> Path:
+    """Where Gyre writes what it is not told to write elsewhere (the database, studies):
+    GYRE_DATA_DIR, else the user's data directory (~/.local/share/gyre on Linux), never the
+    directory a command happens to run in."""
+    if given := os.environ.get("GYRE_DATA_DIR"):
+        return Path(given).expanduser()
+    from platformdirs import user_data_dir
+
+    return Path(user_data_dir("gyre", appauthor=False))
 
 
 def is_loopback(host: str) -> bool:
@@ -42,7 +56,10 @@ class Settings(BaseSettings):
         pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$",
         description="the rig's name in the database; None: the rig file's `name` (sim: sim)",
     )
-    db_url: str = "sqlite:///./data/gyre.db"
+    data_dir: Path = Field(
+        default_factory=data_dir, description="where the default database lives (see data_dir)"
+    )
+    db_url: str = Field("", description="SQLAlchemy URL; empty: SQLite data_dir/gyre.db")
     sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")
     # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).
     seed: int | None = None
@@ -78,7 +95,7 @@ class Settings(BaseSettings):
         "and its imports",
     )
     frontend_dir: Path = Field(
-        Path("frontend/dist"), description="built UI, served at / if present"
+        default_factory=ui_dir, description="built UI, served at / if present (app.shipped)"
     )
     token: SecretStr | None = Field(
         None, description="the operator's token; generated at start when not given"
@@ -117,6 +134,18 @@ class Settings(BaseSettings):
         if value is not None and not value.get_secret_value().strip():
             raise ValueError("a token cannot be empty")
         return value
+
+    @field_validator("data_dir")
+    @classmethod
+    def _absolute(cls, path: Path) -> Path:
+        """As the start-up line says it: the same directory from wherever the server started."""
+        return path.expanduser().resolve()
+
+    @model_validator(mode="after")
+    def _database_in_data_dir(self) -> Settings:
+        if not self.db_url:
+            self.db_url = f"sqlite:///{self.data_dir / 'gyre.db'}"
+        return self
 
     @model_validator(mode="after")
     def _access_is_consistent(self) -> Settings:

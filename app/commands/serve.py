@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from pydantic import ValidationError
+from sqlalchemy import make_url
 
 from app.config import Settings
 
@@ -23,11 +25,26 @@ def serve_settings(**flags: Any) -> Settings:
         raise typer.BadParameter(messages) from None
 
 
+def where_line(settings: Settings) -> str:
+    """The start-up line that says where this server keeps its data."""
+    database = make_url(settings.db_url).render_as_string(hide_password=True)
+    return f"Gyre's data directory: {settings.data_dir}; database: {database}"
+
+
 def serve(
     host: Annotated[str | None, typer.Option(help="Address to listen on [GYRE_HOST].")] = None,
     port: Annotated[int | None, typer.Option(help="Port to listen on [GYRE_PORT].")] = None,
     rig: Annotated[str | None, typer.Option(help='"sim" or a rig TOML file [GYRE_RIG].')] = None,
-    db: Annotated[str | None, typer.Option(help="SQLAlchemy database URL [GYRE_DB_URL].")] = None,
+    data_dir: Annotated[
+        Path | None,
+        typer.Option(
+            help="Where the database is kept; default the user's data directory [GYRE_DATA_DIR]."
+        ),
+    ] = None,
+    db: Annotated[
+        str | None,
+        typer.Option(help="SQLAlchemy database URL; default DATA_DIR/gyre.db [GYRE_DB_URL]."),
+    ] = None,
     rig_name: Annotated[
         str | None,
         typer.Option(
@@ -76,6 +93,7 @@ def serve(
         port=port,
         rig=rig,
         rig_name=rig_name,
+        data_dir=data_dir,
         db_url=db,
         sim_speed=sim_speed,
         token=token,
@@ -90,6 +108,7 @@ def serve(
 
     from app.main import create_app
 
+    typer.echo(where_line(settings))
     uvicorn.run(
         create_app(settings),
         host=settings.host,
