@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from app.commands.extras import require_extra
 from app.commands.progress import QuietOption, progress_bars
 from app.experiments.reproduce import QUICK, ReproduceSettings
 from app.experiments.reproduce import reproduce as run_reproduce
@@ -19,6 +20,7 @@ def reproduce(
     quiet: QuietOption = False,
 ) -> None:
     """Explore, fit α = 0, 1, 2, evaluate each policy and a threshold sweep; write Table 1."""
+    require_extra("study", "gyre reproduce")  # its figures: matplotlib
     with progress_bars(quiet) as progress:
         results = run_reproduce(out, seed, QUICK if quick else ReproduceSettings(), progress)
     typer.echo((out / "table1.md").read_text())

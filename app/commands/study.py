@@ -10,20 +10,29 @@ from typing import Annotated
 
 import typer
 
+from app.commands.extras import require_extra
 from app.commands.progress import QuietOption, progress_bars
-from app.experiments.study import run_study, settings_of
-from app.experiments.study_curves_report import within_markdown, write_curve_figure
+from app.config import data_dir
 from app.experiments.study_grid import Grid, GridError, load_grid
-from app.experiments.study_report import (
-    CONFIG_COLUMNS,
-    summary_markdown,
-    write_cells,
-    write_figures,
-)
+from app.shipped import shipped_grids
+
+
+def grid_file(grid: str) -> Path:
+    """A shipped grid by name (default, sample-efficiency), or a grid file's path."""
+    path = Path(grid)
+    if path.is_file():
+        return path
+    if (shipped := shipped_grids().get(grid)) is not None:
+        return shipped
+    names = ", ".join(shipped_grids())
+    raise typer.BadParameter(
+        f"no grid file {grid!r}, and no shipped grid of that name ({names})", param_hint="--grid"
+    )
 
 
 def unfinished_note(grid: Grid, rows: list[dict]) -> str:
     """The sentence a report of a stopped study ends with: the configurations it leaves out."""
+    from app.experiments.study_report import CONFIG_COLUMNS
 
     def key(learner: str, features: str, grounding: str, n_states: int, budget: int) -> tuple:
         return (learner, features, grounding, n_states, budget if grid.snapshots is None else 0)
@@ -42,8 +51,20 @@ def unfinished_note(grid: Grid, rows: list[dict]) -> str:
 
 
 def study(
-    grid: Annotated[Path, typer.Option(help="Grid TOML (see examples/study-default.toml).")],
-    out: Annotated[Path, typer.Option(help="Directory for cells, summary.md and figures.")],
+    grid: Annotated[
+        str,
+        typer.Option(
+            help="A shipped grid, default or sample-efficiency (examples/study-NAME.toml), or "
+            "the path of a grid TOML."
+        ),
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="Directory for cells, summary.md and figures; default studies/GRID (quick: "
+            "GRID-quick) in the data directory [GYRE_DATA_DIR]."
+        ),
+    ] = None,
     jobs: Annotated[int, typer.Option(min=1, help="Local worker processes (joblib, loky).")] = 2,
     scheduler: Annotated[
         str | None, typer.Option(help="Run on a Dask cluster: tcp://HOST:PORT of its scheduler.")
@@ -56,10 +77,20 @@ def study(
     quiet: QuietOption = False,
 ) -> None:
     """Explore, fit and evaluate every cell; finished cells in OUT are kept (a rerun resumes)."""
+    require_extra("study", "gyre study")
+    from app.experiments.study import run_study, settings_of
+    from app.experiments.study_curves_report import within_markdown, write_curve_figure
+    from app.experiments.study_report import summary_markdown, write_cells, write_figures
+
+    path = grid_file(grid)
     try:
-        settings = load_grid(grid, quick)
+        settings = load_grid(path, quick)
     except GridError as error:
         raise typer.BadParameter(str(error), param_hint="--grid") from None
+    if any(config.learner == "ppo" for config in settings.configs()):
+        require_extra("rl", "gyre study of a grid with PPO")
+    if out is None:
+        out = data_dir() / "studies" / (path.stem.removeprefix("study-") + "-quick" * quick)
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     try:

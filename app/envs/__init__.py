@@ -4,7 +4,15 @@ Gymnasium 1.x finds environments of other packages through the `module:id` form 
 `gymnasium.make("app.envs:gyre/BallSwing-v0")` imports this package, which registers the id.
 """
 
-from gymnasium.envs.registration import register, registry
+try:
+    from gymnasium.envs.registration import register, registry
+except ModuleNotFoundError as missing:
+    if missing.name != "gymnasium":
+        raise
+    raise ModuleNotFoundError(
+        "Gyre's Gymnasium environment needs the gym extra: pip install 'gyre[gym]'",
+        name="gymnasium",
+    ) from None
 
 from app.envs.ball_swing import BallSwingEnv
 
