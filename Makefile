@@ -7,7 +7,7 @@ NODE_STAMP := frontend/node_modules/.installed
 DIST := frontend/dist/index.html
 FRONTEND_SOURCES := $(shell find frontend/src -type f) frontend/index.html frontend/vite.config.ts
 
-.PHONY: run test test-fast lint api-types chromium format bench clean
+.PHONY: run test test-fast lint api-types chromium format bench clean wheel image
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,9 +22,21 @@ $(NODE_STAMP): frontend/package.json frontend/package-lock.json
 $(DIST): $(NODE_STAMP) $(FRONTEND_SOURCES)
 	cd frontend && npm run build
 
-# The server on the simulated rig, with the UI at http://127.0.0.1:8000/
+# The server on the simulated rig, with the UI at http://127.0.0.1:8000/; a developer's data
+# stays in the checkout's data/ (an installed gyre keeps it in the user's data directory).
 run: $(STAMP) $(DIST)
-	$(BIN)/gyre serve
+	$(BIN)/gyre serve --data-dir data
+
+# The whole product as one wheel in dist/ (the code, the built UI and the example files), built
+# from the sdist beside it, as pip would build it from that.
+wheel: $(STAMP) $(DIST)
+	rm -rf dist
+	$(BIN)/python -m build
+
+# The Docker image, told the version and commit that its build context (without .git) lacks.
+image: $(STAMP)
+	GYRE_VERSION="$$($(BIN)/python -m setuptools_scm)" \
+	GYRE_COMMIT="$$(git rev-parse HEAD)" docker compose -f docker/compose.yaml build
 
 lint: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff check .
@@ -68,4 +80,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/readme_table.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache frontend/node_modules frontend/dist
+	rm -rf $(VENV) .pytest_cache .ruff_cache frontend/node_modules frontend/dist build dist
