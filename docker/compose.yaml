@@ -6,6 +6,9 @@ services:
     build:
       context: ..
       dockerfile: docker/Dockerfile
+      args:  # the version and commit the image records (make image sets them from git)
+        GYRE_VERSION: ${GYRE_VERSION:-}
+        GYRE_COMMIT: ${GYRE_COMMIT:-}
     ports:
       - "8000:8000"  # every interface of the host; "127.0.0.1:8000:8000" keeps it to this machine
     volumes:

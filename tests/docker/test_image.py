@@ -53,3 +53,24 @@ def test_compose_requires_the_token_from_env() -> None:
     assert service["environment"]["GYRE_TOKEN"] == "${GYRE_TOKEN:?set GYRE_TOKEN in docker/.env}"
     example = (DOCKER / ".env.example").read_text()
     assert "GYRE_TOKEN=\n" in example
+
+
+def test_the_image_records_the_version_and_commit_its_build_is_given() -> None:
+    """The build context has no .git: the version and commit come as build arguments, which
+    compose passes on and `make image` takes from git, for setuptools-scm to record."""
+    dockerfile = (DOCKER / "Dockerfile").read_text()
+    for argument in ("ARG GYRE_VERSION=", "ARG GYRE_COMMIT="):
+        assert argument in dockerfile.splitlines()
+    assert 'SETUPTOOLS_SCM_PRETEND_VERSION_FOR_GYRE="$GYRE_VERSION"' in dockerfile
+    assert 'SETUPTOOLS_SCM_PRETEND_METADATA_FOR_GYRE="{node=\\"g$GYRE_COMMIT\\"}"' in dockerfile
+    build = yaml.safe_load((DOCKER / "compose.yaml").read_text())["services"]["gyre"]["build"]
+    assert build["args"] == {"GYRE_VERSION": "${GYRE_VERSION:-}", "GYRE_COMMIT": "${GYRE_COMMIT:-}"}
+    makefile = (DOCKER.parent / "Makefile").read_text()
+    assert 'GYRE_COMMIT="$$(git rev-parse HEAD)" docker compose' in makefile
+
+
+def test_the_image_keeps_its_data_in_the_volume_and_its_ui_in_the_package() -> None:
+    lines = (DOCKER / "Dockerfile").read_text().splitlines()
+    assert "ENV GYRE_DATA_DIR=/srv/gyre/data" in lines and "VOLUME /srv/gyre/data" in lines
+    assert not any("GYRE_FRONTEND_DIR" in line for line in lines)
+    assert "COPY --from=frontend /frontend/dist ./frontend/dist" in lines  # setup.py ships it
