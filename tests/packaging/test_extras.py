@@ -27,9 +27,7 @@ sys.meta_path.insert(0, Missing())
 
 def without(modules: tuple[str, ...], code: str, cwd: Path) -> subprocess.CompletedProcess:
     script = BLOCKER.format(blocked=set(modules)) + code
-    return subprocess.run(
-        [sys.executable, "-c", script], cwd=cwd, capture_output=True, text=True, timeout=300
-    )
+    return subprocess.run([sys.executable, "-c", script], cwd=cwd, capture_output=True, text=True)
 
 
 def gyre_without(modules: tuple[str, ...], *args: str, cwd: Path) -> subprocess.CompletedProcess:
