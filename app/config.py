@@ -80,7 +80,7 @@ class Settings(BaseSettings):
     record_spill_dir: Path | None = Field(
         None,
         description="where records the database rejects are kept (app.storage.spill); None: "
-        "beside an SQLite file, ./data for PostgreSQL",
+        "beside an SQLite file, data_dir for PostgreSQL",
     )
     max_body_bytes: int = Field(
         1024 * 1024, ge=1, description="largest request body; more is refused with 413"

@@ -191,7 +191,9 @@ class RigService:
         rig = self.rig
         self.loop = rig_loop(rig)
         limits = RecorderLimits(settings.record_max_backlog, settings.record_give_up_s)
-        spill = Spill(spill_path(settings.db_url, self.rig_name, settings.record_spill_dir))
+        spill = Spill(
+            spill_path(settings.db_url, self.rig_name, settings.data_dir, settings.record_spill_dir)
+        )
         self.recorder = Recorder(session_factory, self._cannot_record, limits, spill=spill)
         self.active_policy_id: int | None = None
         self._publish = publish

@@ -22,20 +22,20 @@ from app.storage.models import utc_now
 
 FORMAT = "gyre-spill"
 SUFFIX = ".spill.jsonl"
-DEFAULT_DIR = Path("data")
 
 
 class SpillError(ValueError):
     """A spill file that cannot be loaded; the message names the file and its line."""
 
 
-def spill_path(db_url: str, rig: str, directory: Path | None = None) -> Path:
-    """Where the rig's records that this database rejects are kept: `DB-RIG.spill.jsonl`."""
+def spill_path(db_url: str, rig: str, data_dir: Path, directory: Path | None = None) -> Path:
+    """Where the rig's records that this database rejects are kept: `DB-RIG.spill.jsonl`, beside
+    an SQLite file, else in the data directory (a PostgreSQL server may be the thing failing)."""
     url = make_url(db_url)
     database = Path(url.database or "memory")
     if directory is None:
         in_file = url.get_backend_name() == "sqlite" and url.database not in (None, ":memory:")
-        directory = database.parent if in_file else DEFAULT_DIR
+        directory = database.parent if in_file else data_dir
     return (Path(directory) / f"{database.name}-{rig}{SUFFIX}").absolute()
 
 
