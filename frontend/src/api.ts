@@ -1,8 +1,10 @@
 /**
  * Gyre's REST API through openapi-fetch, typed by the generated api-schema.d.ts: a path, parameter or body
- * the server does not publish fails the typecheck. A refused request throws ApiError with the `detail`.
- * The session cookie goes with every call; each state change also carries the session's CSRF token, and
- * a 401 from any call but the sign-in's own tells the listeners of `onSignedOut`.
+ * the server does not publish fails the typecheck. A refused request throws ApiError with the `detail`
+ * and status; one that never reached the server throws ApiError with status 0; one whose view was left
+ * throws Aborted. The session cookie goes with every call; each state change also carries the session's
+ * CSRF token, read from its cookie, and a 401 from any call but the sign-in's own tells the listeners of
+ * `onSignedOut`.
  */
 import createClient from "openapi-fetch";
 import type { paths } from "./api-schema";
@@ -24,6 +26,19 @@ export class ApiError extends Error {
   ) {
     super(message);
     this.name = "ApiError";
+  }
+
+  /** Whether the server never answered (a network error), rather than refusing. */
+  get unreachable(): boolean {
+    return this.status === 0;
+  }
+}
+
+/** A call given up because the view that made it was left (its AbortSignal fired): nothing to show. */
+export class Aborted extends Error {
+  constructor(what: string) {
+    super(`${what}: abandoned on leaving the view`);
+    this.name = "Aborted";
   }
 }
 
@@ -61,20 +76,48 @@ export function detailText(detail: unknown): string {
   return JSON.stringify(detail);
 }
 
-// Typed for the JSON answers (a CSV or dataset download is fetched apart from the client).
-const client = createClient<paths, "application/json">({ headers: { Accept: "application/json" } });
-export type ApiClient = typeof client;
-
 const SESSION_PATH = "/api/session";
+const CSRF_COOKIE = "gyre_csrf";
 const CSRF_HEADER = "X-CSRF-Token";
 const SAFE_METHODS = new Set(["GET", "HEAD", "OPTIONS"]);
-let csrfToken: string | null = null;
 const signedOutListeners = new Set<(message: string) => void>();
 
-/** The session's CSRF token (from POST or GET /api/session), sent with every state change. */
-export function useCsrfToken(token: string | null): void {
-  csrfToken = token;
+/**
+ * The session's CSRF token, read from its cookie at each request (null when signed in by a token header,
+ * or with --no-auth): a sign-in in another tab replaces the session and this cookie for every tab.
+ */
+export function csrfToken(): string | null {
+  for (const pair of document.cookie.split(";")) {
+    const [name, ...value] = pair.trim().split("=");
+    if (name === CSRF_COOKIE) return decodeURIComponent(value.join("="));
+  }
+  return null;
 }
+
+function withCsrf(request: Request): Request {
+  const token = csrfToken();
+  if (token !== null) request.headers.set(CSRF_HEADER, token);
+  return request;
+}
+
+/**
+ * fetch, with the CSRF token on every state change and one retry on 403 with the token read afresh: a
+ * session replaced while the request was on its way (another tab's sign-in) must not refuse an e-stop.
+ */
+async function sendWithCsrf(request: Request): Promise<Response> {
+  if (SAFE_METHODS.has(request.method)) return fetch(request);
+  const retry = request.clone();
+  const response = await fetch(withCsrf(request));
+  if (response.status !== 403 || csrfToken() === null) return response;
+  return fetch(withCsrf(retry));
+}
+
+// Typed for the JSON answers (a CSV or dataset download is fetched apart from the client).
+const client = createClient<paths, "application/json">({
+  headers: { Accept: "application/json" },
+  fetch: sendWithCsrf,
+});
+export type ApiClient = typeof client;
 
 /** Calls `listener` with the server's message whenever a call is refused for want of credentials. */
 export function onSignedOut(listener: (message: string) => void): () => void {
@@ -83,10 +126,6 @@ export function onSignedOut(listener: (message: string) => void): () => void {
 }
 
 client.use({
-  onRequest({ request }) {
-    if (csrfToken !== null && !SAFE_METHODS.has(request.method)) request.headers.set(CSRF_HEADER, csrfToken);
-    return request;
-  },
   async onResponse({ request, response }) {
     if (response.status === 401 && new URL(request.url).pathname !== SESSION_PATH) {
       const payload = (await response
@@ -106,13 +145,20 @@ interface Answer<T> {
   response: Response;
 }
 
+/** The error for a request that got no answer: Aborted when `signal` fired, else unreachable (status 0). */
+export function unanswered(what: string, err: unknown, signal?: AbortSignal): Error {
+  if (signal?.aborted) return new Aborted(what);
+  const reason = err instanceof Error ? err.message : String(err);
+  return new ApiError(0, `the server could not be reached (${what}; network error: ${reason})`);
+}
+
 /** The answer's body, or ApiError with the server's message (status 0: the server did not answer). */
-async function unwrap<T>(what: string, pending: Promise<Answer<T>>): Promise<T> {
+async function unwrap<T>(what: string, pending: Promise<Answer<T>>, signal?: AbortSignal): Promise<T> {
   let answer: Answer<T>;
   try {
     answer = await pending;
   } catch (err) {
-    throw new ApiError(0, `server unreachable (${what}): ${String(err)}`);
+    throw unanswered(what, err, signal);
   }
   const { data, error, response } = answer;
   if (!response.ok) {
@@ -152,68 +198,86 @@ export async function allPages<T>(fetchPage: (query: PageQuery) => Promise<Paged
   }
 }
 
-const runPath = (id: number) => ({ params: { path: { run_id: id } } });
+/**
+ * The API's calls, each given up when `signal` fires: a view makes its calls through the one its router
+ * gives it, so that leaving the view aborts them (and none writes into the next view).
+ */
+export function apiWith(signal?: AbortSignal) {
+  const call = <T>(what: string, pending: Promise<Answer<T>>) => unwrap(what, pending, signal);
+  const runPath = (id: number) => ({ params: { path: { run_id: id } }, signal });
+  const modelPath = (id: number) => ({ params: { path: { model_id: id } }, signal });
+  return {
+    signal,
+    session: () => call("GET /api/session", client.GET("/api/session", { signal })),
+    signIn: (token: string) =>
+      call("POST /api/session", client.POST("/api/session", { body: { token }, signal })),
+    signOut: () => call("DELETE /api/session", client.DELETE("/api/session", { signal })),
 
-export const api = {
-  session: () => unwrap("GET /api/session", client.GET("/api/session")),
-  signIn: (token: string) => unwrap("POST /api/session", client.POST("/api/session", { body: { token } })),
-  signOut: () => unwrap("DELETE /api/session", client.DELETE("/api/session")),
+    rig: () => call("GET /api/rig", client.GET("/api/rig", { signal })),
+    estop: () => call("POST /api/rig/estop", client.POST("/api/rig/estop", { signal })),
+    reset: () => call("POST /api/rig/reset", client.POST("/api/rig/reset", { signal })),
+    stop: () => call("POST /api/rig/stop", client.POST("/api/rig/stop", { signal })),
+    rigs: () => call("GET /api/rigs", client.GET("/api/rigs", { signal })),
 
-  rig: () => unwrap("GET /api/rig", client.GET("/api/rig")),
-  estop: () => unwrap("POST /api/rig/estop", client.POST("/api/rig/estop")),
-  reset: () => unwrap("POST /api/rig/reset", client.POST("/api/rig/reset")),
-  stop: () => unwrap("POST /api/rig/stop", client.POST("/api/rig/stop")),
-  rigs: () => unwrap("GET /api/rigs", client.GET("/api/rigs")),
+    runs: (query: RigPageQuery = {}) =>
+      call("GET /api/runs", client.GET("/api/runs", { params: { query }, signal })),
+    run: (id: number) => call(`GET /api/runs/${id}`, client.GET("/api/runs/{run_id}", runPath(id))),
+    transitions: (id: number, query: PageQuery = {}) =>
+      call(
+        `GET /api/runs/${id}/transitions`,
+        client.GET("/api/runs/{run_id}/transitions", { params: { path: { run_id: id }, query }, signal }),
+      ),
+    startExploration: (body: ExplorationRequest) =>
+      call("POST /api/runs/exploration", client.POST("/api/runs/exploration", { body, signal })),
+    startEvaluation: (body: EvaluationRequest) =>
+      call("POST /api/runs/evaluation", client.POST("/api/runs/evaluation", { body, signal })),
+    startControl: (policyId: number) =>
+      call(
+        "POST /api/runs/control",
+        client.POST("/api/runs/control", { body: { policy_id: policyId }, signal }),
+      ),
 
-  runs: (query: RigPageQuery = {}) => unwrap("GET /api/runs", client.GET("/api/runs", { params: { query } })),
-  run: (id: number) => unwrap(`GET /api/runs/${id}`, client.GET("/api/runs/{run_id}", runPath(id))),
-  transitions: (id: number, query: PageQuery = {}) =>
-    unwrap(
-      `GET /api/runs/${id}/transitions`,
-      client.GET("/api/runs/{run_id}/transitions", { params: { path: { run_id: id }, query } }),
-    ),
-  transitionsCsvUrl: (id: number) => `/api/runs/${id}/transitions?format=csv`,
+    models: (query: RigPageQuery = {}) =>
+      call("GET /api/models", client.GET("/api/models", { params: { query }, signal })),
+    model: (id: number) => call(`GET /api/models/${id}`, client.GET("/api/models/{model_id}", modelPath(id))),
+    startFit: (body: FitRequest) =>
+      call("POST /api/models/jobs", client.POST("/api/models/jobs", { body, signal })),
+    fitJob: (id: number) =>
+      call(
+        `GET /api/models/jobs/${id}`,
+        client.GET("/api/models/jobs/{job_id}", { params: { path: { job_id: id } }, signal }),
+      ),
+    regions: (id: number, query: RegionsQuery) =>
+      call(
+        `GET /api/models/${id}/regions`,
+        client.GET("/api/models/{model_id}/regions", { params: { path: { model_id: id }, query }, signal }),
+      ),
+
+    policies: (query: PageQuery = {}) =>
+      call("GET /api/policies", client.GET("/api/policies", { params: { query }, signal })),
+    createPolicy: (body: PolicyRequest) =>
+      call("POST /api/policies", client.POST("/api/policies", { body, signal })),
+    activatePolicy: (id: number) =>
+      call(
+        `POST /api/policies/${id}/activate`,
+        client.POST("/api/policies/{policy_id}/activate", { params: { path: { policy_id: id } }, signal }),
+      ),
+
+    thresholds: () => call("GET /api/vision/thresholds", client.GET("/api/vision/thresholds", { signal })),
+    saveThresholds: (body: VisionThresholds) =>
+      call("PUT /api/vision/thresholds", client.PUT("/api/vision/thresholds", { body, signal })),
+  };
+}
+export type Api = ReturnType<typeof apiWith>;
+
+/** The calls no view owns (the session, the rig's status, e-stop): never aborted by navigation. */
+export const api = apiWith();
+
+/** The addresses the browser fetches itself (downloads, images), with the session cookie. */
+export const urls = {
+  transitionsCsv: (id: number) => `/api/runs/${id}/transitions?format=csv`,
   /** The runs as a dataset (a zip of Parquet tables and a manifest), for `gyre import`. */
-  datasetUrl: (ids: number[]) => `/api/datasets?run_ids=${ids.join(",")}`,
-  startExploration: (body: ExplorationRequest) =>
-    unwrap("POST /api/runs/exploration", client.POST("/api/runs/exploration", { body })),
-  startEvaluation: (body: EvaluationRequest) =>
-    unwrap("POST /api/runs/evaluation", client.POST("/api/runs/evaluation", { body })),
-  startControl: (policyId: number) =>
-    unwrap("POST /api/runs/control", client.POST("/api/runs/control", { body: { policy_id: policyId } })),
-
-  models: (query: RigPageQuery = {}) =>
-    unwrap("GET /api/models", client.GET("/api/models", { params: { query } })),
-  model: (id: number) =>
-    unwrap(
-      `GET /api/models/${id}`,
-      client.GET("/api/models/{model_id}", { params: { path: { model_id: id } } }),
-    ),
-  startFit: (body: FitRequest) => unwrap("POST /api/models/jobs", client.POST("/api/models/jobs", { body })),
-  fitJob: (id: number) =>
-    unwrap(
-      `GET /api/models/jobs/${id}`,
-      client.GET("/api/models/jobs/{job_id}", { params: { path: { job_id: id } } }),
-    ),
-  regions: (id: number, query: RegionsQuery) =>
-    unwrap(
-      `GET /api/models/${id}/regions`,
-      client.GET("/api/models/{model_id}/regions", { params: { path: { model_id: id }, query } }),
-    ),
-
-  policies: (query: PageQuery = {}) =>
-    unwrap("GET /api/policies", client.GET("/api/policies", { params: { query } })),
-  createPolicy: (body: PolicyRequest) => unwrap("POST /api/policies", client.POST("/api/policies", { body })),
-  activatePolicy: (id: number) =>
-    unwrap(
-      `POST /api/policies/${id}/activate`,
-      client.POST("/api/policies/{policy_id}/activate", { params: { path: { policy_id: id } } }),
-    ),
-
-  cameraUrl: () => `/api/camera.jpg?t=${Date.now()}`,
-
-  thresholds: () => unwrap("GET /api/vision/thresholds", client.GET("/api/vision/thresholds")),
-  saveThresholds: (body: VisionThresholds) =>
-    unwrap("PUT /api/vision/thresholds", client.PUT("/api/vision/thresholds", { body })),
-  maskUrl: () => `/api/vision/mask.png?t=${Date.now()}`,
+  dataset: (ids: number[]) => `/api/datasets?run_ids=${ids.join(",")}`,
+  camera: () => `/api/camera.jpg?t=${Date.now()}`,
+  mask: () => `/api/vision/mask.png?t=${Date.now()}`,
 };

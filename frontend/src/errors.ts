@@ -1,6 +1,17 @@
-/** The alert banner where every refused action shows the server's message. */
-import { ApiError } from "./api";
+/**
+ * The alert banner where every failed action says why: refused by the server (its status and message),
+ * or the server not reached (a network error). A call abandoned on leaving its view shows nothing.
+ */
+import { Aborted, ApiError } from "./api";
 import { h } from "./dom";
+
+/** One line for `action` failing with `err`. */
+export function failureText(action: string, err: unknown): string {
+  if (err instanceof ApiError && err.unreachable) return `${action} failed: ${err.message}`;
+  const message = err instanceof Error ? err.message : String(err);
+  if (err instanceof ApiError) return `${action} refused by the server (${err.status}): ${message}`;
+  return `${action} failed: ${message}`;
+}
 
 export class ErrorBanner {
   readonly element: HTMLDivElement;
@@ -17,18 +28,19 @@ export class ErrorBanner {
   }
 
   show(action: string, err: unknown): void {
-    const message = err instanceof ApiError || err instanceof Error ? err.message : String(err);
-    const status = err instanceof ApiError && err.status ? ` (${err.status})` : "";
-    this.text.textContent = `${action} refused${status}: ${message}`;
+    if (err instanceof Aborted) return;
+    this.text.textContent = failureText(action, err);
+    this.element.dataset.kind = err instanceof ApiError && err.unreachable ? "unreachable" : "refused";
     this.element.hidden = false;
   }
 
   clear(): void {
     this.element.hidden = true;
     this.text.textContent = "";
+    delete this.element.dataset.kind;
   }
 
-  /** Runs `fn`, clearing the banner first and showing the server's message if it throws. */
+  /** Runs `fn`, clearing the banner first and showing why if it throws. */
   async guard<T>(action: string, fn: () => Promise<T>): Promise<T | undefined> {
     this.clear();
     try {

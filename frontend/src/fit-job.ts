@@ -2,7 +2,7 @@
  * A fit as a job: POST /api/models/jobs, then its stages from the live socket's `fit` messages, with a poll of
  * GET /api/models/jobs/{id} each second in case the socket is down or drops a message.
  */
-import { api } from "./api";
+import type { Api } from "./api";
 import type { LiveSocket } from "./live-socket";
 import type { FitJob, FitRequest } from "./types";
 
@@ -18,14 +18,16 @@ function isLater(job: FitJob, shown: FitJob | null): boolean {
 
 /**
  * Starts a fit and calls `onUpdate` with each later state of its job until it is done or failed; resolves with
- * the last state, or null when `signal` aborts first. A refused request (a 404 or 422) throws its ApiError.
+ * the last state, or null when the signal of `api` (its view's) aborts first. A refused request (a 404 or
+ * 422) throws its ApiError.
  */
 export async function runFitJob(
+  api: Api,
   live: LiveSocket,
   body: FitRequest,
   onUpdate: (job: FitJob) => void,
-  signal: AbortSignal,
 ): Promise<FitJob | null> {
+  const signal = api.signal;
   // Messages of any fit, kept until the POST answers with this job's id (the fit may be done by then).
   const early: FitJob[] = [];
   let jobId: number | null = null;
@@ -44,7 +46,7 @@ export async function runFitJob(
     else take(message.job);
   });
   const stop = () => finish(null);
-  signal.addEventListener("abort", stop);
+  signal?.addEventListener("abort", stop);
   let poll: number | undefined;
   try {
     const started = await api.startFit(body);
@@ -57,6 +59,6 @@ export async function runFitJob(
   } finally {
     window.clearInterval(poll);
     unsubscribe();
-    signal.removeEventListener("abort", stop);
+    signal?.removeEventListener("abort", stop);
   }
 }

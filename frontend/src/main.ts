@@ -1,16 +1,17 @@
 /**
- * Gyre's browser UI: the header (views, the rig this server drives and its mode, live link, who is signed
- * in), the error banner, and the routed view — or the sign-in box while nobody is signed in.
+ * Gyre's browser UI: the header (e-stop, views, the rig this server drives and its mode, live link, who is
+ * signed in), the error banner, and the routed view — or the sign-in box while nobody is signed in.
  */
 import "uplot/dist/uPlot.min.css";
 import "./style.css";
 import { AccessGuard } from "./access";
+import { api } from "./api";
 import type { AppContext } from "./context";
 import { h } from "./dom";
 import { ErrorBanner } from "./errors";
-import { LiveSocket } from "./live-socket";
+import { type LinkState, LiveSocket } from "./live-socket";
 import { RigStatus } from "./rig-status";
-import { type Route, startRouter } from "./router";
+import { type Route, type Router, startRouter } from "./router";
 import { Session } from "./session";
 import { SignInBox } from "./sign-in";
 import { TraceBuffer } from "./trace-buffer";
@@ -40,6 +41,7 @@ const ctx: AppContext = {
   rig: new RigStatus(live),
   errors: new ErrorBanner(),
   trace: new TraceBuffer(TRACE_WINDOW_S),
+  api,
 };
 live.subscribe((message) => {
   if (message.type === "frame") ctx.trace.addFrame(message);
@@ -54,8 +56,23 @@ const mode = h("span", { class: "mode", testid: "mode" }, "…");
 const estopReason = h("span", { class: "estop-reason", testid: "estop-reason" });
 const socketState = h("span", { class: "socket", testid: "live-connection" }, "live: connecting");
 const viewRoot = h("main", { id: "view", hidden: true });
-// The header's views and the rig's state, shown only while someone is signed in.
+// Escape: the one key that types nothing, so it stops the rig from any view and any field (README, UI).
+const ESTOP_KEY = "Escape";
+const estop = h(
+  "button",
+  {
+    class: "danger estop",
+    testid: "estop",
+    "aria-keyshortcuts": ESTOP_KEY,
+    title: "stop the arm now (the Esc key, from any view); Reset on Live clears it",
+    onclick: () => void emergencyStop(),
+  },
+  "EMERGENCY STOP ",
+  h("kbd", {}, "Esc"),
+);
+// The header's e-stop, views and the rig's state, shown only while someone is signed in.
 const signedInOnly = [
+  estop,
   h("nav", {}, ...links),
   h("span", { class: "spacer" }),
   h("span", { class: "muted" }, "rig"),
@@ -89,16 +106,49 @@ ctx.rig.subscribe((rig) => {
   mode.dataset.mode = rig.mode;
   estopReason.textContent = rig.estop_reason ?? "";
 });
-live.onStatus((connected) => {
-  socketState.textContent = connected ? "live ●" : "live: disconnected";
-  socketState.classList.toggle("down", !connected);
+live.onStatus((link) => {
+  socketState.textContent = linkText(link);
+  socketState.dataset.state = link.state;
+  socketState.classList.toggle("down", link.state === "down" || link.state === "full");
 });
 
+function linkText(link: LinkState): string {
+  const retry = "retryInMs" in link ? `, retrying in ${Math.round(link.retryInMs / 1000)} s` : "";
+  switch (link.state) {
+    case "open":
+      return "live ●";
+    case "connecting":
+      return "live: connecting";
+    case "down":
+      return `live: disconnected${retry}`;
+    case "full":
+      return `live: server full (${link.reason || "too many live clients"})${retry}`;
+  }
+}
+
+/** E-stop through the API no view owns, so that leaving a view never aborts it. */
+async function emergencyStop(): Promise<void> {
+  const rig = await ctx.errors.guard("Emergency stop", api.estop);
+  if (rig) ctx.rig.set(rig);
+}
+
+// In the capture phase on the window: no view or field handles the key before it.
+window.addEventListener(
+  "keydown",
+  (event) => {
+    if (event.key !== ESTOP_KEY || event.repeat || !session.state.signedIn) return;
+    event.preventDefault();
+    void emergencyStop();
+  },
+  { capture: true },
+);
+
 const access = new AccessGuard(viewRoot);
-let redraw: (() => void) | null = null;
+let router: Router | null = null;
 session.subscribe((state) => {
   access.setRole(state.signedIn ? state.role : null);
   if (!state.signedIn) {
+    router?.leave();
     live.stop();
     ctx.rig.stop();
     viewRoot.hidden = true;
@@ -117,10 +167,9 @@ session.subscribe((state) => {
   for (const element of signedInOnly) element.hidden = false;
   live.start();
   ctx.rig.start();
-  if (redraw) redraw();
-  else
-    redraw = startRouter([...routes, ...pages], viewRoot, ctx, (name) => {
-      for (const link of links) link.classList.toggle("active", link.dataset.testid === `nav-${name}`);
-    });
+  router ??= startRouter([...routes, ...pages], viewRoot, ctx, (name) => {
+    for (const link of links) link.classList.toggle("active", link.dataset.testid === `nav-${name}`);
+  });
+  router.show();
 });
 void session.start();

@@ -1,17 +1,32 @@
-/** The rig's state (GET /api/rig), polled and refreshed on live `run` messages, shared by every view. */
-import { api } from "./api";
+/**
+ * The rig's state (GET /api/rig), polled and refreshed on live `run` messages, shared by every view.
+ *
+ * The state shown is never older than the state known: one poll is in flight at a time, every answer
+ * carries the sequence number it was sent with, and an answer older than the one shown is dropped. An
+ * action's answer (e-stop, reset, stop) is numbered when it arrives, so it counts as newer than any
+ * poll sent before it: a poll answered before an e-stop cannot put "idle" back over "estop".
+ */
+import { apiWith } from "./api";
 import type { LiveSocket } from "./live-socket";
 import type { Rig, Run } from "./types";
 
 type Listener = (rig: Rig) => void;
 
 const POLL_PERIOD_MS = 1000;
+// A poll the server has not answered by then is given up, so that the next one can go.
+const POLL_TIMEOUT_MS = 5000;
 
 export class RigStatus {
   private readonly listeners = new Set<Listener>();
   private readonly runListeners = new Set<(run: Run) => void>();
   current: Rig | null = null;
   private poll: number | undefined;
+  private stopped = new AbortController();
+  /** The number of the newest poll sent or action answer taken, and of the state shown. */
+  private sequence = 0;
+  private shownSequence = 0;
+  private inFlight: Promise<void> | null = null;
+  private again = false;
 
   constructor(live: LiveSocket) {
     live.subscribe((message) => {
@@ -19,7 +34,7 @@ export class RigStatus {
       for (const listener of this.runListeners) listener(message.run);
       if (message.run.status !== "running") void this.refresh();
       else if (this.current && this.current.run_id === message.run.id) {
-        this.set({ ...this.current, run: message.run });
+        this.show(this.shownSequence, { ...this.current, run: message.run });
       }
     });
   }
@@ -27,28 +42,51 @@ export class RigStatus {
   /** Polls the rig's state until `stop`. */
   start(): void {
     this.stop();
+    this.stopped = new AbortController();
+    this.again = false;
     void this.refresh();
-    this.poll = window.setInterval(() => void this.refresh(), POLL_PERIOD_MS);
+    this.poll = window.setInterval(() => {
+      if (this.inFlight === null) void this.refresh();
+    }, POLL_PERIOD_MS);
   }
 
+  /** Stops polling and gives up the poll in flight. */
   stop(): void {
     window.clearInterval(this.poll);
     this.poll = undefined;
+    this.stopped.abort();
   }
 
   /**
-   * Fetches the rig's state; when the server is unreachable the last state stays (the header shows the link
-   * down).
+   * Fetches the rig's state; while a poll is in flight, another follows it (its answer may predate what
+   * the caller knows changed). When the server is unreachable the last state stays (the header shows the
+   * link down).
    */
-  async refresh(): Promise<void> {
-    const rig = await api.rig().catch(() => null);
-    if (rig) this.set(rig);
+  refresh(): Promise<void> {
+    if (this.inFlight !== null) {
+      this.again = true;
+      return this.inFlight;
+    }
+    const sequence = ++this.sequence;
+    const signal = AbortSignal.any([this.stopped.signal, AbortSignal.timeout(POLL_TIMEOUT_MS)]);
+    const pending = apiRig(signal)
+      .then((rig) => {
+        if (rig) this.show(sequence, rig);
+      })
+      .finally(() => {
+        this.inFlight = null;
+        if (this.again && !this.stopped.signal.aborted) {
+          this.again = false;
+          void this.refresh();
+        }
+      });
+    this.inFlight = pending;
+    return pending;
   }
 
-  /** Takes a rig state the server returned from an action (estop, reset, stop). */
+  /** Takes a rig state the server returned from an action (estop, reset, stop): newer than any poll sent. */
   set(rig: Rig): void {
-    this.current = rig;
-    for (const listener of this.listeners) listener(rig);
+    this.show(++this.sequence, rig);
   }
 
   subscribe(listener: Listener): () => void {
@@ -62,4 +100,17 @@ export class RigStatus {
     this.runListeners.add(listener);
     return () => this.runListeners.delete(listener);
   }
+
+  private show(sequence: number, rig: Rig): void {
+    if (sequence < this.shownSequence) return;
+    this.shownSequence = sequence;
+    this.current = rig;
+    for (const listener of this.listeners) listener(rig);
+  }
+}
+
+function apiRig(signal: AbortSignal): Promise<Rig | null> {
+  return apiWith(signal)
+    .rig()
+    .catch(() => null);
 }

@@ -1,5 +1,11 @@
-/** Hash routing (the returned function draws the current view afresh): `#/live`, `#/data`, `#/runs/<id>`, `#/models`, `#/models/<id>`, `#/policies`, `#/calibration`. */
+/**
+ * Hash routing: `#/live`, `#/data`, `#/runs/<id>`, `#/models`, `#/models/<id>`, `#/policies`,
+ * `#/calibration`. Each view is drawn into an element of its own with an API of its own: leaving it
+ * aborts its calls, tears it down and detaches its element, so nothing it still does reaches the next.
+ */
+import { apiWith } from "./api";
 import type { AppContext, View } from "./context";
+import { h } from "./dom";
 
 export interface Route {
   name: string;
@@ -7,29 +13,53 @@ export interface Route {
   view: View;
 }
 
+export interface Router {
+  /** Draws the current route's view afresh (and follows the address bar from then on). */
+  show: () => void;
+  /** Tears the view down and leaves `root` empty until the next `show` (signing out). */
+  leave: () => void;
+}
+
 export function startRouter(
   routes: Route[],
   root: HTMLElement,
   ctx: AppContext,
   onChange: (name: string) => void,
-): () => void {
+): Router {
+  let active = false;
   let teardown: () => void = () => undefined;
+  const clear = () => {
+    teardown();
+    teardown = () => undefined;
+    root.replaceChildren();
+  };
   const show = () => {
+    active = true;
     const [name, ...args] = window.location.hash.replace(/^#\/?/, "").split("/");
     const route = routes.find((r) => r.name === name);
     if (!route) {
       window.location.replace(`#/${routes[0].name}`);
       return;
     }
-    teardown();
-    root.replaceChildren();
+    clear();
     ctx.errors.clear();
     document.title = `Gyre · ${route.title}`;
     root.dataset.view = route.name;
-    teardown = route.view(root, ctx, args.filter(Boolean));
+    const body = h("div", { class: "view-body" });
+    root.append(body);
+    const calls = new AbortController();
+    const tearView = route.view(body, { ...ctx, api: apiWith(calls.signal) }, args.filter(Boolean));
+    teardown = () => {
+      calls.abort();
+      tearView();
+      body.remove();
+    };
     onChange(route.name);
   };
-  window.addEventListener("hashchange", show);
-  show();
-  return show;
+  window.addEventListener("hashchange", () => active && show());
+  const leave = () => {
+    active = false;
+    clear();
+  };
+  return { show, leave };
 }

@@ -3,7 +3,7 @@
  * and dropped from the address bar at once; without one, an existing cookie is asked for its role
  * (GET /api/session). A refused token, a 401 from any call, and signing out all end in "signed out".
  */
-import { ApiError, api, onSignedOut, useCsrfToken } from "./api";
+import { ApiError, api, onSignedOut } from "./api";
 import type { Role } from "./types";
 
 export type SessionState =
@@ -56,13 +56,12 @@ export class Session {
     return () => this.listeners.delete(listener);
   }
 
+  /** `csrfToken` is null when no session cookie signed in (a token header, or --no-auth). */
   private begin(role: Role, csrfToken: string | null): void {
-    useCsrfToken(csrfToken);
     this.set({ signedIn: true, role, cookie: csrfToken !== null });
   }
 
   private end(message: string | null): void {
-    useCsrfToken(null);
     this.set({ signedIn: false, message });
   }
 

@@ -2,7 +2,7 @@
  * Calibration view: sliders for the vision thresholds, the camera beside the live mask of the pixels they
  * classify, the detection result, and saving them to the server (applied to the loop at once).
  */
-import { api } from "../api";
+import { urls } from "../api";
 import type { View } from "../context";
 import { h } from "../dom";
 import { num } from "../format";
@@ -23,7 +23,7 @@ const STATE_TEXT: Record<SaveState, string> = {
 export const calibrationView: View = (root, ctx) => {
   const camera = cameraPanel();
   const mask = cameraPanel({
-    url: api.maskUrl,
+    url: urls.mask,
     testid: "mask",
     alt: "the newest frame with ball pixels cyan and patch pixels magenta",
     waiting: "waiting for the mask…",
@@ -116,7 +116,7 @@ export const calibrationView: View = (root, ctx) => {
   saveButton.addEventListener("click", async () => {
     saving = true;
     showState();
-    const stored = await ctx.errors.guard("Save thresholds", () => api.saveThresholds(sliders.values()));
+    const stored = await ctx.errors.guard("Save thresholds", () => ctx.api.saveThresholds(sliders.values()));
     saving = false;
     if (stored) {
       saved = stored;
@@ -132,7 +132,7 @@ export const calibrationView: View = (root, ctx) => {
   const unsubscribe = ctx.rig.subscribe((rig) => detection.update(rig.last_detection));
 
   void ctx.errors
-    .guard("Load thresholds", api.thresholds)
+    .guard("Load thresholds", ctx.api.thresholds)
     .then((values) => {
       if (!values) return;
       loaded = saved = values;

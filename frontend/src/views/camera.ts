@@ -2,7 +2,7 @@
  * The camera panel: the newest annotated frame (ball, patch, H segment) reloaded while shown; with other
  * options, any image of the newest frame (the calibration mask).
  */
-import { api } from "../api";
+import { urls } from "../api";
 import { h } from "../dom";
 
 const REFRESH_MS = 250;
@@ -19,7 +19,7 @@ export interface ImageFeed {
 }
 
 const CAMERA: ImageFeed = {
-  url: api.cameraUrl,
+  url: urls.camera,
   testid: "camera",
   alt: "camera frame with the detection drawn",
   waiting: "waiting for the camera…",

@@ -3,7 +3,7 @@
  * second feature), with a model's states over both: boundaries on Figure 2, regions coloured by action in the
  * state space.
  */
-import { allPages, api } from "../api";
+import { allPages } from "../api";
 import { type StatePoint, StateSpacePlot } from "../charts/state-space";
 import { stateGrid, TransitionPlot } from "../charts/transitions";
 import type { View } from "../context";
@@ -162,7 +162,7 @@ export const dataView: View = (root, ctx) => {
     const extent = statePlot.extent;
     const seedIndex = Number(seedSelect.value) || 0;
     const regions = await ctx.errors.guard("Load the model's regions", () =>
-      api.regions(model.id, {
+      ctx.api.regions(model.id, {
         x: "h_bar",
         y: column,
         x_min: extent.x[0],
@@ -192,8 +192,8 @@ export const dataView: View = (root, ctx) => {
     const answer = await ctx.errors.guard("Load transitions", () =>
       Promise.all(
         ids.map(async (id) => ({
-          run: runs.get(id) ?? (await api.run(id)),
-          transitions: await allPages((page) => api.transitions(id, page)),
+          run: runs.get(id) ?? (await ctx.api.run(id)),
+          transitions: await allPages((page) => ctx.api.transitions(id, page)),
         })),
       ),
     );
@@ -216,7 +216,7 @@ export const dataView: View = (root, ctx) => {
       const newestExploration = runs.find((run) => run.kind === "exploration");
       return newestExploration ? [newestExploration.id] : [];
     });
-    const loadedModels = await ctx.errors.guard("Load models", () => allPages(api.models));
+    const loadedModels = await ctx.errors.guard("Load models", () => allPages(ctx.api.models));
     if (!page || !loadedModels) return;
     for (const run of page) runs.set(run.id, run);
     models = loadedModels;

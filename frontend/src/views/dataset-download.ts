@@ -3,19 +3,19 @@
  * and a manifest that `gyre import` loads into any Gyre database). Fetched with the session cookie, so a
  * refusal shows in the error banner rather than as a saved error page.
  */
-import { ApiError, api, detailText } from "../api";
+import { ApiError, detailText, unanswered, urls } from "../api";
 import type { AppContext } from "../context";
 import { h } from "../dom";
 import { downloadBlob } from "../download";
 
 const FILENAME = /filename="([^"]+)"/;
 
-async function fetchDataset(ids: number[]): Promise<{ name: string; blob: Blob }> {
+async function fetchDataset(ids: number[], signal?: AbortSignal): Promise<{ name: string; blob: Blob }> {
   let response: Response;
   try {
-    response = await fetch(api.datasetUrl(ids), { credentials: "same-origin" });
+    response = await fetch(urls.dataset(ids), { credentials: "same-origin", signal });
   } catch (err) {
-    throw new ApiError(0, `server unreachable (GET /api/datasets): ${String(err)}`);
+    throw unanswered("GET /api/datasets", err, signal);
   }
   if (!response.ok) {
     const payload = (await response.json().catch(() => ({}))) as { detail?: unknown };
@@ -24,7 +24,11 @@ async function fetchDataset(ids: number[]): Promise<{ name: string; blob: Blob }
   }
   const disposition = response.headers.get("Content-Disposition") ?? "";
   const name = FILENAME.exec(disposition)?.[1] ?? `runs_${ids.join("_")}.zip`;
-  return { name, blob: await response.blob() };
+  try {
+    return { name, blob: await response.blob() };
+  } catch (err) {
+    throw unanswered("GET /api/datasets", err, signal);
+  }
 }
 
 /**
@@ -47,7 +51,7 @@ export function datasetDownload(
     const ids = runIds();
     button.disabled = true;
     button.textContent = "preparing the dataset…";
-    const dataset = await ctx.errors.guard("Download dataset", () => fetchDataset(ids));
+    const dataset = await ctx.errors.guard("Download dataset", () => fetchDataset(ids, ctx.api.signal));
     if (dataset) downloadBlob(dataset.name, dataset.blob);
     update();
   });

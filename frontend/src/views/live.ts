@@ -1,7 +1,7 @@
 /**
- * Live view: camera, streaming H / H̄ / control trace (Figure 4), the run's progress, and the rig's buttons.
+ * Live view: camera, streaming H / H̄ / control trace (Figure 4), the run's progress, and the rig's buttons
+ * (e-stop is in the header, on every view).
  */
-import { api } from "../api";
 import { LiveTraceChart } from "../charts/live-trace";
 import type { AppContext, View } from "../context";
 import { downloadText } from "../download";
@@ -95,7 +95,7 @@ export const liveView: View = (root, ctx) => {
     buttons.update(rig);
   });
   const unsubscribeRun = ctx.rig.onRun(status.updateRun);
-  void api
+  void ctx.api
     .runs({ limit: 1 })
     .then((page) => page.items[0] && status.updateRun(page.items[0]))
     .catch(() => undefined);
@@ -116,23 +116,21 @@ function controlButtons(ctx: AppContext, request: () => ExplorationRequest) {
     "Start exploration",
   );
   const stop = h("button", { testid: "stop", "data-operator": true }, "Stop run");
-  const estop = h("button", { class: "danger", testid: "estop" }, "EMERGENCY STOP");
   const reset = h("button", { testid: "reset", "data-operator": true }, "Reset");
 
   start.addEventListener("click", async () => {
-    const run = await ctx.errors.guard("Start exploration", () => api.startExploration(request()));
+    const run = await ctx.errors.guard("Start exploration", () => ctx.api.startExploration(request()));
     if (run) await ctx.rig.refresh();
   });
   const rigAction = (label: string, call: () => Promise<Rig>) => async () => {
     const rig = await ctx.errors.guard(label, call);
     if (rig) ctx.rig.set(rig);
   };
-  stop.addEventListener("click", rigAction("Stop", api.stop));
-  estop.addEventListener("click", rigAction("Emergency stop", api.estop));
-  reset.addEventListener("click", rigAction("Reset", api.reset));
+  stop.addEventListener("click", rigAction("Stop", ctx.api.stop));
+  reset.addEventListener("click", rigAction("Reset", ctx.api.reset));
 
   return {
-    element: h("div", { class: "row buttons" }, start, stop, reset, estop),
+    element: h("div", { class: "row buttons" }, start, stop, reset),
     update: (rig: Rig) => {
       stop.disabled = rig.run === null || rig.run.status !== "running";
       reset.classList.toggle("attention", rig.mode === "estop");

@@ -1,5 +1,4 @@
 /** The fitted models, newest first, every rig's or those fitted on one rig's runs; each opens its page. */
-import { api } from "../api";
 import type { AppContext } from "../context";
 import { h, tableOr } from "../dom";
 import { date, num, theta } from "../format";
@@ -16,7 +15,7 @@ export function modelsList(ctx: AppContext): { element: HTMLElement; load: () =>
 
   async function load(): Promise<void> {
     const [page] = await Promise.all([
-      ctx.errors.guard("Load models", () => api.models({ offset: pager.offset, rig: rigFilter.rig })),
+      ctx.errors.guard("Load models", () => ctx.api.models({ offset: pager.offset, rig: rigFilter.rig })),
       rigFilter.load(),
     ]);
     if (!page) return;

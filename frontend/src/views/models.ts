@@ -2,7 +2,7 @@
  * Models view: the fit form (runs, features, grounding, α, N_s, seeds) with the fit's stages as they go and the
  * model it fitted, the fitted models, and one model's page.
  */
-import { api, ApiError } from "../api";
+import { ApiError } from "../api";
 import type { AppContext, View } from "../context";
 import { field, h, numberInput, select } from "../dom";
 import { FieldErrors } from "../field-errors";
@@ -67,7 +67,6 @@ export const modelsView: View = (root, ctx, args) => {
     h("section", { class: "panel" }, h("h2", {}, "Models"), models.element),
   );
 
-  const teardown = new AbortController();
   fitButton.addEventListener("click", () => void fit());
 
   function request(): FitRequest {
@@ -110,7 +109,7 @@ export const modelsView: View = (root, ctx, args) => {
     const ticker = window.setInterval(draw, ELAPSED_TICK_MS);
     let last: FitJob | null;
     try {
-      last = await runFitJob(ctx.live, request(), onUpdate, teardown.signal);
+      last = await runFitJob(ctx.api, ctx.live, request(), onUpdate);
     } catch (err) {
       ctx.errors.show("Fit model", err);
       if (err instanceof ApiError) errors.show(err.fields);
@@ -130,7 +129,7 @@ export const modelsView: View = (root, ctx, args) => {
     }
     progress.set(last.done, last.total, `model ${last.model_id} fitted in ${elapsed()}`, "stages");
     const modelId = last.model_id;
-    const model = await ctx.errors.guard("Load model", () => api.model(modelId));
+    const model = await ctx.errors.guard("Load model", () => ctx.api.model(modelId));
     if (model) showFitted(model);
     void models.load();
   }
@@ -152,7 +151,9 @@ export const modelsView: View = (root, ctx, args) => {
   async function showRunFeatures(): Promise<void> {
     const unknown = picker.selected().filter((id) => !runs.has(id));
     if (unknown.length) {
-      const loaded = await ctx.errors.guard("Load runs", () => Promise.all(unknown.map((id) => api.run(id))));
+      const loaded = await ctx.errors.guard("Load runs", () =>
+        Promise.all(unknown.map((id) => ctx.api.run(id))),
+      );
       for (const run of loaded ?? []) runs.set(run.id, run);
     }
     features.showRuns(picker.selected().flatMap((id) => runs.get(id) ?? []));
@@ -168,13 +169,13 @@ export const modelsView: View = (root, ctx, args) => {
   })();
   void models.load();
 
-  return () => teardown.abort();
+  return () => undefined;
 };
 
 function showModel(root: HTMLElement, ctx: AppContext, id: number): () => void {
   root.append(h("p", {}, h("a", { href: "#/models" }, "← all models")));
   void (async () => {
-    const model = await ctx.errors.guard(`Load model ${id}`, () => api.model(id));
+    const model = await ctx.errors.guard(`Load model ${id}`, () => ctx.api.model(id));
     if (model) root.append(modelPage(model));
   })();
   return () => undefined;

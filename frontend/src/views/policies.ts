@@ -2,7 +2,7 @@
  * Policies view: the policies with the active one marked, create / activate, evaluations with progress,
  * Figure 3. Every rig's policies are listed; only this server's rig's can be activated, evaluated or run.
  */
-import { allPages, api } from "../api";
+import { allPages } from "../api";
 import { PerformancePlot, type PolicyPerformance } from "../charts/performance";
 import type { View } from "../context";
 import { h, tableOr } from "../dom";
@@ -159,7 +159,12 @@ export const policiesView: View = (root, ctx) => {
   async function load(): Promise<void> {
     // Every policy, model (any may become a policy) and run (for the evaluations among them).
     const result = await ctx.errors.guard("Load policies", () =>
-      Promise.all([allPages(api.policies), allPages(api.models), allPages(api.runs), api.rig()]),
+      Promise.all([
+        allPages(ctx.api.policies),
+        allPages(ctx.api.models),
+        allPages(ctx.api.runs),
+        ctx.api.rig(),
+      ]),
     );
     if (!result) return;
     [policies, models, ownRig] = [result[0], result[1], result[3].rig_name];
@@ -181,24 +186,31 @@ export const policiesView: View = (root, ctx) => {
   }
 
   async function activate(id: number): Promise<void> {
-    const policy = await ctx.errors.guard(`Activate policy ${id}`, () => api.activatePolicy(id));
+    const policy = await ctx.errors.guard(`Activate policy ${id}`, () => ctx.api.activatePolicy(id));
     if (policy) await load();
   }
 
   createButton.addEventListener("click", async () => {
-    const policy = await ctx.errors.guard("Create policy", () => api.createPolicy(createForm.request()));
+    const policy = await ctx.errors.guard("Create policy", () => ctx.api.createPolicy(createForm.request()));
     if (policy) await load();
   });
   evalButton.addEventListener("click", async () => {
-    const run = await ctx.errors.guard("Run evaluation", () => api.startEvaluation(evalForm.values()));
+    const run = await ctx.errors.guard("Run evaluation", () => ctx.api.startEvaluation(evalForm.values()));
     if (!run) return;
     trackedRun = run.id;
     evaluations.set(run.id, run);
     renderEvaluations();
   });
   controlButton.addEventListener("click", async () => {
-    const run = await ctx.errors.guard("Run control", () => api.startControl(evalForm.values().policy_id));
-    if (run) progress.set(run.revolutions_done, null, `control run ${run.id} (stop it from Live)`);
+    const run = await ctx.errors.guard("Run control", () =>
+      ctx.api.startControl(evalForm.values().policy_id),
+    );
+    if (run)
+      progress.set(
+        run.revolutions_done,
+        null,
+        `control run ${run.id} (Stop run on Live ends it; e-stop, above, stops the arm)`,
+      );
   });
 
   const unsubscribe = ctx.rig.onRun((run) => {
@@ -209,7 +221,7 @@ export const policiesView: View = (root, ctx) => {
   });
   const poll = window.setInterval(async () => {
     if (trackedRun === null || evaluations.get(trackedRun)?.status !== "running") return;
-    const run = await api.run(trackedRun).catch(() => null);
+    const run = await ctx.api.run(trackedRun).catch(() => null);
     if (run) {
       evaluations.set(run.id, run);
       scheduleRender();

@@ -2,7 +2,6 @@
  * A select of the rigs with data in this database (GET /api/rigs), "every rig" first, for the lists that
  * show every rig's runs and models while this server drives only its own.
  */
-import { api } from "../api";
 import type { AppContext } from "../context";
 import { date } from "../format";
 import { field, h, replace } from "../dom";
@@ -39,7 +38,7 @@ export class RigFilter {
 
   /** Fills the options afresh, keeping the chosen rig while it is listed. */
   async load(): Promise<void> {
-    const rigs = await this.ctx.errors.guard("Load rigs", () => api.rigs());
+    const rigs = await this.ctx.errors.guard("Load rigs", () => this.ctx.api.rigs());
     if (!rigs) return;
     const previous = this.select.value;
     replace(

@@ -2,7 +2,7 @@
  * One run's page (#/runs/<id>): what it was, how it went, its downloads, and what produced it (its rig, the
  * settings in force and the code). Any rig's run is shown; only its own server drives it.
  */
-import { api } from "../api";
+import { urls } from "../api";
 import type { View } from "../context";
 import { h } from "../dom";
 import { date, num, params, revolutions } from "../format";
@@ -32,7 +32,7 @@ function runPage(run: Run, ownRig: string | undefined, download: HTMLElement): H
           { class: "row" },
           h(
             "a",
-            { href: api.transitionsCsvUrl(run.id), download: `run-${run.id}-transitions.csv` },
+            { href: urls.transitionsCsv(run.id), download: `run-${run.id}-transitions.csv` },
             "transitions CSV",
           ),
           download,
@@ -87,8 +87,8 @@ export const runView: View = (root, ctx, args) => {
   }
   void (async () => {
     const [run, rig] = await Promise.all([
-      ctx.errors.guard(`Load run ${id}`, () => api.run(id)),
-      ctx.rig.current ?? api.rig().catch(() => null),
+      ctx.errors.guard(`Load run ${id}`, () => ctx.api.run(id)),
+      ctx.rig.current ?? ctx.api.rig().catch(() => null),
     ]);
     if (run)
       root.append(

@@ -2,7 +2,7 @@
  * A page of runs with a checkbox per run, every rig's or one rig's, shared by the Data view and the
  * model-fit form. Each run's id opens its page (#/runs/<id>).
  */
-import { api } from "../api";
+import { urls } from "../api";
 import type { AppContext } from "../context";
 import { h, tableOr } from "../dom";
 import { date, num, params, revolutions } from "../format";
@@ -90,7 +90,7 @@ export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): 
       if (opts.evaluation) cells.push(num(run.alpha), num(run.h_bar), num(run.c_bar), num(run.r_bar));
       if (opts.csv) {
         cells.push(
-          h("a", { href: api.transitionsCsvUrl(run.id), download: `run-${run.id}-transitions.csv` }, "CSV"),
+          h("a", { href: urls.transitionsCsv(run.id), download: `run-${run.id}-transitions.csv` }, "CSV"),
         );
       }
       return cells;
@@ -100,7 +100,7 @@ export function runPicker(ctx: AppContext, testid: string, opts: Options = {}): 
 
   async function load(preselect?: (runs: Run[]) => number[]): Promise<Run[] | undefined> {
     const [page] = await Promise.all([
-      ctx.errors.guard("Load runs", () => api.runs({ offset: pager.offset, rig: rigFilter.rig })),
+      ctx.errors.guard("Load runs", () => ctx.api.runs({ offset: pager.offset, rig: rigFilter.rig })),
       rigFilter.load(),
     ]);
     if (!page) return undefined;
