@@ -75,10 +75,9 @@ const signedInOnly = [
   estop,
   h("nav", {}, ...links),
   h("span", { class: "spacer" }),
-  h("span", { class: "muted" }, "rig"),
-  rigName,
-  h("span", { class: "muted" }, "mode"),
-  mode,
+  // Each label with its value, so that a wrapping header keeps them on one line.
+  h("span", { class: "labelled" }, h("span", { class: "muted" }, "rig"), rigName),
+  h("span", { class: "labelled" }, h("span", { class: "muted" }, "mode"), mode),
   estopReason,
   socketState,
 ];

@@ -144,7 +144,7 @@ function seedSection(fit: SeedFit): HTMLElement {
             `${LOW_COUNT} transitions: their P and R rest on little data.`,
         )
       : null,
-    states,
+    h("div", { class: "table-scroll" }, states),
     h(
       "div",
       { class: "heatmaps" },
