@@ -21,7 +21,9 @@ export class RigStatus {
   private readonly runListeners = new Set<(run: Run) => void>();
   current: Rig | null = null;
   private poll: number | undefined;
-  private stopped = new AbortController();
+  private polling = false;
+  /** The calls of the poll in flight: aborted by `stop`, or when the server takes too long. */
+  private pollCalls: AbortController | null = null;
   /** The number of the newest poll sent or action answer taken, and of the state shown. */
   private sequence = 0;
   private shownSequence = 0;
@@ -42,8 +44,7 @@ export class RigStatus {
   /** Polls the rig's state until `stop`. */
   start(): void {
     this.stop();
-    this.stopped = new AbortController();
-    this.again = false;
+    this.polling = true;
     void this.refresh();
     this.poll = window.setInterval(() => {
       if (this.inFlight === null) void this.refresh();
@@ -54,7 +55,9 @@ export class RigStatus {
   stop(): void {
     window.clearInterval(this.poll);
     this.poll = undefined;
-    this.stopped.abort();
+    this.polling = false;
+    this.again = false;
+    this.pollCalls?.abort();
   }
 
   /**
@@ -68,14 +71,18 @@ export class RigStatus {
       return this.inFlight;
     }
     const sequence = ++this.sequence;
-    const signal = AbortSignal.any([this.stopped.signal, AbortSignal.timeout(POLL_TIMEOUT_MS)]);
-    const pending = apiRig(signal)
+    const calls = new AbortController();
+    this.pollCalls = calls;
+    const timeout = window.setTimeout(() => calls.abort(), POLL_TIMEOUT_MS);
+    const pending = apiRig(calls.signal)
       .then((rig) => {
-        if (rig) this.show(sequence, rig);
+        if (rig && !calls.signal.aborted) this.show(sequence, rig);
       })
       .finally(() => {
+        window.clearTimeout(timeout);
         this.inFlight = null;
-        if (this.again && !this.stopped.signal.aborted) {
+        this.pollCalls = null;
+        if (this.again && this.polling) {
           this.again = false;
           void this.refresh();
         }

@@ -132,10 +132,12 @@ def test_a_status_answer_from_before_an_estop_does_not_undo_it_on_screen(
         }"""
     )
     held: list[tuple[Route, object]] = []
+    passed: list[Route] = []
     polls_after: list[Response] = []
 
     def hold_one(route: Route) -> None:
         if held:
+            passed.append(route)
             route.continue_()
         else:  # answered by the server now (idle), handed to the page only after the e-stop
             held.append((route, route.fetch()))
@@ -147,6 +149,8 @@ def test_a_status_answer_from_before_an_estop_does_not_undo_it_on_screen(
     page.evaluate("window.modesShown = []")  # the held poll is the one in flight: none answers now
     page.get_by_test_id("estop").click()
     expect(page.get_by_test_id("mode")).to_have_text("estop")
+    page.wait_for_timeout(2500)  # two and a half poll periods
+    assert not passed, "a poll was sent while another was in flight"
     page.on("response", lambda r: r.url.endswith("/api/rig") and polls_after.append(r))
     route, answer = held[0]
     route.fulfill(response=answer)  # type: ignore[arg-type]
