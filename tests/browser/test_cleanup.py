@@ -66,7 +66,7 @@ def live_attempts(page: Page, close_code: int | None) -> list[WebSocketRoute]:
     return sockets
 
 
-CLOCK_STEP_MS = 250
+CLOCK_STEP_MS = 500
 
 
 def reconnect_gaps_s(page: Page, sockets: list[WebSocketRoute], count: int) -> list[float]:
