@@ -26,6 +26,7 @@ from app.learning.fit import MAX_SEEDS, MAX_STATE_SEEDS, MAX_STATES
 from app.learning.jsonable import finite_or_none
 from app.service.fit_jobs import FitJob, FitJobStatus
 from app.service.rig_service import RigStatus, RunState
+from app.storage.records import MAX_ID, ActionName, FeatureColumn, RunKind, RunStatus
 from app.vision.detect import Detection
 from app.vision.features import FEATURE_NAMES
 from app.vision.thresholds import VisionThresholds
@@ -48,9 +49,6 @@ def _integral_float(value: Any) -> Any:
 # body's integer is strict (no bools, no strings), but 7.0 counts as 7.
 INTEGRAL_FLOAT = BeforeValidator(_integral_float)
 Int = Annotated[int, INTEGRAL_FLOAT]
-# Ids stay within the databases' int64 (beyond it a driver raises OverflowError instead of
-# finding nothing) and within what the UI's JavaScript numbers hold exactly (2⁵³ − 1).
-MAX_ID = 2**53 - 1
 Id = Annotated[int, Field(ge=1, le=MAX_ID), INTEGRAL_FLOAT]
 # Seeds of NumPy's generators and scikit-learn's random_state: 32-bit unsigned.
 Seed = Annotated[int, Field(ge=0, le=2**32 - 1), INTEGRAL_FLOAT]
@@ -58,9 +56,6 @@ Seed = Annotated[int, Field(ge=0, le=2**32 - 1), INTEGRAL_FLOAT]
 MAX_ALPHA = 1e6
 Alpha = Annotated[float, Field(ge=0, le=MAX_ALPHA, allow_inf_nan=False)]
 MAX_FIT_RUNS = 100
-ActionName = Literal["a0", "a1"]
-RunKind = Literal["exploration", "evaluation", "control"]
-RunStatus = Literal["running", "completed", "aborted", "failed"]
 
 
 class RunOut(BaseModel):
@@ -350,8 +345,6 @@ class ModelOut(BaseModel):
     provenance: dict[str, Any] | None = None
 
 
-# One literal per recorded feature column ("phase" is two: phase_cos, phase_sin).
-FeatureColumn = Literal[FEATURE_NAMES]
 # The most grid cells along one axis of GET /api/models/{id}/regions.
 MAX_REGION_CELLS = 200
 

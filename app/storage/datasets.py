@@ -2,28 +2,29 @@
 
 The manifest carries the runs with their rigs and provenance, the feature names, the units, the
 format version and each table's SHA-256, so a dataset loads anywhere without Gyre's code (as
-LeRobot's datasets do). Importing remaps run ids, keeps provenance, is refused for a dataset
-already imported, and is one transaction: a corrupt or foreign dataset imports nothing.
+LeRobot's datasets do). Importing checks every field against the stored rows' schemas
+(app.storage.records), remaps run ids, keeps provenance, is refused for a dataset already
+imported, and is one transaction: a corrupt, foreign or invalid dataset imports nothing.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 from collections.abc import Sequence
-from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 from sqlalchemy import JSON, Boolean, Float, Integer, String, insert, select
 from sqlalchemy.orm import Session
 from sqlalchemy.types import TypeEngine
 
 from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow
 from app.storage.provenance import code_version
+from app.storage.records import Count, FrameRecord, RunRecord, TransitionRecord
 
 FORMAT = "gyre-dataset"
 FORMAT_VERSION = 1
@@ -82,16 +83,60 @@ TABLES = {
 
 
 class DatasetError(ValueError):
-    """The dataset cannot be exported or imported; the message names what is wrong."""
+    """The dataset cannot be exported or imported; the message names the file and the field."""
+
+
+# A table's file: a plain name in the dataset's directory (no separator, no leading dot).
+FILE_NAME = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,127}$"
+SHA256 = r"^[0-9a-f]{64}$"
+RECORDS: dict[str, TypeAdapter[list[Any]]] = {
+    "transitions": TypeAdapter(list[TransitionRecord]),
+    "frames": TypeAdapter(list[FrameRecord]),
+}
+
+
+class FileEntry(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+    path: str = Field(pattern=FILE_NAME)
+    rows: Count
+    sha256: str = Field(pattern=SHA256)
+
+
+class Files(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+    transitions: FileEntry
+    frames: FileEntry
+
+
+class Manifest(BaseModel):
+    """What an import reads of manifest.json; the rest (rigs, units, …) is for its readers."""
+
+    model_config = ConfigDict(strict=True)
+
+    dataset_id: str = Field(pattern=SHA256)
+    runs: list[RunRecord] = Field(min_length=1)
+    files: Files
+
+    @model_validator(mode="after")
+    def _distinct_runs(self) -> Manifest:
+        ids = [run.id for run in self.runs]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"a run id appears twice in {ids}")
+        return self
 
 
 def export_dataset(session: Session, run_ids: Sequence[int], out: Path) -> dict[str, Any]:
-    """Write the runs' tables and manifest into the directory `out`; return the manifest."""
+    """Write the runs' tables and manifest into `out`, a new or empty directory (nothing is
+    overwritten and no link followed); return the manifest."""
     runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
     missing = sorted(set(run_ids) - {run.id for run in runs})
     if missing:
         raise DatasetError(f"runs {missing} not found")
-    out.mkdir(parents=True, exist_ok=True)
+    records = [_run_record(run) for run in runs]
+    checked = [_checked(RunRecord, record, f"run {record['id']}") for record in records]
+    _make_empty_directory(out)
     files = {}
     for name, (row_type, schema) in TABLES.items():
         statement = (
@@ -104,112 +149,193 @@ def export_dataset(session: Session, run_ids: Sequence[int], out: Path) -> dict[
             for row in session.scalars(statement)
         ]
         path = out / f"{name}.parquet"
-        pq.write_table(pa.Table.from_pylist(rows, schema=schema), path)
+        with _create(path) as handle:
+            pq.write_table(pa.Table.from_pylist(rows, schema=schema), handle)
         files[name] = {"path": path.name, "rows": len(rows), "sha256": _sha256(path)}
     manifest = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
         "exported_by": code_version(),
-        "runs": [_run_record(run) for run in runs],
+        "runs": records,
         "rigs": sorted({run.rig for run in runs}),
         "feature_names": sorted({name for run in runs for name in run.feature_names}),
         "units": UNITS,
         "files": files,
     }
-    manifest["dataset_id"] = _dataset_id(manifest)
-    (out / MANIFEST).write_text(json.dumps(manifest, indent=2))
+    manifest["dataset_id"] = _dataset_id(checked, {name: e["sha256"] for name, e in files.items()})
+    with _create(out / MANIFEST) as handle:
+        handle.write(json.dumps(manifest, indent=2).encode())
     return manifest
+
+
+def _make_empty_directory(out: Path) -> None:
+    """`out` made, or found empty: a link, a file or a directory with files in it is refused."""
+    try:
+        if out.is_symlink():
+            raise DatasetError(f"{out} is a symbolic link; give a new or empty directory")
+        if out.exists() and not out.is_dir():
+            raise DatasetError(f"{out} exists and is not a directory; give a new or empty one")
+        if out.is_dir() and any(out.iterdir()):
+            raise DatasetError(f"{out} is not empty; give a new or empty directory")
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise DatasetError(f"cannot write into {out}: {error.strerror or error}") from None
+
+
+def _create(path: Path) -> BinaryIO:
+    """A new file: never one that exists, nor what a link there points to."""
+    try:
+        return path.open("xb")
+    except OSError as error:
+        raise DatasetError(f"cannot create {path}: {error.strerror or error}") from None
 
 
 def import_dataset(session: Session, directory: Path) -> dict[int, int]:
     """Load a dataset into this database in the caller's transaction; {old run id: new id}.
 
-    Everything is read and checked before the first row is written.
+    Everything is read and checked (the schemas of app.storage.records, the files inside the
+    directory, their digests) before the first row is written. The dataset's id is computed
+    from its content, whatever its manifest claims, so the same content imports once.
     """
     manifest = read_manifest(directory)
-    already = session.get(ImportedDataset, manifest["dataset_id"])
+    for number, record in enumerate(manifest.runs):
+        if record.status == "running":
+            raise DatasetError(
+                f"{MANIFEST}: runs.{number}.status: run {record.id} is still running; "
+                "export it once it has ended"
+            )
+    entries = {name: getattr(manifest.files, name) for name in TABLES}
+    tables = {name: _read_table(directory, name, entry) for name, entry in entries.items()}
+    dataset_id = _dataset_id(manifest.runs, {name: e.sha256 for name, e in entries.items()})
+    already = session.get(ImportedDataset, dataset_id) or session.get(
+        ImportedDataset, manifest.dataset_id
+    )
     if already is not None:
         raise DatasetError(
-            f"dataset {manifest['dataset_id'][:12]} was already imported as runs {already.run_ids}"
+            f"dataset {dataset_id[:12]} was already imported as runs {already.run_ids}"
         )
-    tables = {name: _read_table(directory, manifest, name) for name in TABLES}
+    runs = {record.id: record for record in manifest.runs}
+    for name, rows in tables.items():
+        _check_rows_belong(entries[name].path, rows, runs)
     new_ids = {}
-    for record in manifest["runs"]:
-        values = {field: record[field] for field in RUN_FIELDS if field != "id"}
-        for field in ("started_at", "ended_at"):
-            values[field] = None if values[field] is None else datetime.fromisoformat(values[field])
-        provenance = values["provenance"] or {}
-        values["provenance"] = provenance | {
-            "imported_from": {"dataset_id": manifest["dataset_id"], "run_id": record["id"]}
+    for record in manifest.runs:
+        values = record.model_dump(exclude={"id"})
+        values["provenance"] = (record.provenance or {}) | {
+            "imported_from": {"dataset_id": dataset_id, "run_id": record.id}
         }
-        new_ids[record["id"]] = session.scalar(insert(Run).values(**values).returning(Run.id))
-    for name, table in tables.items():
-        rows = table.to_pylist()
-        unknown = {row["run_id"] for row in rows} - set(new_ids)
-        if unknown:
-            raise DatasetError(
-                f"{name}.parquet has rows of runs {sorted(unknown)} that the manifest lacks"
-            )
+        new_ids[record.id] = session.scalar(insert(Run).values(**values).returning(Run.id))
+    for name, rows in tables.items():
         for row in rows:
             row["run_id"] = new_ids[row["run_id"]]
-            for vector in ("start_features", "features"):
-                if vector in row:  # not measured is None, as the recorder stores it
-                    row[vector] = [_finite_or_none(value) for value in row[vector]]
         if rows:
             session.execute(insert(TABLES[name][0]), rows)
-    session.add(ImportedDataset(id=manifest["dataset_id"], run_ids=list(new_ids.values())))
+    session.add(ImportedDataset(id=dataset_id, run_ids=list(new_ids.values())))
     return new_ids
 
 
-def _finite_or_none(value: float | None) -> float | None:
-    return value if value is not None and math.isfinite(value) else None
+def _check_rows_belong(file: str, rows: list[dict[str, Any]], runs: dict[int, RunRecord]) -> None:
+    """Each row is of a run of the manifest, once per index, with that run's feature columns."""
+    seen = set()
+    for number, row in enumerate(rows):
+        where = f"{file}: row {number}"
+        run = runs.get(row["run_id"])
+        if run is None:
+            raise DatasetError(f"{where}: run_id: run {row['run_id']} is not in the manifest")
+        key = (row["run_id"], row["index"])
+        if key in seen:
+            raise DatasetError(f"{where}: index: run {key[0]} has index {key[1]} twice")
+        seen.add(key)
+        for vector in ("start_features", "features"):
+            if vector in row and len(row[vector]) != len(run.feature_names):
+                raise DatasetError(
+                    f"{where}: {vector}: {len(row[vector])} values, but run {run.id} "
+                    f"records {len(run.feature_names)} (feature_names)"
+                )
 
 
-def read_manifest(directory: Path) -> dict[str, Any]:
-    """The dataset's manifest, checked for format, version and completeness."""
-    path = Path(directory) / MANIFEST
+def read_manifest(directory: Path) -> Manifest:
+    """The dataset's manifest, checked for format, version and every field an import reads."""
+    path = _dataset_file(directory, MANIFEST, MANIFEST)
     try:
-        manifest = json.loads(path.read_text())
+        data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise DatasetError(f"{directory} is not a Gyre dataset: no {MANIFEST}") from None
-    except (OSError, ValueError) as error:
-        raise DatasetError(f"{path}: not readable JSON ({error})") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise DatasetError(f"{path}: not a Gyre dataset (format {manifest.get('format')!r})")
-    if manifest.get("format_version") != FORMAT_VERSION:
+    except OSError as error:
+        raise DatasetError(f"{MANIFEST}: not readable ({error.strerror or error})") from None
+    except (ValueError, RecursionError) as error:
+        raise DatasetError(f"{MANIFEST}: not readable JSON ({error})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        found = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise DatasetError(f"{MANIFEST}: format: not a Gyre dataset (format {found!r})")
+    if data.get("format_version") != FORMAT_VERSION:
         raise DatasetError(
-            f"{path}: format version {manifest.get('format_version')!r}; "
+            f"{MANIFEST}: format_version: {data.get('format_version')!r}; "
             f"this Gyre reads version {FORMAT_VERSION}"
         )
-    for key in ("dataset_id", "runs", "files"):
-        if key not in manifest:
-            raise DatasetError(f"{path}: the manifest has no {key!r}")
-    for record in manifest["runs"]:
-        absent = [field for field in RUN_FIELDS if field not in record]
-        if absent:
-            raise DatasetError(f"{path}: run {record.get('id')!r} lacks {absent}")
-    return manifest
+    return _checked(Manifest, data, MANIFEST)
 
 
-def _read_table(directory: Path, manifest: dict[str, Any], name: str) -> pa.Table:
-    entry = manifest["files"].get(name)
-    if entry is None:
-        raise DatasetError(f"the manifest lists no {name} table")
-    path = Path(directory) / entry["path"]
+def _checked(schema: type[BaseModel] | TypeAdapter[Any], value: Any, where: str) -> Any:
+    """`value` validated by the schema; DatasetError naming where and the fields otherwise."""
+    adapter = schema if isinstance(schema, TypeAdapter) else TypeAdapter(schema)
+    try:
+        return adapter.validate_python(value)
+    except ValidationError as error:
+        raise DatasetError(f"{where}: {_problems(error)}") from None
+
+
+def _problems(error: ValidationError, shown: int = 3) -> str:
+    """The first problems, one line: `runs.0.kind: Input should be …`."""
+    problems = error.errors(include_url=False, include_input=False)
+    text = "; ".join(
+        f"{'.'.join(map(str, problem['loc'])) or 'value'}: {problem['msg']}"
+        for problem in problems[:shown]
+    )
+    more = len(problems) - shown
+    return text + (f" (and {more} more)" if more > 0 else "")
+
+
+def _dataset_file(directory: Path, name: str, field: str) -> Path:
+    """The dataset's file `name`, its path resolved (links too) and required to lie inside the
+    dataset's directory. The refusal reads the same whether or not a file exists there."""
+    root = Path(directory).resolve()
+    try:
+        path = (root / name).resolve()
+    except (OSError, RuntimeError):  # a loop of links
+        path = root
+    if path == root or not path.is_relative_to(root):
+        raise DatasetError(f"{field}: {name!r} is not a file inside the dataset's directory")
+    return path
+
+
+def _read_table(directory: Path, name: str, entry: FileEntry) -> list[dict[str, Any]]:
+    """The table's rows, checked against its digest, its schema and its records' schema."""
+    path = _dataset_file(directory, entry.path, f"{MANIFEST}: files.{name}.path")
     if not path.is_file():
-        raise DatasetError(f"{path} is missing")
-    if _sha256(path) != entry["sha256"]:
-        raise DatasetError(f"{path} is corrupt: its SHA-256 differs from the manifest's")
+        raise DatasetError(f"{MANIFEST}: files.{name}.path: {entry.path!r} is missing")
+    if _sha256(path) != entry.sha256:
+        raise DatasetError(f"{entry.path} is corrupt: its SHA-256 differs from the manifest's")
     try:
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as error:
-        raise DatasetError(f"{path}: not a readable Parquet file ({error})") from None
+        raise DatasetError(f"{entry.path}: not a readable Parquet file ({error})") from None
     expected = TABLES[name][1]
     if not table.schema.equals(expected):
-        raise DatasetError(f"{path}: columns {table.schema.names}, expected {expected.names}")
-    if table.num_rows != entry["rows"]:
-        raise DatasetError(f"{path}: {table.num_rows} rows, the manifest says {entry['rows']}")
-    return table
+        raise DatasetError(
+            f"{entry.path}: columns {table.schema.names} of types {table.schema.types}, "
+            f"expected {expected.names} of types {expected.types}"
+        )
+    if table.num_rows != entry.rows:
+        raise DatasetError(f"{entry.path}: {table.num_rows} rows, the manifest says {entry.rows}")
+    try:
+        records = RECORDS[name].validate_python(table.to_pylist())
+    except ValidationError as error:
+        first = error.errors(include_url=False, include_input=False)[0]
+        row, *field = first["loc"]
+        raise DatasetError(
+            f"{entry.path}: row {row}: {'.'.join(map(str, field)) or 'row'}: {first['msg']}"
+        ) from None
+    return [record.model_dump() for record in records]
 
 
 def _run_record(run: Run) -> dict[str, Any]:
@@ -219,9 +345,10 @@ def _run_record(run: Run) -> dict[str, Any]:
     return record
 
 
-def _dataset_id(manifest: dict[str, Any]) -> str:
-    """A dataset's identity: its runs and tables' contents (not when or by whom it was made)."""
-    content = {"runs": manifest["runs"], "files": manifest["files"]}
+def _dataset_id(runs: Sequence[RunRecord], tables: dict[str, str]) -> str:
+    """A dataset's identity: its runs as checked and its tables' digests (not when or by whom it
+    was made, nor how its manifest spells a number)."""
+    content = {"runs": [run.model_dump(mode="json") for run in runs], "tables": tables}
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 

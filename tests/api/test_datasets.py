@@ -25,6 +25,7 @@ from app.storage import queries
 from app.storage.datasets import export_dataset
 from app.storage.db import make_engine, make_session_factory
 from app.storage.models import Run, utc_now
+from tests.api.dataset_edits import edit_manifest, read_rows, rewrite_table
 from tests.api.utils import explore
 
 
@@ -158,3 +159,131 @@ def checkpointed_bytes(path: Path) -> int:
     with sqlite3.connect(path) as connection:
         connection.execute("PRAGMA wal_checkpoint(TRUNCATE)")
     return path.stat().st_size
+
+
+def one_line_refusal(result) -> str:
+    """The CLI's refusal: exit code 1, a single line, no traceback."""
+    assert result.exit_code == 1, (result.exit_code, result.output, result.exception)
+    assert isinstance(result.exception, SystemExit), result.exception
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.output, result.output
+    return lines[0]
+
+
+def set_run_field(field: str, value):
+    def change(manifest: dict) -> None:
+        manifest["runs"][0][field] = value
+
+    return change
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "named"),
+    [
+        ("kind", "bogus", "runs.0.kind"),
+        ("params", "string", "runs.0.params"),
+        ("feature_names", "h_bar", "runs.0.feature_names"),
+        ("feature_names", ["h_bar", "h_bar"], "runs.0"),
+        ("revolutions_done", math.inf, "runs.0.revolutions_done"),
+        ("revolutions_done", 2**63, "runs.0.revolutions_done"),
+        ("alpha", math.nan, "runs.0.alpha"),
+        ("params", {"plan": math.inf}, "runs.0.params"),
+        ("reason", "x" * 201, "runs.0.reason"),
+        ("status", "running", "runs.0.status"),
+        ("started_at", "yesterday", "runs.0.started_at"),
+    ],
+)
+def test_a_run_the_api_could_not_answer_with_is_refused_naming_its_field(
+    client: TestClient, exported, field, value, named
+) -> None:
+    _, directory = exported
+    edit_manifest(directory, set_run_field(field, value))
+    line = one_line_refusal(import_into(client.app.state.settings.db_url, directory))
+    assert f"manifest.json: {named}" in line, line
+    assert client.get("/api/runs").json()["total"] == 2  # the exported runs only
+
+
+@pytest.mark.parametrize(
+    ("table", "column", "value", "named"),
+    [
+        ("transitions", "action", "a9", "action"),
+        ("transitions", "h_bar", math.inf, "h_bar"),
+        ("transitions", "cost", math.nan, "cost"),
+        ("transitions", "features", [math.inf, 0.0, 0.0, 0.0, 0.0, 0.0], "features.0"),
+        ("transitions", "features", [1.0], "features"),
+        ("transitions", "index", 2, "index"),  # row 3 repeats row 2's index
+        ("transitions", "run_id", 99, "run_id"),
+        ("frames", "t", -math.inf, "t"),
+        ("frames", "target_1", 300, "target_1"),
+        ("frames", "ball_y", None, "ball_x and ball_y"),
+    ],
+)
+def test_a_row_the_api_could_not_answer_with_is_refused_naming_file_row_and_field(
+    client: TestClient, exported, table, column, value, named
+) -> None:
+    _, directory = exported
+    rows = read_rows(directory, table)
+    rows[3][column] = value
+    rewrite_table(directory, table, rows)
+    line = one_line_refusal(import_into(client.app.state.settings.db_url, directory))
+    assert f"{table}.parquet: row 3: {named}" in line, line
+    assert client.get("/api/runs").status_code == 200
+    assert client.get("/api/runs").json()["total"] == 2
+
+
+def test_a_path_outside_the_dataset_is_refused_alike_whether_or_not_a_file_is_there(
+    client: TestClient, exported, tmp_path: Path
+) -> None:
+    _, directory = exported
+    url = client.app.state.settings.db_url
+    outside = tmp_path / "private_key"
+    outside.write_text("secret")
+
+    def refusal(path: str) -> str:
+        edit_manifest(directory, lambda manifest: manifest["files"]["frames"].update(path=path))
+        return one_line_refusal(import_into(url, directory)).replace(path, "PATH")
+
+    seen = {
+        refusal(path)
+        for path in (str(outside), str(tmp_path / "absent"), "../private_key", "../absent")
+    }
+    (directory / "link").symlink_to(outside)
+    (directory / "dangling").symlink_to(tmp_path / "absent")
+    (directory / "loop").symlink_to(directory / "loop")
+    links = {refusal(name) for name in ("link", "dangling", "loop")}
+    assert len(seen) == 1 and "files.frames.path" in seen.pop()
+    assert len(links) == 1 and "is not a file inside the dataset" in links.pop()
+    (directory / "manifest.json").rename(tmp_path / "manifest.json")
+    (directory / "manifest.json").symlink_to(tmp_path / "manifest.json")
+    assert "is not a file inside" in one_line_refusal(import_into(url, directory))
+    assert client.get("/api/runs").json()["total"] == 2
+
+
+def test_the_same_content_imports_once_whatever_id_its_manifest_claims(exported, tmp_path):
+    _, directory = exported
+    fresh = f"sqlite:///{tmp_path / 'fresh.db'}"
+    assert import_into(fresh, directory).exit_code == 0
+    edit_manifest(directory, lambda manifest: manifest.update(dataset_id="0" * 64))
+    edit_manifest(directory, set_run_field("alpha", None))  # as exported: null, not 0
+    line = one_line_refusal(import_into(fresh, directory))
+    assert "already imported as runs [1, 2]" in line
+    assert run_count(fresh) == 2
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "not json",
+        "[1, 2]",
+        "[" * 100_000 + "]" * 100_000,
+        '{"format": "gyre-dataset", "format_version": 1}',
+        '{"format": "gyre-dataset", "format_version": 1, "dataset_id": 5, "runs": "x"}',
+        '{"format": "gyre-dataset", "format_version": 2}',
+    ],
+)
+def test_a_malformed_manifest_is_one_line_not_a_traceback(exported, tmp_path, text):
+    _, directory = exported
+    (directory / "manifest.json").write_text(text)
+    fresh = f"sqlite:///{tmp_path / 'fresh.db'}"
+    assert "manifest.json" in one_line_refusal(import_into(fresh, directory))
+    assert run_count(fresh) == 0

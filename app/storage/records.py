@@ -1,0 +1,134 @@
+"""What a stored run, transition and frame may hold, as pydantic schemas.
+
+The API answers with these literals and bounds (app.api.schemas imports them), and an imported
+dataset is checked against the schemas row by row before anything is written, so that no row
+reaches the database that the API could not answer with.
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    model_validator,
+)
+
+from app.storage.models import RIG_NAME_LENGTH
+from app.vision.features import FEATURE_NAMES
+
+# Ids stay within the databases' int64 (beyond it a driver raises OverflowError instead of
+# finding nothing) and within what the UI's JavaScript numbers hold exactly (2⁵³ − 1).
+MAX_ID = 2**53 - 1
+ActionName = Literal["a0", "a1"]
+RunKind = Literal["exploration", "evaluation", "control"]
+RunStatus = Literal["running", "completed", "aborted", "failed"]
+# One literal per recorded feature column ("phase" is two: phase_cos, phase_sin).
+FeatureColumn = Literal[FEATURE_NAMES]
+
+
+def _finite_json(value: Any) -> Any:
+    """A JSON value whose every number is finite: the API's JSON cannot carry NaN or ∞."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{value} is not a finite number")
+    if isinstance(value, dict):
+        for item in value.values():
+            _finite_json(item)
+    elif isinstance(value, list):
+        for item in value:
+            _finite_json(item)
+    return value
+
+
+def _nan_as_none(value: Any) -> Any:
+    """NaN is "not measured", as null is (a dataset from elsewhere may write either)."""
+    return None if isinstance(value, float) and math.isnan(value) else value
+
+
+FiniteJson = Annotated[dict[str, Any], AfterValidator(_finite_json)]
+Count = Annotated[int, Field(ge=0, le=MAX_ID)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+# A measurement: a finite number, or None (or NaN) when it was not measured; ∞ is refused.
+Measured = Annotated[Finite | None, BeforeValidator(_nan_as_none)]
+FeatureVector = Annotated[list[Measured], Field(max_length=len(FEATURE_NAMES))]
+Notch = Annotated[int, Field(ge=0, le=254)]
+# Datetimes arrive as ISO 8601 text in a manifest: the one field lax about its input type.
+Timestamp = Annotated[datetime, Strict(False)]
+
+
+class _Record(BaseModel):
+    """A stored row: a bool is not a number and a string is not a number either."""
+
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+
+class RunRecord(_Record):
+    """A run's columns as a dataset carries them (`id` is its id where it was recorded)."""
+
+    id: Annotated[int, Field(ge=1, le=MAX_ID)]
+    rig: str = Field(min_length=1, max_length=RIG_NAME_LENGTH)
+    kind: RunKind
+    status: RunStatus
+    schedule: str | None = Field(max_length=16)
+    params: FiniteJson
+    alpha: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None
+    started_at: Timestamp
+    ended_at: Timestamp | None
+    revolutions_done: Count
+    revolutions_planned: Count | None
+    reason: str | None = Field(max_length=200)
+    feature_names: list[FeatureColumn] = Field(max_length=len(FEATURE_NAMES))
+    provenance: FiniteJson | None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> RunRecord:
+        if len(set(self.feature_names)) != len(self.feature_names):
+            raise ValueError(f"feature_names repeats a name: {self.feature_names}")
+        if self.kind == "evaluation" and self.alpha is None:
+            raise ValueError("an evaluation run needs its alpha")
+        return self
+
+
+class TransitionRecord(_Record):
+    """One revolution: start features, action, features after, cost."""
+
+    run_id: int
+    index: Count
+    action: ActionName
+    cost: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    start_h_bar: Measured
+    h_bar: Measured
+    start_features: FeatureVector
+    features: FeatureVector
+    valid: bool
+
+
+class FrameRecord(_Record):
+    """One tick: the detection (a position is both coordinates or neither) and the targets."""
+
+    run_id: int
+    index: Count
+    revolution: Count
+    t: Finite
+    h: Measured
+    ball_x: Measured
+    ball_y: Measured
+    patch_x: Measured
+    patch_y: Measured
+    ok: bool
+    target_1: Notch
+    target_2: Notch
+
+    @model_validator(mode="after")
+    def _positions_whole(self) -> FrameRecord:
+        for name in ("ball", "patch"):
+            if (getattr(self, f"{name}_x") is None) != (getattr(self, f"{name}_y") is None):
+                raise ValueError(f"{name}_x and {name}_y: one is measured, the other not")
+        return self
