@@ -287,3 +287,37 @@ def test_a_malformed_manifest_is_one_line_not_a_traceback(exported, tmp_path, te
     fresh = f"sqlite:///{tmp_path / 'fresh.db'}"
     assert "manifest.json" in one_line_refusal(import_into(fresh, directory))
     assert run_count(fresh) == 0
+
+
+def export_to(client: TestClient, run_id: int, out: Path):
+    url = client.app.state.settings.db_url
+    return CliRunner().invoke(
+        cli, ["export", "--runs", str(run_id), "--out", str(out), "--db", url]
+    )
+
+
+def test_export_refuses_a_link_a_file_or_a_directory_with_files_and_overwrites_nothing(
+    client: TestClient, tmp_path: Path
+) -> None:
+    run_id = explore(client, "a1*4")["id"]
+    target = tmp_path / "passwd"  # a system file the export must not touch
+    target.write_text("root:x:0:0\n")
+    linked = tmp_path / "linked"
+    linked.mkdir()
+    (linked / "manifest.json").symlink_to(target)
+    (tmp_path / "link").symlink_to(tmp_path / "elsewhere", target_is_directory=True)
+    refusals = {
+        out.name: one_line_refusal(export_to(client, run_id, out))
+        for out in (target, linked, tmp_path / "link")
+    }
+    assert "exists and is not a directory" in refusals["passwd"]
+    assert "is not empty" in refusals["linked"]
+    assert "is a symbolic link" in refusals["link"]
+    assert target.read_text() == "root:x:0:0\n"
+    assert not (tmp_path / "elsewhere").exists()
+    unwritable = one_line_refusal(export_to(client, run_id, Path("/proc/gyre-export")))
+    assert "cannot write into /proc/gyre-export" in unwritable
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert export_to(client, run_id, empty).exit_code == 0
+    assert (empty / "manifest.json").is_file()
