@@ -217,7 +217,12 @@ export interface paths {
         get: operations["read_run_api_runs__run_id__get"];
         put?: never;
         post?: never;
-        delete?: never;
+        /**
+         * Remove Run
+         * @description Delete a run that is not running, with its transitions and frames (operator only); the
+         *     models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion).
+         */
+        delete: operations["remove_run_api_runs__run_id__delete"];
         options?: never;
         head?: never;
         patch?: never;
@@ -2146,6 +2151,92 @@ export interface operations {
             };
             /** @description no such id */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    remove_run_api_runs__run_id__delete: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the rig's state does not allow it (a run is on, e-stop, drivers still lost) */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };

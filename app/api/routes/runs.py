@@ -1,4 +1,5 @@
-"""Runs: start exploration, evaluation and control; list them; read their transitions and frames."""
+"""Runs: start exploration, evaluation and control; list them; read their transitions and frames;
+delete them."""
 
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ from app.control.schedules import parse_plan, random_schedule
 from app.service.rig_service import control_run, policy_rule
 from app.storage import queries
 from app.storage.models import Run
+from app.storage.run_deletion import RunNotFound, RunStillRunning, delete_run
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 CSV_COLUMNS = ("index", "start_h_bar", "action", "h_bar", "cost", "valid")
@@ -123,6 +125,19 @@ def list_runs(
 def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
     run = get_or_404(session, Run, run_id, "run")
     return run_out(run, queries.mean_h_bar_and_cost(session, [run_id]).get(run_id))
+
+
+@router.delete("/{run_id:id}", status_code=204, responses=errors(404, 409))
+def remove_run(run_id: IdPath, session: SessionDep) -> None:
+    """Delete a run that is not running, with its transitions and frames (operator only); the
+    models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion)."""
+    try:
+        delete_run(session, run_id)
+    except RunNotFound as error:
+        raise HTTPException(404, str(error)) from None
+    except RunStillRunning as error:
+        raise HTTPException(409, str(error)) from None
+    session.commit()
 
 
 def transitions_csv(session_factory: sessionmaker, run_id: int) -> Iterator[str]:

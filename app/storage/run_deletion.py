@@ -1,0 +1,44 @@
+"""Deleting a run: its recorded rows go; what was learned from it stays, naming it.
+
+A run is referenced by its transitions and frames (foreign keys; its settle H̄ are a column of
+its own row), by the models fitted on it (`ModelRow.run_ids`, and the SHA-256 of the exact
+transitions in their provenance) and by the record of the dataset it was imported from. The
+models are kept, and so are their policies, which may be running on a rig: a model is its
+own audit record (counts, P, R, policy), and its `run_ids` then name runs that are gone rather
+than vanish with them. An imported dataset's record forgets the run, and once none of its runs
+is left the dataset may be imported again.
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import delete, select
+from sqlalchemy.orm import Session
+
+from app.storage.models import FrameRow, ImportedDataset, Run, TransitionRow
+
+
+class RunNotFound(LookupError):
+    """No run has this id."""
+
+
+class RunStillRunning(RuntimeError):
+    """The run is recording (on this rig or another server's): stop it first."""
+
+
+def delete_run(session: Session, run_id: int) -> None:
+    """Delete the run with its transitions and frames in the caller's transaction."""
+    run = session.get(Run, run_id)
+    if run is None:
+        raise RunNotFound(f"run {run_id} not found")
+    if run.status == "running":
+        raise RunStillRunning(f"run {run_id} is running; stop it before deleting it")
+    session.execute(delete(TransitionRow).where(TransitionRow.run_id == run_id))
+    session.execute(delete(FrameRow).where(FrameRow.run_id == run_id))
+    for dataset in session.scalars(select(ImportedDataset)):
+        if run_id in dataset.run_ids:
+            remaining = [other for other in dataset.run_ids if other != run_id]
+            if remaining:
+                dataset.run_ids = remaining
+            else:
+                session.delete(dataset)
+    session.delete(run)
