@@ -43,7 +43,8 @@ Notch = Annotated[int, Field(ge=0, le=254)]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # A refusal never echoes a value back: the file may hold secrets (hardware.secrets).
+    model_config = ConfigDict(extra="forbid", frozen=True, hide_input_in_errors=True)
 
 
 class SimSection(_Section):

@@ -25,6 +25,7 @@ from sqlalchemy.types import TypeEngine
 from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow
 from app.storage.provenance import code_version
 from app.storage.records import Count, FrameRecord, RunRecord, TransitionRecord
+from hardware.secrets import redact, redact_json
 
 FORMAT = "gyre-dataset"
 FORMAT_VERSION = 1
@@ -220,7 +221,8 @@ def import_dataset(session: Session, directory: Path) -> dict[int, int]:
     new_ids = {}
     for record in manifest.runs:
         values = record.model_dump(exclude={"id"})
-        values["provenance"] = (record.provenance or {}) | {
+        values["reason"] = None if record.reason is None else redact(record.reason)
+        values["provenance"] = redact_json(record.provenance or {}) | {
             "imported_from": {"dataset_id": dataset_id, "run_id": record.id}
         }
         new_ids[record.id] = session.scalar(insert(Run).values(**values).returning(Run.id))
@@ -340,6 +342,8 @@ def _read_table(directory: Path, name: str, entry: FileEntry) -> list[dict[str, 
 
 def _run_record(run: Run) -> dict[str, Any]:
     record = {field: getattr(run, field) for field in RUN_FIELDS}
+    record["provenance"] = redact_json(record["provenance"])
+    record["reason"] = None if record["reason"] is None else redact(record["reason"])
     for field in ("started_at", "ended_at"):
         record[field] = None if record[field] is None else record[field].isoformat()
     return record

@@ -8,12 +8,14 @@ import threading
 import time
 from pathlib import Path
 from typing import Literal
+from urllib.parse import quote, urlsplit, urlunsplit
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
 
 from hardware.interfaces import Camera, DriverFault, Frame
+from hardware.secrets import SecretUrl
 
 log = logging.getLogger(__name__)
 
@@ -26,17 +28,53 @@ class OpenCVCameraConfig(BaseModel):
     loop running as fast as the CPU allows sees every frame once. Resolution, fps and exposure
     are requested from live devices only; `exposure_raw` is in the backend's units (V4L2: 100 µs)
     and switches auto-exposure off.
+
+    A source's credentials never show (hardware.secrets): not in a fault, a log line, the rig's
+    status, a run's provenance or an export. `password` keeps a URL's password apart from it,
+    for a source that names the user only (`rtsp://admin@cam/stream`).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # A refusal never echoes the section back: it may hold a URL's password.
+    model_config = ConfigDict(extra="forbid", frozen=True, hide_input_in_errors=True)
 
-    source: int | str = 0
+    source: int | SecretUrl = 0
+    password: SecretStr | None = None
     width_px: int | None = Field(None, gt=0)
     height_px: int | None = Field(None, gt=0)
     fps: float | None = Field(None, gt=0)
     exposure_raw: float | None = None
     replay: Literal["realtime", "on_demand"] = "realtime"
     frame_timeout_s: float = Field(1.0, gt=0)
+
+    @model_validator(mode="after")
+    def _password_has_a_user(self) -> OpenCVCameraConfig:
+        if self.password is not None and urlsplit(self.location).username is None:
+            raise ValueError("password needs a source URL that names the user (rtsp://user@…)")
+        return self
+
+    @property
+    def location(self) -> str:
+        """The source as written in the rig file (credentials and all): only OpenCV sees it."""
+        source = self.source
+        return str(source) if isinstance(source, int) else source.get_secret_value()
+
+    @property
+    def label(self) -> str:
+        """The source as shown: its credentials redacted."""
+        return str(self.source)
+
+    def opened(self) -> int | str:
+        """What OpenCV opens: a device index, or the path or URL with `password` filled in."""
+        location = self.location
+        if location.isdigit():
+            return int(location)
+        if self.password is None:
+            return location
+        parts = urlsplit(location)
+        host = parts.netloc.rpartition("@")[2]
+        user = parts.netloc.rpartition("@")[0].partition(":")[0]
+        password = quote(self.password.get_secret_value(), safe="")
+        return urlunsplit(parts._replace(netloc=f"{user}:{password}@{host}"))
 
 
 class OpenCVCamera(Camera):
@@ -52,11 +90,9 @@ class OpenCVCamera(Camera):
 
     def __init__(self, config: OpenCVCameraConfig, connect: bool = True) -> None:
         self.config = config
-        source = config.source
-        self.is_file = isinstance(source, str) and Path(source).is_file()
-        self._source: int | str = (
-            int(source) if isinstance(source, str) and source.isdigit() else source
-        )
+        self.is_file = not isinstance(config.source, int) and Path(config.location).is_file()
+        self.label = config.label
+        self._source = config.opened()
         self._lock = threading.Lock()
         self._new_frame = threading.Event()
         self._stop = threading.Event()
@@ -81,7 +117,7 @@ class OpenCVCamera(Camera):
         """Open the source and, unless replaying on demand, start the reader thread."""
         capture = cv2.VideoCapture(self._source)
         if not capture.isOpened():
-            raise DriverFault(f"cannot open camera {self.config.source!r}")
+            raise DriverFault(f"cannot open camera {self.label!r}")
         if not self.is_file:
             self._request_settings(capture)
         self.width_px = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
@@ -89,7 +125,7 @@ class OpenCVCamera(Camera):
         self.fps = float(capture.get(cv2.CAP_PROP_FPS))
         if self.is_file and not self.on_demand and not self.fps > 0:
             capture.release()
-            raise DriverFault(f"video file {self.config.source!r} has no frame rate to replay at")
+            raise DriverFault(f"video file {self.label!r} has no frame rate to replay at")
         self.dropped_frames = 0
         self._latest: Frame | None = None
         self._latest_returned = False
@@ -104,7 +140,7 @@ class OpenCVCamera(Camera):
         self._thread = threading.Thread(
             target=self._read_continuously,
             args=(capture, self._stop),
-            name=f"camera-{self.config.source}",
+            name=f"camera-{self.label}",
             daemon=True,
         )
         self._thread.start()
@@ -113,15 +149,14 @@ class OpenCVCamera(Camera):
         if self.on_demand:
             return self._read_next_from_file()
         if self._thread is None:
-            raise DriverFault(f"camera {self.config.source!r} is closed")
+            raise DriverFault(f"camera {self.label!r} is closed")
         if not self._new_frame.wait(self.config.frame_timeout_s):
             raise DriverFault(
-                f"camera {self.config.source!r} delivered no frame for "
-                f"{self.config.frame_timeout_s} s"
+                f"camera {self.label!r} delivered no frame for {self.config.frame_timeout_s} s"
             )
         with self._lock:
             if self._latest is None or self._latest_returned:
-                raise DriverFault(f"end of video file {self.config.source!r}")
+                raise DriverFault(f"end of video file {self.label!r}")
             self._latest_returned = True
             if not self._ended:
                 self._new_frame.clear()
@@ -137,7 +172,7 @@ class OpenCVCamera(Camera):
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             if self._thread.is_alive():
-                log.warning("camera %r reader did not stop within 2 s", self.config.source)
+                log.warning("camera %r reader did not stop within 2 s", self.label)
             self._thread = None
         with self._lock:  # never release a capture that a replay read is still using
             if self._capture is not None:
@@ -158,15 +193,15 @@ class OpenCVCamera(Camera):
             ]
         for prop, value in requests:
             if value is not None and not capture.set(prop, value):
-                log.warning("camera %r refused property %d = %s", self.config.source, prop, value)
+                log.warning("camera %r refused property %d = %s", self.label, prop, value)
 
     def _read_next_from_file(self) -> Frame:
         with self._lock:
             if self._capture is None:
-                raise DriverFault(f"camera {self.config.source!r} is closed")
+                raise DriverFault(f"camera {self.label!r} is closed")
             ok, image = self._capture.read()
             if not ok:
-                raise DriverFault(f"end of video file {self.config.source!r}")
+                raise DriverFault(f"end of video file {self.label!r}")
             index = self._next_index
             self._next_index += 1
             self._captured_s = time.monotonic()

@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from app.storage.datasets import RUN_FIELDS, DatasetError, import_dataset
+from hardware.secrets import redact_json
 from tests.api.dataset_edits import edit_manifest, read_manifest, read_rows, rewrite_table
 from tests.api.utils import explore
 
@@ -182,12 +183,12 @@ def assert_intact(client: TestClient, directory: Path, new_ids: dict[int, int]) 
     tables = {name: read_rows(directory, name) for name in ("transitions", "frames")}
     for record in manifest["runs"]:
         run = client.get(f"/api/runs/{new_ids[record['id']]}").json()
-        for field in set(RUN_FIELDS) - {"id", "started_at", "ended_at", "provenance", "rig"}:
+        for field in set(RUN_FIELDS) - {"id", "started_at", "ended_at", "provenance", "reason"}:
             assert run[field] == measured(record[field]), field
-        assert run["rig"] == record["rig"]
+        assert run["reason"] == redact_json(record["reason"])  # a URL's password reads ***
         imported_from = run["provenance"].pop("imported_from")
         assert imported_from["run_id"] == record["id"]
-        assert run["provenance"] == (record["provenance"] or {})
+        assert run["provenance"] == redact_json(record["provenance"] or {})
         transitions = client.get(f"/api/runs/{run['id']}/transitions?limit=10000").json()
         expected = [row for row in tables["transitions"] if row["run_id"] == record["id"]]
         in_order = sorted(expected, key=lambda r: r["index"])

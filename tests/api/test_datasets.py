@@ -321,3 +321,32 @@ def test_export_refuses_a_link_a_file_or_a_directory_with_files_and_overwrites_n
     empty.mkdir()
     assert export_to(client, run_id, empty).exit_code == 0
     assert (empty / "manifest.json").is_file()
+
+
+SECRET_PROVENANCE = {"rig_file": {"camera": {"source": "rtsp://admin:s3cret@cam/stream"}}}
+SECRET_REASON = "camera fault: cannot open camera 'rtsp://admin:s3cret@cam/stream'"
+
+
+def test_a_camera_password_recorded_before_redaction_is_neither_exported_nor_imported(
+    client: TestClient, exported, tmp_path: Path
+) -> None:
+    factory = client.app.state.session_factory
+    with factory.begin() as session:
+        old = Run(kind="exploration", status="aborted", params={}, rig="lab")
+        old.provenance, old.reason = SECRET_PROVENANCE, SECRET_REASON
+        session.add(old)
+        session.flush()
+        old_id = old.id
+    response = client.get(f"/api/datasets?run_ids={old_id}")
+    with zipfile.ZipFile(io.BytesIO(response.content)) as archive:
+        assert not [name for name in archive.namelist() if b"s3cret" in archive.read(name)]
+        assert b"rtsp://admin:***@cam/stream" in archive.read("gyre-dataset/manifest.json")
+    _, directory = exported  # a dataset from elsewhere, carrying a password
+    edit_manifest(directory, set_run_field("provenance", SECRET_PROVENANCE))
+    edit_manifest(directory, set_run_field("reason", SECRET_REASON))
+    fresh = f"sqlite:///{tmp_path / 'fresh.db'}"
+    assert import_into(fresh, directory).exit_code == 0
+    with make_session_factory(make_engine(fresh))() as session:
+        run = session.get(Run, 1)
+        assert run.provenance["rig_file"]["camera"]["source"] == "rtsp://admin:***@cam/stream"
+        assert run.reason == "camera fault: cannot open camera 'rtsp://admin:***@cam/stream'"
