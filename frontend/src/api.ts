@@ -167,6 +167,8 @@ export const api = {
 
   runs: (query: RigPageQuery = {}) => unwrap("GET /api/runs", client.GET("/api/runs", { params: { query } })),
   run: (id: number) => unwrap(`GET /api/runs/${id}`, client.GET("/api/runs/{run_id}", runPath(id))),
+  deleteRun: (id: number) =>
+    unwrap(`DELETE /api/runs/${id}`, client.DELETE("/api/runs/{run_id}", runPath(id))),
   transitions: (id: number, query: PageQuery = {}) =>
     unwrap(
       `GET /api/runs/${id}/transitions`,

@@ -97,3 +97,20 @@ def test_state_space_plots_h_bar_against_a_chosen_feature_over_the_models_region
     expect(plot).to_have_attribute("data-y", "h_slope")
     expect(note).to_contain_text("policy does not read h_slope")
     expect(plot).to_have_attribute("data-region-cells", str(120 * 60))
+
+
+def test_the_operator_deletes_a_run_from_its_page(page: Page, rest: Rest) -> None:
+    run = rest.post("/api/runs/exploration", {"schedule": "plan", "plan": "a1*2"})
+    rest.wait_run(run["id"])
+    page.goto(f"/#/runs/{run['id']}")
+    dialogs: list[str] = []
+
+    def confirm(dialog) -> None:
+        dialogs.append(dialog.message)
+        dialog.accept()
+
+    page.once("dialog", confirm)
+    page.get_by_test_id("run-delete").click()
+    expect(page.get_by_test_id("runs-table")).to_be_visible()  # back on the Data page
+    assert dialogs == [f"Delete run {run['id']} with its transitions and frames?"]
+    assert rest.call("GET", f"/api/runs/{run['id']}")[0] == 404

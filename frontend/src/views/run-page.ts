@@ -3,7 +3,7 @@
  * settings in force and the code). Any rig's run is shown; only its own server drives it.
  */
 import { api } from "../api";
-import type { View } from "../context";
+import type { AppContext, View } from "../context";
 import { h } from "../dom";
 import { date, num, params, revolutions } from "../format";
 import type { Run } from "../types";
@@ -14,7 +14,37 @@ function fact(label: string, value: Node | string, testid?: string): HTMLElement
   return [h("dt", {}, label), h("dd", { testid }, value)];
 }
 
-function runPage(run: Run, ownRig: string | undefined, download: HTMLElement): HTMLElement {
+/** Delete the run (operator only; a running run cannot be), after the operator confirms it. */
+function deleteButton(ctx: AppContext, run: Run): HTMLElement {
+  const button = h(
+    "button",
+    {
+      testid: "run-delete",
+      "data-operator": true,
+      title: "delete the run with its transitions and frames; models fitted on it stay",
+    },
+    "Delete",
+  ) as HTMLButtonElement;
+  button.disabled = run.status === "running";
+  button.addEventListener("click", async () => {
+    if (!window.confirm(`Delete run ${run.id} with its transitions and frames?`)) return;
+    button.disabled = true;
+    const deleted = await ctx.errors.guard(`Delete run ${run.id}`, async () => {
+      await api.deleteRun(run.id);
+      return true;
+    });
+    if (deleted) window.location.hash = "#/data";
+    else button.disabled = false;
+  });
+  return button;
+}
+
+function runPage(
+  run: Run,
+  ownRig: string | undefined,
+  download: HTMLElement,
+  remove: HTMLElement,
+): HTMLElement {
   const own = run.rig === ownRig;
   const evaluation = run.kind === "evaluation";
   return h(
@@ -36,6 +66,7 @@ function runPage(run: Run, ownRig: string | undefined, download: HTMLElement): H
             "transitions CSV",
           ),
           download,
+          remove,
         ),
       ),
       h(
@@ -96,6 +127,7 @@ export const runView: View = (root, ctx, args) => {
           run,
           rig?.rig_name,
           datasetDownload(ctx, () => [run.id]),
+          deleteButton(ctx, run),
         ),
       );
   })();
