@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 from sqlalchemy import JSON, Boolean, Float, Integer, String, insert, select
@@ -24,7 +25,7 @@ from sqlalchemy.types import TypeEngine
 
 from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow
 from app.storage.provenance import code_version
-from app.storage.records import Count, FrameRecord, RunRecord, TransitionRecord
+from app.storage.records import POSITIONS, Count, FrameRecord, RunRecord, TransitionRecord
 from hardware.secrets import redact, redact_json
 
 FORMAT = "gyre-dataset"
@@ -315,9 +316,9 @@ def _read_table(directory: Path, name: str, entry: FileEntry) -> list[dict[str, 
     path = _dataset_file(directory, entry.path, f"{MANIFEST}: files.{name}.path")
     if not path.is_file():
         raise DatasetError(f"{MANIFEST}: files.{name}.path: {entry.path!r} is missing")
-    if _sha256(path) != entry.sha256:
-        raise DatasetError(f"{entry.path} is corrupt: its SHA-256 differs from the manifest's")
     try:
+        if _sha256(path) != entry.sha256:
+            raise DatasetError(f"{entry.path} is corrupt: its SHA-256 differs from the manifest's")
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as error:
         raise DatasetError(f"{entry.path}: not a readable Parquet file ({error})") from None
@@ -329,15 +330,39 @@ def _read_table(directory: Path, name: str, entry: FileEntry) -> list[dict[str, 
         )
     if table.num_rows != entry.rows:
         raise DatasetError(f"{entry.path}: {table.num_rows} rows, the manifest says {entry.rows}")
+    table = pa.table({column: _nan_as_null(table[column]) for column in table.column_names})
     try:
-        records = RECORDS[name].validate_python(table.to_pylist())
+        rows = RECORDS[name].validate_python(table.to_pylist())
     except ValidationError as error:
         first = error.errors(include_url=False, include_input=False)[0]
         row, *field = first["loc"]
         raise DatasetError(
             f"{entry.path}: row {row}: {'.'.join(map(str, field)) or 'row'}: {first['msg']}"
         ) from None
-    return [record.model_dump() for record in records]
+    if name == "frames":
+        _check_positions(entry.path, table)
+    return rows
+
+
+def _nan_as_null(column: pa.ChunkedArray) -> pa.Array:
+    """NaN is "not measured", as null is (a dataset from elsewhere may write either): the
+    column, or a list column's items, with every NaN made null."""
+    array = column.combine_chunks()
+    if pa.types.is_floating(array.type):
+        return pc.if_else(pc.is_nan(array), pa.scalar(None, array.type), array)
+    if pa.types.is_list(array.type) and pa.types.is_floating(array.type.value_type):
+        items = _nan_as_null(pa.chunked_array([array.values]))
+        return pa.ListArray.from_arrays(array.offsets, items, mask=array.is_null())
+    return array
+
+
+def _check_positions(file: str, table: pa.Table) -> None:
+    """A frame's ball and patch: both coordinates measured, or neither (FrameOut's pairs)."""
+    for x, y in POSITIONS:
+        half = pc.xor(pc.is_null(table[x]), pc.is_null(table[y]))
+        if pc.any(half).as_py():
+            row = pc.index(half, True).as_py()
+            raise DatasetError(f"{file}: row {row}: {x} and {y}: one is measured, the other not")
 
 
 def _run_record(run: Run) -> dict[str, Any]:

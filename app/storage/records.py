@@ -14,12 +14,12 @@ from typing import Annotated, Any, Literal
 from pydantic import (
     AfterValidator,
     BaseModel,
-    BeforeValidator,
     ConfigDict,
     Field,
     Strict,
     model_validator,
 )
+from typing_extensions import TypedDict
 
 from app.storage.models import RIG_NAME_LENGTH
 from app.vision.features import FEATURE_NAMES
@@ -47,26 +47,23 @@ def _finite_json(value: Any) -> Any:
     return value
 
 
-def _nan_as_none(value: Any) -> Any:
-    """NaN is "not measured", as null is (a dataset from elsewhere may write either)."""
-    return None if isinstance(value, float) and math.isnan(value) else value
-
-
 FiniteJson = Annotated[dict[str, Any], AfterValidator(_finite_json)]
 Count = Annotated[int, Field(ge=0, le=MAX_ID)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-# A measurement: a finite number, or None (or NaN) when it was not measured; ∞ is refused.
-Measured = Annotated[Finite | None, BeforeValidator(_nan_as_none)]
+# A measurement: a finite number, or None when it was not measured.
+Measured = Finite | None
 FeatureVector = Annotated[list[Measured], Field(max_length=len(FEATURE_NAMES))]
 Notch = Annotated[int, Field(ge=0, le=254)]
 # Datetimes arrive as ISO 8601 text in a manifest: the one field lax about its input type.
 Timestamp = Annotated[datetime, Strict(False)]
 
 
-class _Record(BaseModel):
-    """A stored row: a bool is not a number and a string is not a number either."""
+# A stored row: a bool is not a number and a string is not a number either.
+ROW_CONFIG = ConfigDict(strict=True, extra="forbid")
 
-    model_config = ConfigDict(strict=True, extra="forbid")
+
+class _Record(BaseModel):
+    model_config = ROW_CONFIG
 
 
 class RunRecord(_Record):
@@ -96,8 +93,12 @@ class RunRecord(_Record):
         return self
 
 
-class TransitionRecord(_Record):
-    """One revolution: start features, action, features after, cost."""
+class TransitionRecord(TypedDict):
+    """One revolution: start features, action, features after, cost. (A dict, not a model: a
+    dataset holds up to millions of rows, and pydantic checks a TypedDict without building an
+    object per row.)"""
+
+    __pydantic_config__ = ROW_CONFIG  # type: ignore[misc]
 
     run_id: int
     index: Count
@@ -110,8 +111,11 @@ class TransitionRecord(_Record):
     valid: bool
 
 
-class FrameRecord(_Record):
-    """One tick: the detection (a position is both coordinates or neither) and the targets."""
+class FrameRecord(TypedDict):
+    """One tick: the detection and the targets commanded. A position is both coordinates or
+    neither (POSITIONS), which a dataset's reader checks across the columns."""
+
+    __pydantic_config__ = ROW_CONFIG  # type: ignore[misc]
 
     run_id: int
     index: Count
@@ -126,9 +130,5 @@ class FrameRecord(_Record):
     target_1: Notch
     target_2: Notch
 
-    @model_validator(mode="after")
-    def _positions_whole(self) -> FrameRecord:
-        for name in ("ball", "patch"):
-            if (getattr(self, f"{name}_x") is None) != (getattr(self, f"{name}_y") is None):
-                raise ValueError(f"{name}_x and {name}_y: one is measured, the other not")
-        return self
+
+POSITIONS = (("ball_x", "ball_y"), ("patch_x", "patch_y"))
