@@ -11,14 +11,23 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Annotated, Any, BinaryIO
 
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    model_validator,
+)
 from sqlalchemy import JSON, Boolean, Float, Integer, String, insert, select
 from sqlalchemy.orm import Session
 from sqlalchemy.types import TypeEngine
@@ -89,7 +98,15 @@ class DatasetError(ValueError):
 
 
 # A table's file: a plain name in the dataset's directory (no separator, no leading dot).
-FILE_NAME = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,127}$"
+FILE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,127}")
+
+
+def _file_name(name: str) -> str:
+    if not FILE_NAME.fullmatch(name):
+        raise ValueError("not a file name of the dataset's directory (letters, digits, _ . -)")
+    return name
+
+
 SHA256 = r"^[0-9a-f]{64}$"
 RECORDS: dict[str, TypeAdapter[list[Any]]] = {
     "transitions": TypeAdapter(list[TransitionRecord]),
@@ -100,7 +117,7 @@ RECORDS: dict[str, TypeAdapter[list[Any]]] = {
 class FileEntry(BaseModel):
     model_config = ConfigDict(strict=True, extra="forbid")
 
-    path: str = Field(pattern=FILE_NAME)
+    path: Annotated[str, AfterValidator(_file_name)]
     rows: Count
     sha256: str = Field(pattern=SHA256)
 
