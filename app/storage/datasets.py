@@ -108,6 +108,8 @@ def _file_name(name: str) -> str:
 
 
 SHA256 = r"^[0-9a-f]{64}$"
+# Far more than the runs of any lab (a run's record is a few kB): read into memory whole.
+MAX_MANIFEST_BYTES = 64 * 2**20
 RECORDS: dict[str, TypeAdapter[list[Any]]] = {
     "transitions": TypeAdapter(list[TransitionRecord]),
     "frames": TypeAdapter(list[FrameRecord]),
@@ -277,11 +279,20 @@ def read_manifest(directory: Path) -> Manifest:
     """The dataset's manifest, checked for format, version and every field an import reads."""
     path = _dataset_file(directory, MANIFEST, MANIFEST)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        size = path.stat().st_size
+        text = path.read_text(encoding="utf-8") if size <= MAX_MANIFEST_BYTES else None
     except FileNotFoundError:
         raise DatasetError(f"{directory} is not a Gyre dataset: no {MANIFEST}") from None
-    except OSError as error:
-        raise DatasetError(f"{MANIFEST}: not readable ({error.strerror or error})") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise DatasetError(
+            f"{MANIFEST}: not readable ({getattr(error, 'strerror', None) or error})"
+        ) from None
+    if text is None:
+        raise DatasetError(
+            f"{MANIFEST}: {size} bytes, more than a manifest holds ({MAX_MANIFEST_BYTES})"
+        )
+    try:
+        data = json.loads(text)
     except (ValueError, RecursionError) as error:
         raise DatasetError(f"{MANIFEST}: not readable JSON ({error})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:

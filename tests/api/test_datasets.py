@@ -6,6 +6,7 @@ import hashlib
 import io
 import json
 import math
+import os
 import sqlite3
 import zipfile
 from datetime import timedelta
@@ -279,13 +280,17 @@ def test_the_same_content_imports_once_whatever_id_its_manifest_claims(exported,
         '{"format": "gyre-dataset", "format_version": 1}',
         '{"format": "gyre-dataset", "format_version": 1, "dataset_id": 5, "runs": "x"}',
         '{"format": "gyre-dataset", "format_version": 2}',
+        "huge",
     ],
 )
 def test_a_malformed_manifest_is_one_line_not_a_traceback(exported, tmp_path, text):
     _, directory = exported
     (directory / "manifest.json").write_text(text)
+    if text == "huge":  # sparse: refused by its size before a byte is read
+        os.truncate(directory / "manifest.json", 64 * 2**20 + 1)
     fresh = f"sqlite:///{tmp_path / 'fresh.db'}"
-    assert "manifest.json" in one_line_refusal(import_into(fresh, directory))
+    line = one_line_refusal(import_into(fresh, directory))
+    assert "manifest.json: " in line and ("more than a manifest holds" in line) == (text == "huge")
     assert run_count(fresh) == 0
 
 
