@@ -222,6 +222,8 @@ export function apiWith(signal?: AbortSignal) {
     runs: (query: RigPageQuery = {}) =>
       call("GET /api/runs", client.GET("/api/runs", { params: { query }, signal })),
     run: (id: number) => call(`GET /api/runs/${id}`, client.GET("/api/runs/{run_id}", runPath(id))),
+    deleteRun: (id: number) =>
+      call(`DELETE /api/runs/${id}`, client.DELETE("/api/runs/{run_id}", runPath(id))),
     transitions: (id: number, query: PageQuery = {}) =>
       call(
         `GET /api/runs/${id}/transitions`,
