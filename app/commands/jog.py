@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
+from pydantic import ValidationError
 
 from app.commands.options import parse_pair
 from hardware.interfaces import DriverFault, JointLimits, Targets
@@ -37,7 +38,7 @@ def jog(
 
 
 def jog_command(
-    port: Annotated[str, typer.Option(help="Serial port URL: /dev/ttyUSB0, socket://host:port.")],
+    port: Annotated[str, typer.Option(help="The controller's serial device: /dev/ttyUSB0.")],
     protocol: Annotated[Protocol, typer.Option(help="Controller protocol.")],
     targets: Annotated[str, typer.Option(help="Joint targets J1,J2 in notches (127 = neutral).")],
     channels: Annotated[str, typer.Option(help="Controller channels C1,C2 of the joints.")] = "0,1",
@@ -50,6 +51,10 @@ def jog_command(
     safe, clamped = limits.clamp(target_pair)
     try:
         sent = jog(port, protocol, target_pair, channel_pair, baud, limits)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
+        typer.echo(f"jog failed: {problems}", err=True)
+        raise typer.Exit(code=1) from exc
     except (DriverFault, ValueError) as exc:
         typer.echo(f"jog failed: {exc}", err=True)
         raise typer.Exit(code=1) from exc

@@ -89,6 +89,14 @@ def serve(
     import uvicorn
 
     from app.main import create_app
+    from app.rig.config import RigConfigError
+    from app.service.rig_service import rig_config
+
+    try:  # before the server starts: its start-up would bury the one line under a traceback
+        rig_config(settings)
+    except RigConfigError as error:
+        typer.echo(f"gyre serve: {error}", err=True)
+        raise typer.Exit(code=2) from None
 
     uvicorn.run(
         create_app(settings),

@@ -4,6 +4,8 @@ The [servo] and [camera] sections are the drivers' own configs (hardware.servo, 
 not copies of them.
 
 A bad file is refused on load with the offending key and the reason, before any device is opened.
+Every value is finite and within what the rig can mean (a camera's frame period, a joint's
+range, an image a camera takes), so that no file the loader takes can stall or kill the loop.
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ from app.control.actions import (
 )
 from app.control.clock import Clock, SimulatedClock, WallClock
 from app.vision.thresholds import VisionThresholds
-from hardware.camera.opencv import OpenCVCameraConfig
-from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, ServoBus
+from hardware.camera.opencv import MAX_SIDE_PX, MIN_SIDE_PX, OpenCVCameraConfig
+from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, JointLimits, ServoBus
 from hardware.servo import CONFIGS, ServoConfig, open_servo_bus
 from hardware.sim.projection import DEFAULT_FOCAL_PX, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX
 
@@ -38,26 +40,39 @@ if TYPE_CHECKING:
 
 # One camera frame and one loop tick: the paper's rig, 8 frames of 90 ms per revolution.
 LOOP_PERIOD_S = 0.090
+# A tick is a camera frame: from a 100 fps camera to one frame in 2 s.
+MIN_PERIOD_S, MAX_PERIOD_S = 0.01, 2.0
+MAX_FRAMES_PER_REVOLUTION = 100
 
 Notch = Annotated[int, Field(ge=0, le=254)]
+Amplitude = Annotated[float, Field(ge=0, le=127)]  # notches either side of the centre
+Side = Annotated[int, Field(ge=MIN_SIDE_PX, le=MAX_SIDE_PX)]
+
+
+class RigKeyError(ValueError):
+    """A check across keys of the file, naming the one key to change."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key = key
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class SimSection(_Section):
     """The simulated rig: its seed (disturbances, sensor noise) and its camera. The physics is
     `hardware.sim.params.SimParams`, calibrated once (docs/calibration.md), not a rig-file key."""
 
-    seed: int = 0
-    width_px: int = Field(DEFAULT_WIDTH_PX, gt=0)
-    height_px: int = Field(DEFAULT_HEIGHT_PX, gt=0)
-    focal_px: float = Field(DEFAULT_FOCAL_PX, gt=0)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+    width_px: Side = DEFAULT_WIDTH_PX
+    height_px: Side = DEFAULT_HEIGHT_PX
+    focal_px: float = Field(DEFAULT_FOCAL_PX, gt=0, le=100_000)
 
 
 class LoopSection(_Section):
-    period_s: float = Field(LOOP_PERIOD_S, gt=0)
+    period_s: float = Field(LOOP_PERIOD_S, ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
 
 
 class SettleSection(_Section):
@@ -67,16 +82,38 @@ class SettleSection(_Section):
     left hanging stirs to H̄ p95 6.1 px (max 7.2), and from the a1 orbit two revolutions in a
     row within 6.5 px come after 10–15 of hold. Set a real rig's band from its own camera."""
 
-    rest_h_bar_px: float = Field(6.5, gt=0)
-    revolutions: int = Field(2, ge=1)
-    max_revolutions: int = Field(30, ge=0)
+    rest_h_bar_px: float = Field(6.5, gt=0, le=MAX_SIDE_PX)
+    revolutions: int = Field(2, ge=1, le=1000)
+    max_revolutions: int = Field(30, ge=0, le=10_000)
 
 
 class ActionsSection(_Section):
-    a1_amplitudes_notches: tuple[float, float] = A1_AMPLITUDES_NOTCHES
-    frames_per_revolution: int = Field(FRAMES_PER_REVOLUTION, ge=3)
-    a1_cost: float = Field(A1_COST, ge=0)
+    """The two actions; a1's ellipse must stay within the joint limits (RigConfig checks)."""
+
+    a1_amplitudes_notches: tuple[Amplitude, Amplitude] = A1_AMPLITUDES_NOTCHES
+    frames_per_revolution: int = Field(FRAMES_PER_REVOLUTION, ge=3, le=MAX_FRAMES_PER_REVOLUTION)
+    a1_cost: float = Field(A1_COST, ge=0, le=1e6)
     center_notches: tuple[Notch, Notch] = (NEUTRAL_NOTCH, NEUTRAL_NOTCH)
+
+    def check_within(self, limits: JointLimits) -> None:
+        """RigKeyError unless every a1 target lies within the limits: a target beyond them
+        would be clamped on every tick, the arm jumping between its limits."""
+        for joint in range(2):
+            center = self.center_notches[joint]
+            lower, upper = limits.lower_notches[joint], limits.upper_notches[joint]
+            if not lower <= center <= upper:
+                raise RigKeyError(
+                    "actions.center_notches",
+                    f"joint {joint + 1}'s centre {center} is outside its limits {lower}..{upper}",
+                )
+            amplitude = self.a1_amplitudes_notches[joint]
+            low, high = round(center - amplitude), round(center + amplitude)
+            if low < lower or high > upper:
+                raise RigKeyError(
+                    "actions.a1_amplitudes_notches",
+                    f"joint {joint + 1}'s ellipse spans {low}..{high} notches, beyond its limits "
+                    f"{lower}..{upper}",
+                )
 
     def build(self) -> dict[str, Action]:
         return {
@@ -95,7 +132,8 @@ RIG_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
 
 
 class RigConfig(_Section):
-    """A whole rig: `kind = "sim"` uses [sim]; `kind = "real"` needs [servo] and [camera]."""
+    """A whole rig: `kind = "sim"` uses [sim]; `kind = "real"` needs [servo], [camera] and a
+    `name` (a real rig filed under the simulator's name would mix their runs and lease)."""
 
     name: str = Field("sim", pattern=RIG_NAME_PATTERN, description="the rig's name in the database")
     kind: Literal["sim", "real"] = "sim"
@@ -108,18 +146,33 @@ class RigConfig(_Section):
     actions: ActionsSection = ActionsSection()
 
     @model_validator(mode="after")
-    def _real_rig_has_drivers(self) -> RigConfig:
+    def _a_real_rig_is_complete(self) -> RigConfig:
         if self.kind == "real":
-            missing = [name for name in ("servo", "camera") if getattr(self, name) is None]
-            if missing:
-                raise ValueError(f"a real rig needs the section(s) {missing}")
+            for section in ("servo", "camera"):
+                if getattr(self, section) is None:
+                    raise RigKeyError(section, f"a real rig needs its [{section}] section")
+            if "name" not in self.model_fields_set:
+                raise RigKeyError(
+                    "name",
+                    "a real rig must be named: its runs, policies and lease are filed under it "
+                    '(the simulated rig is "sim")',
+                )
+        self.actions.check_within(self.joint_limits)
         return self
 
+    @property
+    def joint_limits(self) -> JointLimits:
+        """The limits the servo layer clamps to: the [servo] section's, the simulator's own."""
+        if self.kind == "real" and self.servo is not None:
+            return self.servo.limits
+        return JointLimits()
+
     def replace(self, section: str, **fields: Any) -> RigConfig:
-        """A copy with some keys of one section changed, validated as in a rig file."""
+        """A copy with some keys of one section changed, validated as in a rig file
+        (RigConfigError naming the key)."""
         current = getattr(self, section)
-        changed = type(current).model_validate(current.model_dump() | fields)
-        return self.model_copy(update={section: changed})
+        data = self.model_dump() | {section: current.model_dump() | fields}
+        return _validated(data, f"[{section}]")
 
 
 class RigConfigError(ValueError):
@@ -132,16 +185,30 @@ def load_rig_config(path: Path) -> RigConfig:
         data = tomllib.loads(Path(path).read_text())
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise RigConfigError(f"{path}: {error}") from None
+    return _validated(data, str(path))
+
+
+def _validated(data: dict[str, Any], where: str) -> RigConfig:
+    """The config of a rig file's contents; RigConfigError on one line, each problem named by
+    its key."""
     try:
         return RigConfig.model_validate(data)
     except ValidationError as error:
-        problems = "; ".join(f"{_key(e)}: {e['msg']}" for e in error.errors())
-        raise RigConfigError(f"{path}: {problems}") from None
+        problems = "; ".join(f"{_key(e)}: {_message(e)}" for e in error.errors())
+        raise RigConfigError(f"{where}: {problems}") from None
+
+
+def _message(error: ErrorDetails) -> str:
+    return " ".join(error["msg"].removeprefix("Value error, ").split())
 
 
 def _key(error: ErrorDetails) -> str:
     """The file's key an error is about: a [servo] error is located by the driver's name (its
-    `protocol` tag) in pydantic, which is no key of the file; a wrong `protocol` is that key."""
+    `protocol` tag) in pydantic, which is no key of the file; a wrong `protocol` is that key; a
+    check across keys names its own (RigKeyError)."""
+    cause = error.get("ctx", {}).get("error")
+    if isinstance(cause, RigKeyError):
+        return cause.key
     loc = [str(part) for part in error["loc"]]
     if loc[:1] == ["servo"] and len(loc) > 1 and loc[1] in CONFIGS:
         loc.pop(1)

@@ -13,7 +13,7 @@ class VisionThresholds(BaseModel):
     Blobs smaller than `min_blob_px` pixels are ignored as noise.
     """
 
-    model_config = ConfigDict(frozen=True)
+    model_config = ConfigDict(frozen=True, extra="forbid")  # a misspelt key is no default
 
     min_brightness: int = Field(160, ge=0, le=255)
     ball_margin: int = Field(12, ge=1, le=255)

@@ -7,7 +7,7 @@ import math
 import threading
 import time
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import cv2
 import numpy as np
@@ -16,6 +16,13 @@ from pydantic import BaseModel, ConfigDict, Field
 from hardware.interfaces import Camera, DriverFault, Frame
 
 log = logging.getLogger(__name__)
+
+# What a camera of a rig can mean: an image side (px) from a thumbnail to 4K, a frame rate of a
+# high-speed camera at most, a wait for one frame that a tick may spend.
+MIN_SIDE_PX, MAX_SIDE_PX = 16, 4096
+MAX_FPS = 1000.0
+MAX_FRAME_TIMEOUT_S = 10.0
+MAX_DEVICE_INDEX = 63
 
 
 class OpenCVCameraConfig(BaseModel):
@@ -28,15 +35,15 @@ class OpenCVCameraConfig(BaseModel):
     and switches auto-exposure off.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    source: int | str = 0
-    width_px: int | None = Field(None, gt=0)
-    height_px: int | None = Field(None, gt=0)
-    fps: float | None = Field(None, gt=0)
-    exposure_raw: float | None = None
+    source: Annotated[int, Field(ge=0, le=MAX_DEVICE_INDEX)] | str = 0
+    width_px: int | None = Field(None, ge=MIN_SIDE_PX, le=MAX_SIDE_PX)
+    height_px: int | None = Field(None, ge=MIN_SIDE_PX, le=MAX_SIDE_PX)
+    fps: float | None = Field(None, gt=0, le=MAX_FPS)
+    exposure_raw: float | None = None  # finite; its range is the backend's
     replay: Literal["realtime", "on_demand"] = "realtime"
-    frame_timeout_s: float = Field(1.0, gt=0)
+    frame_timeout_s: float = Field(1.0, gt=0, le=MAX_FRAME_TIMEOUT_S)
 
 
 class OpenCVCamera(Camera):
@@ -52,6 +59,7 @@ class OpenCVCamera(Camera):
 
     def __init__(self, config: OpenCVCameraConfig, connect: bool = True) -> None:
         self.config = config
+        self.read_timeout_s = config.frame_timeout_s
         source = config.source
         self.is_file = isinstance(source, str) and Path(source).is_file()
         self._source: int | str = (

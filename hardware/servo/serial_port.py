@@ -1,4 +1,4 @@
-"""The serial plumbing both servo controllers share: open by URL, timeouts, faults, reconnect."""
+"""The serial plumbing both servo controllers share: a device path, timeouts, faults, reconnect."""
 
 from __future__ import annotations
 
@@ -7,9 +7,18 @@ import termios
 from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Annotated, Literal, NoReturn
+from urllib.parse import urlsplit
 
 import serial
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from hardware.interfaces import DriverFault, JointLimits, ServoBus, Targets
 
@@ -22,7 +31,8 @@ PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 
 @dataclass(frozen=True)
 class SerialConfig:
-    """Where and how to reach a controller; `port` is any pyserial URL (/dev/ttyUSB0, socket://…)."""
+    """Where and how to reach a controller; `port` is a device path, or a pyserial URL that
+    `SerialServoConfig` allowed."""
 
     port: str
     baud: int = 9600
@@ -31,24 +41,81 @@ class SerialConfig:
 
 
 Notch = Annotated[int, Field(ge=0, le=254)]
+# The rates a serial port and both controllers agree on (the Maestro's TTL port takes 300–200 000
+# bps, its USB command port ignores the rate, the Mini SSC II takes 2400 or 9600).
+STANDARD_BAUDS = (300, 600, 1200, 2400, 4800, 9600, 14400, 19200, 38400, 57600, 115200)
+# pyserial URLs a rig file may opt into: a loopback for a bench check, and a serial port shared
+# over the network by an RFC 2217 server. Every other handler reaches further than a servo
+# port should: spy:// writes files, socket:// opens any connection, hwgrep:// picks a device.
+URL_SCHEMES = ("loop", "rfc2217")
+
+
+def _standard_baud(baud: int) -> int:
+    if baud not in STANDARD_BAUDS:
+        raise ValueError(
+            f"{baud} is not a standard rate: one of {', '.join(map(str, STANDARD_BAUDS))}"
+        )
+    return baud
+
+
+def check_port(port: str, allow_url: bool) -> str:
+    """A device path (/dev/ttyUSB0), or with `allow_url` loop:// or rfc2217://HOST:PORT only."""
+    if "://" not in port:
+        if not port.startswith("/"):
+            raise ValueError(f"{port!r} is not a device path such as /dev/ttyUSB0")
+        return port
+    if not allow_url:
+        raise ValueError(
+            f"{port!r} is a pyserial URL, not a device path; set allow_port_url = true to use "
+            "loop:// or rfc2217://HOST:PORT"
+        )
+    url = urlsplit(port)
+    if url.scheme not in URL_SCHEMES or url.query or url.fragment or url.path not in ("", "/"):
+        raise ValueError(f"{port!r}: only loop:// and rfc2217://HOST:PORT, without options")
+    if url.scheme == "loop":
+        if url.netloc:
+            raise ValueError(f"{port!r}: loop:// takes no host")
+        return port
+    try:
+        port_number = url.port
+    except ValueError:
+        port_number = None
+    if not url.hostname or url.username or port_number is None:
+        raise ValueError(f"{port!r}: an rfc2217 URL names its host and port: rfc2217://HOST:PORT")
+    return port
 
 
 class SerialServoConfig(BaseModel):
     """What every serial servo controller needs; each driver's config adds its own keys and a
     `protocol` name, and is the rig file's [servo] section as it stands (see app.rig.config)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    port: str  # any pyserial URL: /dev/ttyUSB0, socket://host:port, loop://
-    baud: int = Field(9600, gt=0)
-    channels: tuple[int, int] = (0, 1)
+    # Declared before `port`, whose check reads it.
+    allow_port_url: bool = False  # true: `port` may be loop:// or rfc2217://HOST:PORT
+    port: str  # a device path: /dev/ttyUSB0, /dev/ttyACM0
+    baud: Annotated[int, AfterValidator(_standard_baud)] = 9600
+    channels: tuple[Annotated[int, Field(ge=0)], Annotated[int, Field(ge=0)]] = (0, 1)
     lower_notches: tuple[Notch, Notch] = JointLimits().lower_notches
     upper_notches: tuple[Notch, Notch] = JointLimits().upper_notches
-    write_timeout_s: float = Field(0.2, gt=0)
-    read_timeout_s: float = Field(0.2, gt=0)
+    # A write or a query blocks a tick at most this long.
+    write_timeout_s: float = Field(0.2, gt=0, le=1.0)
+    read_timeout_s: float = Field(0.2, gt=0, le=1.0)
     # What an e-stop does: "hold" keeps driving the last target; "release" stops the pulses
     # (the servos go limp) where the controller can (ServoBus.release).
     estop: Literal["hold", "release"] = "hold"
+
+    @field_validator("port")
+    @classmethod
+    def _a_device_unless_urls_are_allowed(cls, port: str, info: ValidationInfo) -> str:
+        return check_port(port, info.data.get("allow_port_url", False))
+
+    @field_validator("channels")
+    @classmethod
+    def _distinct(cls, channels: tuple[int, int]) -> tuple[int, int]:
+        if channels[0] == channels[1]:
+            raise ValueError(f"the two joints need two channels, got {list(channels)}")
+        return channels
 
     @model_validator(mode="after")
     def _limits_ordered(self) -> SerialServoConfig:

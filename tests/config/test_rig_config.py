@@ -8,7 +8,7 @@ from app.rig.config import RigConfigError, load_rig_config, open_rig
 from hardware.servo import MaestroConfig, MiniSSCConfig
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
-MINISSC = '[servo]\nprotocol = "minissc"\nport = "x"\n'
+MINISSC = '[servo]\nprotocol = "minissc"\nport = "/dev/ttyX"\n'
 
 
 @pytest.mark.parametrize("name", ["rig-sim.toml", "rig-minissc.toml", "rig-maestro.toml"])
@@ -30,20 +30,23 @@ def test_the_simulated_example_opens_a_working_rig():
         ('kind = "real"\n[camera]\nsource = 0\n', "servo"),
         ('kind = "sim"\n[loop]\nperiod_s = -1\n', "loop.period_s"),
         ("[vision]\nmin_brightness = 400\n", "vision.min_brightness"),
-        ('[servo]\nprotocol = "dynamixel"\nport = "x"\n', "servo.protocol"),
+        ('[servo]\nprotocol = "dynamixel"\nport = "/dev/ttyX"\n', "servo.protocol"),
         (
-            '[servo]\nprotocol = "minissc"\nport = "x"\nlower_notches = [10, 300]\n',
+            '[servo]\nprotocol = "minissc"\nport = "/dev/ttyX"\nlower_notches = [10, 300]\n',
             "servo.lower_notches.1",
         ),
         (
-            '[servo]\nprotocol = "minissc"\nport = "x"\nneutral_us = [1500, 1500]\n',
+            '[servo]\nprotocol = "minissc"\nport = "/dev/ttyX"\nneutral_us = [1500, 1500]\n',
             "servo.neutral_us",
         ),
-        ('[servo]\nprotocol = "maestro"\nport = "x"\nchannels = [0, 30]\n', "servo.channels.1"),
+        (
+            '[servo]\nprotocol = "maestro"\nport = "/dev/ttyX"\nchannels = [0, 30]\n',
+            "servo.channels.1",
+        ),
         ("[sim]\nseeed = 3\n", "sim.seeed"),
         ("kind = \n", "rig.toml"),
-        ('[servo]\nprotocol = "maestro"\nport = "x"\nestop = "limp"\n', "servo.estop"),
-        ('[servo]\nprotocol = "minissc"\nport = "x"\nestop = "release"\n', "servo.estop"),
+        ('[servo]\nprotocol = "maestro"\nport = "/dev/ttyX"\nestop = "limp"\n', "servo.estop"),
+        ('[servo]\nprotocol = "minissc"\nport = "/dev/ttyX"\nestop = "release"\n', "servo.estop"),
     ],
 )
 def test_a_bad_file_is_refused_with_the_key_and_the_reason(tmp_path, text, key):
@@ -63,13 +66,13 @@ def test_the_servo_section_is_the_drivers_own_config():
 
 def test_the_minissc_refuses_release_saying_why(tmp_path):
     path = tmp_path / "rig.toml"
-    path.write_text('[servo]\nprotocol = "minissc"\nport = "x"\nestop = "release"\n')
+    path.write_text('[servo]\nprotocol = "minissc"\nport = "/dev/ttyX"\nestop = "release"\n')
     with pytest.raises(RigConfigError, match="Mini SSC cannot release its servos"):
         load_rig_config(path)
 
 
 def test_estop_holds_by_default_and_a_maestro_may_release(tmp_path):
     path = tmp_path / "rig.toml"
-    path.write_text('[servo]\nprotocol = "maestro"\nport = "x"\nestop = "release"\n')
+    path.write_text('[servo]\nprotocol = "maestro"\nport = "/dev/ttyX"\nestop = "release"\n')
     assert load_rig_config(path).servo.estop == "release"
     assert load_rig_config(EXAMPLES / "rig-minissc.toml").servo.estop == "hold"

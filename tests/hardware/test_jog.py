@@ -32,7 +32,7 @@ def test_jog_maestro_clamps_to_the_limits(emulator: ServoEmulator) -> None:
     limits = JointLimits(lower_notches=(0, 0), upper_notches=(254, 127))
     sent = jog(str(emulator.link_path), "maestro", (0, 254), limits=limits)
     assert sent == bytes.fromhex("84 00 50 0f 84 01 70 2e")
-    assert emulator.wait_for_bytes(8) == sent
+    assert emulator.wait_for_bytes(9) == bytes((0xA1,)) + sent  # Get Errors first, at open
 
 
 def test_jog_command_prints_hex(emulator: ServoEmulator, cli: typer.Typer) -> None:
@@ -67,3 +67,13 @@ def test_jog_command_reports_a_missing_port(cli: typer.Typer, tmp_path: Path) ->
     result = CliRunner().invoke(cli, args)
     assert result.exit_code == 1
     assert "cannot open servo port" in result.stderr
+
+
+def test_jog_command_refuses_a_pyserial_url_in_one_line(cli: typer.Typer, tmp_path: Path) -> None:
+    written = tmp_path / "written"
+    port = f"spy:///dev/null?file={written}"
+    args = ["--port", port, "--protocol", "minissc", "--targets", "127,127"]
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 1
+    assert result.stderr.count("\n") == 1 and "port: " in result.stderr
+    assert "not a device path" in result.stderr and not written.exists()

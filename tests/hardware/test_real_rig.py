@@ -29,7 +29,8 @@ from tests.hardware.servo_emulator import Move, ServoEmulator
 pytestmark = [pytest.mark.timeout(60)]
 
 PERIOD_S = 0.03  # a wall clock like the rig's 90 ms, only faster so the test is short
-LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (140, 160)  # a1 reaches 147 on joint 1: clamped
+# a1 reaches 147 on joint 1, its upper limit: a rig file whose a1 passes a limit is refused.
+LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (147, 160)
 PACKET_BYTES = {"minissc": 6, "maestro": 8}
 GET_ERRORS = bytes((0xA1,))
 
@@ -37,6 +38,7 @@ GET_ERRORS = bytes((0xA1,))
 def write_rig_file(path: Path, protocol: str, port: Path, video: Path, estop: str = "hold") -> Path:
     path.write_text(
         f"""kind = "real"
+name = "bench-{protocol}"
 
 [servo]
 protocol = "{protocol}"
@@ -149,7 +151,7 @@ def test_an_exploration_sends_exact_bytes_within_limits_and_records_transitions(
     assert contains_run(sent, planned)
     assert all(clamp(targets) == targets for targets in sent)
     rig = client.get("/api/rig").json()
-    assert rig["stats"]["clamped_targets"] > 0
+    assert rig["stats"]["clamped_targets"] == 0
     # The camera driver's health is on the status: a replayed video has a newest frame.
     assert 0 <= rig["camera"]["frame_age_s"] < 5 and rig["camera"]["dropped_frames"] >= 0
 
