@@ -42,7 +42,13 @@ class JointLimits:
 
 
 class ServoBus(ABC):
-    """Sends joint targets in notches. Every command passes through `write`, which clamps."""
+    """Sends joint targets in notches. Every command passes through `write`, which clamps.
+
+    `verified`: the device confirms that it is there (it answers at open, or cannot be lost);
+    False for a controller that never answers, whose commands may go nowhere unnoticed.
+    """
+
+    verified = True
 
     def __init__(self, limits: JointLimits) -> None:
         self.limits = limits
@@ -77,8 +83,8 @@ class ServoBus(ABC):
         """Re-open the device after a fault (no-op for drivers that cannot lose it)."""
 
     def controller_errors(self) -> list[str]:
-        """Errors the controller latched since last asked (none for controllers without a
-        register for them); the loop shows them on the rig's status after each reset."""
+        """Errors the controller had latched when it was last opened, once (none for controllers
+        without a register for them); the loop shows them on the rig's status."""
         return []
 
     def close(self) -> None:
@@ -99,6 +105,8 @@ class Camera(ABC):
 
     # Frames the driver received but nobody read (a newer one replaced them); None: not counted.
     dropped_frames: int | None = None
+    # How long `read_latest` may wait for a frame before it faults (0: it never waits).
+    read_timeout_s: float = 0.0
 
     @property
     def frame_age_s(self) -> float | None:

@@ -687,6 +687,8 @@ export interface components {
             };
             /** Scheduling */
             scheduling: string;
+            /** Servo Verified */
+            servo_verified: boolean;
             /** Recorder Backlog */
             recorder_backlog: number;
             /** Recorder Failures */

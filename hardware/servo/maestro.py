@@ -7,7 +7,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from hardware.interfaces import NEUTRAL_NOTCH, Targets
+from hardware.interfaces import NEUTRAL_NOTCH, DriverFault, Targets
 from hardware.servo.serial_port import SerialServoBus, SerialServoConfig
 
 SET_TARGET = 0x84
@@ -29,6 +29,7 @@ ERROR_NAMES = (
     "script call stack",
     "script program counter",
 )
+KNOWN_ERROR_BITS = (1 << len(ERROR_NAMES)) - 1
 
 
 def encode_14_bit(command: int, channel: int, value: int) -> bytes:
@@ -104,6 +105,7 @@ class Maestro(SerialServoBus):
     """Two joints on a Pololu Maestro (USB command port or TTL serial), compact protocol."""
 
     config: MaestroConfig
+    _latched: tuple[str, ...] = ()
 
     def _encode(self, targets: Targets) -> bytes:
         return b"".join(
@@ -114,6 +116,9 @@ class Maestro(SerialServoBus):
         )
 
     def _configure(self) -> None:
+        """Ask for the errors first: a port where no Maestro answers faults here, at open, not
+        after every command went nowhere. Then the speed and acceleration, if set."""
+        self._latched = self._read_errors()
         settings = (
             (SET_SPEED, self.config.speed_quarter_us_per_10ms),
             (SET_ACCELERATION, self.config.acceleration_quarter_us_per_10ms_per_80ms),
@@ -136,8 +141,23 @@ class Maestro(SerialServoBus):
             self.last_packet = packet
             self.last_targets = None
 
+    def _read_errors(self) -> tuple[str, ...]:
+        """The error register (reading it clears it), named; DriverFault if no Maestro answers."""
+        port = self.config.port
+        try:
+            reply = self._link.query(bytes((GET_ERRORS,)), 2)
+        except DriverFault as fault:
+            raise DriverFault(f"no Maestro answers Get Errors: {fault}") from fault
+        bits = int.from_bytes(reply, "little")
+        if bits & ~KNOWN_ERROR_BITS:
+            self._link.close()
+            raise DriverFault(
+                f"servo port {port} answered Get Errors with {reply.hex(' ')}: not a Maestro"
+            )
+        return tuple(f"Maestro error: {name}" for name in describe_errors(bits))
+
     def controller_errors(self) -> list[str]:
-        """The Maestro's error register, named (reading it clears it)."""
+        """The errors the Maestro had latched when it was last opened, once."""
         with self._lock:
-            bits = int.from_bytes(self._link.query(bytes((GET_ERRORS,)), 2), "little")
-        return [f"Maestro error: {name}" for name in describe_errors(bits)]
+            latched, self._latched = self._latched, ()
+        return list(latched)

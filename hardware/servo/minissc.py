@@ -48,9 +48,12 @@ class MiniSSCConfig(SerialServoConfig):
 
 
 class MiniSSC(SerialServoBus):
-    """Two joints on a Mini SSC-compatible controller; notches go on the wire unchanged."""
+    """Two joints on a Mini SSC-compatible controller; notches go on the wire unchanged.
+
+    The protocol has no reply, so nothing confirms that a controller listens: unverified."""
 
     config: MiniSSCConfig
+    verified = False
 
     def _encode(self, targets: Targets) -> bytes:
         return b"".join(

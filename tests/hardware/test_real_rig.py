@@ -255,3 +255,39 @@ def test_estop_holds_the_last_target_or_releases_the_maestro_until_reset(
         assert client.post("/api/rig/reset").json()["mode"] == "idle"
         emulator.wait_for_bytes(3 * PACKET_BYTES[protocol])  # driving the servos again
         assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))
+
+
+def test_the_status_says_whether_the_servo_controller_answered(
+    client: TestClient, protocol: str
+) -> None:
+    """A Maestro answers Get Errors at open; a Mini SSC never answers: unverified."""
+    rig = client.get("/api/rig").json()
+    assert rig["mode"] == "idle" and rig["faults"] == []
+    assert rig["stats"]["servo_verified"] is (protocol == "maestro")
+
+
+def test_a_silent_maestro_port_is_a_named_fault_at_start(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo
+) -> None:
+    """A pseudo-terminal where no Maestro listens: the server starts in e-stop saying so,
+    where it was idle with no fault while every command went nowhere."""
+    emulator.answers_queries = False
+    rig_file = write_rig_file(tmp_path / "rig.toml", "maestro", emulator.link_path, sim_video.path)
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,
+        **TEST_ACCESS,
+    )
+    with operator_client(create_app(settings)) as client:
+        rig = client.get("/api/rig").json()
+        assert rig["mode"] == "estop"
+        assert rig["estop_reason"].startswith(
+            "driver fault at start-up: no Maestro answers Get Errors: servo port "
+        )
+        assert "ttyGYRE" in rig["estop_reason"] and "no reply" in rig["estop_reason"]
+        refused = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"})
+        assert refused.status_code == 409
+        emulator.answers_queries = True
+        assert client.post("/api/rig/reset").json()["mode"] == "idle"

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import pytest
+from pydantic import ValidationError
 
 from hardware.interfaces import DriverFault
 from hardware.servo import Maestro, MaestroConfig, MiniSSC, MiniSSCConfig
 from tests.hardware.servo_emulator import Move, ServoEmulator
 
 FULL_RANGE = {"lower_notches": (0, 0), "upper_notches": (254, 254)}
+GET_ERRORS = "a1 "  # what a Maestro is asked first at every open
 
 pytestmark = pytest.mark.timeout(20)
 
@@ -37,7 +39,7 @@ def test_maestro_sends_quarter_microseconds(emulator: ServoEmulator) -> None:
     bus.write((0, 127))
     bus.close()
     # 1500 µs = 6000 = 0x70 + 0x2E·128; 2500 µs = 10000 = 0x10 + 0x4E·128; 500 µs = 2000.
-    expected = bytes.fromhex("84 00 70 2e 84 01 10 4e 84 00 50 0f 84 01 70 2e")
+    expected = bytes.fromhex(GET_ERRORS + "84 00 70 2e 84 01 10 4e 84 00 50 0f 84 01 70 2e")
     assert emulator.wait_for_bytes(len(expected)) == expected
 
 
@@ -50,7 +52,7 @@ def test_maestro_release_sends_target_zero_on_its_channels_then_writes_resume(
     assert bus.last_targets is None
     bus.write((300, -5))  # after a reset: clamped as ever
     bus.close()
-    emulator.wait_for_bytes(24)
+    emulator.wait_for_bytes(25)
     assert emulator.moves == [
         Move("target", 3, 6000),
         Move("target", 7, 6000),
@@ -76,11 +78,13 @@ def test_maestro_sends_speed_and_acceleration_on_open(emulator: ServoEmulator) -
         acceleration_quarter_us_per_10ms_per_80ms=10,
     )
     Maestro(config).close()
-    expected = bytes.fromhex("87 00 48 01 87 01 48 01 89 00 0a 00 89 01 0a 00")
+    expected = bytes.fromhex(GET_ERRORS + "87 00 48 01 87 01 48 01 89 00 0a 00 89 01 0a 00")
     assert emulator.wait_for_bytes(len(expected)) == expected
 
 
-def test_maestro_names_its_latched_errors(emulator: ServoEmulator) -> None:
+def test_maestro_names_the_errors_it_had_latched_when_opened_once(
+    emulator: ServoEmulator,
+) -> None:
     emulator.error_bits = 0b1_0001_0000
     bus = Maestro(MaestroConfig(port=str(emulator.link_path)))
     bus.write((100, 150))
@@ -88,6 +92,7 @@ def test_maestro_names_its_latched_errors(emulator: ServoEmulator) -> None:
         "Maestro error: serial protocol",
         "Maestro error: script program counter",
     ]
+    assert bus.controller_errors() == []
     bus.close()
 
 
@@ -136,15 +141,73 @@ def test_unplugged_port_faults_and_reconnect_recovers(emulator: ServoEmulator) -
     assert emulator.moves == [Move("minissc", 0, 140), Move("minissc", 1, 110)]
 
 
-def test_silent_maestro_faults_instead_of_hanging(emulator: ServoEmulator) -> None:
-    bus = Maestro(MaestroConfig(port=str(emulator.link_path), read_timeout_s=0.1))
+def test_a_silent_port_is_no_maestro_a_fault_at_open_not_after_every_command(
+    emulator: ServoEmulator,
+) -> None:
     emulator.answers_queries = False
-    with pytest.raises(DriverFault, match="no reply"):
-        bus.controller_errors()
+    with pytest.raises(DriverFault, match=r"no Maestro answers Get Errors.*ttyGYRE.*no reply"):
+        Maestro(MaestroConfig(port=str(emulator.link_path), read_timeout_s=0.1))
+    bus = Maestro(MaestroConfig(port=str(emulator.link_path)), connect=False)
+    with pytest.raises(DriverFault, match="no Maestro answers"):
+        bus.reconnect()
+    with pytest.raises(DriverFault, match="closed"):
+        bus.write((127, 127))  # the port is not left open behind the fault
+
+
+def test_a_device_answering_what_no_maestro_answers_is_refused_at_open(
+    emulator: ServoEmulator,
+) -> None:
+    emulator.error_bits = 0xFFFF  # bits 9–15 are never set by a Maestro
+    with pytest.raises(DriverFault, match="answered Get Errors with ff ff: not a Maestro"):
+        Maestro(MaestroConfig(port=str(emulator.link_path)))
+
+
+def test_only_the_maestro_is_verified_the_minissc_never_answers(emulator: ServoEmulator) -> None:
+    port = str(emulator.link_path)
+    assert Maestro(MaestroConfig(port=port)).verified
+    assert not MiniSSC(MiniSSCConfig(port=port)).verified
+
+
+@pytest.mark.parametrize(
+    "port",
+    [
+        "spy:///dev/ttyUSB0?file=/tmp/written",
+        "socket://example.org:80",
+        "hwgrep://.*",
+        "ttyUSB0",
+        "",
+    ],
+)
+def test_a_port_is_a_device_path_unless_urls_are_allowed(port: str) -> None:
+    with pytest.raises(ValidationError, match="port"):
+        MiniSSCConfig(port=port)
+
+
+@pytest.mark.parametrize(
+    ("port", "allowed"),
+    [
+        ("loop://", True),
+        ("rfc2217://lab-pc:4000", True),
+        ("rfc2217://:4000", False),
+        ("rfc2217://lab-pc", False),
+        ("rfc2217://lab-pc:4000?logging=debug", False),
+        ("loop://?logging=debug", False),
+        ("socket://lab-pc:4000", False),
+        ("spy://loop://?file=/tmp/written", False),
+    ],
+)
+def test_an_opted_in_url_is_loop_or_rfc2217_naming_its_host(port: str, allowed: bool) -> None:
+    if allowed:
+        assert MiniSSCConfig(port=port, allow_port_url=True).port == port
+    else:
+        with pytest.raises(ValidationError, match="port"):
+            MiniSSCConfig(port=port, allow_port_url=True)
 
 
 def test_config_rejects_impossible_channels() -> None:
     with pytest.raises(ValueError, match="exceeds 254"):
-        MiniSSCConfig(port="loop://", channels=(0, 250), channel_offset=8)
+        MiniSSCConfig(port="/dev/ttyUSB0", channels=(0, 250), channel_offset=8)
+    with pytest.raises(ValueError, match="two channels"):
+        MaestroConfig(port="/dev/ttyACM0", channels=(3, 3))
     with pytest.raises(DriverFault, match="cannot open"):
         MiniSSC(MiniSSCConfig(port="/nonexistent/ttyUSB9"))

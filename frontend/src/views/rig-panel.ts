@@ -68,7 +68,8 @@ export function rigPanel(): RigPanel {
       h(
         "div",
         { class: "muted small" },
-        `rig: ${rig.rig} · sim speed ${rig.sim_speed}× · loop ${s.scheduling}`,
+        `rig: ${rig.rig} · sim speed ${rig.sim_speed}× · loop ${s.scheduling}` +
+          (s.servo_verified ? "" : " · servo unverified (the controller never answers)"),
       ),
     );
     const reason = rig.estop_reason && !rig.faults.includes(rig.estop_reason) ? [rig.estop_reason] : [];
