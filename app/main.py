@@ -83,7 +83,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         cleanup.callback(broadcaster.close)
         rig = RigService(settings, config, session_factory, broadcaster.publish)
         cleanup.callback(rig.close)
-        heartbeat.on_lost = lambda: rig.loop.estop(f"the lease of rig {name!r} was taken over")
+        heartbeat.on_lost = lambda: rig.loop.fault(f"the lease of rig {name!r} was taken over")
         rig.active_policy_id = active_policy_id
         if thresholds is not None:  # calibrated from the API: they override the rig file's [vision]
             rig.loop.thresholds = thresholds

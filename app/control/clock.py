@@ -35,6 +35,11 @@ class Clock(ABC):
         """Whether ticks keep wall-clock deadlines a period or more apart (a robot's pace)."""
         return True
 
+    @property
+    def wall_period_s(self) -> float:
+        """Wall-clock seconds between ticks when on time (0: as fast as the CPU allows)."""
+        return self.period_s
+
 
 class _Deadlines:
     """Deadlines `t0 + k·period` on a wall clock: lateness never accumulates into drift."""
@@ -115,3 +120,7 @@ class SimulatedClock(Clock):
     @property
     def at_real_time(self) -> bool:
         return self.speed <= 1
+
+    @property
+    def wall_period_s(self) -> float:
+        return self.period_s / self.speed

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import logging
-import sys
 import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+from app.control import switch_interval
 from app.control.actions import Action, Hold
 from app.control.clock import Clock
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, ProgramStatus, RevolutionEvent
@@ -26,7 +26,12 @@ log = logging.getLogger(__name__)
 
 Listener = Callable[[LoopEvent], None]
 SECTIONS = ("read", "detect", "decide", "command")
-LOOP_SWITCH_INTERVAL_S = 0.00025
+OPERATOR_ESTOP = "emergency stop"
+# The watchdog's fault: no tick for this many of the clock's wall-clock periods, and never less
+# than the floor (a simulator unpaced, a pause of the collector, a busy machine's scheduler),
+# plus however long the camera may wait for a frame before it faults on its own.
+WATCHDOG_PERIODS = 5
+WATCHDOG_FLOOR_S = 2.0
 
 
 class LoopConflict(RuntimeError):
@@ -46,6 +51,7 @@ class LoopStats:
     lateness_ms: float
     section_p99_ms: dict[str, float]
     scheduling: str
+    servo_verified: bool  # the servo controller answered at open (a Mini SSC never does)
 
 
 class ControlLoop:
@@ -54,6 +60,9 @@ class ControlLoop:
     Commands from other threads (start, stop, e-stop, reset) only set state under a lock; a new
     program begins at the next revolution boundary, so a revolution is never split between two
     actions. Listeners are called on the loop thread and must not block (hand off to a queue).
+
+    On its thread (`start`) the loop cannot die silently: whatever escapes a tick or the clock
+    puts it into e-stop with the reason, and a watchdog puts a loop that stopped ticking there.
     """
 
     def __init__(
@@ -77,7 +86,12 @@ class ControlLoop:
         self._listeners: list[Listener] = []
         self._lock = threading.RLock()
         self._thread: threading.Thread | None = None
+        self._watchdog: threading.Thread | None = None
         self._stop_thread = threading.Event()
+        self._fifo_priority = 0
+        self._ticked_at = time.monotonic()  # the loop thread's last sign of life
+        self._stalled = False  # the watchdog has reported the current silence
+        self._holds_switch_interval = False
         self._program: Program | None = None
         self._pending: Program | None = None
         self._stop_requested = False
@@ -101,7 +115,7 @@ class ControlLoop:
         self.detection_failures = 0
         self.ticks = 0
         self._stats: tuple[tuple, LoopStats] | None = None  # stats() of the state in the key
-        self._switch_interval_s = sys.getswitchinterval()  # the interpreter's, restored by close
+        self.faults.extend(servo.controller_errors())  # latched when the servo bus was opened
         self.scheduling = "normal"  # the loop thread's, as request_fifo words it
 
     # ----- commands (any thread) -----
@@ -160,17 +174,21 @@ class ControlLoop:
                 self._emit(ProgramEnded(pending, ProgramStatus.ABORTED, 0, "stopped"))
             self._stop_requested = self._program is not None
 
-    def estop(self, reason: str = "emergency stop") -> None:
-        """Hold at once (or release the servos, if so configured), end any program, and refuse
-        motion until `reset`."""
+    def estop(self, reason: str = OPERATOR_ESTOP) -> None:
+        """The operator's stop: hold at once (or release the servos, if so configured), end any
+        program (aborted), and refuse motion until `reset`."""
+        self._halt(reason, ProgramStatus.ABORTED)
+
+    def fault(self, reason: str) -> None:
+        """A fault stops the rig as an e-stop does; the program ends failed, for that reason."""
+        self._halt(reason, ProgramStatus.FAILED)
+
+    def _halt(self, reason: str, ended: ProgramStatus) -> None:
         with self._lock:
             if self._estop_reason is None:
                 self._estop_reason = reason
                 self.faults.append(reason)
-                self._end_program(
-                    ProgramStatus.FAILED if reason != "emergency stop" else ProgramStatus.ABORTED,
-                    reason,
-                )
+                self._end_program(ended, reason)
                 self._frames = []
                 self._schedule = []
                 self._revolution_open = False
@@ -186,40 +204,62 @@ class ControlLoop:
 
     def reset(self) -> None:
         """Leave e-stop after re-opening the drivers; raises DriverFault if they are still lost.
-        The servo controller's latched errors, if it keeps any, join the faults on the status."""
+        The servo controller's latched errors, if it keeps any, join the faults on the status.
+
+        A releasing rig releases again as soon as its servo port is back: the release at the
+        e-stop could not reach a port that the fault had closed. A loop thread that ended is
+        started again."""
         with self._lock:
             self.servo.reconnect()
             self.faults.extend(self.servo.controller_errors())  # what led to the fault, if known
+            if self.release_on_estop and self._estop_reason is not None:
+                self._release()
             self.camera.reconnect()
             self._drivers_opened += 1  # a read that raced with the reconnect is not a fault
             self._estop_reason = None
             self.clock.reset()
+            self._ticked_at = time.monotonic()  # the reconnect held the loop up, not a stall
+            thread = self._thread
+            if thread is not None and not thread.is_alive() and not self._stop_thread.is_set():
+                self._thread = self._start_thread()
 
     # ----- running -----
     def start(self, fifo_priority: int = 0) -> None:
         """Run ticks on a background thread until `close`, on SCHED_FIFO at `fifo_priority`
-        (0: the normal scheduler) if the clock keeps real time (app.control.realtime).
+        (0: the normal scheduler) if the clock keeps real time (app.control.realtime), and its
+        watchdog beside it.
 
-        Meanwhile the interpreter's switch interval is `LOOP_SWITCH_INTERVAL_S`: the loop thread,
-        woken at its deadline, waits at most about that long for the GIL behind the server's
-        threads (the default 5 ms was the loop's p99 tick error under 65 viewers). A simulator
-        faster than real time is not made real-time: it would hold a core at that priority.
+        Meanwhile the interpreter's switch interval is short (app.control.switch_interval). A
+        simulator faster than real time is not made real-time: it would hold a core at that
+        priority.
         """
-        self._switch_interval_s = sys.getswitchinterval()
-        sys.setswitchinterval(min(LOOP_SWITCH_INTERVAL_S, self._switch_interval_s))
+        switch_interval.hold()
+        self._holds_switch_interval = True
         self._stop_thread.clear()
-        fifo = fifo_priority if self.clock.at_real_time else 0
-        self._thread = threading.Thread(
-            target=self._run_forever, args=(fifo,), name="control-loop", daemon=True
+        self._fifo_priority = fifo_priority if self.clock.at_real_time else 0
+        self._thread = self._start_thread()
+        self._watchdog = threading.Thread(
+            target=self._watch, name="control-loop-watchdog", daemon=True
         )
-        self._thread.start()
+        self._watchdog.start()
+
+    def _start_thread(self) -> threading.Thread:
+        self._ticked_at = time.monotonic()
+        thread = threading.Thread(
+            target=self._run_forever, args=(self._fifo_priority,), name="control-loop", daemon=True
+        )
+        thread.start()
+        return thread
 
     def close(self) -> None:
         self._stop_thread.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-            self._thread = None
-            sys.setswitchinterval(self._switch_interval_s)
+        for thread in (self._thread, self._watchdog):
+            if thread is not None:
+                thread.join(timeout=5.0)
+        self._thread = self._watchdog = None
+        if self._holds_switch_interval:
+            self._holds_switch_interval = False
+            switch_interval.release()
 
     def run_until_idle(self) -> None:
         """Tick on the caller's thread until no program is running or pending (CLI, tests)."""
@@ -235,14 +275,50 @@ class ControlLoop:
             self.clock.wait_next()
 
     def _run_forever(self, fifo_priority: int) -> None:
-        self.scheduling = request_fifo(fifo_priority) if fifo_priority else "normal"
-        while not self._stop_thread.is_set():
-            try:
-                self.tick()
-            except Exception as error:  # the loop must outlive any bug in one tick
-                log.exception("control loop tick failed")
-                self.estop(f"loop error: {error}")
-            self.clock.wait_next()
+        """Tick until `close`. A tick's error e-stops and the loop goes on; anything else that
+        escapes (the clock's wait) ends the thread, in e-stop with the reason on the status."""
+        try:
+            self.scheduling = request_fifo(fifo_priority) if fifo_priority else "normal"
+            while not self._stop_thread.is_set():
+                try:
+                    self.tick()
+                except Exception as error:  # the loop must outlive any bug in one tick
+                    log.exception("control loop tick failed")
+                    self.fault(f"loop error: {describe(error)}")
+                self.clock.wait_next()
+                self._ticked_at = time.monotonic()
+        except Exception as error:
+            log.exception("control loop thread ended")
+            self.fault(f"loop thread ended: {describe(error)}")
+
+    @property
+    def stall_after_s(self) -> float:
+        """How long without a tick the watchdog takes for a stalled loop (WATCHDOG_PERIODS)."""
+        periods_s = WATCHDOG_PERIODS * self.clock.wall_period_s
+        return max(periods_s, WATCHDOG_FLOOR_S) + self.camera.read_timeout_s
+
+    def _watch(self) -> None:
+        """Report a loop thread that stopped ticking (stuck, or ended) as a fault: the rig
+        e-stops and its run fails, so that no status shows a run going on a dead loop."""
+        limit_s = self.stall_after_s
+        while not self._stop_thread.wait(limit_s / 4):
+            if time.monotonic() - self._ticked_at <= limit_s:
+                self._stalled = False
+                continue
+            with self._lock:  # a reset holding it re-opens drivers: it is no stall
+                silent_s = time.monotonic() - self._ticked_at
+                if silent_s <= limit_s or self._stalled:
+                    continue
+                self._stalled = True
+                thread = self._thread
+                ended = thread is None or not thread.is_alive()
+                reason = (
+                    "loop thread ended" if ended else f"loop stalled: no tick for {silent_s:.1f} s"
+                )
+                if self._estop_reason is None:
+                    self.fault(reason)
+                else:
+                    self.faults.append(reason)
 
     def tick(self) -> None:
         """One frame: read, detect, account the revolution, decide, command.
@@ -267,7 +343,7 @@ class ControlLoop:
         with self._lock:
             if self._estop_reason is None:
                 if fault is not None and drivers_opened == self._drivers_opened:
-                    self.estop(f"camera fault: {fault}")
+                    self.fault(f"camera fault: {fault}")
                 elif frame is not None and detection is not None:
                     self._tick_running(frame, detection)
         self.ticks += 1
@@ -296,7 +372,7 @@ class ControlLoop:
         try:
             self._targets = self.servo.write(targets)
         except DriverFault as fault:
-            self.estop(f"servo fault: {fault}")
+            self.fault(f"servo fault: {fault}")
             return
         self._timed("command", t)
 
@@ -387,6 +463,7 @@ class ControlLoop:
             self.detection_failures,
             self.servo.clamped_count,
             self.scheduling,
+            self.servo.verified,
         )
         if self._stats is None or self._stats[0] != key:
             self._stats = key, self._compute_stats()
@@ -405,4 +482,11 @@ class ControlLoop:
             section_p99_ms=sections,
             lateness_ms=1000.0 * self.clock.last_lateness_s,
             scheduling=self.scheduling,
+            servo_verified=self.servo.verified,
         )
+
+
+def describe(error: BaseException) -> str:
+    """An error in words, its type included: some say nothing (MemoryError())."""
+    text = str(error)
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__

@@ -197,7 +197,7 @@ class RigService:
         self._lock = threading.Lock()
         self.loop.subscribe(self._on_event)
         if rig.startup_faults:
-            self.loop.estop("driver fault at start-up: " + "; ".join(rig.startup_faults))
+            self.loop.fault("driver fault at start-up: " + "; ".join(rig.startup_faults))
 
     def start(self) -> None:
         self.recorder.start()
@@ -221,7 +221,7 @@ class RigService:
 
     def _cannot_record(self, reason: str) -> None:
         """The recorder's fault (any thread): hold at once and end the run."""
-        self.loop.estop(reason)
+        self.loop.fault(reason)
 
     @property
     def run(self) -> RunState | None:

@@ -4,6 +4,7 @@ import itertools
 import math
 import sys
 import threading
+import time
 
 import pytest
 
@@ -112,7 +113,7 @@ def test_an_estop_ends_a_queued_replacement_too_and_nothing_is_left_to_replace()
     loop.start_program(first)
     loop.run_revolutions(2)
     loop.replace_program(second)
-    loop.estop("servo fault: test")
+    loop.fault("servo fault: test")
     assert [(e.program, e.status) for e in recording.endings] == [
         (first, ProgramStatus.FAILED),
         (second, ProgramStatus.FAILED),
@@ -193,7 +194,7 @@ def test_an_estop_from_a_listener_commands_nothing_more_and_releases_if_configur
 
     def cannot_record(event):
         if getattr(event, "program", None) is program and hasattr(event, "features"):
-            loop.estop("cannot record: database is locked")
+            loop.fault("cannot record: database is locked")
 
     loop.subscribe(cannot_record)
     loop.start_program(program)
@@ -226,6 +227,20 @@ def test_while_the_loop_thread_runs_another_thread_holds_the_gil_for_at_most_a_q
     assert sys.getswitchinterval() == default
 
 
+def test_overlapping_loops_keep_the_switch_interval_short_until_the_last_one_closes():
+    first, second = make_loop()[0], make_loop()[0]
+    default = sys.getswitchinterval()
+    first.start()
+    second.start()
+    try:
+        first.close()
+        assert sys.getswitchinterval() <= 0.00025  # the second loop still runs
+    finally:
+        first.close()
+        second.close()
+    assert sys.getswitchinterval() == default
+
+
 def test_the_status_reads_the_mode_while_a_command_holds_the_loop_lock():
     """A driver reconnect holds the lock for seconds; the status, served on the event loop,
     must not wait behind it."""
@@ -248,3 +263,149 @@ def test_a_loop_faster_than_real_time_is_not_made_real_time():
         assert loop.stats().scheduling == "normal"
     finally:
         loop.close()
+
+
+class StuckClock(SimulatedClock):
+    """A simulated clock whose wait, after `ticks`, blocks until released or raises `error`."""
+
+    def __init__(self, advance, ticks: int, error: BaseException | None = None) -> None:
+        super().__init__(0.09, advance, speed=math.inf)
+        self.after = ticks
+        self.error = error
+        self.released = threading.Event()
+
+    def wait_next(self) -> None:
+        if self.ticks >= self.after:
+            if self.error is not None:
+                raise self.error
+            self.released.wait()
+        super().wait_next()
+
+
+def stuck_loop(ticks: int, error: BaseException | None = None):
+    rig = build_sim_rig(seed=5)
+    clock = StuckClock(rig.advance, ticks, error)
+    loop = ControlLoop(rig.servo, rig.camera, clock, ActionsSection().build())
+    recording = Recording()
+    loop.subscribe(recording)
+    return loop, recording, clock
+
+
+@pytest.mark.parametrize(
+    ("error", "reason"),
+    [
+        (
+            OverflowError("timestamp too large to convert to C _PyTime_t"),
+            "OverflowError: timestamp too large to convert to C _PyTime_t",
+        ),
+        (MemoryError(), "MemoryError"),  # says nothing by itself: an e-stop with no reason before
+    ],
+)
+def test_an_error_outside_the_tick_estops_with_its_reason_and_reset_starts_the_loop_again(
+    error, reason
+):
+    """As a period of inf did: the clock's wait raised outside the tick's `try`, and the loop
+    thread died while the rig's status said the run went on."""
+    loop, recording, clock = stuck_loop(12, error)
+    program = ScheduleProgram(["a1"] * 50)
+    loop.start_program(program)
+    loop.start()
+    try:
+        wait_until(lambda: loop.mode, lambda mode: mode is Mode.ESTOP, "the e-stop")
+        assert loop.estop_reason == f"loop thread ended: {reason}"
+        assert loop.faults[-1] == loop.estop_reason
+        assert [(e.program, e.status) for e in recording.endings] == [
+            (program, ProgramStatus.FAILED)
+        ]
+        with pytest.raises(LoopConflict, match="e-stop"):
+            loop.start_program(ScheduleProgram(["a1"]))
+        clock.error = None
+        clock.released.set()
+        loop.reset()
+        ticks = loop.ticks
+        wait_until(lambda: loop.ticks, lambda now: now > ticks + 8, "ticks after the reset")
+        assert loop.mode is Mode.IDLE
+    finally:
+        loop.close()
+
+
+def test_a_loop_that_stops_ticking_is_a_fault_the_watchdog_reports():
+    loop, recording, clock = stuck_loop(12)
+    program = ScheduleProgram(["a1"] * 50)
+    loop.start_program(program)
+    loop.start()
+    try:
+        wait_until(lambda: loop.mode, lambda mode: mode is Mode.ESTOP, "the watchdog's e-stop")
+        assert loop.estop_reason.startswith("loop stalled: no tick for ")
+        assert [(e.program, e.status) for e in recording.endings] == [
+            (program, ProgramStatus.FAILED)
+        ]
+        with pytest.raises(LoopConflict, match="e-stop"):
+            loop.start_program(ScheduleProgram(["a1"]))
+    finally:
+        clock.released.set()
+        loop.close()
+
+
+def test_a_reset_that_holds_the_loop_up_reconnecting_is_no_stall():
+    """A camera can take seconds to open: the loop waits on the lock meanwhile."""
+    loop, _, _, _ = make_loop()
+    loop.fault("camera fault: test")
+    loop.start()
+    try:
+        ticks = loop.ticks
+        wait_until(lambda: loop.ticks, lambda now: now > ticks, "a tick")
+        with loop._lock:
+            stalled_at = loop.ticks
+            wait_until(
+                lambda: time.monotonic() - loop._ticked_at,
+                lambda silent_s: silent_s > loop.stall_after_s,
+                "a silence past the watchdog's limit",
+            )
+            loop._estop_reason = None  # as reset does, before its lock is released
+            loop._ticked_at = time.monotonic()
+        wait_until(lambda: loop.ticks, lambda now: now > stalled_at + 8, "ticks after it")
+        assert loop.mode is Mode.IDLE and not any("stalled" in f for f in loop.faults)
+    finally:
+        loop.close()
+
+
+class FlakyServo(LoggingServo):
+    """A logging servo bus whose port can be pulled: writes and releases fail until reconnect."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.plugged = True
+
+    def _send(self, targets) -> None:
+        if not self.plugged:
+            raise DriverFault("port closed")
+        super()._send(targets)
+
+    def release(self) -> None:
+        if not self.plugged:
+            raise DriverFault("port closed")
+        super().release()
+
+    def reconnect(self) -> None:
+        if not self.plugged:
+            raise DriverFault("cannot open port")
+
+
+def test_a_release_the_fault_kept_from_the_port_is_sent_once_the_port_is_back():
+    rig = build_sim_rig(seed=5)
+    servo = FlakyServo()
+    camera = UnpluggableCamera(rig.camera)
+    clock = SimulatedClock(0.09, rig.advance, speed=math.inf)
+    loop = ControlLoop(servo, camera, clock, ActionsSection().build(), release_on_estop=True)
+    loop.start_program(ScheduleProgram(["a1"] * 10))
+    loop.run_revolutions(1)
+    servo.plugged = False
+    loop.tick()
+    assert loop.mode is Mode.ESTOP and "servo fault" in loop.estop_reason
+    assert "servo release failed: port closed" in loop.faults and "release" not in servo.log
+
+    servo.plugged, camera.plugged = True, False  # the servo port is back, the camera is not
+    with pytest.raises(DriverFault, match="camera not found"):
+        loop.reset()
+    assert servo.log[-1] == "release" and loop.mode is Mode.ESTOP
