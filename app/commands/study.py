@@ -11,7 +11,8 @@ from typing import Annotated
 import typer
 
 from app.commands.progress import QuietOption, progress_bars
-from app.experiments.study import run_study, settings_of
+from app.control.loop import describe
+from app.experiments.study import StudyOutError, run_study, settings_of
 from app.experiments.study_curves_report import within_markdown, write_curve_figure
 from app.experiments.study_grid import Grid, GridError, load_grid
 from app.experiments.study_report import (
@@ -65,8 +66,11 @@ def study(
     try:
         with progress_bars(quiet) as progress:
             rows = run_study(settings, out, jobs, scheduler, progress, finished_only)
-    except ValueError as error:
+    except StudyOutError as error:
         raise typer.BadParameter(str(error), param_hint="--out") from None
+    except ValueError as error:  # a cell's own error: the finished cells in OUT are kept
+        typer.echo(f"gyre study: a cell failed: {describe(error)}", err=True)
+        raise typer.Exit(code=1) from None
     command = shlex.join(["gyre", "study", "--grid", str(grid), "--out", str(out)])
     command += " --quick" * quick + " --finished-only" * finished_only
     write_cells(rows, out)

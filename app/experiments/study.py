@@ -132,6 +132,10 @@ def tasks_of(grid: Grid) -> list[Task]:
     return oracle + cells
 
 
+class StudyOutError(ValueError):
+    """The output directory cannot hold this study (it holds another grid's)."""
+
+
 class StudyStore:
     """Finished tasks as one JSON file each in DIR/tasks, written atomically."""
 
@@ -141,7 +145,9 @@ class StudyStore:
         manifest = out / "grid.json"
         document = grid.model_dump(mode="json")
         if manifest.exists() and json.loads(manifest.read_text()) != document:
-            raise ValueError(f"{out} holds a study of another grid; use another --out or remove it")
+            raise StudyOutError(
+                f"{out} holds a study of another grid; use another --out or remove it"
+            )
         manifest.write_text(json.dumps(document, indent=2))
 
     def done(self, task: Task) -> bool:
