@@ -15,7 +15,7 @@ from app.control.actions import A1_AMPLITUDES_NOTCHES
 from app.control.events import FrameEvent, LoopEvent
 from app.control.programs import ScheduleProgram
 from app.control.schedules import parse_plan
-from app.rig.config import RigConfig
+from app.rig.config import RigConfig, RigConfigError
 from app.rig.simulate import Recording, sim_session
 
 
@@ -59,13 +59,14 @@ def sim(
 ) -> None:
     """Run the simulated rig through a plan from rest; one line per revolution."""
     a1_amplitudes = parse_pair(amplitudes, "--amplitudes") if amplitudes else A1_AMPLITUDES_NOTCHES
-    if min(a1_amplitudes) < 0:
-        raise typer.BadParameter("amplitudes must be >= 0", param_hint="--amplitudes")
     try:
         actions = parse_plan(plan, ("a0", "a1"))
     except ValueError as error:
         raise typer.BadParameter(str(error), param_hint="--plan") from None
-    config = RigConfig().replace("actions", a1_amplitudes_notches=a1_amplitudes)
+    try:  # within the joint limits, as in a rig file
+        config = RigConfig().replace("actions", a1_amplitudes_notches=a1_amplitudes)
+    except RigConfigError as error:
+        raise typer.BadParameter(str(error), param_hint="--amplitudes") from None
     session = sim_session(seed=seed, config=config)
     if save_frames is not None:
         save_frames.mkdir(parents=True, exist_ok=True)
