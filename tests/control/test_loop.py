@@ -409,3 +409,21 @@ def test_a_release_the_fault_kept_from_the_port_is_sent_once_the_port_is_back():
     with pytest.raises(DriverFault, match="camera not found"):
         loop.reset()
     assert servo.log[-1] == "release" and loop.mode is Mode.ESTOP
+
+
+@pytest.mark.parametrize(
+    ("stop", "status"),
+    [
+        (lambda loop: loop.estop("pressed in the lab"), ProgramStatus.ABORTED),
+        (lambda loop: loop.estop(), ProgramStatus.ABORTED),
+        (lambda loop: loop.fault("emergency stop"), ProgramStatus.FAILED),
+    ],
+)
+def test_the_end_state_is_the_callers_not_read_from_the_reasons_words(stop, status):
+    """An operator's e-stop aborts the run whatever its reason says; a fault fails it."""
+    loop, recording, _, _ = make_loop()
+    program = ScheduleProgram(["a1"] * 10)
+    loop.start_program(program)
+    loop.run_revolutions(1)
+    stop(loop)
+    assert [(e.program, e.status) for e in recording.endings] == [(program, status)]
