@@ -92,6 +92,7 @@ class ControlLoop:
         self._ticked_at = time.monotonic()  # the loop thread's last sign of life
         self._stalled = False  # the watchdog has reported the current silence
         self._holds_switch_interval = False
+        self._release_owed = False  # an e-stop's release that could not reach the servos
         self._program: Program | None = None
         self._pending: Program | None = None
         self._stop_requested = False
@@ -196,11 +197,15 @@ class ControlLoop:
                     self._release()
 
     def _release(self) -> None:
-        """Servos limp (no pulses) until `reset`: no tick writes a target while in e-stop."""
+        """Servos limp (no pulses) until `reset`: no tick writes a target while in e-stop. A
+        release that fails is owed, and sent once the port is back."""
         try:
             self.servo.release()
         except DriverFault as fault:
             self.faults.append(f"servo release failed: {fault}")
+            self._release_owed = True
+        else:
+            self._release_owed = False
 
     def reset(self) -> None:
         """Leave e-stop after re-opening the drivers; raises DriverFault if they are still lost.
@@ -212,7 +217,7 @@ class ControlLoop:
         with self._lock:
             self.servo.reconnect()
             self.faults.extend(self.servo.controller_errors())  # what led to the fault, if known
-            if self.release_on_estop and self._estop_reason is not None:
+            if self._release_owed:
                 self._release()
             self.camera.reconnect()
             self._drivers_opened += 1  # a read that raced with the reconnect is not a fault

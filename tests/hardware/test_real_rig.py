@@ -291,3 +291,31 @@ def test_a_silent_maestro_port_is_a_named_fault_at_start(
         assert refused.status_code == 409
         emulator.answers_queries = True
         assert client.post("/api/rig/reset").json()["mode"] == "idle"
+
+
+def test_a_release_the_unplugged_port_kept_from_the_maestro_is_sent_once_it_is_back(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo
+) -> None:
+    rig_file = write_rig_file(
+        tmp_path / "rig.toml", "maestro", emulator.link_path, sim_video.path, "release"
+    )
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,
+        **TEST_ACCESS,
+    )
+    with operator_client(create_app(settings)) as client:
+        run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*500"})
+        wait_for_revolutions(client, run.json()["id"], 1)
+        emulator.unplug()
+        rig = wait_for_mode(client, "estop")
+        assert any(fault.startswith("servo release failed") for fault in rig["faults"])
+
+        emulator.received.clear()
+        emulator.plug_in()
+        assert client.post("/api/rig/reset").json()["mode"] == "idle"
+        release = bytes.fromhex("84 00 00 00 84 01 00 00")
+        received = emulator.wait_for_bytes(len(GET_ERRORS + release) + PACKET_BYTES["maestro"])
+        assert received.startswith(GET_ERRORS + release)  # before any target
