@@ -6,6 +6,7 @@ that is a traceback instead of a line.
 """
 
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -71,17 +72,44 @@ KEYS: dict[str, dict[str, st.SearchStrategy]] = {
         "min_blob_px": integer(1, 100),
     },
 }
+# The drivers' sections are checked in a simulated rig's file too (a sim rig does not open them).
+PORTS = st.sampled_from(
+    ["/dev/ttyUSB0", "loop://", "rfc2217://lab-pc:4000", "socket://lab-pc:80", "spy://loop://"]
+)
+DRIVERS: dict[str, dict[str, st.SearchStrategy]] = {
+    "servo": {
+        "port": st.one_of(PORTS, WILD),
+        "allow_port_url": st.one_of(st.booleans(), WILD),
+        "baud": st.one_of(st.sampled_from([2400, 9600, 115200]), WILD),
+        "channels": pair(integer(0, 5)),
+        "lower_notches": pair(integer(0, 100)),
+        "upper_notches": pair(integer(160, 254)),
+        "read_timeout_s": number(0.01, 1.0),
+        "estop": st.sampled_from(["hold", "release", "limp"]),
+    },
+    "camera": {
+        "source": st.one_of(integer(0, 3), st.just("/dev/video0")),
+        "width_px": integer(16, 4096),
+        "fps": number(1, 240),
+        "frame_timeout_s": number(0.1, 10),
+        "exposure_raw": number(-13, 10000),
+    },
+}
 MISSPELLINGS = ["min_brightnes", "period", "seeed", "a1_amplitude_notches"]
 
 
 @st.composite
 def rig_files(draw) -> dict[str, dict]:
     """Some sections, each with some of its keys, now and then a key that does not exist."""
-    sections = draw(st.lists(st.sampled_from(sorted(KEYS)), unique=True, max_size=5))
+    sections = draw(st.lists(st.sampled_from(sorted(KEYS | DRIVERS)), unique=True, max_size=5))
     document: dict[str, dict] = {}
     for section in sections:
-        names = draw(st.lists(st.sampled_from(sorted(KEYS[section])), unique=True, max_size=3))
-        document[section] = {name: draw(KEYS[section][name]) for name in names}
+        keys = (KEYS | DRIVERS)[section]
+        names = draw(st.lists(st.sampled_from(sorted(keys)), unique=True, max_size=3))
+        document[section] = {name: draw(keys[name]) for name in names}
+        if section == "servo":
+            document[section]["protocol"] = draw(st.sampled_from(["minissc", "maestro"]))
+            document[section].setdefault("port", "/dev/ttyUSB0")
         if draw(st.integers(0, 9)) == 0:
             document[section][draw(st.sampled_from(MISSPELLINGS))] = 1
     return document
@@ -128,7 +156,7 @@ def test_a_generated_rig_file_is_refused_in_one_line_naming_its_key_or_runs(
     except RigConfigError as refused:
         message = str(refused)
         assert "\n" not in message and message.startswith(f"{path}: ")
-        for problem in message.removeprefix(f"{path}: ").split("; "):
+        for problem in re.split(r"; (?=[a-z0-9_.]+: )", message.removeprefix(f"{path}: ")):
             key = problem.split(": ", 1)[0]
             assert key.split(".")[0] in document, (key, document)
         event("refused")
