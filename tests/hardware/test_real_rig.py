@@ -319,3 +319,20 @@ def test_a_release_the_unplugged_port_kept_from_the_maestro_is_sent_once_it_is_b
         release = bytes.fromhex("84 00 00 00 84 01 00 00")
         received = emulator.wait_for_bytes(len(GET_ERRORS + release) + PACKET_BYTES["maestro"])
         assert received.startswith(GET_ERRORS + release)  # before any target
+
+
+def test_the_errors_a_maestro_latched_before_the_start_are_on_the_status(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo
+) -> None:
+    emulator.error_bits = 1 << 0  # "serial signal": a baud-rate mismatch, or noise on the line
+    rig_file = write_rig_file(tmp_path / "rig.toml", "maestro", emulator.link_path, sim_video.path)
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,
+        **TEST_ACCESS,
+    )
+    with operator_client(create_app(settings)) as client:
+        rig = client.get("/api/rig").json()
+        assert rig["mode"] == "idle" and rig["faults"] == ["Maestro error: serial signal"]
