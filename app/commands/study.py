@@ -13,6 +13,7 @@ import typer
 from app.commands.extras import require_extra
 from app.commands.progress import QuietOption, progress_bars
 from app.config import data_dir
+from app.control.loop import describe
 from app.experiments.study_grid import Grid, GridError, load_grid
 from app.shipped import shipped_grids
 
@@ -78,7 +79,7 @@ def study(
 ) -> None:
     """Explore, fit and evaluate every cell; finished cells in OUT are kept (a rerun resumes)."""
     require_extra("study", "gyre study")
-    from app.experiments.study import run_study, settings_of
+    from app.experiments.study import StudyOutError, run_study, settings_of
     from app.experiments.study_curves_report import within_markdown, write_curve_figure
     from app.experiments.study_report import summary_markdown, write_cells, write_figures
 
@@ -96,8 +97,11 @@ def study(
     try:
         with progress_bars(quiet) as progress:
             rows = run_study(settings, out, jobs, scheduler, progress, finished_only)
-    except ValueError as error:
+    except StudyOutError as error:
         raise typer.BadParameter(str(error), param_hint="--out") from None
+    except ValueError as error:  # a cell's own error: the finished cells in OUT are kept
+        typer.echo(f"gyre study: a cell failed: {describe(error)}", err=True)
+        raise typer.Exit(code=1) from None
     command = shlex.join(["gyre", "study", "--grid", str(grid), "--out", str(out)])
     command += " --quick" * quick + " --finished-only" * finished_only
     write_cells(rows, out)

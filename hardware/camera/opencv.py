@@ -7,7 +7,7 @@ import math
 import threading
 import time
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 from urllib.parse import quote, urlsplit, urlunsplit
 
 import cv2
@@ -18,6 +18,13 @@ from hardware.interfaces import Camera, DriverFault, Frame
 from hardware.secrets import SecretUrl
 
 log = logging.getLogger(__name__)
+
+# What a camera of a rig can mean: an image side (px) from a thumbnail to 4K, a frame rate of a
+# high-speed camera at most, a wait for one frame that a tick may spend.
+MIN_SIDE_PX, MAX_SIDE_PX = 16, 4096
+MAX_FPS = 1000.0
+MAX_FRAME_TIMEOUT_S = 10.0
+MAX_DEVICE_INDEX = 63
 
 
 class OpenCVCameraConfig(BaseModel):
@@ -35,16 +42,18 @@ class OpenCVCameraConfig(BaseModel):
     """
 
     # A refusal never echoes the section back: it may hold a URL's password.
-    model_config = ConfigDict(extra="forbid", frozen=True, hide_input_in_errors=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, allow_inf_nan=False, hide_input_in_errors=True
+    )
 
-    source: int | SecretUrl = 0
+    source: Annotated[int, Field(ge=0, le=MAX_DEVICE_INDEX)] | SecretUrl = 0
     password: SecretStr | None = None
-    width_px: int | None = Field(None, gt=0)
-    height_px: int | None = Field(None, gt=0)
-    fps: float | None = Field(None, gt=0)
-    exposure_raw: float | None = None
+    width_px: int | None = Field(None, ge=MIN_SIDE_PX, le=MAX_SIDE_PX)
+    height_px: int | None = Field(None, ge=MIN_SIDE_PX, le=MAX_SIDE_PX)
+    fps: float | None = Field(None, gt=0, le=MAX_FPS)
+    exposure_raw: float | None = None  # finite; its range is the backend's
     replay: Literal["realtime", "on_demand"] = "realtime"
-    frame_timeout_s: float = Field(1.0, gt=0)
+    frame_timeout_s: float = Field(1.0, gt=0, le=MAX_FRAME_TIMEOUT_S)
 
     @model_validator(mode="after")
     def _password_has_a_user(self) -> OpenCVCameraConfig:
@@ -90,6 +99,7 @@ class OpenCVCamera(Camera):
 
     def __init__(self, config: OpenCVCameraConfig, connect: bool = True) -> None:
         self.config = config
+        self.read_timeout_s = config.frame_timeout_s
         self.is_file = not isinstance(config.source, int) and Path(config.location).is_file()
         self.label = config.label
         self._source = config.opened()

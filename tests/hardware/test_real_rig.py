@@ -29,7 +29,8 @@ from tests.hardware.servo_emulator import Move, ServoEmulator
 pytestmark = [pytest.mark.timeout(60)]
 
 PERIOD_S = 0.03  # a wall clock like the rig's 90 ms, only faster so the test is short
-LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (140, 160)  # a1 reaches 147 on joint 1: clamped
+# a1 reaches 147 on joint 1, its upper limit: a rig file whose a1 passes a limit is refused.
+LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (147, 160)
 PACKET_BYTES = {"minissc": 6, "maestro": 8}
 GET_ERRORS = bytes((0xA1,))
 
@@ -37,6 +38,7 @@ GET_ERRORS = bytes((0xA1,))
 def write_rig_file(path: Path, protocol: str, port: Path, video: Path, estop: str = "hold") -> Path:
     path.write_text(
         f"""kind = "real"
+name = "bench-{protocol}"
 
 [servo]
 protocol = "{protocol}"
@@ -149,7 +151,7 @@ def test_an_exploration_sends_exact_bytes_within_limits_and_records_transitions(
     assert contains_run(sent, planned)
     assert all(clamp(targets) == targets for targets in sent)
     rig = client.get("/api/rig").json()
-    assert rig["stats"]["clamped_targets"] > 0
+    assert rig["stats"]["clamped_targets"] == 0
     # The camera driver's health is on the status: a replayed video has a newest frame.
     assert 0 <= rig["camera"]["frame_age_s"] < 5 and rig["camera"]["dropped_frames"] >= 0
 
@@ -253,3 +255,84 @@ def test_estop_holds_the_last_target_or_releases_the_maestro_until_reset(
         assert client.post("/api/rig/reset").json()["mode"] == "idle"
         emulator.wait_for_bytes(3 * PACKET_BYTES[protocol])  # driving the servos again
         assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))
+
+
+def test_the_status_says_whether_the_servo_controller_answered(
+    client: TestClient, protocol: str
+) -> None:
+    """A Maestro answers Get Errors at open; a Mini SSC never answers: unverified."""
+    rig = client.get("/api/rig").json()
+    assert rig["mode"] == "idle" and rig["faults"] == []
+    assert rig["stats"]["servo_verified"] is (protocol == "maestro")
+
+
+def test_a_silent_maestro_port_is_a_named_fault_at_start(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo
+) -> None:
+    """A pseudo-terminal where no Maestro listens: the server starts in e-stop saying so,
+    where it was idle with no fault while every command went nowhere."""
+    emulator.answers_queries = False
+    rig_file = write_rig_file(tmp_path / "rig.toml", "maestro", emulator.link_path, sim_video.path)
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,
+        **TEST_ACCESS,
+    )
+    with operator_client(create_app(settings)) as client:
+        rig = client.get("/api/rig").json()
+        assert rig["mode"] == "estop"
+        assert rig["estop_reason"].startswith(
+            "driver fault at start-up: no Maestro answers Get Errors: servo port "
+        )
+        assert "ttyGYRE" in rig["estop_reason"] and "no reply" in rig["estop_reason"]
+        refused = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"})
+        assert refused.status_code == 409
+        emulator.answers_queries = True
+        assert client.post("/api/rig/reset").json()["mode"] == "idle"
+
+
+def test_a_release_the_unplugged_port_kept_from_the_maestro_is_sent_once_it_is_back(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo
+) -> None:
+    rig_file = write_rig_file(
+        tmp_path / "rig.toml", "maestro", emulator.link_path, sim_video.path, "release"
+    )
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,
+        **TEST_ACCESS,
+    )
+    with operator_client(create_app(settings)) as client:
+        run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*500"})
+        wait_for_revolutions(client, run.json()["id"], 1)
+        emulator.unplug()
+        rig = wait_for_mode(client, "estop")
+        assert any(fault.startswith("servo release failed") for fault in rig["faults"])
+
+        emulator.received.clear()
+        emulator.plug_in()
+        assert client.post("/api/rig/reset").json()["mode"] == "idle"
+        release = bytes.fromhex("84 00 00 00 84 01 00 00")
+        received = emulator.wait_for_bytes(len(GET_ERRORS + release) + PACKET_BYTES["maestro"])
+        assert received.startswith(GET_ERRORS + release)  # before any target
+
+
+def test_the_errors_a_maestro_latched_before_the_start_are_on_the_status(
+    tmp_path: Path, emulator: ServoEmulator, sim_video: SimVideo
+) -> None:
+    emulator.error_bits = 1 << 0  # "serial signal": a baud-rate mismatch, or noise on the line
+    rig_file = write_rig_file(tmp_path / "rig.toml", "maestro", emulator.link_path, sim_video.path)
+    settings = Settings(
+        rig=str(rig_file),
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        frontend_dir=tmp_path / "no-frontend",
+        fit_warm_up=False,
+        **TEST_ACCESS,
+    )
+    with operator_client(create_app(settings)) as client:
+        rig = client.get("/api/rig").json()
+        assert rig["mode"] == "idle" and rig["faults"] == ["Maestro error: serial signal"]
