@@ -6,6 +6,7 @@ import typer
 from typer.testing import CliRunner
 
 from app.commands import study as study_command
+from app.experiments import study as study_runner
 
 GRID = Path(__file__).parents[2] / "examples" / "study-default.toml"
 
@@ -29,7 +30,7 @@ def test_a_cells_value_error_is_named_not_blamed_on_out(tmp_path, monkeypatch):
     def failing_cell(*args, **kwargs):
         raise ValueError("n_samples=2 should be >= n_clusters=4.")
 
-    monkeypatch.setattr(study_command, "run_study", failing_cell)
+    monkeypatch.setattr(study_runner, "run_study", failing_cell)
     result = CliRunner().invoke(cli(), ["--grid", str(GRID), "--out", str(tmp_path / "s")])
     assert result.exit_code == 1
     assert result.stderr.strip() == (

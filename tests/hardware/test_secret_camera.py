@@ -42,7 +42,8 @@ def test_a_camera_password_shows_nowhere(
     camera, shown = SOURCES[where]
     rig_file = tmp_path / "rig.toml"
     rig_file.write_text(
-        f'kind = "real"\n\n[servo]\nprotocol = "minissc"\nport = "{emulator.link_path}"\n\n'
+        f'name = "secret-rig"\nkind = "real"\n\n'
+        f'[servo]\nprotocol = "minissc"\nport = "{emulator.link_path}"\n\n'
         f"[camera]\n{camera}\nframe_timeout_s = 0.2\n"
     )
     settings = Settings(
