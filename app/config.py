@@ -65,6 +65,12 @@ class Settings(BaseSettings):
     )
     max_live_clients: int = Field(64, ge=1, description="WS /api/live clients at once")
     max_mjpeg_clients: int = Field(16, ge=1, description="camera.mjpg streams at once")
+    operator_reserved_clients: int = Field(
+        4,
+        ge=0,
+        description="of the live clients and of the camera streams, how many only the operator "
+        "may take: viewers cannot crowd the operator out",
+    )
     max_fit_transitions: int = Field(
         1_000_000,
         ge=1,
@@ -97,8 +103,16 @@ class Settings(BaseSettings):
         [], description="Host header names accepted besides localhost and the bound host"
     )
     cors_origins: CommaList = Field([], description="origins allowed cross-origin requests")
+    behind_proxy: CommaList = Field(
+        [],
+        description="addresses (or networks) of the reverse proxy in front of the server: only "
+        "from them are X-Forwarded-For and X-Forwarded-Proto believed; none by default",
+    )
+    docs: bool = Field(
+        False, description="serve the API's documentation at /docs and /redoc (with a token)"
+    )
 
-    @field_validator("allowed_hosts", "cors_origins", mode="before")
+    @field_validator("allowed_hosts", "cors_origins", "behind_proxy", mode="before")
     @classmethod
     def _split_commas(cls, value: Any) -> Any:
         if isinstance(value, str):
@@ -110,6 +124,19 @@ class Settings(BaseSettings):
     def _as_browsers_send_them(cls, origins: list[str]) -> list[str]:
         """An Origin header is scheme://host[:port], lower-case, without a trailing slash."""
         return [origin.lower().rstrip("/") for origin in origins]
+
+    @field_validator("behind_proxy")
+    @classmethod
+    def _ip_networks(cls, addresses: list[str]) -> list[str]:
+        """Proxies are named by address, so that no name lookup decides whom the server trusts."""
+        for address in addresses:
+            try:
+                ipaddress.ip_network(address, strict=False)
+            except ValueError:
+                raise ValueError(
+                    f"--behind-proxy {address!r} is not an IP address or network"
+                ) from None
+        return addresses
 
     @field_validator("token", "viewer_token")
     @classmethod
@@ -134,4 +161,10 @@ class Settings(BaseSettings):
             and self.token.get_secret_value() == self.viewer_token.get_secret_value()
         ):
             raise ValueError("the viewer token must differ from the operator token")
+        smallest_cap = min(self.max_live_clients, self.max_mjpeg_clients)
+        if self.operator_reserved_clients >= smallest_cap:
+            raise ValueError(
+                f"operator_reserved_clients ({self.operator_reserved_clients}) must be below "
+                f"max_live_clients and max_mjpeg_clients ({smallest_cap}): viewers need a slot"
+            )
         return self

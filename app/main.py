@@ -10,15 +10,17 @@ from collections.abc import AsyncIterator
 from contextlib import ExitStack, asynccontextmanager
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 from sqlalchemy import select
 
+from app.api import docs
 from app.api.body_limit import BodySizeLimit
 from app.api.client_slots import ClientSlots
 from app.api.edge import BrowserGuard
-from app.api.errors import method_not_allowed
-from app.api.log_scrub import scrub_access_log
+from app.api.errors import internal_error, invalid_request, method_not_allowed
+from app.api.log_scrub import scrub_request_logs
 from app.api.main import api_router
 from app.api.routes.live import message_json
 from app.api.security import (
@@ -123,8 +125,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     generated = settings.token is None and not settings.no_auth
     if generated:
         settings = settings.model_copy(update={"token": generate_token()})
-    scrub_access_log()
-    app = FastAPI(title="Gyre", lifespan=lifespan)
+    scrub_request_logs()
+    # The schema and the documentation pages are routes of app/api/docs.py, behind a token.
+    app = FastAPI(title="Gyre", lifespan=lifespan, openapi_url=None, docs_url=None, redoc_url=None)
     app.state.settings = settings
     app.state.token_generated = generated
     app.state.sessions = SessionStore(lifetime_s=settings.session_lifetime_s)
@@ -138,7 +141,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_exception_handler(LoopConflict, conflict)
     app.add_exception_handler(405, method_not_allowed)
+    app.add_exception_handler(RequestValidationError, invalid_request)
+    app.add_exception_handler(Exception, internal_error)
     app.include_router(api_router)
+    app.include_router(docs.openapi_router)
+    if settings.docs:
+        app.include_router(docs.router)
     if settings.frontend_dir.is_dir():
         app.router.routes.append(ui_mount(settings.frontend_dir))
     if settings.cors_origins:

@@ -51,7 +51,7 @@ def origin_netloc(origin: str) -> str | None:
 
 class BrowserGuard:
     """Pure ASGI middleware: refuse foreign Hosts (400) and foreign Origins (403); add
-    `SECURITY_HEADERS` to every HTTP answer."""
+    `SECURITY_HEADERS` to every HTTP answer that does not set its own."""
 
     def __init__(
         self,
@@ -71,7 +71,9 @@ class BrowserGuard:
 
         async def send_with_headers(message: Message) -> None:
             if message["type"] in ("http.response.start", "websocket.http.response.start"):
-                MutableHeaders(scope=message).update(SECURITY_HEADERS)
+                headers = MutableHeaders(scope=message)
+                for name, value in SECURITY_HEADERS.items():
+                    headers.setdefault(name, value)  # a page may tighten its own policy
             await send(message)
 
         refusal = self.refusal(Headers(scope=scope))

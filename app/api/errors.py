@@ -6,13 +6,18 @@ knows every status a route can return and that its body is `ErrorOut`.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict
 from starlette.exceptions import HTTPException
 from starlette.requests import Request
 from starlette.responses import JSONResponse
 from starlette.routing import Match
+
+from app.api.edge import SECURITY_HEADERS
 
 
 class ValidationErrorItem(BaseModel):
@@ -67,3 +72,22 @@ async def method_not_allowed(request: Request, error: HTTPException) -> JSONResp
     return JSONResponse(
         {"detail": "Method Not Allowed"}, 405, headers={"Allow": ", ".join(allowed)}
     )
+
+
+async def internal_error(_request: Request, _error: Exception) -> JSONResponse:
+    """500 as JSON with the security headers: Starlette answers it outside every middleware, so
+    the edge's headers would not reach it."""
+    return JSONResponse({"detail": "Internal Server Error"}, 500, headers=SECURITY_HEADERS)
+
+
+class AsciiJSONResponse(JSONResponse):
+    """JSON with every non-ASCII character escaped: a 422 echoes the input, and a JSON string may
+    hold an unpaired surrogate (`"\\ud800"`), which UTF-8 cannot encode."""
+
+    def render(self, content: Any) -> bytes:
+        return json.dumps(content, allow_nan=False, separators=(",", ":")).encode("ascii")
+
+
+async def invalid_request(_request: Request, error: RequestValidationError) -> JSONResponse:
+    """FastAPI's 422, whatever the input it echoes."""
+    return AsciiJSONResponse({"detail": jsonable_encoder(error.errors())}, 422)

@@ -69,6 +69,20 @@ def serve(
             "repeatable [GYRE_CORS_ORIGINS, comma-separated]."
         ),
     ] = None,
+    behind_proxy: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="The address of a reverse proxy in front of the server: its X-Forwarded-For "
+            "and X-Forwarded-Proto are believed, no one else's; repeatable "
+            "[GYRE_BEHIND_PROXY, comma-separated]."
+        ),
+    ] = None,
+    docs: Annotated[
+        bool,
+        typer.Option(
+            "--docs", help="Serve the API's documentation at /docs and /redoc [GYRE_DOCS]."
+        ),
+    ] = False,
 ) -> None:
     """Serve the API, the live stream and the UI; the database is migrated first."""
     settings = serve_settings(
@@ -83,6 +97,8 @@ def serve(
         no_auth=no_auth,
         allowed_hosts=allowed_host,
         cors_origins=cors_origin,
+        behind_proxy=behind_proxy,
+        docs=docs,
     )
     # Imported here, not with the CLI: the other commands (fit, study, reproduce) need neither
     # the web server nor the service.
@@ -95,4 +111,10 @@ def serve(
         host=settings.host,
         port=settings.port,
         timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
+        # Forwarded headers name the client and the scheme (the sign-in limit's key, the
+        # cookie's Secure flag): believed only from the proxy named, never by default.
+        proxy_headers=bool(settings.behind_proxy),
+        forwarded_allow_ips=settings.behind_proxy,
+        # A WebSocket message is held to the request body's limit.
+        ws_max_size=settings.max_body_bytes,
     )

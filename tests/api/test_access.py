@@ -19,15 +19,16 @@ import pytest
 import uvicorn
 from fastapi.routing import iter_route_contexts
 from typer.testing import CliRunner
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
 from app.api.security import VIEWER_MAY_CALL_KEY
 from app.cli import cli
 from app.config import Settings
 from app.main import create_app
-from tests.api.utils import OPERATOR_TOKEN, VIEWER_TOKEN
+from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
 from tests.service.server import Server, free_port, running_server
+from tests.waiting import wait_until
 
 pytestmark = [pytest.mark.timeout(180)]
 
@@ -35,11 +36,12 @@ SIM_SPEED = 20.0
 FOREIGN_ORIGIN = "http://localhost:9999"  # another port of the same host: the same site
 STATE_CHANGING = {"POST", "PUT", "PATCH", "DELETE"}
 QUIET = {"GYRE_FIT_WARM_UP": "false"}  # no fits here: no worker process competing for the CPU
+STARTUP_TIMEOUT_S = 180.0  # gyre serve imports MuJoCo and migrates first, on a shared machine
 
 
-def route_table() -> list[tuple[str, str, dict]]:
+def route_table(docs: bool = False) -> list[tuple[str, str, dict]]:
     """(method, path with every path parameter 1, openapi_extra) of each route of the app."""
-    app = create_app(Settings(token=OPERATOR_TOKEN, frontend_dir=Path("no-frontend")))
+    app = create_app(Settings(token=OPERATOR_TOKEN, frontend_dir=Path("no-frontend"), docs=docs))
     routes = []
     for context in iter_route_contexts(app.routes):
         path = re.sub(r"\{[^}]+\}", "1", context.path)
@@ -93,7 +95,9 @@ def sign_in(server: Server, token: str) -> tuple[httpx.Client, str]:
 
 def test_the_route_table_is_what_the_tests_walk() -> None:
     outside_api = {path for _, path, _ in ROUTES if not path.startswith("/api/")}
-    assert outside_api == {"/openapi.json", "/docs", "/docs/oauth2-redirect", "/redoc"}
+    assert outside_api == {"/openapi.json"}  # the documentation pages only with --docs
+    with_docs = {path for _, path, _ in route_table(docs=True) if not path.startswith("/api/")}
+    assert with_docs == {"/openapi.json", "/docs", "/redoc", "/docs/assets/1"}
     assert ("WEBSOCKET", "/api/live") in API_ROUTES and ("POST", "/api/rig/estop") in API_ROUTES
     assert len(API_ROUTES) > 20
 
@@ -341,3 +345,141 @@ def test_a_generated_token_is_printed_once_in_the_ready_url(tmp_path: Path) -> N
         process.terminate()
         process.wait(timeout=30)
     assert output.read_text().count(token) == 1
+
+
+def percent_encoded(text: str) -> str:
+    """Every byte as %XX: what a client may send for the same characters."""
+    return "".join(f"%{byte:02X}" for byte in text.encode())
+
+
+@contextlib.contextmanager
+def gyre_served(directory: Path, *flags: str, env: dict[str, str] | None = None) -> Iterator[str]:
+    """`gyre serve` with the tests' tokens on a free port, its whole output (stdout and stderr)
+    in `directory / "out"`; yields its URL."""
+    port = free_port()
+    db = f"sqlite:///{directory / 'gyre.db'}"
+    environment = serve_env(directory) | {"GYRE_TOKEN": OPERATOR_TOKEN}
+    environment |= {"GYRE_VIEWER_TOKEN": VIEWER_TOKEN} | (env or {})
+    output = directory / "out"
+    process = gyre_serve("--port", str(port), "--db", db, *flags, env=environment, output=output)
+    url = f"http://127.0.0.1:{port}"
+
+    def answers() -> bool:
+        assert process.poll() is None, output.read_text()
+        with contextlib.suppress(httpx.TransportError):
+            return httpx.get(f"{url}/api/rig", headers=OPERATOR_HEADERS).status_code == 200
+        return False
+
+    try:
+        wait_until(answers, what="gyre serve to answer", timeout_s=STARTUP_TIMEOUT_S)
+        yield url
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]]:
+    """`gyre serve --docs` as deployed (no flag about proxies), and the file of its output."""
+    directory = tmp_path_factory.mktemp("served")
+    with gyre_served(directory, "--docs") as url:
+        yield url, directory / "out"
+
+
+@pytest.mark.timeout(400)  # gyre serve's start on a loaded machine, then every route
+def test_no_token_reaches_the_log_whichever_route_and_however_encoded(
+    served: tuple[str, Path],
+) -> None:
+    url, output = served
+    queries = [
+        f"{name}={value}"
+        for token in (OPERATOR_TOKEN, VIEWER_TOKEN)
+        for name in ("token", "%74oken", "TOKEN")
+        for value in (token, percent_encoded(token))
+    ]
+    routes = route_table(docs=True)
+    assert ("GET", "/docs", {}) in routes and ("WEBSOCKET", "/api/live", {}) in routes
+    ws_url = url.replace("http://", "ws://")
+    with httpx.Client(base_url=url, timeout=30.0) as client:
+        for method, path, _ in routes:
+            for query in queries:
+                for headers in ({}, OPERATOR_HEADERS):
+                    if method == "WEBSOCKET":
+                        address = f"{ws_url}{path}?{query}"
+                        with (
+                            contextlib.suppress(InvalidStatus),
+                            connect(address, additional_headers=headers) as websocket,
+                        ):
+                            websocket.recv(timeout=10)
+                        continue
+                    with client.stream(method, f"{path}?{query}", headers=headers) as answer:
+                        assert answer.status_code < 500, f"{method} {path}: {answer.status_code}"
+        client.get(f"/?{queries[0]}")  # how the UI is opened
+    log = output.read_text()
+    assert "WebSocket /api/live?token=…" in log and "/docs?%74oken=…" in log  # logged, scrubbed
+    for token in (OPERATOR_TOKEN, VIEWER_TOKEN):
+        for written in (token, percent_encoded(token)):
+            assert written.lower() not in log.lower(), f"{written} is in the log"
+
+
+@pytest.mark.timeout(400)
+def test_forwarded_headers_are_not_believed_by_default(served: tuple[str, Path]) -> None:
+    """Forged X-Forwarded-For addresses do not reset the sign-in limit, nor does a forged
+    X-Forwarded-Proto make the cookie Secure on plain HTTP."""
+    url, _ = served
+    with httpx.Client(base_url=url, timeout=30.0) as client:
+        signed_in = client.post(
+            "/api/session", json={"token": VIEWER_TOKEN}, headers={"X-Forwarded-Proto": "https"}
+        )
+        assert signed_in.status_code == 200
+        assert all("secure" not in c.lower() for c in signed_in.headers.get_list("set-cookie"))
+        answers = [
+            client.post(
+                "/api/session",
+                json={"token": "a guess"},
+                headers={"X-Forwarded-For": f"10.0.0.{i}"},
+            ).status_code
+            for i in range(15)
+        ]
+        assert answers == [401] * 10 + [429] * 5
+        right = client.post(
+            "/api/session", json={"token": OPERATOR_TOKEN}, headers={"X-Forwarded-For": "10.9.9.9"}
+        )
+        assert right.status_code == 429
+
+
+@pytest.mark.slow  # a server of its own
+@pytest.mark.timeout(400)
+def test_forwarded_headers_are_believed_from_the_proxy_named(tmp_path: Path) -> None:
+    with (
+        gyre_served(tmp_path, "--behind-proxy", "127.0.0.1") as url,
+        httpx.Client(base_url=url, timeout=30.0) as client,
+    ):
+        for i in range(15):  # fifteen clients behind the proxy, one wrong token each
+            forged = {"X-Forwarded-For": f"10.0.0.{i}"}
+            guess = client.post("/api/session", json={"token": "a guess"}, headers=forged)
+            assert guess.status_code == 401
+        forwarded = {"X-Forwarded-For": "10.0.0.1", "X-Forwarded-Proto": "https"}
+        signed_in = client.post("/api/session", json={"token": OPERATOR_TOKEN}, headers=forwarded)
+        assert signed_in.status_code == 200
+        cookies = signed_in.headers.get_list("set-cookie")
+        assert len(cookies) == 2 and all("secure" in cookie.lower() for cookie in cookies)
+        for _ in range(10):  # one client behind the proxy is limited as any client is
+            client.post("/api/session", json={"token": "a guess"}, headers=forwarded)
+        limited = client.post("/api/session", json={"token": OPERATOR_TOKEN}, headers=forwarded)
+        assert limited.status_code == 429
+
+
+@pytest.mark.timeout(400)
+def test_a_websocket_message_over_the_body_limit_closes_the_socket(
+    served: tuple[str, Path],
+) -> None:
+    url, _ = served
+    ws_url = url.replace("http://", "ws://") + "/api/live"
+    viewer = {"Authorization": f"Bearer {VIEWER_TOKEN}"}
+    with connect(ws_url, additional_headers=viewer, max_size=None) as websocket:
+        websocket.send("x" * (8 * 1024 * 1024))
+        with pytest.raises(ConnectionClosed) as closed:
+            for _ in range(1000):  # a few seconds of frames: the server kept the socket
+                websocket.recv(timeout=30)
+    assert closed.value.rcvd is not None and closed.value.rcvd.code == 1009  # message too big

@@ -1,11 +1,20 @@
-"""The edge's parsing of Host and Origin headers, and the session store's bound."""
+"""The edge: its parsing of Host and Origin headers, the session store's bound, and the security
+headers on every answer, errors included."""
 
 from __future__ import annotations
 
-import pytest
+from pathlib import Path
 
-from app.api.edge import BrowserGuard, host_name, origin_netloc
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api.deps import get_rig
+from app.api.edge import SECURITY_HEADERS, BrowserGuard, host_name, origin_netloc
 from app.api.security import Role, SessionStore
+from app.config import Settings
+from app.main import create_app
+from tests.api.utils import OPERATOR_HEADERS
 
 
 @pytest.mark.parametrize(
@@ -53,3 +62,41 @@ def test_the_server_keeps_at_most_1000_sessions() -> None:
     sessions = [store.open(Role.OPERATOR) for _ in range(1001)]
     assert store.get(sessions[0].id) is None
     assert all(store.get(session.id) == session for session in sessions[1:])
+
+
+def has_security_headers(headers: httpx.Headers) -> bool:
+    return all(headers.get(name) == value for name, value in SECURITY_HEADERS.items())
+
+
+def raise_an_error() -> None:
+    raise RuntimeError("a bug in a route")
+
+
+def test_a_500_is_json_and_carries_the_security_headers(settings: Settings) -> None:
+    app = create_app(settings)
+    app.dependency_overrides[get_rig] = raise_an_error
+    with TestClient(app, headers=OPERATOR_HEADERS, raise_server_exceptions=False) as client:
+        failed = client.get("/api/rig")
+    assert failed.status_code == 500 and failed.json() == {"detail": "Internal Server Error"}
+    assert has_security_headers(failed.headers)
+
+
+def test_every_refusal_carries_the_security_headers(settings: Settings, tmp_path: Path) -> None:
+    ui = tmp_path / "ui"
+    ui.mkdir()
+    (ui / "index.html").write_text("<title>Gyre</title>")
+    capped = {"frontend_dir": ui, "sign_in_failures_per_minute": 1, "max_body_bytes": 100}
+    with TestClient(create_app(settings.model_copy(update=capped))) as client:
+        client.post("/api/session", json={"token": "a guess"})
+        answers = {
+            400: client.get("/api/rig", headers={"Host": "evil.example"}),
+            401: client.get("/api/rig"),
+            403: client.get("/api/rig", headers={"Origin": "http://evil.example"}),
+            404: client.get("/no-such-file.js"),
+            405: client.get("/api/rig/stop", headers=OPERATOR_HEADERS),
+            413: client.post("/api/session", content=b"x" * 101),
+            429: client.post("/api/session", json={"token": "another guess"}),
+        }
+    for status, answer in answers.items():
+        assert answer.status_code == status, answer.text
+        assert has_security_headers(answer.headers), status

@@ -61,3 +61,16 @@ def test_a_client_may_sign_in_again_once_its_wrong_tokens_are_a_minute_old() -> 
     assert limit.retry_after_s("10.0.0.8") is None  # per client
     time.sleep(0.6)
     assert limit.retry_after_s("10.0.0.7") is None
+
+
+def test_an_unpaired_surrogate_in_the_token_is_422_naming_it(client: TestClient) -> None:
+    """JSON may escape half a UTF-16 pair ("\\ud800"), which no text encoding can write: the
+    422 that echoes it must still be written (it was a 500 in plain text)."""
+    for token in ('"\\ud800"', '"\\udfff' + "x" * 2000 + '"'):
+        answer = client.post(
+            "/api/session",
+            content=f'{{"token": {token}}}',
+            headers={"Content-Type": "application/json"},
+        )
+        assert answer.status_code == 422, answer.text
+        assert [item["loc"] for item in answer.json()["detail"]] == [["body", "token"]]
