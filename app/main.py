@@ -132,11 +132,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.token_generated = generated
     app.state.sessions = SessionStore(lifetime_s=settings.session_lifetime_s)
     app.state.sign_in_limit = SignInLimit(settings.sign_in_failures_per_minute)
+    reserved = settings.operator_reserved_clients
     app.state.live_slots = ClientSlots(
-        settings.max_live_clients, "live clients", "GYRE_MAX_LIVE_CLIENTS"
+        settings.max_live_clients, reserved, "live clients", "GYRE_MAX_LIVE_CLIENTS"
     )
     app.state.mjpeg_slots = ClientSlots(
-        settings.max_mjpeg_clients, "camera streams", "GYRE_MAX_MJPEG_CLIENTS"
+        settings.max_mjpeg_clients, reserved, "camera streams", "GYRE_MAX_MJPEG_CLIENTS"
     )
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_exception_handler(LoopConflict, conflict)

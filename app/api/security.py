@@ -14,6 +14,7 @@ import secrets
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -28,7 +29,6 @@ SESSION_COOKIE = "gyre_session"
 CSRF_COOKIE = "gyre_csrf"
 CSRF_HEADER = "X-CSRF-Token"
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
-MAX_SESSIONS = 1000
 # Marks a state-changing route a viewer may call (openapi_extra, so the schema says so too).
 VIEWER_MAY_CALL_KEY = "x-gyre-viewer-may-call"
 VIEWER_MAY_CALL = {VIEWER_MAY_CALL_KEY: True}
@@ -49,6 +49,11 @@ class Role(enum.StrEnum):
     VIEWER = "viewer"
 
 
+# Sessions kept per role: the viewers' sign-ins drop the oldest viewer sessions, never the
+# operator's.
+MAX_SESSIONS = {Role.OPERATOR: 100, Role.VIEWER: 1000}
+
+
 @dataclass(frozen=True)
 class BrowserSession:
     id: str
@@ -66,15 +71,18 @@ class Caller:
 
 
 class SessionStore:
-    """Browser sessions in memory (a restart signs everyone out); the oldest go past the cap, and
-    each ends `lifetime_s` after sign-in whatever the browser does with its cookie."""
+    """Browser sessions in memory (a restart signs everyone out); past a role's cap its oldest
+    session goes, and each ends `lifetime_s` after sign-in whatever the browser does with its
+    cookie."""
 
     def __init__(
-        self, capacity: int = MAX_SESSIONS, lifetime_s: float = SESSION_LIFETIME_S
+        self, capacity: Mapping[Role, int] = MAX_SESSIONS, lifetime_s: float = SESSION_LIFETIME_S
     ) -> None:
-        self._capacity = capacity
+        self._capacity = dict(capacity)
         self.lifetime_s = lifetime_s
-        self._sessions: OrderedDict[str, BrowserSession] = OrderedDict()
+        self._sessions: dict[Role, OrderedDict[str, BrowserSession]] = {
+            role: OrderedDict() for role in Role
+        }
         self._lock = threading.Lock()
 
     def open(self, role: Role) -> BrowserSession:
@@ -85,22 +93,28 @@ class SessionStore:
             time.monotonic() + self.lifetime_s,
         )
         with self._lock:
-            self._sessions[session.id] = session
-            while len(self._sessions) > self._capacity:
-                self._sessions.popitem(last=False)
+            sessions = self._sessions[role]
+            sessions[session.id] = session
+            while len(sessions) > self._capacity[role]:
+                sessions.popitem(last=False)
         return session
 
     def get(self, session_id: str) -> BrowserSession | None:
         with self._lock:
-            session = self._sessions.get(session_id)
-            if session is not None and time.monotonic() >= session.expires_at:
-                del self._sessions[session_id]
-                return None
-            return session
+            for sessions in self._sessions.values():
+                session = sessions.get(session_id)
+                if session is None:
+                    continue
+                if time.monotonic() >= session.expires_at:
+                    del sessions[session_id]
+                    return None
+                return session
+            return None
 
     def close(self, session_id: str) -> None:
         with self._lock:
-            self._sessions.pop(session_id, None)
+            for sessions in self._sessions.values():
+                sessions.pop(session_id, None)
 
 
 NO_AUTH_WARNING = (
@@ -201,3 +215,14 @@ async def authorize(
 
 
 CallerDep = Annotated[Caller, Depends(authorize)]
+
+
+def still_signed_in(connection: HTTPConnection, caller: Caller) -> Callable[[], bool]:
+    """For a stream (WS /api/live, the MJPEG stream): whether its caller may still watch, asked
+    before each message. A session's streams end with it (signed out, expired, or dropped past
+    the cap); a token's last as long as the server."""
+    if caller.session is None:
+        return lambda: True
+    sessions: SessionStore = connection.app.state.sessions
+    session_id = caller.session.id
+    return lambda: sessions.get(session_id) is not None

@@ -450,7 +450,8 @@ export interface paths {
         };
         /**
          * Camera Mjpeg
-         * @description The stream; past `max_mjpeg_clients` streams at once, 429 with the reason.
+         * @description The stream; past the caller's share of `max_mjpeg_clients` streams at once, 429 with the
+         *     reason; it ends with the session it was opened with.
          */
         get: operations["camera_mjpeg_api_camera_mjpg_get"];
         put?: never;

@@ -49,19 +49,25 @@ def test_origin_is_compared_with_the_host_the_client_asked_for() -> None:
     assert guard.host_names == {"localhost", "127.0.0.1", "::1", "lab-pc"}  # not 0.0.0.0
 
 
-def test_the_session_store_drops_the_oldest_past_its_capacity() -> None:
-    store = SessionStore(capacity=2)
+def test_the_session_store_drops_the_oldest_of_a_role_past_its_capacity() -> None:
+    store = SessionStore(capacity={Role.OPERATOR: 1, Role.VIEWER: 2})
+    operator = store.open(Role.OPERATOR)
     first, second, third = (store.open(Role.VIEWER) for _ in range(3))
     assert store.get(first.id) is None
     assert store.get(second.id) == second and store.get(third.id) == third
+    assert store.get(operator.id) == operator
     assert len({first.id, second.id, third.id}) == 3 and first.csrf_token != first.id
+    newer = store.open(Role.OPERATOR)
+    assert store.get(operator.id) is None and store.get(newer.id) == newer
 
 
-def test_the_server_keeps_at_most_1000_sessions() -> None:
+def test_a_thousand_viewer_sign_ins_leave_the_operators_session() -> None:
     store = SessionStore()
-    sessions = [store.open(Role.OPERATOR) for _ in range(1001)]
-    assert store.get(sessions[0].id) is None
-    assert all(store.get(session.id) == session for session in sessions[1:])
+    operator = store.open(Role.OPERATOR)
+    viewers = [store.open(Role.VIEWER) for _ in range(1001)]
+    assert store.get(operator.id) == operator
+    assert store.get(viewers[0].id) is None
+    assert all(store.get(session.id) == session for session in viewers[1:])
 
 
 def has_security_headers(headers: httpx.Headers) -> bool:

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 
+import pytest
 from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
 
 from app.api.security import SESSION_COOKIE
 from app.api.sign_in_limit import SignInLimit
 from app.config import Settings
 from app.main import create_app
-from tests.api.utils import OPERATOR_TOKEN
+from tests.api.utils import OPERATOR_TOKEN, VIEWER_TOKEN, wait_for_first_frame
 
 
 def test_a_session_ends_after_its_lifetime_even_if_the_browser_keeps_the_cookie(
@@ -74,3 +77,25 @@ def test_an_unpaired_surrogate_in_the_token_is_422_naming_it(client: TestClient)
         )
         assert answer.status_code == 422, answer.text
         assert [item["loc"] for item in answer.json()["detail"]] == [["body", "token"]]
+
+
+def test_signing_out_ends_the_sessions_live_socket_and_camera_stream(settings: Settings) -> None:
+    with TestClient(create_app(settings)) as browser:
+        signed_in = browser.post("/api/session", json={"token": VIEWER_TOKEN})
+        csrf = {"X-CSRF-Token": signed_in.json()["csrf_token"]}
+        wait_for_first_frame(browser)
+        with (
+            browser.websocket_connect("/api/live") as websocket,
+            browser.stream("GET", "/api/camera.mjpg") as stream,
+        ):
+            assert websocket.receive_json()["type"] == "frame"
+            frames = stream.iter_bytes()
+            assert next(frames).startswith(b"--frame")
+            assert browser.delete("/api/session", headers=csrf).status_code == 204
+            with pytest.raises(WebSocketDisconnect) as closed:
+                for _ in range(1000):  # a few seconds of frames: the socket was kept
+                    websocket.receive_json()
+            assert closed.value.code == 1008
+            assert closed.value.reason == "the session has ended; sign in again"
+            assert len(list(itertools.islice(frames, 1000))) < 1000  # the stream ended
+        assert browser.get("/api/rig").status_code == 401  # and the cookie is gone

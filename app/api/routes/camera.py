@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 
 from fastapi import APIRouter, HTTPException, Request, Response
 from fastapi.responses import StreamingResponse
@@ -11,6 +11,7 @@ from fastapi.responses import StreamingResponse
 from app.api.client_slots import ClientSlots, SlotStreamingResponse
 from app.api.deps import CameraFeedDep, RigDep
 from app.api.errors import errors
+from app.api.security import CallerDep, still_signed_in
 from app.service.camera_feed import CameraFeed
 
 router = APIRouter(tags=["camera"])
@@ -25,9 +26,12 @@ async def newest_jpeg(feed: CameraFeed) -> tuple[int, bytes]:
     return newest
 
 
-async def _mjpeg(feed: CameraFeed, interval_s: float) -> AsyncIterator[bytes]:
+async def _mjpeg(
+    feed: CameraFeed, interval_s: float, signed_in: Callable[[], bool]
+) -> AsyncIterator[bytes]:
+    """Each new frame, until the session the stream was opened with ends."""
     last_index = None
-    while True:
+    while signed_in():
         newest = await feed.newest()
         if newest is not None and newest[0] != last_index:
             last_index, jpeg = newest
@@ -58,14 +62,17 @@ async def camera_jpeg(feed: CameraFeedDep) -> Response:
         **errors(429, 503),
     },
 )
-async def camera_mjpeg(request: Request, rig: RigDep, feed: CameraFeedDep) -> StreamingResponse:
-    """The stream; past `max_mjpeg_clients` streams at once, 429 with the reason."""
+async def camera_mjpeg(
+    request: Request, rig: RigDep, feed: CameraFeedDep, caller: CallerDep
+) -> StreamingResponse:
+    """The stream; past the caller's share of `max_mjpeg_clients` streams at once, 429 with the
+    reason; it ends with the session it was opened with."""
     await newest_jpeg(feed)
     slots: ClientSlots = request.app.state.mjpeg_slots
-    slots.acquire_or_429()
+    slots.acquire_or_429(caller.role)
     interval_s = max(rig.loop.clock.period_s / rig.settings.sim_speed, 1.0 / MAX_STREAM_FPS)
     return SlotStreamingResponse(
         slots,
-        _mjpeg(feed, interval_s),
+        _mjpeg(feed, interval_s, still_signed_in(request, caller)),
         media_type=f"multipart/x-mixed-replace; boundary={BOUNDARY}",
     )

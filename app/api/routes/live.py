@@ -13,6 +13,7 @@ from pydantic import BaseModel
 
 from app.api.client_slots import ClientSlots
 from app.api.schemas import FitJobOut, RunOut
+from app.api.security import CallerDep, still_signed_in
 from app.service.broadcast import Broadcaster
 from app.service.fit_jobs import FitJob
 from app.service.rig_service import RunState
@@ -20,6 +21,8 @@ from app.service.rig_service import RunState
 router = APIRouter(tags=["live"])
 # "Try again later": the server is at its cap of live clients.
 TRY_AGAIN_LATER = 1013
+# "Policy violation": the session the socket was opened with has ended.
+SESSION_ENDED = 1008
 # The service's objects in live messages, and how each is sent: as its API schema.
 SENT_AS: dict[type, Callable[[Any], BaseModel]] = {RunState: RunOut.of, FitJob: FitJobOut.of}
 
@@ -34,8 +37,13 @@ def _as_sent(value: Any) -> Any:
     return value if schema_of is None else schema_of(value)
 
 
-async def _send_all(websocket: WebSocket, queue: asyncio.Queue[str | None]) -> None:
+async def _send_all(
+    websocket: WebSocket, queue: asyncio.Queue[str | None], signed_in: Callable[[], bool]
+) -> None:
     while (text := await queue.get()) is not None:
+        if not signed_in():
+            await websocket.close(SESSION_ENDED, "the session has ended; sign in again")
+            return
         await websocket.send_text(text)
     await websocket.close(1001)
 
@@ -46,24 +54,27 @@ async def _until_disconnect(websocket: WebSocket) -> None:
 
 
 @router.websocket("/live")
-async def live(websocket: WebSocket) -> None:
-    """The stream; past `max_live_clients` at once, closed with code 1013 and the reason."""
+async def live(websocket: WebSocket, caller: CallerDep) -> None:
+    """The stream; past the caller's share of `max_live_clients` at once, closed with code 1013
+    and the reason; once the session it was opened with ends, closed with 1008."""
     broadcaster = websocket.app.state.broadcaster
     slots: ClientSlots = websocket.app.state.live_slots
     await websocket.accept()
-    if not slots.acquire():
-        await websocket.close(TRY_AGAIN_LATER, slots.full_reason)
+    if not slots.acquire(caller.role):
+        await websocket.close(TRY_AGAIN_LATER, slots.full_reason(caller.role))
         return
     try:
-        await _stream(websocket, broadcaster)
+        await _stream(websocket, broadcaster, still_signed_in(websocket, caller))
     finally:
         slots.release()
 
 
-async def _stream(websocket: WebSocket, broadcaster: Broadcaster) -> None:
+async def _stream(
+    websocket: WebSocket, broadcaster: Broadcaster, signed_in: Callable[[], bool]
+) -> None:
     queue = broadcaster.subscribe()
     tasks = [
-        asyncio.create_task(_send_all(websocket, queue)),
+        asyncio.create_task(_send_all(websocket, queue, signed_in)),
         asyncio.create_task(_until_disconnect(websocket)),
     ]
     try:
