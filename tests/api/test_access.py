@@ -273,8 +273,10 @@ def test_no_auth_on_loopback_warns_and_still_checks_origins(tmp_path: Path) -> N
 
 
 def test_the_access_flags_reach_the_server(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    started = []
-    monkeypatch.setattr(uvicorn, "run", lambda app, **options: started.append(app))
+    started, options = [], []
+    monkeypatch.setattr(
+        uvicorn, "run", lambda app, **given: (started.append(app), options.append(given))
+    )
     flags = [
         "--token",
         "op-token",
@@ -285,6 +287,7 @@ def test_the_access_flags_reach_the_server(monkeypatch: pytest.MonkeyPatch, tmp_
     ]
     flags += ["--allowed-host", "lab-pc", "--allowed-host", "lab-pc.local"]
     flags += ["--cors-origin", "http://dash.example"]
+    flags += ["--behind-proxy", "10.0.0.2", "--behind-proxy", "fd00::/64", "--docs"]
     result = CliRunner().invoke(cli, ["serve", *flags])
     assert result.exit_code == 0, result.output
     settings = started[0].state.settings
@@ -292,7 +295,21 @@ def test_the_access_flags_reach_the_server(monkeypatch: pytest.MonkeyPatch, tmp_
     assert settings.viewer_token.get_secret_value() == "view-token"
     assert settings.allowed_hosts == ["lab-pc", "lab-pc.local"]
     assert settings.cors_origins == ["http://dash.example"]
+    assert settings.docs and settings.behind_proxy == ["10.0.0.2", "fd00::/64"]
+    assert options[0]["proxy_headers"] and options[0]["forwarded_allow_ips"] == [
+        "10.0.0.2",
+        "fd00::/64",
+    ]
+    assert options[0]["ws_max_size"] == settings.max_body_bytes
     assert not started[0].state.token_generated
+
+
+def test_a_proxy_is_named_by_its_address(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(uvicorn, "run", lambda *args, **kwargs: pytest.fail("it started"))
+    result = CliRunner().invoke(cli, ["serve", "--token", "t", "--behind-proxy", "proxy.lab"])
+    text = " ".join(result.output.replace("│", " ").split())
+    assert result.exit_code != 0 and "'proxy.lab' is not an IP address or network" in text
+    assert "Traceback" not in result.output
 
 
 def gyre_serve(*args: str, env: dict[str, str], output: Path) -> subprocess.Popen:
