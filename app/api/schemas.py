@@ -354,6 +354,13 @@ class ModelOut(BaseModel):
 FeatureColumn = Literal[FEATURE_NAMES]
 # The most grid cells along one axis of GET /api/models/{id}/regions.
 MAX_REGION_CELLS = 200
+# The largest |bound| of a regions grid: far beyond any feature's range (H̄ in px, cos and sin,
+# px per frame, an action index), and small enough that the grid's width, its cells and their
+# centres are finite numbers (1.8e308 overflowed them to ∞, answered as null).
+MAX_REGION_BOUND = 1e9
+RegionBound = Annotated[
+    float, Field(allow_inf_nan=False, ge=-MAX_REGION_BOUND, le=MAX_REGION_BOUND)
+]
 
 
 class RegionsQuery(BaseModel):
@@ -363,10 +370,10 @@ class RegionsQuery(BaseModel):
 
     x: FeatureColumn = "h_bar"
     y: FeatureColumn
-    x_min: float = Field(allow_inf_nan=False)
-    x_max: float = Field(allow_inf_nan=False)
-    y_min: float = Field(allow_inf_nan=False)
-    y_max: float = Field(allow_inf_nan=False)
+    x_min: RegionBound
+    x_max: RegionBound
+    y_min: RegionBound
+    y_max: RegionBound
     nx: int = Field(80, ge=1, le=MAX_REGION_CELLS)
     ny: int = Field(60, ge=1, le=MAX_REGION_CELLS)
     seed_index: int = Field(0, ge=0, le=MAX_SEEDS - 1, description="which of per_seed")

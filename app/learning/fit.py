@@ -16,10 +16,11 @@ from app.learning.jsonable import array_from_json, from_json, to_json
 from app.learning.policies import TablePolicy, ThresholdPolicy
 from app.learning.solver import Solution, solve_average_reward
 from app.learning.threshold import Threshold, extract_threshold
-from app.learning.transitions import TransitionSet, as_feature_rows
+from app.learning.transitions import A0, A1, TransitionSet, as_feature_rows
 from app.progress import SILENT, Progress
 
-PAPER_COSTS = (0.0, 5.0)
+# a0 and a1: a model always has both actions, an action absent from the data is unavailable.
+N_ACTIONS = max(A0, A1) + 1
 # A policy over more than H̄ is a table, never a threshold on H̄ (its states differ in the rest).
 NOT_A_THRESHOLD = Threshold(math.nan, False)
 PAPER_SEEDS = (0, 1, 2, 3, 4)
@@ -204,7 +205,7 @@ def fit_model(
     method: GroundingMethod = "kmeans",
     seeds: tuple[int, ...] = PAPER_SEEDS,
     n_init: int = PAPER_N_INIT,
-    costs: tuple[float, ...] | None = PAPER_COSTS,
+    costs: tuple[float, ...] | None = None,
     rest_features: np.ndarray | None = None,
     min_count: int = MIN_COUNT,
     progress: Progress = SILENT,
@@ -212,10 +213,12 @@ def fit_model(
 ) -> FittedModel:
     """Fit the average-reward MDP of the usable transitions for cost multiplier α ≥ 0.
 
-    costs: C(a) per action index (notches per revolution), the paper's (0, 5); None uses each
-        revolution's recorded cost instead. rest_features: (d,) features of the ball at rest,
-        whose state is the initial state; None takes the mean start of each run's first usable
-        transition. The uniform grid has no seed, so it yields a single SeedModel (seed None).
+    costs: C(a) per action index (notches per revolution); None (the default) uses each
+        revolution's recorded cost, which is what a run's C̄ and R̄ average: the rig file's
+        `[actions] a1_cost` then reaches R̂ as it reaches R̄. rest_features: (d,) features of
+        the ball at rest, whose state is the initial state; None takes the mean start of each
+        run's first usable transition. The uniform grid has no seed, so it yields a single
+        SeedModel (seed None).
         min_count: fewest transitions from which an (s, a) pair is estimated (see MIN_COUNT).
         progress: a phase "fit" of three stages per grounding (ground, estimate, solve).
         features: the names of the transitions' d feature columns, H̄ ("h_bar") first; the
@@ -235,7 +238,7 @@ def fit_model(
     start = transitions.start[usable]
     features = transitions.features[usable]
     action = transitions.action[usable]
-    n_actions = len(costs) if costs is not None else int(action.max()) + 1
+    n_actions = len(costs) if costs is not None else max(N_ACTIONS, int(action.max()) + 1)
     if action.max() >= n_actions:
         raise FitInputError("costs", f"action index {action.max()} has no cost in costs={costs}")
     cost = np.asarray(costs, dtype=float)[action] if costs is not None else transitions.cost[usable]

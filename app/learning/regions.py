@@ -73,5 +73,9 @@ def _cell_centres(bounds: tuple[float, float], n: int) -> np.ndarray:
     low, high = bounds
     if not (np.isfinite(low) and np.isfinite(high) and low < high):
         raise ValueError(f"a range must be finite with low < high, got {bounds}")
-    edges = np.linspace(low, high, n + 1)
-    return (edges[1:] + edges[:-1]) / 2.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        edges = np.linspace(low, high, n + 1)
+        centres = (edges[1:] + edges[:-1]) / 2.0
+    if not np.isfinite(centres).all():
+        raise ValueError(f"a range of {n} cells from {low} to {high} overflows")
+    return centres

@@ -65,12 +65,24 @@ def test_to_dict_is_json_and_round_trips(paper_like):
     )
 
 
-def test_recorded_costs_can_replace_the_action_costs(paper_like):
-    fixed = fit_model(paper_like, 1.0, seeds=(0,))
-    recorded = fit_model(paper_like, 1.0, seeds=(0,), costs=None)
+def test_a_fit_learns_from_the_recorded_costs_not_the_papers():
+    """A rig whose a1 costs 3 notches records 3: R̂ is predicted with 3, as its R̄ is measured."""
+    cheap_a1 = paper_like_transitions([probing_run(range(1, 11))] * 6, a1_cost=3.0, random_state=0)
+    recorded = fit_model(cheap_a1, 1.0, seeds=(0,))
+    given = fit_model(cheap_a1, 1.0, seeds=(0,), costs=(0.0, 3.0))
     np.testing.assert_allclose(
-        recorded.seed_models[0].estimate.reward, fixed.seed_models[0].estimate.reward
+        recorded.seed_models[0].estimate.reward, given.seed_models[0].estimate.reward
     )
+    assert recorded.r_hat == pytest.approx(given.r_hat)
+    assert recorded.r_hat > fit_model(cheap_a1, 1.0, seeds=(0,), costs=(0.0, 5.0)).r_hat
+    assert recorded.costs is None
+
+
+def test_a_fit_on_a0_alone_still_has_both_actions():
+    idle = paper_like_transitions([["a0"] * 40], random_state=0)
+    model = fit_model(idle, 1.0, n_states=2, seeds=(0,))
+    estimate = model.seed_models[0].estimate
+    assert estimate.transition.shape[0] == 2 and not estimate.available[:, 1].any()
 
 
 def test_invalid_fits_raise(paper_like):

@@ -69,6 +69,10 @@ def test_a_grid_needs_ranges_and_cells(with_spread):
         policy_regions(seed, ("h_bar",), "h_bar", "h_std", (5.0, 5.0), (0, 1), 4, 4)
     with pytest.raises(ValueError, match="nx, ny"):
         policy_regions(seed, ("h_bar",), "h_bar", "h_std", (0, 5), (0, 1), 0, 4)
+    biggest = np.finfo(float).max
+    for y_range in ((0.0, biggest), (-biggest, biggest)):
+        with pytest.raises(ValueError, match="overflows"):
+            policy_regions(seed, ("h_bar",), "h_bar", "h_std", (0, 5), y_range, 4, 60)
 
 
 def test_the_uniform_grid_reads_h_bar_alone_whatever_the_features(with_spread):

@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import copy
+import json
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
+from typer.testing import CliRunner
 
+from app.cli import cli
 from app.config import Settings
+from app.experiments.dataset import write_transitions_csv
 from app.main import create_app
+from app.storage import queries
 from app.storage.models import ModelRow, Run
+from app.vision.features import FEATURE_NAMES
 from tests.api.conftest import FAST_SIM_SPEED
 from tests.api.utils import (
     TEST_ACCESS,
@@ -263,6 +269,8 @@ def test_bad_regions_queries_are_422_naming_the_parameter(explored: tuple[TestCl
         ({"y": "speed"}, "y"),
         ({"x_max": 0}, "x_max"),
         ({"y_max": "nan"}, "y_max"),
+        ({"y_max": 1.7976931348623157e308}, "y_max"),  # its cells' centres overflowed to ∞
+        ({"x_min": -1.7976931348623157e308}, "x_min"),
         ({"nx": 201}, "nx"),
         ({"seed_index": 1}, "seed_index"),
     ):
@@ -291,3 +299,44 @@ def test_regions_of_a_seed_whose_every_state_is_a_dead_end_are_422(
     assert response.status_code == 422
     assert [item["loc"] for item in response.json()["detail"]] == [["query", "seed_index"]]
     assert "no state with an action" in response.json()["detail"][0]["msg"]
+
+
+# The bound of R̂ against R̄ that tests/service/test_workflow.py and the reproduction hold.
+PREDICTION_TOLERANCE = 0.05
+
+
+def test_a_rig_whose_a1_costs_3_predicts_r_bar_in_the_api_and_the_cli(tmp_path: Path) -> None:
+    """The rig file's a1_cost reaches the fit: R̂ (API and `gyre fit`) within 5 % of R̄. At α = 2
+    the paper's cost of 5 would predict 4 px per a1 revolution too little, about 8 % of R̄."""
+    rig_file = tmp_path / "rig.toml"
+    rig_file.write_text('kind = "sim"\n\n[actions]\na1_cost = 3.0\n')
+    settings = Settings(
+        db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
+        rig=str(rig_file),
+        sim_speed=FAST_SIM_SPEED,
+        frontend_dir=tmp_path / "no-frontend",
+        **TEST_ACCESS,
+    )
+    with operator_client(create_app(settings)) as client:
+        response = client.post("/api/runs/exploration", json={"schedule": "paper"})
+        explored = wait_for_run(client, response.json()["id"], timeout_s=120)
+        assert explored["status"] == "completed"
+        model = client.post("/api/models", json={"run_ids": [explored["id"]], "alpha": 2.0})
+        assert model.status_code == 201, model.text
+        model = model.json()
+        policy = client.post("/api/policies", json={"kind": "model", "model_id": model["id"]})
+        body = {"policy_id": policy.json()["id"], "revolutions": 1000, "alpha": 2.0}
+        started = client.post("/api/runs/evaluation", json=body)
+        evaluation = wait_for_run(client, started.json()["id"], timeout_s=120)
+        with client.app.state.session_factory() as session:
+            transitions = queries.transition_set(session, [explored["id"]], FEATURE_NAMES)
+    assert set(transitions.cost[transitions.action == 1]) == {3.0}
+    r_bar = evaluation["r_bar"]
+    print(f"R̂ {model['r_hat']:.3f}, R̄ {r_bar:.3f} (C̄ {evaluation['c_bar']:.3f})")
+    assert abs(model["r_hat"] - r_bar) <= PREDICTION_TOLERANCE * abs(r_bar)
+
+    data = tmp_path / "transitions.csv"
+    write_transitions_csv(transitions, data)
+    cli_fit = CliRunner().invoke(cli, ["fit", str(data), "--alpha", "2", "--json", "--quiet"])
+    assert cli_fit.exit_code == 0, cli_fit.output
+    assert json.loads(cli_fit.output)["r_hat"] == pytest.approx(model["r_hat"])
