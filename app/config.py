@@ -71,6 +71,13 @@ class Settings(BaseSettings):
         description="the most transitions one fit reads into memory (10 of the longest "
         "schedules; benchmarks/fit_scale.py measures the time and memory of 10⁶)",
     )
+    # 8: a fit of 200 000 transitions takes 8 s alone (10⁶: 31 s; benchmarks/fit_scale.py) and
+    # they run one at a time, so the eighth waits about a minute (four at 10⁶) — five people's
+    # fits, a couple each. A waiting fit holds its request only, so the bound is the wait, not
+    # memory; past it a caller is told to come back (429, Retry-After) rather than kept waiting.
+    max_queued_fits: int = Field(
+        8, ge=1, description="fits waiting for the fit worker at once; past that 429"
+    )
     fit_warm_up: bool = Field(
         True,
         description="start the fit worker and run a small fit at start-up (the server answers "

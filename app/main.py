@@ -36,6 +36,7 @@ from app.service.broadcast import Broadcaster
 from app.service.camera_feed import CameraFeed
 from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
+from app.service.fits import FitService
 from app.service.rig_service import RigService, rig_config, rig_name
 from app.storage import lease
 from app.storage.db import make_engine, make_session_factory
@@ -91,7 +92,15 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.broadcaster = broadcaster
         app.state.rig = rig
         app.state.fit_worker = fit_worker
-        app.state.fit_jobs = FitJobs(broadcaster.publish)
+        fit_jobs = FitJobs(broadcaster.publish)
+        app.state.fits = FitService(
+            session_factory,
+            fit_worker,
+            fit_jobs,
+            settings.max_queued_fits,
+            settings.max_fit_transitions,
+        )
+        app.state.fits.start()
         app.state.camera_feed = CameraFeed(rig.loop)
         keep_out_of_full_collections(cleanup)  # before the loop thread runs: no pause for it
         rig.start()
@@ -101,7 +110,10 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
             print(NO_AUTH_WARNING, file=sys.stderr, flush=True)
         elif app.state.token_generated:  # the one place a token is ever written out
             print(f"Gyre is ready; open {ready_url(settings)}", flush=True)
-        yield
+        try:
+            yield
+        finally:
+            await app.state.fits.stop()
 
 
 def keep_out_of_full_collections(cleanup: ExitStack) -> None:

@@ -11,8 +11,7 @@ from starlette.convertors import Convertor, register_url_convertor
 
 from app.api.schemas import MAX_ID
 from app.service.camera_feed import CameraFeed
-from app.service.fit_jobs import FitJobs
-from app.service.fit_worker import FitWorker
+from app.service.fits import FitService
 from app.service.rig_service import RigService
 from app.storage.models import PolicyRow
 from hardware.interfaces import Frame
@@ -35,19 +34,16 @@ async def get_camera_feed(request: Request) -> CameraFeed:
     return request.app.state.camera_feed
 
 
-async def get_fit_jobs(request: Request) -> FitJobs:
-    return request.app.state.fit_jobs
+async def get_fits(request: Request) -> FitService:
+    return request.app.state.fits
 
 
-async def get_fit_worker(request: Request) -> FitWorker:
-    return request.app.state.fit_worker
-
-
-SessionDep = Annotated[Session, Depends(get_db)]
+# Closed as the route returns, before its response is sent: a streamed body (a CSV of a run's
+# transitions to a slow client, say) never holds a pooled connection for the request's session.
+SessionDep = Annotated[Session, Depends(get_db, scope="function")]
 RigDep = Annotated[RigService, Depends(get_rig)]
 CameraFeedDep = Annotated[CameraFeed, Depends(get_camera_feed)]
-FitJobsDep = Annotated[FitJobs, Depends(get_fit_jobs)]
-FitWorkerDep = Annotated[FitWorker, Depends(get_fit_worker)]
+FitsDep = Annotated[FitService, Depends(get_fits)]
 
 
 async def get_newest_frame(rig: RigDep) -> Frame:

@@ -296,7 +296,8 @@ class ModelIn(StrictIn):
 
 
 class FitJobOut(BaseModel):
-    """A fit as it goes: the stage it is in, stages done of all, then the model or the error."""
+    """A fit as it goes: its place in the queue, the stage it is in, stages done of all, then the
+    model or the error."""
 
     id: int
     status: FitJobStatus
@@ -306,6 +307,9 @@ class FitJobOut(BaseModel):
     model_id: int | None = None
     error: str | None = None
     error_field: str | None = Field(None, description="the request field a failed fit names")
+    queue_position: int | None = Field(
+        None, description='its place among the fits waiting (1: next to run) while "queued"'
+    )
 
     @classmethod
     def of(cls, job: FitJob) -> FitJobOut:

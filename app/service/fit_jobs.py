@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import asyncio
 import itertools
 import threading
 from collections import OrderedDict
-from collections.abc import Callable, Coroutine
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
@@ -17,7 +16,8 @@ FitJobStatus = Literal["running", "done", "failed"]
 
 @dataclass(frozen=True)
 class FitJob:
-    """One fit's progress: its stage, stages done of all, then the model or the error."""
+    """One fit's progress: its place in the queue, its stage, stages done of all, then the model
+    or the error. queue_position: 1 for the next fit to run, None once it runs."""
 
     id: int
     status: FitJobStatus
@@ -27,6 +27,7 @@ class FitJob:
     model_id: int | None = None
     error: str | None = None
     error_field: str | None = None  # the request field a failed fit names
+    queue_position: int | None = None
 
 
 class FitJobs:
@@ -39,22 +40,23 @@ class FitJobs:
         self._jobs: OrderedDict[int, FitJob] = OrderedDict()
         self._ids = itertools.count(1)
         self._lock = threading.Lock()
-        self._tasks: set[asyncio.Task] = set()
 
-    def create(self) -> FitJob:
+    def create(self, queue_position: int | None = None) -> FitJob:
+        """A new job, "queued" (at `queue_position` of the fits waiting)."""
         with self._lock:
-            job = FitJob(next(self._ids), status="running", stage="queued", done=0, total=0)
+            job = FitJob(
+                next(self._ids),
+                status="running",
+                stage="queued",
+                done=0,
+                total=0,
+                queue_position=queue_position,
+            )
             self._jobs[job.id] = job
             while len(self._jobs) > self._kept:
                 self._jobs.popitem(last=False)
         self._publish({"type": "fit", "job": job})
         return job
-
-    def keep_running(self, work: Coroutine[Any, Any, None]) -> None:
-        """Run a job's work as a task of the event loop, referenced until it ends."""
-        task = asyncio.get_running_loop().create_task(work)
-        self._tasks.add(task)
-        task.add_done_callback(self._tasks.discard)
 
     def get(self, job_id: int) -> FitJob | None:
         return self._jobs.get(job_id)
@@ -64,10 +66,19 @@ class FitJobs:
         return JobProgress(self, job_id)
 
     def finish(self, job_id: int, model_id: int) -> FitJob | None:
-        return self.update(job_id, status="done", stage="stored", model_id=model_id)
+        return self.update(
+            job_id, status="done", stage="stored", model_id=model_id, queue_position=None
+        )
 
     def fail(self, job_id: int, error: str, field: str | None = None) -> FitJob | None:
-        return self.update(job_id, status="failed", stage="failed", error=error, error_field=field)
+        return self.update(
+            job_id,
+            status="failed",
+            stage="failed",
+            error=error,
+            error_field=field,
+            queue_position=None,
+        )
 
     def update(self, job_id: int, **changes: Any) -> FitJob | None:
         with self._lock:

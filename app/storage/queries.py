@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -16,10 +16,14 @@ from app.vision.features import PAPER_FEATURES, feature_columns, require_feature
 
 
 def transition_set(
-    session: Session, run_ids: Sequence[int], features: Sequence[str] = PAPER_FEATURES
+    session: Session,
+    run_ids: Sequence[int],
+    features: Sequence[str] = PAPER_FEATURES,
+    up_to: Mapping[int, int] | None = None,
 ) -> TransitionSet:
     """The transitions of the runs with the named features' columns (H̄ first; see
     app.vision.features.feature_columns). MissingFeature if a run did not record one.
+    up_to: per run id, the last revolution index to read (a run still recording goes on).
 
     The database picks the columns out of each stored feature vector (JSON_EXTRACT, ->>), run by
     run, and no row object is built: 10⁶ transitions read in a fraction of the time and memory
@@ -32,13 +36,16 @@ def transition_set(
     for run_id, names in recorded:
         require_features(features, names, f"run {run_id}")
         positions = [names.index(column) for column in columns]
-        runs.append(_run_transitions(session, run_id, positions))
+        last = None if up_to is None else up_to[run_id]
+        runs.append(_run_transitions(session, run_id, positions, last))
     if not runs:
         runs.append(_as_arrays(0, [], len(columns)))
     return TransitionSet(**{name: np.concatenate([run[name] for run in runs]) for name in runs[0]})
 
 
-def _run_transitions(session: Session, run_id: int, positions: list[int]) -> dict[str, np.ndarray]:
+def _run_transitions(
+    session: Session, run_id: int, positions: list[int], last: int | None
+) -> dict[str, np.ndarray]:
     statement = (
         select(
             TransitionRow.index,
@@ -51,6 +58,8 @@ def _run_transitions(session: Session, run_id: int, positions: list[int]) -> dic
         .where(TransitionRow.run_id == run_id)
         .order_by(TransitionRow.index)
     )
+    if last is not None:
+        statement = statement.where(TransitionRow.index <= last)
     return _as_arrays(run_id, session.execute(statement).all(), len(positions))
 
 
@@ -71,6 +80,18 @@ def _as_arrays(run_id: int, rows: Sequence[Row], d: int) -> dict[str, np.ndarray
 
 def count_transitions(session: Session, run_ids: Sequence[int]) -> int:
     return int(session.scalar(select(func.count()).where(TransitionRow.run_id.in_(run_ids))) or 0)
+
+
+def transition_extents(session: Session, run_ids: Sequence[int]) -> dict[int, tuple[int, int]]:
+    """(transitions recorded, last revolution index, -1 for none) of each run of `run_ids` that
+    exists. Transitions are only ever appended, so equal extents are equal transitions."""
+    rows = session.execute(
+        select(Run.id, func.count(TransitionRow.index), func.max(TransitionRow.index))
+        .outerjoin(TransitionRow, TransitionRow.run_id == Run.id)
+        .where(Run.id.in_(run_ids))
+        .group_by(Run.id)
+    ).all()
+    return {run_id: (int(count), -1 if last is None else int(last)) for run_id, count, last in rows}
 
 
 def mean_h_bar_and_cost(session: Session, run_ids: Sequence[int]) -> dict[int, tuple[float, float]]:

@@ -275,7 +275,9 @@ export interface paths {
         put?: never;
         /**
          * Create Model
-         * @description Fit and answer with the model; the fit's stages also go to WS /api/live as a fit job.
+         * @description Fit and answer with the model once it is stored, after the fits queued before it; an
+         *     identical fit (same request, same transitions) answers with the same model. The fit's
+         *     stages also go to WS /api/live as a fit job.
          */
         post: operations["create_model_api_models_post"];
         delete?: never;
@@ -295,8 +297,9 @@ export interface paths {
         put?: never;
         /**
          * Start Fit Job
-         * @description Start a fit and answer at once with its job; follow it at GET /api/models/jobs/{id} or
-         *     by the `fit` messages of WS /api/live. Missing runs are refused here, a failed fit in the job.
+         * @description Queue a fit and answer at once with its job (an identical fit's, if there is one); follow
+         *     it at GET /api/models/jobs/{id} or by the `fit` messages of WS /api/live. Missing runs and a
+         *     full queue are refused here, a failed fit in the job.
          */
         post: operations["start_fit_job_api_models_jobs_post"];
         delete?: never;
@@ -575,7 +578,8 @@ export interface components {
         };
         /**
          * FitJobOut
-         * @description A fit as it goes: the stage it is in, stages done of all, then the model or the error.
+         * @description A fit as it goes: its place in the queue, the stage it is in, stages done of all, then the
+         *     model or the error.
          */
         FitJobOut: {
             /** Id */
@@ -609,6 +613,11 @@ export interface components {
              * @description the request field a failed fit names
              */
             error_field?: string | null;
+            /**
+             * Queue Position
+             * @description its place among the fits waiting (1: next to run) while "queued"
+             */
+            queue_position?: number | null;
         };
         /** FrameOut */
         FrameOut: {
@@ -2497,7 +2506,18 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
             };
-            /** @description the fit worker died during the fit; it was restarted */
+            /** @description GYRE_MAX_QUEUED_FITS fits are waiting already */
+            429: {
+                headers: {
+                    /** @description seconds until a place in the queue is likely free */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the fit worker died during the fit (it was restarted), or the server stops */
             503: {
                 headers: {
                     [name: string]: unknown;
@@ -2587,7 +2607,18 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
             };
-            /** @description the fit worker died during the fit; it was restarted */
+            /** @description GYRE_MAX_QUEUED_FITS fits are waiting already */
+            429: {
+                headers: {
+                    /** @description seconds until a place in the queue is likely free */
+                    "Retry-After"?: number;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the fit worker died during the fit (it was restarted), or the server stops */
             503: {
                 headers: {
                     [name: string]: unknown;

@@ -8,12 +8,22 @@ import type { FitJob, FitRequest } from "./types";
 
 const POLL_MS = 1000;
 
+/** What the fit does now, in words: its place in the queue while it waits, else its stage. */
+export function describeStage(job: FitJob): string {
+  const position = job.queue_position;
+  if (position === null || position === undefined) return job.stage;
+  return position === 1 ? "queued: next to run" : `queued: ${position - 1} fits to run before it`;
+}
+
 /** Whether `job` is a later state of the same fit than `shown` (messages and polls may cross). */
 function isLater(job: FitJob, shown: FitJob | null): boolean {
   if (shown === null) return true;
   if (shown.status !== "running") return false;
   if (job.status !== "running") return true;
-  return job.done > shown.done || (job.done === shown.done && job.total >= shown.total);
+  if (job.done !== shown.done) return job.done > shown.done;
+  if (job.total !== shown.total) return job.total > shown.total;
+  // Waiting, a fit only moves up the queue, then leaves it (null, as if at place 0).
+  return (job.queue_position ?? 0) <= (shown.queue_position ?? 0);
 }
 
 /**

@@ -6,7 +6,7 @@ import { api, ApiError } from "../api";
 import type { AppContext, View } from "../context";
 import { field, h, numberInput, select } from "../dom";
 import { FieldErrors } from "../field-errors";
-import { runFitJob } from "../fit-job";
+import { describeStage, runFitJob } from "../fit-job";
 import { ProgressBar } from "../progress";
 import type { FitJob, FitRequest, Model, Run } from "../types";
 import { FeaturePicker } from "./feature-picker";
@@ -89,7 +89,7 @@ export const modelsView: View = (root, ctx, args) => {
     const elapsed = () => `${((performance.now() - started) / 1000).toFixed(1)} s`;
     let job: FitJob | null = null;
     const draw = () => {
-      if (job) progress.set(job.done, job.total || null, `${job.stage} · ${elapsed()}`, "stages");
+      if (job) progress.set(job.done, job.total || null, `${describeStage(job)} · ${elapsed()}`, "stages");
     };
     const onUpdate = (update: FitJob) => {
       const isNewStage = update.stage !== job?.stage;

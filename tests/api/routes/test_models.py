@@ -184,7 +184,7 @@ def test_a_fit_job_reports_each_stage_live_and_ends_with_its_model(
     explored: tuple[TestClient, int],
 ) -> None:
     client, run_id = explored
-    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 4, "seeds": [0, 1]}
+    body = {"run_ids": [run_id], "alpha": 1.0, "n_states": 4, "seeds": [0, 3]}
     with client.websocket_connect("/api/live") as websocket:
         response = client.post("/api/models/jobs", json=body)
         assert response.status_code == 202, response.text
@@ -203,7 +203,7 @@ def test_a_fit_job_reports_each_stage_live_and_ends_with_its_model(
     done = wait_for_job(client, job["id"])
     assert done == live[-1]
     model = client.get(f"/api/models/{done['model_id']}").json()
-    assert model["run_ids"] == [run_id] and model["seeds"] == [0, 1]
+    assert model["run_ids"] == [run_id] and model["seeds"] == [0, 3]
 
 
 def test_the_synchronous_fit_reports_its_stages_live_too(explored: tuple[TestClient, int]) -> None:
