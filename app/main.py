@@ -94,6 +94,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.fit_worker = fit_worker
         fit_jobs = FitJobs(broadcaster.publish)
         app.state.fits = FitService(
+            settings.db_url,
             session_factory,
             fit_worker,
             fit_jobs,

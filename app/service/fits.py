@@ -1,6 +1,6 @@
-"""Fits as bounded jobs: queued without their data, run one at a time in the fit worker, joined
-when identical, and stored with their provenance. No database session outlives a short read or
-write: none is open while a fit waits in the queue or runs in the worker."""
+"""Fits as bounded jobs: queued without their data, run one at a time in the fit worker (which
+reads the transitions and stores the model, app.service.fit_task), joined when identical. The
+server's sessions here are short reads: none is open while a fit waits or runs."""
 
 from __future__ import annotations
 
@@ -18,16 +18,12 @@ from sqlalchemy.orm import sessionmaker
 from starlette.concurrency import run_in_threadpool
 
 from app.learning.errors import FitInputError
-from app.learning.fit import FittedModel, fit_model
 from app.learning.grounding import GroundingMethod
-from app.learning.jsonable import finite_or_none
-from app.learning.transitions import TransitionSet
 from app.service.fit_jobs import FitJob, FitJobs
+from app.service.fit_task import fit_and_store
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
 from app.storage import queries
 from app.storage.models import ModelRow
-from app.storage.provenance import code_version, transitions_digest
-from app.vision.features import MissingFeature, feature_columns
 
 log = logging.getLogger(__name__)
 # Retry-After before any fit has ended: about one fit of 200 000 transitions (8 s alone,
@@ -108,12 +104,14 @@ class FitService:
 
     def __init__(
         self,
+        db_url: str,
         session_factory: sessionmaker,
         worker: FitWorker,
         jobs: FitJobs,
         max_queued: int,
         max_transitions: int,
     ) -> None:
+        self._db_url = db_url  # the worker reads and stores through its own engine
         self._session_factory = session_factory
         self._worker = worker
         self._jobs = jobs
@@ -222,73 +220,20 @@ class FitService:
     async def _run(self, job_id: int) -> None:
         queued = self._queued[job_id]
         self._jobs.update(job_id, stage="reading transitions", queue_position=None)
+        job = partial(fit_and_store, self._db_url, queued.request.inputs(), queued.up_to)
         try:
-            transitions = await run_in_threadpool(self._transitions, queued)
-            fitted = await self._fit(queued.request, transitions, job_id)
-            digest = await run_in_threadpool(transitions_digest, transitions)
-            read = {"count": len(transitions), "sha256": digest}
-            del transitions  # the next fit's transitions must not meet these in memory
-            model_id = await run_in_threadpool(self._store, queued.request, fitted, read)
-        except FitError as error:
-            self._end(job_id, error)
+            model_id = await self._worker.run(job, self._jobs.progress(job_id))
+        except FitInputError as error:
+            self._end(job_id, FitRefused(REQUEST_FIELD.get(error.field, error.field), str(error)))
+        except ValueError as error:  # the recorded data itself (say, non-finite features)
+            self._end(job_id, FitRefused("run_ids", str(error)))
+        except FitWorkerCrashed as error:
+            self._end(job_id, FitNotRun(str(error)))
         except Exception as error:  # the job must end, whatever went wrong
             log.exception("fit job %d failed", job_id)
             self._end(job_id, FitNotRun(f"the fit failed: {error}"))
         else:
             self._end(job_id, model_id)
-
-    def _transitions(self, queued: _Queued) -> TransitionSet:
-        request = queued.request
-        with self._session_factory() as session:
-            try:
-                return queries.transition_set(
-                    session, request.run_ids, request.features, queued.up_to
-                )
-            except MissingFeature as error:
-                raise FitRefused("features", str(error)) from None
-
-    async def _fit(
-        self, request: FitRequest, transitions: TransitionSet, job_id: int
-    ) -> FittedModel:
-        fit = partial(
-            fit_model,
-            transitions,
-            request.alpha,
-            request.n_states,
-            request.method,
-            request.seeds,
-            features=feature_columns(request.features),
-        )
-        try:
-            return await self._worker.run(fit, self._jobs.progress(job_id))
-        except FitInputError as error:
-            field = REQUEST_FIELD.get(error.field, error.field)
-            raise FitRefused(field, str(error)) from None
-        except ValueError as error:  # the recorded data itself (say, non-finite features)
-            raise FitRefused("run_ids", str(error)) from None
-        except FitWorkerCrashed as error:
-            raise FitNotRun(str(error)) from None
-
-    def _store(self, request: FitRequest, fitted: FittedModel, read: dict[str, Any]) -> int:
-        """Store the model with its provenance: the code, the request, the transitions read."""
-        provenance = {"gyre": code_version(), "inputs": request.inputs(), "transitions": read}
-        with self._session_factory.begin() as session:
-            row = ModelRow(
-                run_ids=list(request.run_ids),
-                rigs=queries.rigs_of(session, request.run_ids),
-                alpha=request.alpha,
-                n_states=request.n_states,
-                method=request.method,
-                seeds=list(request.seeds),
-                transitions_used=fitted.n_transitions,
-                theta=finite_or_none(fitted.theta),
-                r_hat=finite_or_none(fitted.r_hat),
-                fit=fitted.to_dict(),
-                provenance=provenance,
-            )
-            session.add(row)
-            session.flush()
-            return row.id
 
     def _read_model(self, model_id: int) -> ModelRow:
         with self._session_factory() as session:
