@@ -65,6 +65,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/service_timing.py
 	$(BIN)/python benchmarks/db_growth.py
 	$(BIN)/python benchmarks/fit_scale.py
+	$(BIN)/python benchmarks/fit_load.py
 	$(BIN)/python benchmarks/readme_table.py
 
 clean:

@@ -75,6 +75,16 @@ def _service(r: dict) -> tuple[str, bool]:
     return text, r["met"]
 
 
+def _fit_load(r: dict) -> tuple[str, bool]:
+    answers = ", ".join(f"{n} × {code}" for code, n in r["answers"].items())
+    text = (
+        f"{answers}; {r['revolutions_done']} revolutions, {r['transitions_recorded']} stored, "
+        f"≥ {r['revolutions_broadcast_min']} to each viewer; e-stop: {r['estop_reason'] or 'none'};"
+        f" tick error p99 {r['tick_error_p99_ms']:.2f} ms (max {r['tick_error_max_ms']:.1f})"
+    )
+    return text, r["met"]
+
+
 def _fit(key: str, target_s: float) -> Callable[[dict], tuple[str, bool]]:
     return lambda r: (f"{r[key]:.3f} s", r[key] <= target_s)
 
@@ -115,6 +125,13 @@ ROWS: list[Row] = [
         "p99 ≤ 1 ms, 0 overruns, ≤ 1 encoding per frame, RSS ≤ +20 MB, `GET /api/rig` p99 ≤ 10 ms",
         "service_timing",
         _service,
+    ),
+    (
+        "25 concurrent fits on 200 000 stored transitions, an exploration at real time, "
+        "50 WebSocket clients",
+        "201, 202 or 429 only; 0 revolutions lost; no e-stop; tick error p99 ≤ 1 ms",
+        "fit_load",
+        _fit_load,
     ),
 ]
 

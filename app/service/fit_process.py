@@ -19,12 +19,18 @@ T = TypeVar("T")
 _reports: Any = None
 # How often the worker checks that the server that started it still runs.
 PARENT_POLL_S = 1.0
+# The worker's niceness: a fit is background work, and on two cores a fit at the server's own
+# priority takes the CPU from the server's threads while one of them holds the GIL the control
+# loop waits for (benchmarks/fit_load.py).
+WORKER_NICENESS = 10
 
 
 def start_worker(queue: Any) -> None:
-    """The worker's initializer: keep the server's report queue, and end with the server."""
+    """The worker's initializer: keep the server's report queue, yield the CPU to the server,
+    and end with the server."""
     global _reports
     _reports = queue
+    os.nice(WORKER_NICENESS)
     watch = threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True)
     watch.start()
 

@@ -18,6 +18,7 @@ import pytest
 
 from app.config import Settings
 from app.main import create_app
+from app.service.fit_process import WORKER_NICENESS
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
 from tests.api.utils import TEST_ACCESS, operator_client
 
@@ -50,6 +51,17 @@ def test_warm_up_starts_the_worker_at_once_and_the_first_job_runs_in_it() -> Non
         worker.warm_up()
         started = {child.pid for child in psutil.Process().children()}
         assert run_async(worker.run(os.getpid)) in started
+    finally:
+        worker.shutdown()
+
+
+def test_the_worker_runs_nicer_than_the_server() -> None:
+    """A fit must not take the CPU from the server's threads (the control loop waits for them
+    to release the GIL)."""
+    worker = FitWorker()
+    try:
+        pid = run_async(worker.run(os.getpid))
+        assert psutil.Process(pid).nice() >= min(19, psutil.Process().nice() + WORKER_NICENESS)
     finally:
         worker.shutdown()
 
