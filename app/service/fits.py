@@ -163,7 +163,13 @@ class FitService:
     async def model_id(self, job_id: int) -> int:
         """The id of the job's model once it is stored; its FitError if it fails. Cancelling the
         wait (a client gone) leaves the fit running for the others who wait on it."""
-        return await asyncio.shield(self._outcomes[job_id])
+        outcome = self._outcomes.get(job_id)
+        if outcome is None:  # forgotten since (the newest KEPT_JOBS are kept): done, if anything
+            job = self._jobs.get(job_id)
+            if job is None or job.model_id is None:
+                raise FitNotRun(f"fit job {job_id} is no longer known")
+            return job.model_id
+        return await asyncio.shield(outcome)
 
     async def model(self, model_id: int) -> ModelRow:
         return await run_in_threadpool(self._read_model, model_id)
