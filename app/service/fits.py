@@ -24,6 +24,7 @@ from app.service.fit_task import fit_and_store
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
 from app.storage import queries
 from app.storage.models import ModelRow
+from app.vision.features import MissingFeature
 
 log = logging.getLogger(__name__)
 # Retry-After before any fit has ended: about one fit of 200 000 transitions (8 s alone,
@@ -142,7 +143,7 @@ class FitService:
         """The fit's job: a new one in the queue, or the one an identical fit has.
 
         RunsNotFound, FitRefused (more than the transitions cap), FitQueueFull."""
-        extents = await run_in_threadpool(self._extents, request.run_ids)
+        extents = await run_in_threadpool(self._extents, request.run_ids, request.features)
         key: FitKey = (request, tuple((run, *extents[run]) for run in sorted(extents)))
         self._forget_ended()
         joined = self._joined(key)
@@ -177,12 +178,19 @@ class FitService:
     def job(self, job_id: int) -> FitJob | None:
         return self._jobs.get(job_id)
 
-    def _extents(self, run_ids: tuple[int, ...]) -> dict[int, tuple[int, int]]:
+    def _extents(
+        self, run_ids: tuple[int, ...], features: tuple[str, ...]
+    ) -> dict[int, tuple[int, int]]:
+        """Each run's (transitions, last index); the refusals a fit's request meets at once."""
         with self._session_factory() as session:
             extents = queries.transition_extents(session, run_ids)
-        missing = sorted(set(run_ids) - set(extents))
-        if missing:
-            raise RunsNotFound(missing)
+            missing = sorted(set(run_ids) - set(extents))
+            if missing:
+                raise RunsNotFound(missing)
+            try:
+                queries.check_features(session, run_ids, features)
+            except MissingFeature as error:
+                raise FitRefused("features", str(error)) from None
         total = sum(count for count, _ in extents.values())
         if total > self._max_transitions:
             message = f"the runs hold {total} transitions, more than {self._max_transitions}"

@@ -82,6 +82,13 @@ def count_transitions(session: Session, run_ids: Sequence[int]) -> int:
     return int(session.scalar(select(func.count()).where(TransitionRow.run_id.in_(run_ids))) or 0)
 
 
+def check_features(session: Session, run_ids: Sequence[int], features: Sequence[str]) -> None:
+    """MissingFeature if one of the runs did not record one of the features."""
+    recorded = session.execute(select(Run.id, Run.feature_names).where(Run.id.in_(run_ids)))
+    for run_id, names in recorded:
+        require_features(features, names, f"run {run_id}")
+
+
 def transition_extents(session: Session, run_ids: Sequence[int]) -> dict[int, tuple[int, int]]:
     """(transitions recorded, last revolution index, -1 for none) of each run of `run_ids` that
     exists. Transitions are only ever appended, so equal extents are equal transitions."""
