@@ -295,7 +295,8 @@ class ModelIn(StrictIn):
 
 
 class FitJobOut(BaseModel):
-    """A fit as it goes: the stage it is in, stages done of all, then the model or the error."""
+    """A fit as it goes: its place in the queue, the stage it is in, stages done of all, then the
+    model or the error."""
 
     id: int
     status: FitJobStatus
@@ -305,6 +306,9 @@ class FitJobOut(BaseModel):
     model_id: int | None = None
     error: str | None = None
     error_field: str | None = Field(None, description="the request field a failed fit names")
+    queue_position: int | None = Field(
+        None, description='its place among the fits waiting (1: next to run) while "queued"'
+    )
 
     @classmethod
     def of(cls, job: FitJob) -> FitJobOut:
@@ -351,6 +355,13 @@ class ModelOut(BaseModel):
 
 # The most grid cells along one axis of GET /api/models/{id}/regions.
 MAX_REGION_CELLS = 200
+# The largest |bound| of a regions grid: far beyond any feature's range (H̄ in px, cos and sin,
+# px per frame, an action index), and small enough that the grid's width, its cells and their
+# centres are finite numbers (1.8e308 overflowed them to ∞, answered as null).
+MAX_REGION_BOUND = 1e9
+RegionBound = Annotated[
+    float, Field(allow_inf_nan=False, ge=-MAX_REGION_BOUND, le=MAX_REGION_BOUND)
+]
 
 
 class RegionsQuery(BaseModel):
@@ -360,10 +371,10 @@ class RegionsQuery(BaseModel):
 
     x: FeatureColumn = "h_bar"
     y: FeatureColumn
-    x_min: float = Field(allow_inf_nan=False)
-    x_max: float = Field(allow_inf_nan=False)
-    y_min: float = Field(allow_inf_nan=False)
-    y_max: float = Field(allow_inf_nan=False)
+    x_min: RegionBound
+    x_max: RegionBound
+    y_min: RegionBound
+    y_max: RegionBound
     nx: int = Field(80, ge=1, le=MAX_REGION_CELLS)
     ny: int = Field(60, ge=1, le=MAX_REGION_CELLS)
     seed_index: int = Field(0, ge=0, le=MAX_SEEDS - 1, description="which of per_seed")
