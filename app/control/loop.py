@@ -119,6 +119,12 @@ class ControlLoop:
         return program.mode if program is not None else Mode.IDLE
 
     @property
+    def lock(self) -> threading.RLock:
+        """Held while the loop changes its program and while it calls its listeners: an owner of
+        a listener takes it to change what that listener reads together with a command."""
+        return self._lock
+
+    @property
     def program(self) -> Program | None:
         with self._lock:
             return self._program or self._pending

@@ -173,6 +173,11 @@ class RigService:
     """Owns the loop thread and the recorder; maps the loop's programs to stored runs.
 
     The loop's listener only updates memory and puts to queues (recorder, broadcaster).
+    The run bookkeeping (`_run`, `_next_run`) changes only under the loop's lock: the loop calls
+    the listener holding it, and a request takes it around its loop command, so the loop's
+    program, the service's runs and the order of their messages change together. `_lock` makes
+    requests take turns (check, store, queue); the listener never takes it, so the locks are
+    always taken in the order `_lock`, then the loop's lock.
     """
 
     def __init__(
@@ -205,10 +210,11 @@ class RigService:
 
     def close(self) -> None:
         self.loop.close()
-        for live in (self._run, self._next_run):
-            if live is not None:
-                self.recorder.put(RunEnded(live.id, "aborted", "server shut down", utc_now()))
-        self._run = self._next_run = None
+        with self.loop.lock:
+            ending = [live for live in (self._run, self._next_run) if live is not None]
+            self._run = self._next_run = None
+        for live in ending:
+            self.recorder.put(RunEnded(live.id, "aborted", "server shut down", utc_now()))
         self.recorder.close()
         self.rig.close()
 
@@ -239,14 +245,14 @@ class RigService:
                 raise LoopConflict(f"the rig is in e-stop ({self.loop.estop_reason}); reset it")
             program = self._from_rest(program)
             live = self._store(session, run, program, state_of)
-            self._run = live
             try:
-                self.loop.start_program(program)
-            except LoopConflict:
-                self._run = None
+                with self.loop.lock:  # its end, even at once, is published after its start
+                    self.loop.start_program(program)
+                    self._run = live
+                    self._publish({"type": "run", "run": live.run})
+            except LoopConflict:  # an e-stop came in meanwhile
                 _discard(session, run)
                 raise
-        self._publish({"type": "run", "run": live.run})
         return live.run
 
     def _from_rest(self, program: Program) -> Program:
@@ -273,13 +279,11 @@ class RigService:
             if self._next_run is not None:
                 raise LoopConflict("a policy switch is already queued; wait for it")
             following = self._store(session, run, program, state_of)
-            self._next_run = following
             try:
-                self.loop.replace_program(program)
+                with self.loop.lock:
+                    self.loop.replace_program(program)
+                    self._next_run = following
             except LoopConflict:  # the old run ended meanwhile (an e-stop, a stop)
-                self._next_run = None
-                if self._run is following:
-                    self._run = None
                 _discard(session, run)
                 raise
         return following.run
@@ -330,7 +334,8 @@ class RigService:
             sim_speed=self.settings.sim_speed,
         )
 
-    # ----- the loop's listener (loop thread, or the thread of an e-stop / stop command) -----
+    # ----- the loop's listener: called holding the loop's lock (on the loop thread, or on the
+    # thread of an e-stop / stop command) -----
     def _on_event(self, event: LoopEvent) -> None:
         live = self._run
         mine = live is not None and event.program is live.program
