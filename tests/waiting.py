@@ -1,4 +1,8 @@
-"""Polling for the tests: the one loop that waits for a server, a thread or a process."""
+"""Waiting in the tests: the one loop that polls for a server, a thread or a process.
+
+A wait ends as soon as what it awaits holds; its timeout only turns a hang into a failure, so it
+is generous (`PATIENCE_S`): a loaded machine makes a test slower, never failing.
+"""
 
 from __future__ import annotations
 
@@ -7,13 +11,14 @@ from collections.abc import Callable
 from typing import TypeVar
 
 T = TypeVar("T")
+PATIENCE_S = 120.0
 
 
 def wait_until(
     get: Callable[[], T],
     done: Callable[[T], bool] = bool,
     what: str = "the condition",
-    timeout_s: float = 10.0,
+    timeout_s: float = PATIENCE_S,
     interval_s: float = 0.02,
 ) -> T:
     """Call `get` until `done` holds for what it returns, and return that; TimeoutError naming

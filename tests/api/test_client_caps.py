@@ -22,8 +22,8 @@ def capped(settings: Settings) -> Iterator[TestClient]:
         yield client
 
 
-def wait_for_free(slots: ClientSlots, in_use: int, timeout_s: float = 10.0) -> None:
-    wait_until(lambda: slots.in_use <= in_use, what=f"{in_use} slots held", timeout_s=timeout_s)
+def wait_for_free(slots: ClientSlots, in_use: int) -> None:
+    wait_until(lambda: slots.in_use <= in_use, what=f"{in_use} slots held")
 
 
 def test_the_websocket_past_the_cap_is_closed_with_1013_and_the_reason(capped: TestClient) -> None:

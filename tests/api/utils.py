@@ -31,37 +31,30 @@ def getter(client: TestClient, path: str) -> Callable[[], dict]:
     return lambda: client.get(path).json()
 
 
-def wait_for_end(client: TestClient, path: str, timeout_s: float = 60.0) -> dict:
+def wait_for_end(client: TestClient, path: str) -> dict:
     """Poll a run or a fit job until it is no longer running; return it."""
-    return wait_until(
-        getter(client, path), lambda it: it["status"] != "running", f"{path} to end", timeout_s
-    )
+    return wait_until(getter(client, path), lambda it: it["status"] != "running", f"{path} to end")
 
 
-def wait_for_run(client: TestClient, run_id: int, timeout_s: float = 60.0) -> dict:
-    return wait_for_end(client, f"/api/runs/{run_id}", timeout_s)
+def wait_for_run(client: TestClient, run_id: int) -> dict:
+    return wait_for_end(client, f"/api/runs/{run_id}")
 
 
 def wait_for_job(client: TestClient, job_id: int) -> dict:
     return wait_for_end(client, f"/api/models/jobs/{job_id}")
 
 
-def wait_for_revolutions(
-    client: TestClient, run_id: int, revolutions: int, timeout_s: float = 30.0
-) -> dict:
+def wait_for_revolutions(client: TestClient, run_id: int, revolutions: int) -> dict:
     """Poll the run until that many of its revolutions are recorded; return it."""
     return wait_until(
         getter(client, f"/api/runs/{run_id}"),
         lambda run: run["revolutions_done"] >= revolutions,
         f"run {run_id} to record {revolutions} revolutions",
-        timeout_s,
     )
 
 
-def wait_for_mode(client: TestClient, mode: str, timeout_s: float = 10.0) -> dict:
-    return wait_until(
-        getter(client, "/api/rig"), lambda rig: rig["mode"] == mode, f"mode {mode}", timeout_s
-    )
+def wait_for_mode(client: TestClient, mode: str) -> dict:
+    return wait_until(getter(client, "/api/rig"), lambda rig: rig["mode"] == mode, f"mode {mode}")
 
 
 def explore(client: TestClient, plan: str = "a1*20,a0*15") -> dict:
@@ -76,10 +69,10 @@ def error_fields(response) -> list[str]:
     return [str(item["loc"][-1]) for item in response.json()["detail"]]
 
 
-def wait_for_first_frame(client: TestClient, timeout_s: float = 10.0) -> None:
+def wait_for_first_frame(client: TestClient) -> None:
     """Wait until the loop has read a frame (the camera endpoints answer 503 before)."""
     loop = client.app.state.rig.loop
-    wait_until(lambda: loop.last_frame is not None, what="a camera frame", timeout_s=timeout_s)
+    wait_until(lambda: loop.last_frame is not None, what="a camera frame")
 
 
 def add_run_without_richer_features(session: Session) -> Run:

@@ -17,7 +17,7 @@ from app.rig.simulate import Recording
 from hardware.interfaces import Camera, DriverFault, Frame, JointLimits, ServoBus
 from hardware.sim.camera import SceneStyle
 from hardware.sim.rig import SimCameraSettings, build_sim_rig
-from tests.waiting import wait_until
+from tests.waiting import PATIENCE_S, wait_until
 
 
 class UnpluggableCamera(Camera):
@@ -235,7 +235,7 @@ def test_the_status_reads_the_mode_while_a_command_holds_the_loop_lock():
         answer: list[Mode] = []
         reader = threading.Thread(target=lambda: answer.append(loop.mode))
         reader.start()
-        reader.join(timeout=2.0)
+        reader.join(timeout=PATIENCE_S)  # only a reader waiting for the lock takes that long
         assert answer == [Mode.EXPLORATION]
 
 
@@ -244,7 +244,7 @@ def test_a_loop_faster_than_real_time_is_not_made_real_time():
     loop, _, _, _ = make_loop()  # speed inf
     loop.start(fifo_priority=10)
     try:
-        wait_until(lambda: loop.ticks > 0, timeout_s=10.0)
+        wait_until(lambda: loop.ticks > 0, what="a tick")
         assert loop.stats().scheduling == "normal"
     finally:
         loop.close()

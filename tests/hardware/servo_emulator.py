@@ -5,10 +5,11 @@ from __future__ import annotations
 import os
 import select
 import threading
-import time
 import tty
 from dataclasses import dataclass
 from pathlib import Path
+
+from tests.waiting import PATIENCE_S
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class ServoEmulator:
         self._thread: threading.Thread | None = None
         self._master_fd = -1
         self._slave_fd = -1
+        self._idle_polls = 0  # polls of the port that found nothing to read
         self.plug_in()
 
     def plug_in(self) -> None:
@@ -52,30 +54,38 @@ class ServoEmulator:
         self._thread.start()
 
     def unplug(self) -> None:
-        """Close the pseudo-terminal, as a USB adapter pulled out mid-run would vanish."""
+        """Close the pseudo-terminal and remove its name, as a USB adapter pulled out mid-run
+        vanishes (a dangling link could meet another process's pty of the same number)."""
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout=2.0)
+            self._thread.join(timeout=PATIENCE_S)
+        self.link_path.unlink(missing_ok=True)
         for fd in (self._master_fd, self._slave_fd):
             if fd >= 0:
                 os.close(fd)
         self._master_fd = self._slave_fd = -1
 
-    def wait_for_bytes(self, count: int, timeout_s: float = 2.0) -> bytes:
+    def wait_for_bytes(self, count: int, timeout_s: float = PATIENCE_S) -> bytes:
         """Block until at least `count` bytes have arrived in total; return everything so far."""
-        deadline = time.monotonic() + timeout_s
         with self._changed:
-            while len(self.received) < count:
-                remaining_s = deadline - time.monotonic()
-                if remaining_s <= 0:
-                    break
-                self._changed.wait(remaining_s)
+            self._changed.wait_for(lambda: len(self.received) >= count, timeout_s)
             return bytes(self.received)
+
+    def wait_until_drained(self) -> None:
+        """Block until every byte written to the port before this call is received and decoded:
+        until the emulator next finds nothing to read."""
+        with self._changed:
+            seen = self._idle_polls
+            if not self._changed.wait_for(lambda: self._idle_polls > seen, PATIENCE_S):
+                raise TimeoutError(f"the emulator did not drain its port within {PATIENCE_S} s")
 
     def _serve(self) -> None:
         while not self._stop.is_set():
             ready, _, _ = select.select([self._master_fd], [], [], 0.02)
             if not ready:
+                with self._changed:
+                    self._idle_polls += 1
+                    self._changed.notify_all()
                 continue
             try:
                 chunk = os.read(self._master_fd, 1024)

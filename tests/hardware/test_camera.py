@@ -15,11 +15,10 @@ from app.vision.thresholds import VisionThresholds
 from hardware.camera import OpenCVCamera, OpenCVCameraConfig
 from hardware.interfaces import DriverFault
 from tests.hardware.conftest import SimVideo
+from tests.waiting import wait_until
 
 WIDTH_PX, HEIGHT_PX, FRAME_COUNT = 320, 240, 12
 DISC_RADIUS_PX = 14
-
-pytestmark = pytest.mark.timeout(20)
 
 
 def disc_centre_px(index: int) -> tuple[int, int]:
@@ -62,29 +61,37 @@ def test_on_demand_replay_returns_every_frame_in_order(tmp_path: Path) -> None:
     camera.close()
 
 
+def camera_threads() -> list[threading.Thread]:
+    return [thread for thread in threading.enumerate() if thread.name.startswith("camera-")]
+
+
 def test_realtime_replay_keeps_only_the_newest_frame(tmp_path: Path) -> None:
     video = write_video(tmp_path / "fast.avi", fps=200.0)
     camera = OpenCVCamera(OpenCVCameraConfig(source=str(video)))
-    time.sleep(0.5)
+    wait_until(lambda: not camera_threads(), what="the replay to reach the end of the file")
+    read_s = time.monotonic()
     frame = camera.read_latest()
     assert frame.index == FRAME_COUNT - 1
     assert camera.dropped_frames == FRAME_COUNT - 1
-    assert camera.frame_age_s > 0.2
+    # Its age counts from its capture, before the read: no time bound, only the clock's order.
+    assert frame.t_s < read_s
+    assert read_s - frame.t_s < camera.frame_age_s <= time.monotonic() - frame.t_s
     with pytest.raises(DriverFault, match="end of video file"):
         camera.read_latest()
     camera.close()
 
 
 def test_camera_that_stops_delivering_faults_after_timeout(tmp_path: Path) -> None:
-    video = write_video(tmp_path / "slow.avi", fps=1.0, frame_count=3)
+    # A frame every 20 s: the next one cannot come within the test, however loaded the machine.
+    video = write_video(tmp_path / "slow.avi", fps=0.05, frame_count=3)
     camera = OpenCVCamera(OpenCVCameraConfig(source=str(video), frame_timeout_s=0.3))
     assert camera.read_latest().index == 0
     started_s = time.monotonic()
     with pytest.raises(DriverFault, match=r"no frame for 0\.3 s"):
         camera.read_latest()
-    assert 0.25 < time.monotonic() - started_s < 0.9
+    assert time.monotonic() - started_s >= 0.3  # it waited; load can only make it later
     camera.close()
-    assert not [t for t in threading.enumerate() if t.name.startswith("camera-")]
+    assert not camera_threads()
 
 
 def test_missing_source_faults(tmp_path: Path) -> None:

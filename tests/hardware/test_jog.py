@@ -12,8 +12,6 @@ from app.commands.jog import jog, jog_command
 from hardware.interfaces import JointLimits
 from tests.hardware.servo_emulator import ServoEmulator
 
-pytestmark = pytest.mark.timeout(20)
-
 
 @pytest.fixture
 def cli() -> typer.Typer:

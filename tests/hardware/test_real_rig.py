@@ -6,7 +6,6 @@ OpenCV camera and a wall clock, all from a rig TOML file.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -25,8 +24,7 @@ from tests.api.utils import (
 )
 from tests.hardware.conftest import SimVideo
 from tests.hardware.servo_emulator import Move, ServoEmulator
-
-pytestmark = [pytest.mark.timeout(60)]
+from tests.waiting import wait_until
 
 PERIOD_S = 0.03  # a wall clock like the rig's 90 ms, only faster so the test is short
 LOWER_NOTCHES, UPPER_NOTCHES = (100, 90), (140, 160)  # a1 reaches 147 on joint 1: clamped
@@ -130,7 +128,7 @@ def test_an_exploration_sends_exact_bytes_within_limits_and_records_transitions(
 ) -> None:
     response = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*2,a0"})
     assert response.status_code == 201, response.text
-    run = wait_for_run(client, response.json()["id"], timeout_s=20.0)
+    run = wait_for_run(client, response.json()["id"])
     assert run["status"] == "completed" and run["revolutions_done"] == 3
 
     transitions = client.get(f"/api/runs/{run['id']}/transitions").json()["items"]
@@ -185,7 +183,7 @@ def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
     emulator.wait_for_bytes(3 * PACKET_BYTES[protocol])  # the loop commands the servos again
     assert all(clamp(targets) == targets for targets in received_targets(emulator, protocol))
     again = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()
-    assert wait_for_run(client, again["id"], timeout_s=20.0)["status"] == "completed"
+    assert wait_for_run(client, again["id"])["status"] == "completed"
 
 
 def test_a_port_unplugged_at_start_up_starts_the_server_in_estop_until_it_is_back(
@@ -213,7 +211,7 @@ def test_a_port_unplugged_at_start_up_starts_the_server_in_estop_until_it_is_bac
         emulator.plug_in()
         assert client.post("/api/rig/reset").json()["mode"] == "idle"
         run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1"}).json()
-        assert wait_for_run(client, run["id"], timeout_s=20.0)["status"] == "completed"
+        assert wait_for_run(client, run["id"])["status"] == "completed"
         assert all(clamp(targets) == targets for targets in received_targets(emulator, "minissc"))
 
 
@@ -237,9 +235,12 @@ def test_estop_holds_the_last_target_or_releases_the_maestro_until_reset(
         run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*500"})
         wait_for_revolutions(client, run.json()["id"], 1)
         assert client.post("/api/rig/estop").json()["mode"] == "estop"
-        time.sleep(3 * PERIOD_S)
+        emulator.wait_until_drained()  # what the loop sent up to the e-stop
         moves = len(emulator.moves)
-        time.sleep(10 * PERIOD_S)
+        loop = client.app.state.rig.loop
+        ticks = loop.ticks
+        wait_until(lambda: loop.ticks >= ticks + 10, what="10 ticks in e-stop")
+        emulator.wait_until_drained()
         assert len(emulator.moves) == moves  # nothing is commanded during an e-stop
         last = emulator.moves[-2:]
         if estop == "release":

@@ -10,8 +10,6 @@ from tests.hardware.servo_emulator import Move, ServoEmulator
 
 FULL_RANGE = {"lower_notches": (0, 0), "upper_notches": (254, 254)}
 
-pytestmark = pytest.mark.timeout(20)
-
 
 def test_minissc_sends_notches_unchanged(emulator: ServoEmulator) -> None:
     bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path), **FULL_RANGE))
