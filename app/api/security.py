@@ -14,6 +14,7 @@ import secrets
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -54,7 +55,7 @@ class BrowserSession:
     id: str
     role: Role
     csrf_token: str
-    expires_at: float  # time.monotonic()
+    expires_at: float  # on the store's clock (time.monotonic)
 
 
 @dataclass(frozen=True)
@@ -70,10 +71,14 @@ class SessionStore:
     each ends `lifetime_s` after sign-in whatever the browser does with its cookie."""
 
     def __init__(
-        self, capacity: int = MAX_SESSIONS, lifetime_s: float = SESSION_LIFETIME_S
+        self,
+        capacity: int = MAX_SESSIONS,
+        lifetime_s: float = SESSION_LIFETIME_S,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._capacity = capacity
         self.lifetime_s = lifetime_s
+        self._clock = clock
         self._sessions: OrderedDict[str, BrowserSession] = OrderedDict()
         self._lock = threading.Lock()
 
@@ -82,7 +87,7 @@ class SessionStore:
             secrets.token_urlsafe(32),
             role,
             secrets.token_urlsafe(32),
-            time.monotonic() + self.lifetime_s,
+            self._clock() + self.lifetime_s,
         )
         with self._lock:
             self._sessions[session.id] = session
@@ -93,7 +98,7 @@ class SessionStore:
     def get(self, session_id: str) -> BrowserSession | None:
         with self._lock:
             session = self._sessions.get(session_id)
-            if session is not None and time.monotonic() >= session.expires_at:
+            if session is not None and self._clock() >= session.expires_at:
                 del self._sessions[session_id]
                 return None
             return session

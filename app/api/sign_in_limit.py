@@ -9,21 +9,28 @@ import math
 import threading
 import time
 from collections import OrderedDict, deque
+from collections.abc import Callable
 
 WINDOW_S = 60.0
 MAX_CLIENTS = 10_000  # clients remembered; the least recently failing are forgotten first
 
 
 class SignInLimit:
-    def __init__(self, max_failures: int, window_s: float = WINDOW_S) -> None:
+    def __init__(
+        self,
+        max_failures: int,
+        window_s: float = WINDOW_S,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.max_failures = max_failures
         self.window_s = window_s
+        self._clock = clock
         self._failures: OrderedDict[str, deque[float]] = OrderedDict()
         self._lock = threading.Lock()
 
     def retry_after_s(self, client: str) -> int | None:
         """Seconds until this client may try again, or None when it may now."""
-        now = time.monotonic()
+        now = self._clock()
         with self._lock:
             failures = self._failures.get(client)
             if failures is None:
@@ -40,7 +47,7 @@ class SignInLimit:
     def failed(self, client: str) -> None:
         with self._lock:
             failures = self._failures.pop(client, deque())
-            failures.append(time.monotonic())
+            failures.append(self._clock())
             self._failures[client] = failures
             while len(self._failures) > MAX_CLIENTS:
                 self._failures.popitem(last=False)

@@ -2,21 +2,21 @@
 
 from __future__ import annotations
 
-import time
-
 from fastapi.testclient import TestClient
 
-from app.api.security import SESSION_COOKIE
+from app.api.security import SESSION_COOKIE, SessionStore
 from app.api.sign_in_limit import SignInLimit
 from app.config import Settings
 from app.main import create_app
-from tests.api.utils import OPERATOR_TOKEN
+from tests.api.utils import OPERATOR_TOKEN, ManualClock
 
 
 def test_a_session_ends_after_its_lifetime_even_if_the_browser_keeps_the_cookie(
     settings: Settings,
 ) -> None:
     app = create_app(settings.model_copy(update={"session_lifetime_s": 1.0}))
+    clock = ManualClock()
+    app.state.sessions = SessionStore(lifetime_s=app.state.sessions.lifetime_s, clock=clock)
     with TestClient(app) as browser:
         signed_in = browser.post("/api/session", json={"token": OPERATOR_TOKEN})
         assert signed_in.status_code == 200, signed_in.text
@@ -24,7 +24,9 @@ def test_a_session_ends_after_its_lifetime_even_if_the_browser_keeps_the_cookie(
         assert len(cookies) == 2 and all("Max-Age=1;" in cookie for cookie in cookies)
         kept = {"Cookie": f"{SESSION_COOKIE}={signed_in.cookies[SESSION_COOKIE]}"}
         assert browser.get("/api/session", headers=kept).json()["role"] == "operator"
-        time.sleep(1.2)
+        clock.advance(0.99)
+        assert browser.get("/api/session", headers=kept).json()["role"] == "operator"
+        clock.advance(0.01)
         ended = browser.get("/api/session", headers=kept)
         assert ended.status_code == 401
         assert "sign in again" in ended.json()["detail"]
@@ -53,11 +55,15 @@ def test_wrong_tokens_at_sign_in_are_429_past_the_limit(settings: Settings) -> N
 
 
 def test_a_client_may_sign_in_again_once_its_wrong_tokens_are_a_minute_old() -> None:
-    limit = SignInLimit(2, window_s=0.5)
+    clock = ManualClock()
+    limit = SignInLimit(2, clock=clock)
     limit.failed("10.0.0.7")
     assert limit.retry_after_s("10.0.0.7") is None
+    clock.advance(20.0)
     limit.failed("10.0.0.7")
-    assert limit.retry_after_s("10.0.0.7") == 1
+    assert limit.retry_after_s("10.0.0.7") == 40  # until the first is a minute old
     assert limit.retry_after_s("10.0.0.8") is None  # per client
-    time.sleep(0.6)
+    clock.advance(39.5)
+    assert limit.retry_after_s("10.0.0.7") == 1  # the first wrong token is 59.5 s old
+    clock.advance(0.5)
     assert limit.retry_after_s("10.0.0.7") is None

@@ -22,6 +22,19 @@ TEST_ACCESS = {
 }
 
 
+class ManualClock:
+    """A monotonic clock that moves only when the test says: lifetimes without sleeping."""
+
+    def __init__(self) -> None:
+        self.now_s = 1000.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+    def advance(self, seconds: float) -> None:
+        self.now_s += seconds
+
+
 def operator_client(app: FastAPI) -> TestClient:
     """A TestClient sending the operator token with every request and WebSocket handshake."""
     return TestClient(app, headers=OPERATOR_HEADERS)
