@@ -10,7 +10,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -28,8 +27,7 @@ from app.config import Settings
 from app.main import create_app
 from tests.api.utils import OPERATOR_TOKEN, VIEWER_TOKEN
 from tests.service.server import Server, free_port, running_server
-
-pytestmark = [pytest.mark.timeout(180)]
+from tests.waiting import wait_until
 
 SIM_SPEED = 20.0
 FOREIGN_ORIGIN = "http://localhost:9999"  # another port of the same host: the same site
@@ -325,12 +323,12 @@ def test_a_generated_token_is_printed_once_in_the_ready_url(tmp_path: Path) -> N
     process = gyre_serve("--port", str(port), "--db", db, env=serve_env(tmp_path), output=output)
     try:
         pattern = re.compile(rf"http://127\.0\.0\.1:{port}/\?token=([A-Za-z0-9_-]{{32,}})")
-        deadline = time.monotonic() + 60
-        while (found := pattern.search(output.read_text())) is None:
+
+        def ready_url() -> re.Match[str] | None:
             assert process.poll() is None, output.read_text()
-            assert time.monotonic() < deadline, output.read_text()
-            time.sleep(0.2)
-        token = found.group(1)
+            return pattern.search(output.read_text())
+
+        token = wait_until(ready_url, what="the ready URL", interval_s=0.2).group(1)
         url = f"http://127.0.0.1:{port}"
         assert httpx.get(f"{url}/api/rig").status_code == 401
         assert httpx.get(f"{url}/api/rig", headers={"X-Api-Key": token}).status_code == 200

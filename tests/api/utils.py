@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 from fastapi import FastAPI
@@ -9,6 +10,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy.orm import Session
 
 from app.storage.models import Run, TransitionRow
+from hardware.interfaces import Camera, Frame
 from tests.waiting import wait_until
 
 OPERATOR_TOKEN = "operator-token-of-the-tests"
@@ -20,6 +22,38 @@ TEST_ACCESS = {
     "viewer_token": VIEWER_TOKEN,
     "allowed_hosts": ["testserver"],
 }
+
+
+class CameraGate(Camera):
+    """Passes the loop's camera through; while shut, the loop waits at its next frame. The
+    simulated rig moves with the frames, so its time stands still meanwhile, however long the
+    test takes to send its next command."""
+
+    def __init__(self, camera: Camera) -> None:
+        self.camera = camera
+        self.waiting = threading.Event()  # the loop waits at the shut gate
+        self._open = threading.Event()
+        self._open.set()
+
+    def shut(self) -> None:
+        self._open.clear()
+
+    def open(self) -> None:
+        self._open.set()
+
+    def read_latest(self) -> Frame:
+        if not self._open.is_set():
+            self.waiting.set()
+            self._open.wait()
+            self.waiting.clear()
+        return self.camera.read_latest()
+
+
+def gate_camera(client: TestClient) -> CameraGate:
+    """Put a gate between the app's loop and its camera."""
+    loop = client.app.state.rig.loop
+    loop.camera = gate = CameraGate(loop.camera)
+    return gate
 
 
 class ManualClock:

@@ -13,7 +13,6 @@ import shutil
 import socket
 import subprocess
 import sys
-import time
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -24,6 +23,7 @@ import pytest
 from playwright.sync_api import Browser, BrowserContext, Page, expect, sync_playwright
 
 from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
+from tests.waiting import wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 FRONTEND = REPO / "frontend"
@@ -39,7 +39,6 @@ CHROMIUM_ARGS = [
     "--disable-quic",
 ]
 SIM_SPEED = float(os.environ.get("GYRE_TEST_SIM_SPEED", "10"))
-SERVER_START_TIMEOUT_S = 90
 # A short paper schedule: 2 runs of a1^k a0^k a1^k a0^10, k = 1..4 = 140 revolutions (100 s sim).
 EXPLORATION = {"schedule": "paper", "runs": 2, "k_min": 1, "k_max": 4}
 EXPLORATION_REVOLUTIONS = 140
@@ -78,14 +77,13 @@ class Rest:
         assert status in (200, 201), f"POST {path} → {status}: {payload}"
         return payload
 
-    def wait_run(self, run_id: int, timeout_s: float = 120) -> dict:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            run = self.get(f"/api/runs/{run_id}")
-            if run["status"] != "running":
-                return run
-            time.sleep(0.25)
-        raise AssertionError(f"run {run_id} still running after {timeout_s} s")
+    def wait_run(self, run_id: int) -> dict:
+        return wait_until(
+            lambda: self.get(f"/api/runs/{run_id}"),
+            lambda run: run["status"] != "running",
+            f"run {run_id} to end",
+            interval_s=0.25,
+        )
 
 
 def _run(cmd: list[str], cwd: Path) -> None:
@@ -159,19 +157,21 @@ def base_url(frontend_dist: Path, server_dir: Path, database_url: str) -> Iterat
         )
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + SERVER_START_TIMEOUT_S
-        while True:
+
+        def answers() -> bool:
             if server.poll() is not None:
                 log_tail = log_path.read_text()[-4000:]
                 pytest.fail(f"the server exited ({server.returncode}):\n{log_tail}")
             try:
                 with urllib.request.urlopen(Rest(url).request("GET", "/api/rig"), timeout=2):
-                    break
+                    return True
             except OSError:
-                if time.monotonic() > deadline:
-                    log_tail = log_path.read_text()[-4000:]
-                    pytest.fail(f"the server did not answer in time:\n{log_tail}")
-                time.sleep(0.25)
+                return False
+
+        try:
+            wait_until(answers, what="the server to answer", interval_s=0.25)
+        except TimeoutError as error:
+            pytest.fail(f"{error}:\n{log_path.read_text()[-4000:]}")
         yield url
     finally:
         server.terminate()

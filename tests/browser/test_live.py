@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
 from playwright.sync_api import Page, expect
 
 from tests.browser.conftest import EXPLORATION, EXPLORATION_REVOLUTIONS, Rest, screenshot
+from tests.waiting import wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
@@ -39,15 +39,19 @@ def test_exploration_streams_the_trace_and_progress_until_the_run_finishes(
     progress_seen: set[int] = set()
     trace_points_seen: list[int] = []
     trace_ends_seen: list[float] = []  # the newest frame's time: the window fills in 30 s
-    deadline = time.monotonic() + 120
-    while run_line.get_attribute("data-status") == "running":
-        assert time.monotonic() < deadline, "the exploration did not finish in 120 s"
+
+    def status_seen() -> str | None:
+        """The run's status on the page, noting what the progress bar and trace show now."""
         progress_seen.add(int(bar.get_attribute("data-done") or "0"))
         trace_points_seen.append(int(trace.get_attribute("data-points") or "0"))
         trace_ends_seen.append(float(trace.get_attribute("data-t-end") or "nan"))
         if len(progress_seen) == 3:
             screenshot(page, tmp_path, "exploration-running")
-        page.wait_for_timeout(150)
+        return run_line.get_attribute("data-status")
+
+    wait_until(
+        status_seen, lambda status: status != "running", "the exploration to end", interval_s=0.15
+    )
 
     expect(run_line).to_have_attribute("data-status", "completed")
     expect(bar).to_have_attribute("data-done", str(EXPLORATION_REVOLUTIONS))

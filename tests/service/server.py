@@ -8,7 +8,6 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,8 +16,6 @@ import httpx
 
 from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
 from tests.waiting import wait_until
-
-STARTUP_TIMEOUT_S = 60.0
 
 
 def free_port() -> int:
@@ -78,16 +75,20 @@ def start_server(
         )
     url = f"http://127.0.0.1:{port}"
     http = httpx.Client(base_url=url, timeout=120.0, headers=OPERATOR_HEADERS)
-    deadline = time.monotonic() + STARTUP_TIMEOUT_S
-    while time.monotonic() < deadline:
+
+    def answers() -> bool:
         if process.poll() is not None:
             raise RuntimeError(f"server exited with {process.returncode}: {log.read_text()}")
         with contextlib.suppress(httpx.TransportError):
-            if http.get("/api/rig").status_code == 200:
-                return Server(process, url, http)
-        time.sleep(0.1)
-    process.kill()
-    raise TimeoutError(f"server did not answer within {STARTUP_TIMEOUT_S} s: {log.read_text()}")
+            return http.get("/api/rig").status_code == 200
+        return False
+
+    try:
+        wait_until(answers, what="the server to answer", interval_s=0.1)
+    except TimeoutError as error:
+        process.kill()
+        raise TimeoutError(f"{error}: {log.read_text()}") from None
+    return Server(process, url, http)
 
 
 @contextlib.contextmanager

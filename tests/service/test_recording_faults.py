@@ -4,7 +4,6 @@ which keeps answering, and every revolution the loop reported is written once it
 from __future__ import annotations
 
 import sqlite3
-import time
 from pathlib import Path
 
 import pytest
@@ -25,8 +24,10 @@ def test_a_database_locked_mid_run_estops_and_loses_no_revolution(tmp_path: Path
     with running_server(f"sqlite:///{db}", SIM_SPEED, tmp_path / "log", env) as server:
         http = server.http
         run_id = http.post("/api/runs/exploration", json={"schedule": "paper"}).json()["id"]
-        while http.get(f"/api/runs/{run_id}").json()["revolutions_done"] < 10:
-            time.sleep(0.05)
+        wait_until(
+            lambda: http.get(f"/api/runs/{run_id}").json()["revolutions_done"] >= 10,
+            what="10 revolutions recorded",
+        )
 
         # Another process takes the write lock and keeps it past SQLite's busy timeout.
         lock = sqlite3.connect(db, isolation_level=None)
@@ -69,6 +70,8 @@ def test_a_database_locked_mid_run_estops_and_loses_no_revolution(tmp_path: Path
         assert [t["index"] for t in transitions] == list(range(run["revolutions_done"]))
         assert len(transitions) >= max(looped, len(committed))
         assert frames["total"] == FRAMES_PER_REVOLUTION * len(transitions)
-        while http.get("/api/rig").json()["stats"]["recorder_backlog"]:
-            time.sleep(0.05)
+        wait_until(
+            lambda: http.get("/api/rig").json()["stats"]["recorder_backlog"] == 0,
+            what="the recorder to catch up",
+        )
         assert http.post("/api/rig/reset").json()["mode"] == "idle"

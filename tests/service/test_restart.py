@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import sqlite3
-import time
 from pathlib import Path
 
 import pytest
 
 from tests.service.server import running_server, start_server
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.slow
 
@@ -22,10 +22,11 @@ def test_sigkill_during_exploration_loses_at_most_the_revolution_in_flight(
     db = tmp_path / "gyre.db"
     server = start_server(f"sqlite:///{db}", SIM_SPEED, tmp_path / "log")
     run_id = server.http.post("/api/runs/exploration", json={"schedule": "paper"}).json()["id"]
-    committed = 0
-    while committed < 30:
-        time.sleep(0.05)
-        committed = server.http.get(f"/api/runs/{run_id}").json()["revolutions_done"]
+    committed = wait_until(
+        lambda: server.http.get(f"/api/runs/{run_id}").json()["revolutions_done"],
+        lambda done: done >= 30,
+        "30 revolutions recorded",
+    )
     looped = server.http.get("/api/rig").json()["run"]["revolutions_done"]
     server.kill()
 

@@ -3,27 +3,18 @@ revolutions; those holds are recorded on the run, never among its transitions.""
 
 from __future__ import annotations
 
-import time
-
 import pytest
 from fastapi.testclient import TestClient
 
-from app.config import Settings
+from app.control.events import ProgramEnded
+from app.control.programs import Mode
 from app.rig.config import SettleSection
-from tests.api.utils import wait_for_revolutions, wait_for_run
-
-pytestmark = pytest.mark.timeout(120)
+from tests.api.utils import gate_camera, wait_for_revolutions, wait_for_run
+from tests.waiting import PATIENCE_S
 
 REST_H_BAR_PX = SettleSection().rest_h_bar_px
 # a1 keeps the ball near 28 px; after 4 revolutions of hold it is still above 9.5 px
 FAR_ABOVE_REST_PX = REST_H_BAR_PX + 3.0
-
-
-@pytest.fixture
-def settings(settings: Settings) -> Settings:
-    """Slow enough (36 ms a revolution) that the exploration begins within a revolution or two
-    of the control run's end, while the ball is still high."""
-    return settings.model_copy(update={"sim_speed": 20.0})
 
 
 def test_an_exploration_straight_after_a_control_run_at_the_top_orbit_starts_at_rest(
@@ -33,10 +24,20 @@ def test_an_exploration_straight_after_a_control_run_at_the_top_orbit_starts_at_
     control = client.post("/api/runs/control", json={"policy_id": policy["id"]}).json()
     wait_for_revolutions(client, control["id"], 30)
     loop = client.app.state.rig.loop
+    gate = gate_camera(client)
+    # At the boundary where the control run ends the loop stops at its next frame, so the
+    # exploration is queued while the ball is still high.
+    loop.subscribe(
+        lambda event: (
+            gate.shut()
+            if isinstance(event, ProgramEnded) and event.program.mode is Mode.CONTROL
+            else None
+        )
+    )
     client.post("/api/rig/stop")
-    while loop.program is not None:  # the control run ends at the next revolution boundary
-        time.sleep(0.001)
+    assert gate.waiting.wait(PATIENCE_S) and loop.program is None
     run = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*3,a0*2"})
+    gate.open()
     assert run.status_code == 201, run.text
     run = wait_for_run(client, run.json()["id"])
 
@@ -57,10 +58,14 @@ def test_an_exploration_straight_after_a_control_run_at_the_top_orbit_starts_at_
 
 def test_an_evaluation_settles_first_and_shows_it_while_it_does(client: TestClient) -> None:
     policy = client.post("/api/policies", json={"kind": "threshold", "theta": 27.0}).json()
+    gate = gate_camera(client)
+    gate.shut()  # the loop stands still until the status is read
+    assert gate.waiting.wait(PATIENCE_S)
     run = client.post(
         "/api/runs/evaluation", json={"policy_id": policy["id"], "revolutions": 4, "alpha": 1.0}
     ).json()
     assert run["settling"] and client.get("/api/rig").json()["run"]["settling"]
+    gate.open()
     run = wait_for_run(client, run["id"])
     assert len(run["settle_h_bars"]) >= 2 and run["revolutions_done"] == 4
     transitions = client.get(f"/api/runs/{run['id']}/transitions").json()["items"]
