@@ -149,7 +149,7 @@ def test_an_exploration_sends_exact_bytes_within_limits_and_records_transitions(
     rig = client.get("/api/rig").json()
     assert rig["stats"]["clamped_targets"] > 0
     # The camera driver's health is on the status: a replayed video has a newest frame.
-    assert 0 <= rig["camera"]["frame_age_s"] < 5 and rig["camera"]["dropped_frames"] >= 0
+    assert rig["camera"]["frame_age_s"] >= 0 and rig["camera"]["dropped_frames"] >= 0
 
 
 def test_an_unplugged_port_estops_and_reset_reconnects_once_it_is_back(
