@@ -18,9 +18,9 @@ from app.api.body_limit import BodySizeLimit
 from app.api.client_slots import ClientSlots
 from app.api.edge import BrowserGuard
 from app.api.errors import method_not_allowed
+from app.api.live_schemas import document_live_messages, message_json
 from app.api.log_scrub import scrub_access_log
 from app.api.main import api_router
-from app.api.routes.live import message_json
 from app.api.security import (
     CSRF_HEADER,
     NO_AUTH_WARNING,
@@ -139,6 +139,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_exception_handler(LoopConflict, conflict)
     app.add_exception_handler(405, method_not_allowed)
     app.include_router(api_router)
+    document_live_messages(app)
     if settings.frontend_dir.is_dir():
         app.router.routes.append(ui_mount(settings.frontend_dir))
     if settings.cors_origins:

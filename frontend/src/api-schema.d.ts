@@ -1188,6 +1188,113 @@ export interface components {
             /** Min Blob Px */
             min_blob_px: number;
         };
+        /**
+         * FitMessage
+         * @description A fit job changed.
+         */
+        FitMessage: {
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "fit";
+            job: components["schemas"]["FitJobOut"];
+        };
+        /**
+         * FrameMessage
+         * @description One tick: the frame's H and the targets commanded right after it.
+         */
+        FrameMessage: {
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "frame";
+            /**
+             * T
+             * @description the frame's time, s
+             */
+            t: number;
+            /**
+             * Index
+             * @description the loop's tick
+             */
+            index: number;
+            /**
+             * H
+             * @description H, px; null when the frame shows no ball and patch
+             */
+            h: number | null;
+            /** Ok */
+            ok: boolean;
+            /** Action */
+            action: ("a0" | "a1") | null;
+            /**
+             * Targets
+             * @description joint targets, notches
+             */
+            targets: [
+                number,
+                number
+            ];
+            mode: components["schemas"]["Mode"];
+            /**
+             * Run Id
+             * @description the run this frame belongs to, if any
+             */
+            run_id: number | null;
+        };
+        /**
+         * Mode
+         * @enum {string}
+         */
+        Mode: "idle" | "exploration" | "control" | "evaluation" | "estop";
+        /**
+         * RevolutionMessage
+         * @description One revolution: its H̄, action and state, and whether it was a hold before the run's first
+         *     transition (`settling`: no transition of the run).
+         */
+        RevolutionMessage: {
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "revolution";
+            /**
+             * Run Id
+             * @description the run it is a transition of; null for a hold
+             */
+            run_id: number | null;
+            /** Index */
+            index: number;
+            /** H Bar */
+            h_bar: number | null;
+            /** Action */
+            action: ("a0" | "a1") | null;
+            /**
+             * State
+             * @description the model's state, for a model's policy
+             */
+            state: number | null;
+            /** Valid */
+            valid: boolean;
+            /** Settling */
+            settling: boolean;
+        };
+        /**
+         * RunMessage
+         * @description A run started, changed or ended.
+         */
+        RunMessage: {
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            type: "run";
+            run: components["schemas"]["RunOut"];
+        };
+        /** @description a message of WS /api/live */
+        LiveMessage: components["schemas"]["FrameMessage"] | components["schemas"]["RevolutionMessage"] | components["schemas"]["RunMessage"] | components["schemas"]["FitMessage"];
     };
     responses: never;
     parameters: never;

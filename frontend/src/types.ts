@@ -5,7 +5,7 @@
  */
 import type { ClientPathsWithMethod, MethodResponse } from "openapi-fetch";
 import type { ApiClient } from "./api";
-import type { paths } from "./api-schema";
+import type { components, paths } from "./api-schema";
 
 type Get<Path extends ClientPathsWithMethod<ApiClient, "get">> = MethodResponse<ApiClient, "get", Path>;
 type JsonBody<Operation> = Operation extends { requestBody: { content: { "application/json": infer B } } }
@@ -37,38 +37,10 @@ export type FitRequest = JsonBody<paths["/api/models"]["post"]>;
 export type FeatureName = NonNullable<FitRequest["features"]>[number];
 export type PolicyRequest = JsonBody<paths["/api/policies"]["post"]>;
 
-// The live WebSocket's messages (WS /api/live is not in the OpenAPI schema).
-
-export interface FrameMessage {
-  type: "frame";
-  t: number;
-  index: number;
-  h: number | null;
-  ok: boolean;
-  action: ActionName | null;
-  targets: [number, number];
-  mode: Mode;
-  run_id: number | null;
-}
-
-export interface RevolutionMessage {
-  type: "revolution";
-  run_id: number | null;
-  index: number;
-  h_bar: number | null;
-  action: ActionName | null;
-  state: number | null;
-  valid: boolean;
-}
-
-export interface RunMessage {
-  type: "run";
-  run: Run;
-}
-
-export interface FitMessage {
-  type: "fit";
-  job: FitJob;
-}
-
-export type LiveMessage = FrameMessage | RevolutionMessage | RunMessage | FitMessage;
+// The live WebSocket's messages (WS /api/live), from the schema's LiveMessage component.
+type Schemas = components["schemas"];
+export type FrameMessage = Schemas["FrameMessage"];
+export type RevolutionMessage = Schemas["RevolutionMessage"];
+export type RunMessage = Schemas["RunMessage"];
+export type FitMessage = Schemas["FitMessage"];
+export type LiveMessage = Schemas["LiveMessage"];

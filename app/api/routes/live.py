@@ -1,37 +1,19 @@
-"""The live stream: every frame, revolution and run change as JSON over a WebSocket."""
+"""The live stream: every frame, revolution and run change as JSON over a WebSocket (the
+messages: app.api.live_schemas)."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import Callable
-from typing import Any
 
-import pydantic_core
 from fastapi import APIRouter, WebSocket
-from pydantic import BaseModel
 
 from app.api.client_slots import ClientSlots
-from app.api.schemas import FitJobOut, RunOut
 from app.service.broadcast import Broadcaster
-from app.service.fit_jobs import FitJob
-from app.service.rig_service import RunState
 
 router = APIRouter(tags=["live"])
 # "Try again later": the server is at its cap of live clients.
 TRY_AGAIN_LATER = 1013
-# The service's objects in live messages, and how each is sent: as its API schema.
-SENT_AS: dict[type, Callable[[Any], BaseModel]] = {RunState: RunOut.of, FitJob: FitJobOut.of}
-
-
-def message_json(message: dict[str, Any]) -> bytes:
-    """A live message as JSON, with the service's runs and fit jobs in their API schemas."""
-    return pydantic_core.to_json({key: _as_sent(value) for key, value in message.items()})
-
-
-def _as_sent(value: Any) -> Any:
-    schema_of = SENT_AS.get(type(value))
-    return value if schema_of is None else schema_of(value)
 
 
 async def _send_all(websocket: WebSocket, queue: asyncio.Queue[str | None]) -> None:
