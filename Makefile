@@ -7,7 +7,7 @@ NODE_STAMP := frontend/node_modules/.installed
 DIST := frontend/dist/index.html
 FRONTEND_SOURCES := $(shell find frontend/src -type f) frontend/index.html frontend/vite.config.ts
 
-.PHONY: run test test-fast lint api-types chromium format bench clean
+.PHONY: run test test-fast test-fast-loaded lint api-types chromium format bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -47,6 +47,11 @@ test: lint chromium $(DIST)
 # Everything but the slow statistical and end-to-end tests.
 test-fast: lint
 	$(BIN)/pytest -m "not slow"
+
+# The fast suite while two busy loops hold both cores: no test may depend on the machine's speed.
+test-fast-loaded: $(STAMP)
+	$(PYTHON) -c 'while True: pass' & one=$$!; $(PYTHON) -c 'while True: pass' & two=$$!; \
+	trap 'kill $$one $$two' EXIT; $(BIN)/pytest -m "not slow" -q -x
 
 format: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff format .
