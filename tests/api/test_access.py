@@ -27,7 +27,7 @@ from app.config import Settings
 from app.main import create_app
 from tests.api.utils import OPERATOR_TOKEN, VIEWER_TOKEN
 from tests.service.server import Server, free_port, running_server
-from tests.waiting import wait_until
+from tests.waiting import PATIENCE_S, wait_until
 
 SIM_SPEED = 20.0
 FOREIGN_ORIGIN = "http://localhost:9999"  # another port of the same host: the same site
@@ -78,7 +78,7 @@ def idle_rig(request: pytest.FixtureRequest) -> None:
 
 
 def anonymous(server: Server) -> httpx.Client:
-    return httpx.Client(base_url=server.url, timeout=30.0)
+    return httpx.Client(base_url=server.url, timeout=PATIENCE_S)
 
 
 def sign_in(server: Server, token: str) -> tuple[httpx.Client, str]:
@@ -103,7 +103,7 @@ def test_without_credentials_every_api_route_is_401(server: Server) -> None:
                 response = client.post(path, json={"token": "not-the-token"})
             elif method == "WEBSOCKET":
                 with pytest.raises(InvalidStatus) as refused:
-                    connect(server.url.replace("http", "ws") + path, open_timeout=10)
+                    connect(server.url.replace("http", "ws") + path, open_timeout=PATIENCE_S)
                 assert refused.value.response.status_code == 401, path
                 continue
             else:
@@ -144,7 +144,7 @@ def test_a_viewer_may_only_read_watch_and_stop(server: Server) -> None:
     with viewer:
         assert viewer.get("/api/session").json() == {"role": "viewer", "csrf_token": None}
         with connect(server.ws_url, additional_headers=credentials) as websocket:
-            assert '"type"' in websocket.recv(timeout=10)
+            assert '"type"' in websocket.recv(timeout=PATIENCE_S)
         stopped = viewer.post("/api/rig/estop")
         assert stopped.status_code == 200 and stopped.json()["mode"] == "estop"
         refused = [
@@ -235,7 +235,7 @@ def test_a_websocket_from_a_foreign_origin_is_refused(server: Server) -> None:
     cookie = f"gyre_session={client.cookies['gyre_session']}"
     client.close()
     with connect(server.ws_url, origin=server.url, additional_headers={"Cookie": cookie}) as ws:
-        assert '"type"' in ws.recv(timeout=10)
+        assert '"type"' in ws.recv(timeout=PATIENCE_S)
 
 
 @pytest.mark.slow  # a server of its own

@@ -20,6 +20,7 @@ from app.config import Settings
 from app.main import create_app
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
 from tests.api.utils import TEST_ACCESS, operator_client
+from tests.waiting import PATIENCE_S
 
 
 def run_async(coroutine: Coroutine[Any, Any, Any]) -> Any:
@@ -120,5 +121,5 @@ def test_the_worker_ends_when_its_server_is_killed(tmp_path: Path) -> None:
     finally:
         server.kill()
         server.wait()
-    worker.wait(timeout=10)  # psutil.TimeoutExpired if it lives on
+    worker.wait(timeout=PATIENCE_S)  # psutil.TimeoutExpired if it lives on
     assert not worker.is_running()
