@@ -20,9 +20,9 @@ from app.api.body_limit import BodySizeLimit
 from app.api.client_slots import ClientSlots
 from app.api.edge import BrowserGuard
 from app.api.errors import internal_error, invalid_request, method_not_allowed
+from app.api.live_schemas import document_live_messages, message_json
 from app.api.log_scrub import scrub_request_logs
 from app.api.main import api_router
-from app.api.routes.live import message_json
 from app.api.security import (
     CSRF_HEADER,
     NO_AUTH_WARNING,
@@ -165,6 +165,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(docs.openapi_router)
     if settings.docs:
         app.include_router(docs.router)
+    document_live_messages(app)
     if settings.frontend_dir.is_dir():
         app.router.routes.append(ui_mount(settings.frontend_dir))
     if settings.cors_origins:

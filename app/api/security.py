@@ -59,7 +59,7 @@ class BrowserSession:
     id: str
     role: Role
     csrf_token: str
-    expires_at: float  # time.monotonic()
+    expires_at: float  # on the store's clock (time.monotonic)
 
 
 @dataclass(frozen=True)
@@ -76,10 +76,14 @@ class SessionStore:
     cookie."""
 
     def __init__(
-        self, capacity: Mapping[Role, int] = MAX_SESSIONS, lifetime_s: float = SESSION_LIFETIME_S
+        self,
+        capacity: Mapping[Role, int] = MAX_SESSIONS,
+        lifetime_s: float = SESSION_LIFETIME_S,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._capacity = dict(capacity)
         self.lifetime_s = lifetime_s
+        self._clock = clock
         self._sessions: dict[Role, OrderedDict[str, BrowserSession]] = {
             role: OrderedDict() for role in Role
         }
@@ -90,7 +94,7 @@ class SessionStore:
             secrets.token_urlsafe(32),
             role,
             secrets.token_urlsafe(32),
-            time.monotonic() + self.lifetime_s,
+            self._clock() + self.lifetime_s,
         )
         with self._lock:
             sessions = self._sessions[role]
@@ -105,7 +109,7 @@ class SessionStore:
                 session = sessions.get(session_id)
                 if session is None:
                     continue
-                if time.monotonic() >= session.expires_at:
+                if self._clock() >= session.expires_at:
                     del sessions[session_id]
                     return None
                 return session

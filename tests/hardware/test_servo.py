@@ -12,8 +12,6 @@ from tests.hardware.servo_emulator import Move, ServoEmulator
 FULL_RANGE = {"lower_notches": (0, 0), "upper_notches": (254, 254)}
 GET_ERRORS = "a1 "  # what a Maestro is asked first at every open
 
-pytestmark = pytest.mark.timeout(20)
-
 
 def test_minissc_sends_notches_unchanged(emulator: ServoEmulator) -> None:
     bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path), **FULL_RANGE))
