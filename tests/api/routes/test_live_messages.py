@@ -15,6 +15,7 @@ from app.api.live_schemas import LIVE_MESSAGE, RevolutionMessage
 from app.config import Settings
 from app.main import create_app
 from app.service.broadcast import Broadcaster
+from app.service.fit_jobs import FitJobs
 from tests.api.utils import operator_client, wait_for_run
 
 FRONTEND_SRC = Path(__file__).resolve().parents[3] / "frontend" / "src"
@@ -49,7 +50,7 @@ def test_every_published_message_is_a_live_message(
     with client.websocket_connect("/api/live") as websocket:
         run = client.post("/api/runs/evaluation", json=body).json()
         wait_for_run(client, run["id"])
-        jobs = client.app.state.fit_jobs
+        jobs = FitJobs(client.app.state.broadcaster.publish)  # as the fit service's are
         job = jobs.create()
         jobs.update(job.id, stage="seed 1: grounded", done=1, total=3)
         jobs.fail(job.id, "no transitions", "run_ids")
