@@ -3,11 +3,13 @@ e-stop is on screen without scrolling, for the operator and the viewer."""
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from playwright.sync_api import Browser, Page, expect
+from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
 
 from tests.api.utils import OPERATOR_TOKEN, VIEWER_TOKEN
 from tests.browser.conftest import screenshot, sign_in
@@ -44,6 +46,15 @@ def overflow(page: Page) -> dict:
     )
 
 
+def fits_the_screen(page: Page) -> None:
+    """Waits (a loaded machine may take a while) for the charts to take the width they are given;
+    a view that never fits fails the assertions after it."""
+    with contextlib.suppress(PlaywrightTimeoutError):
+        page.wait_for_function(
+            "document.documentElement.scrollWidth <= window.innerWidth", timeout=10_000
+        )
+
+
 def test_every_view_fits_a_phone_and_the_estop_is_on_screen(
     phone: Page, explored_run: int, fitted_model: dict, tmp_path: Path
 ) -> None:
@@ -61,7 +72,7 @@ def test_every_view_fits_a_phone_and_the_estop_is_on_screen(
         page.goto(f"/#/{view}")
         expect(page.get_by_test_id(ready)).to_be_visible()
         expect(page.get_by_test_id("mode")).not_to_have_text("…")
-        page.wait_for_timeout(300)  # the charts take their width
+        fits_the_screen(page)
         screenshot(page, tmp_path, view.replace("/", "-"))
         sizes = overflow(page)
         assert sizes["scrollWidth"] <= sizes["innerWidth"], f"#/{view} scrolls sideways: {sizes}"
