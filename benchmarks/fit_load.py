@@ -21,22 +21,19 @@ import asyncio
 import json
 import multiprocessing
 import tempfile
-import threading
 import time
 from collections import Counter
 from pathlib import Path
 
 import httpx
 import numpy as np
-import uvicorn
 from fit_scale import seed_database  # sibling scripts: run as python benchmarks/fit_load.py
 from results import record
-from service_timing import AUTH, TOKEN, record_tick_starts
+from service_timing import AUTH, TOKEN, record_tick_starts, serve_in_thread
 from sqlalchemy import func, select
 from websockets.asyncio.client import connect
 
 from app.config import Settings
-from app.main import create_app
 from app.service.rig_service import RigService
 from app.storage.models import TransitionRow
 
@@ -113,12 +110,7 @@ def main() -> dict:
     settings = Settings(
         db_url=db_url, sim_speed=1.0, port=args.port, frontend_dir=directory / "none", token=TOKEN
     )
-    app = create_app(settings)
-    server = uvicorn.Server(uvicorn.Config(app, port=args.port, log_level="warning"))
-    threading.Thread(target=server.run, daemon=True).start()
-    while not server.started:
-        time.sleep(0.05)
-    url = f"http://127.0.0.1:{args.port}"
+    app, server, url = serve_in_thread(settings)
     rig: RigService = app.state.rig
     starts = record_tick_starts(rig)
     overruns_before = rig.loop.clock.overruns

@@ -26,6 +26,7 @@ import httpx
 import numpy as np
 import psutil
 import uvicorn
+from fastapi import FastAPI
 from results import record  # a sibling script: run as python benchmarks/service_timing.py
 from websockets.asyncio.client import connect
 
@@ -140,6 +141,18 @@ def record_tick_starts(rig: RigService) -> list[float]:
     return starts
 
 
+def serve_in_thread(settings: Settings) -> tuple[FastAPI, uvicorn.Server, str]:
+    """The app served by uvicorn on a thread of this process (only the server's own process sees
+    each tick's wake-up), once it answers: the app, its server (`should_exit` stops it), its
+    address."""
+    app = create_app(settings)
+    server = uvicorn.Server(uvicorn.Config(app, port=settings.port, log_level="warning"))
+    threading.Thread(target=server.run, daemon=True).start()
+    while not server.started:
+        time.sleep(0.05)
+    return app, server, f"http://127.0.0.1:{settings.port}"
+
+
 def main() -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="seconds of load")
@@ -158,12 +171,7 @@ def main() -> dict:
         frontend_dir=directory / "none",
         token=TOKEN,
     )
-    app = create_app(settings)
-    server = uvicorn.Server(uvicorn.Config(app, port=args.port, log_level="warning"))
-    threading.Thread(target=server.run, daemon=True).start()
-    while not server.started:
-        time.sleep(0.05)
-    url = f"http://127.0.0.1:{args.port}"
+    app, server, url = serve_in_thread(settings)
     rig: RigService = app.state.rig
     period_s = rig.loop.clock.period_s
     revolutions = int(args.duration / (8 * period_s)) + 10
