@@ -48,7 +48,7 @@ FitsDep = Annotated[FitService, Depends(get_fits)]
 
 async def get_newest_frame(rig: RigDep) -> Frame:
     """The loop's newest camera frame; 503 before the first."""
-    frame = rig.loop.last_frame
+    frame = rig.newest_frame
     if frame is None:
         raise HTTPException(503, "no camera frame yet")
     return frame

@@ -29,9 +29,12 @@ from app.storage.recorder import (
     RunEnded,
     SettleRecord,
 )
+from app.storage.rig_settings import store_thresholds
 from app.storage.spill import Spill, spill_path
 from app.vision.detect import Detection
 from app.vision.features import RevolutionFeatures
+from app.vision.thresholds import VisionThresholds
+from hardware.interfaces import DriverFault, Frame
 
 Publish = Callable[[dict[str, Any]], None]
 StateOf = Callable[[RevolutionFeatures], int]
@@ -218,11 +221,45 @@ class RigService:
         self.rig.close()
 
     def reset(self) -> None:
-        """Leave e-stop: LoopConflict while the recorder cannot write, DriverFault (from the
-        loop) while the drivers are lost. No motion without recording."""
+        """Leave e-stop; outside e-stop nothing is touched. LoopConflict while the recorder
+        cannot write or the drivers are lost: no motion without recording, and no driver
+        exception leaves the service."""
+        if self.loop.mode is not Mode.ESTOP:
+            return
         if (fault := self.recorder.fault) is not None:
             raise LoopConflict(f"{fault}; {self.recorder.backlog} records still queued")
-        self.loop.reset()
+        try:
+            self.loop.reset()
+        except DriverFault as fault:
+            raise LoopConflict(f"the drivers are still lost: {fault}") from None
+
+    def estop(self) -> None:
+        """Hold the arm where it is (the operator's e-stop)."""
+        self.loop.estop()
+
+    def stop(self) -> None:
+        """End the current run, if any; the rig holds."""
+        self.loop.stop_program()
+
+    @property
+    def thresholds(self) -> VisionThresholds:
+        return self.loop.thresholds
+
+    def set_thresholds(self, session: Session, thresholds: VisionThresholds) -> None:
+        """Store the rig's thresholds, then hand them to the loop: its next frame is classified
+        with them, and a restart keeps them (the stored ones override the rig file's)."""
+        store_thresholds(session, self.rig_name, thresholds)
+        session.commit()
+        self.loop.thresholds = thresholds
+
+    @property
+    def newest_frame(self) -> Frame | None:
+        return self.loop.last_frame
+
+    @property
+    def frame_interval_s(self) -> float:
+        """The time between two camera frames, on the wall clock (the simulator's runs faster)."""
+        return self.loop.clock.period_s / self.settings.sim_speed
 
     def _cannot_record(self, reason: str) -> None:
         """The recorder's fault (any thread): hold at once and end the run."""

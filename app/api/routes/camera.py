@@ -70,7 +70,7 @@ async def camera_mjpeg(
     await newest_jpeg(feed)
     slots: ClientSlots = request.app.state.mjpeg_slots
     slots.acquire_or_429(caller.role)
-    interval_s = max(rig.loop.clock.period_s / rig.settings.sim_speed, 1.0 / MAX_STREAM_FPS)
+    interval_s = max(rig.frame_interval_s, 1.0 / MAX_STREAM_FPS)
     return SlotStreamingResponse(
         slots,
         _mjpeg(feed, interval_s, still_signed_in(request, caller)),

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 
 from app.api.deps import RigDep
 from app.api.errors import errors
 from app.api.schemas import RigOut
 from app.api.security import VIEWER_MAY_CALL
-from app.control.programs import Mode
-from hardware.interfaces import DriverFault
 
 router = APIRouter(prefix="/rig", tags=["rig"])
 
@@ -24,24 +22,19 @@ async def read_rig(rig: RigDep) -> RigOut:
 @router.post("/estop", openapi_extra=VIEWER_MAY_CALL)
 def estop(rig: RigDep) -> RigOut:
     """Hold the arm where it is; a viewer may press it too: a stop is always safe."""
-    rig.loop.estop()
+    rig.estop()
     return RigOut.of(rig.status())
 
 
 @router.post("/reset", responses=errors(409))
 def reset(rig: RigDep) -> RigOut:
     """Leave e-stop once the drivers answer and the recorder writes again; outside e-stop nothing
-    is touched."""
-    if rig.loop.mode is not Mode.ESTOP:
-        return RigOut.of(rig.status())
-    try:
-        rig.reset()
-    except DriverFault as fault:
-        raise HTTPException(409, f"the drivers are still lost: {fault}") from None
+    is touched; 409 naming the fault while the drivers or the recorder are lost."""
+    rig.reset()
     return RigOut.of(rig.status())
 
 
 @router.post("/stop")
 def stop(rig: RigDep) -> RigOut:
-    rig.loop.stop_program()
+    rig.stop()
     return RigOut.of(rig.status())

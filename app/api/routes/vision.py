@@ -8,7 +8,6 @@ from fastapi import APIRouter, Response
 from app.api.deps import NewestFrameDep, RigDep, SessionDep
 from app.api.errors import errors
 from app.api.schemas import VisionThresholdsIn
-from app.storage.rig_settings import store_thresholds
 from app.vision.annotate import draw_detection
 from app.vision.detect import classify, detect
 from app.vision.thresholds import VisionThresholds
@@ -20,15 +19,13 @@ PATCH_MASK_BGR = (255, 0, 255)
 
 @router.get("/thresholds")
 def read_thresholds(rig: RigDep) -> VisionThresholds:
-    return rig.loop.thresholds
+    return rig.thresholds
 
 
 @router.put("/thresholds")
 def set_thresholds(body: VisionThresholdsIn, session: SessionDep, rig: RigDep) -> VisionThresholds:
-    """Store the thresholds, then hand them to the loop: its next frame is classified with them."""
-    store_thresholds(session, rig.rig_name, body)
-    session.commit()
-    rig.loop.thresholds = body
+    """Store the thresholds and apply them: the loop's next frame is classified with them."""
+    rig.set_thresholds(session, body)
     return body
 
 
@@ -39,7 +36,7 @@ def set_thresholds(body: VisionThresholdsIn, session: SessionDep, rig: RigDep) -
 )
 def mask_png(frame: NewestFrameDep, rig: RigDep) -> Response:
     """The newest frame with ball and patch pixels painted, classified by the current thresholds."""
-    thresholds = rig.loop.thresholds
+    thresholds = rig.thresholds
     masks = classify(frame.image, thresholds)
     image = frame.image.copy()
     image[masks.ball > 0] = BALL_MASK_BGR
