@@ -13,7 +13,6 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
-from sqlalchemy import select
 
 from app.api import docs
 from app.api.body_limit import BodySizeLimit
@@ -36,6 +35,7 @@ from app.config import Settings
 from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
 from app.service.camera_feed import CameraFeed
+from app.service.errors import Conflict, NotFound
 from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
 from app.service.fits import FitService
@@ -44,7 +44,7 @@ from app.storage import lease
 from app.storage.db import make_engine, make_recording_engine, make_session_factory
 from app.storage.lease import Holder
 from app.storage.migrate import upgrade
-from app.storage.models import PolicyRow
+from app.storage.policies import active_policy_id
 from app.storage.recorder import end_interrupted_runs
 from app.storage.rig_settings import stored_thresholds
 
@@ -82,16 +82,14 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         cleanup.callback(heartbeat.stop)
         with session_factory.begin() as session:
             end_interrupted_runs(session, name)
-            active_policy_id = session.scalar(
-                select(PolicyRow.id).where(PolicyRow.rig == name, PolicyRow.active)
-            )
+            active_policy = active_policy_id(session, name)
             thresholds = stored_thresholds(session, name)
         broadcaster = Broadcaster(asyncio.get_running_loop(), message_json)
         cleanup.callback(broadcaster.close)
         rig = RigService(settings, config, recording, broadcaster.publish)
         cleanup.callback(rig.close)
         heartbeat.on_lost = lambda: rig.loop.fault(f"the lease of rig {name!r} was taken over")
-        rig.active_policy_id = active_policy_id
+        rig.active_policy_id = active_policy
         if thresholds is not None:  # calibrated from the API: they override the rig file's [vision]
             rig.loop.thresholds = thresholds
         app.state.session_factory = session_factory
@@ -136,6 +134,10 @@ async def conflict(_request: Request, error: Exception) -> JSONResponse:
     return JSONResponse({"detail": str(error)}, status_code=409)
 
 
+async def not_found(_request: Request, error: Exception) -> JSONResponse:
+    return JSONResponse({"detail": str(error)}, status_code=404)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The Gyre server for these settings (default: from GYRE_ environment variables)."""
     settings = settings or Settings()
@@ -158,6 +160,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_exception_handler(LoopConflict, conflict)
+    app.add_exception_handler(Conflict, conflict)
+    app.add_exception_handler(NotFound, not_found)
     app.add_exception_handler(405, method_not_allowed)
     app.add_exception_handler(RequestValidationError, invalid_request)
     app.add_exception_handler(Exception, internal_error)

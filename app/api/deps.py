@@ -13,7 +13,6 @@ from app.api.schemas import MAX_ID
 from app.service.camera_feed import CameraFeed
 from app.service.fits import FitService
 from app.service.rig_service import RigService
-from app.storage.models import PolicyRow
 from hardware.interfaces import Frame
 
 T = TypeVar("T")
@@ -88,14 +87,3 @@ def unprocessable(field: str, message: str, where: str = "body") -> HTTPExceptio
     return HTTPException(
         422, [{"loc": [where, field], "msg": f"{field}: {message}", "type": "value_error"}]
     )
-
-
-def own_policy(session: Session, rig: RigService, policy_id: int) -> PolicyRow:
-    """A policy of this server's rig: others' are shown, but only their own server runs them."""
-    row = get_or_404(session, PolicyRow, policy_id, "policy")
-    if row.rig != rig.rig_name:
-        raise HTTPException(
-            409,
-            f"policy {policy_id} belongs to rig {row.rig!r}; this server drives {rig.rig_name!r}",
-        )
-    return row

@@ -9,18 +9,15 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import LoopConflict, LoopStats
-from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program, SettleFirst
-from app.learning.fit import FittedModel
-from app.learning.policies import ConstantPolicy, Policy, ThresholdPolicy
+from app.control.programs import Mode, Program, SettleFirst
 from app.rig.config import RigConfig, load_rig_config, open_rig
 from app.rig.simulate import rig_loop
-from app.storage.models import PolicyRow, Run, utc_now
+from app.storage.models import Run, utc_now
 from app.storage.provenance import code_version
 from app.storage.recorder import (
     Recorder,
@@ -56,31 +53,6 @@ def rig_config(settings: Settings) -> RigConfig:
 def rig_name(settings: Settings, config: RigConfig) -> str:
     """The rig's name in the database: `--rig-name`, else the rig file's `name` (sim: "sim")."""
     return settings.rig_name or config.name
-
-
-def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
-    """The decision rule of a stored policy and, for a model's, its state of a revolution."""
-    params = row.params
-    if row.kind == "constant":
-        return ConstantPolicy(ACTION_NAMES.index(params["action"])), None
-    if row.kind == "threshold":
-        return ThresholdPolicy(params["theta"]), None
-    model = FittedModel.from_dict(row.model.fit)
-
-    def state_of(features: RevolutionFeatures) -> int:
-        return model.state_of(np.array(features.vector(model.features)))
-
-    return model.policy(), state_of
-
-
-def control_run(policy: PolicyRow) -> tuple[Run, PolicyProgram, StateOf | None]:
-    """The stored run, the loop's program and the state labelling of controlling with a policy."""
-    rule, state_of = policy_rule(policy)
-    program = PolicyProgram(rule, label=policy.label, mode=Mode.CONTROL)
-    run = Run(
-        kind="control", status="running", params={"policy": policy.label}, policy_id=policy.id
-    )
-    return run, program, state_of
 
 
 @dataclass(frozen=True)

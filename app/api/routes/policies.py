@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 from fastapi import APIRouter
-from sqlalchemy import select, update
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, own_policy
+from app.api.deps import IdPath, RigDep, SessionDep, get_or_404
 from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import ModelPolicyIn, PolicyIn, PolicyOut, ThresholdPolicyIn
-from app.service.rig_service import control_run
+from app.service.policies import PolicySpec, activate, own_policy
 from app.storage import queries
 from app.storage.models import ModelRow, PolicyRow
 
@@ -69,15 +69,5 @@ def create_policy(body: PolicyIn, session: SessionDep, rig: RigDep) -> PolicyOut
 def activate_policy(policy_id: IdPath, session: SessionDep, rig: RigDep) -> PolicyOut:
     """Make the policy its rig's active one; a control run going on switches to it at once."""
     row = own_policy(session, rig, policy_id)
-    current = rig.run
-    if current is not None and current.kind == "control" and current.policy_id != row.id:
-        rig.switch_control(session, *control_run(row))
-    session.execute(
-        update(PolicyRow)
-        .where(PolicyRow.rig == rig.rig_name, PolicyRow.id != policy_id)
-        .values(active=False)
-    )
-    row.active = True
-    session.commit()
-    rig.active_policy_id = row.id
+    activate(session, rig, PolicySpec.of(row))
     return PolicyOut.model_validate(row, from_attributes=True)

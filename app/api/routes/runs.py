@@ -13,7 +13,7 @@ from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 from sqlalchemy.orm import sessionmaker
 
-from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, own_policy, unprocessable
+from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, unprocessable
 from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import (
@@ -26,9 +26,10 @@ from app.api.schemas import (
     RunOut,
     TransitionOut,
 )
-from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, ScheduleProgram
+from app.control.programs import ACTION_NAMES
 from app.control.schedules import parse_plan, random_schedule
-from app.service.rig_service import control_run, policy_rule
+from app.service import runs
+from app.service.policies import PolicySpec, own_policy
 from app.storage import queries
 from app.storage.models import Run
 from app.storage.run_deletion import RunNotFound, RunStillRunning, delete_run
@@ -68,40 +69,23 @@ def exploration_actions(body: ExplorationIn) -> list[str]:
 @router.post("/exploration", status_code=201, responses=errors(409))
 def start_exploration(body: ExplorationIn, session: SessionDep, rig: RigDep) -> RunOut:
     actions = exploration_actions(body)
-    run = Run(
-        kind="exploration",
-        status="running",
-        schedule=body.schedule,
-        params=body.model_dump(),
-        revolutions_planned=len(actions),
+    return RunOut.of(
+        runs.start_exploration(session, rig, body.schedule, body.model_dump(), actions)
     )
-    return RunOut.of(rig.start_run(session, run, ScheduleProgram(actions, label=body.schedule)))
 
 
 @router.post("/evaluation", status_code=201, responses=errors(404, 409))
 def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> RunOut:
-    policy = own_policy(session, rig, body.policy_id)
-    rule, state_of = policy_rule(policy)
-    program = PolicyProgram(rule, body.revolutions, label=policy.label, mode=Mode.EVALUATION)
-    run = Run(
-        kind="evaluation",
-        status="running",
-        params={"revolutions": body.revolutions, "policy": policy.label},
-        policy_id=policy.id,
-        alpha=body.alpha,
-        revolutions_planned=body.revolutions,
-    )
-    return RunOut.of(rig.start_run(session, run, program, state_of))
+    policy = PolicySpec.of(own_policy(session, rig, body.policy_id))
+    return RunOut.of(runs.start_evaluation(session, rig, policy, body.revolutions, body.alpha))
 
 
 @router.post("/control", status_code=201, responses=errors(404, 409))
 def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     """Control with the given policy, or with the active one when no policy_id is given."""
-    policy_id = body.policy_id if body.policy_id is not None else rig.active_policy_id
-    if policy_id is None:
-        # The body is valid; the rig's state (no active policy) is what refuses it.
-        raise HTTPException(409, "policy_id: no policy is active; give one or activate one")
-    return RunOut.of(rig.start_run(session, *control_run(own_policy(session, rig, policy_id))))
+    policy_id = runs.control_policy_id(rig, body.policy_id)
+    policy = PolicySpec.of(own_policy(session, rig, policy_id))
+    return RunOut.of(runs.start_control(session, rig, policy))
 
 
 @router.get("")
