@@ -14,7 +14,7 @@ from app.learning.policies import ConstantPolicy, Policy, ThresholdPolicy
 from app.service.errors import Conflict, NotFound
 from app.service.rig_service import RigService, StateOf
 from app.service.runs import control_run
-from app.storage.models import PolicyRow
+from app.storage.models import ModelRow, PolicyRow
 from app.storage.policies import mark_active
 from app.vision.features import RevolutionFeatures
 
@@ -42,6 +42,45 @@ class PolicySpec:
             return model.state_of(np.array(features.vector(model.features)))
 
         return cls(row.id, row.label, model.policy(), state_of)
+
+
+def create_model_policy(session: Session, rig: RigService, model_id: int) -> PolicyRow:
+    """A policy that runs the model (`FittedModel.policy`), of a model fitted on any rigs' runs;
+    its params say which rule that is."""
+    model = session.get(ModelRow, model_id)
+    if model is None:
+        raise NotFound(f"model {model_id} not found")
+    infinite = model.fit["theta"] == "inf"
+    if infinite:
+        rule = "a1 everywhere"
+    elif model.theta is not None:
+        rule = f"θ = {model.theta:.2f} px"
+    else:
+        rule = "state table (no single threshold)"
+    params = {"theta": model.theta, "theta_is_infinite": infinite}
+    label = f"model {model.id}: {rule}"
+    return _stored(
+        session, rig, PolicyRow(kind="model", params=params, model_id=model.id, label=label)
+    )
+
+
+def create_threshold_policy(session: Session, rig: RigService, theta: float) -> PolicyRow:
+    """a1 below θ, a0 at or above it."""
+    row = PolicyRow(kind="threshold", params={"theta": theta}, label=f"threshold θ = {theta:g} px")
+    return _stored(session, rig, row)
+
+
+def create_constant_policy(session: Session, rig: RigService, action: str) -> PolicyRow:
+    row = PolicyRow(kind="constant", params={"action": action}, label=f"constant {action}")
+    return _stored(session, rig, row)
+
+
+def _stored(session: Session, rig: RigService, row: PolicyRow) -> PolicyRow:
+    """The new policy, filed under this server's rig."""
+    row.rig = rig.rig_name
+    session.add(row)
+    session.commit()
+    return row
 
 
 def own_policy(session: Session, rig: RigService, policy_id: int) -> PolicyRow:
