@@ -1,14 +1,18 @@
-"""The layering of ARCHITECTURE.md, held by the code: routes reach no further than the service."""
+"""The layering of the README's "Layers", held by the code: who may import whom (the contracts in
+pyproject.toml, run by import-linter), and routes that reach no further than the service."""
 
 from __future__ import annotations
 
 import ast
 from pathlib import Path
 
+from importlinter.cli import lint_imports
+
 import app.api
 from app.storage.models import Base
 
 API = Path(app.api.__file__).parent
+PYPROJECT = API.parent.parent / "pyproject.toml"
 ORM_CLASSES = {mapper.class_.__name__ for mapper in Base.registry.mappers}
 
 
@@ -38,6 +42,11 @@ def called(name: str, node: ast.AST) -> bool:
         return False
     func = node.func
     return (func.id if isinstance(func, ast.Name) else getattr(func, "attr", None)) == name
+
+
+def test_every_import_contract_is_kept() -> None:
+    """Its report (stdout) names each broken contract and the import chain that breaks it."""
+    assert lint_imports(config_filename=str(PYPROJECT), no_cache=True, no_logo=True) == 0
 
 
 def test_no_route_reaches_the_loop() -> None:
