@@ -39,7 +39,8 @@ from app.service.errors import Conflict, NotFound
 from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
 from app.service.fits import FitService
-from app.service.rig_service import RigService, rig_config, rig_name
+from app.service.rig_choice import rig_config, rig_name
+from app.service.rig_service import RigService
 from app.storage import lease
 from app.storage.db import make_engine, make_recording_engine, make_session_factory
 from app.storage.lease import Holder

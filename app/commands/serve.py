@@ -124,7 +124,7 @@ def serve(
 
     from app.main import create_app
     from app.rig.config import RigConfigError
-    from app.service.rig_service import rig_config
+    from app.service.rig_choice import rig_config
 
     try:  # before the server starts: its start-up would bury the one line under a traceback
         rig_config(settings)

@@ -15,8 +15,9 @@ from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import LoopConflict, LoopStats
 from app.control.programs import Mode, Program, SettleFirst
-from app.rig.config import RigConfig, load_rig_config, open_rig
+from app.rig.config import RigConfig, open_rig
 from app.rig.simulate import rig_loop
+from app.service.rig_choice import rig_name
 from app.storage.models import Run, utc_now
 from app.storage.provenance import code_version
 from app.storage.recorder import (
@@ -35,24 +36,6 @@ from hardware.interfaces import DriverFault, Frame
 
 Publish = Callable[[dict[str, Any]], None]
 StateOf = Callable[[RevolutionFeatures], int]
-
-
-def rig_config(settings: Settings) -> RigConfig:
-    """The rig the settings name: a rig TOML file, or the simulated rig that every experiment
-    builds (`RigConfig()`) with only the settings' seed and period, if given, changed."""
-    if settings.rig != "sim":
-        return load_rig_config(Path(settings.rig))
-    config = RigConfig()
-    if settings.seed is not None:
-        config = config.replace("sim", seed=settings.seed)
-    if settings.loop_period_s is not None:
-        config = config.replace("loop", period_s=settings.loop_period_s)
-    return config
-
-
-def rig_name(settings: Settings, config: RigConfig) -> str:
-    """The rig's name in the database: `--rig-name`, else the rig file's `name` (sim: "sim")."""
-    return settings.rig_name or config.name
 
 
 @dataclass(frozen=True)

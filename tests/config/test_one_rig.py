@@ -13,7 +13,8 @@ from app.control.schedules import parse_plan
 from app.experiments.runs import evaluate
 from app.rig.config import RigConfig, load_rig_config
 from app.rig.simulate import SETTLE_REVOLUTIONS, Recording, sim_session
-from app.service.rig_service import RigService, rig_config
+from app.service.rig_choice import rig_config
+from app.service.rig_service import RigService
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
 PLAN = parse_plan("a1*12,a0*4,a1*3", ("a0", "a1"))
