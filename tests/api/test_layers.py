@@ -64,3 +64,14 @@ def test_no_route_builds_an_orm_row() -> None:
         if called(name, node)
     ]
     assert built == []
+
+
+def test_no_route_handles_a_driver_exception() -> None:
+    """The service maps a driver's fault to its own error (a lost driver at reset: 409)."""
+    named = [
+        where(path, node)
+        for path, node in api_nodes()
+        if (isinstance(node, ast.Name) and node.id == "DriverFault")
+        or (isinstance(node, ast.alias) and node.name == "DriverFault")
+    ]
+    assert named == []
