@@ -9,18 +9,16 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.loop import LoopConflict, LoopStats
-from app.control.programs import ACTION_NAMES, Mode, PolicyProgram, Program, SettleFirst
-from app.learning.fit import FittedModel
-from app.learning.policies import ConstantPolicy, Policy, ThresholdPolicy
-from app.rig.config import RigConfig, load_rig_config, open_rig
+from app.control.programs import Mode, Program, SettleFirst
+from app.rig.config import RigConfig, open_rig
 from app.rig.simulate import rig_loop
-from app.storage.models import PolicyRow, Run, utc_now
+from app.service.rig_choice import rig_name
+from app.storage.models import Run, utc_now
 from app.storage.provenance import code_version
 from app.storage.recorder import (
     Recorder,
@@ -29,55 +27,15 @@ from app.storage.recorder import (
     RunEnded,
     SettleRecord,
 )
+from app.storage.rig_settings import store_thresholds
 from app.storage.spill import Spill, spill_path
 from app.vision.detect import Detection
 from app.vision.features import RevolutionFeatures
+from app.vision.thresholds import VisionThresholds
+from hardware.interfaces import DriverFault, Frame
 
 Publish = Callable[[dict[str, Any]], None]
 StateOf = Callable[[RevolutionFeatures], int]
-
-
-def rig_config(settings: Settings) -> RigConfig:
-    """The rig the settings name: a rig TOML file, or the simulated rig that every experiment
-    builds (`RigConfig()`) with only the settings' seed and period, if given, changed."""
-    if settings.rig != "sim":
-        return load_rig_config(Path(settings.rig))
-    config = RigConfig()
-    if settings.seed is not None:
-        config = config.replace("sim", seed=settings.seed)
-    if settings.loop_period_s is not None:
-        config = config.replace("loop", period_s=settings.loop_period_s)
-    return config
-
-
-def rig_name(settings: Settings, config: RigConfig) -> str:
-    """The rig's name in the database: `--rig-name`, else the rig file's `name` (sim: "sim")."""
-    return settings.rig_name or config.name
-
-
-def policy_rule(row: PolicyRow) -> tuple[Policy, StateOf | None]:
-    """The decision rule of a stored policy and, for a model's, its state of a revolution."""
-    params = row.params
-    if row.kind == "constant":
-        return ConstantPolicy(ACTION_NAMES.index(params["action"])), None
-    if row.kind == "threshold":
-        return ThresholdPolicy(params["theta"]), None
-    model = FittedModel.from_dict(row.model.fit)
-
-    def state_of(features: RevolutionFeatures) -> int:
-        return model.state_of(np.array(features.vector(model.features)))
-
-    return model.policy(), state_of
-
-
-def control_run(policy: PolicyRow) -> tuple[Run, PolicyProgram, StateOf | None]:
-    """The stored run, the loop's program and the state labelling of controlling with a policy."""
-    rule, state_of = policy_rule(policy)
-    program = PolicyProgram(rule, label=policy.label, mode=Mode.CONTROL)
-    run = Run(
-        kind="control", status="running", params={"policy": policy.label}, policy_id=policy.id
-    )
-    return run, program, state_of
 
 
 @dataclass(frozen=True)
@@ -224,11 +182,45 @@ class RigService:
         self.rig.close()
 
     def reset(self) -> None:
-        """Leave e-stop: LoopConflict while the recorder cannot write, DriverFault (from the
-        loop) while the drivers are lost. No motion without recording."""
+        """Leave e-stop; outside e-stop nothing is touched. LoopConflict while the recorder
+        cannot write or the drivers are lost: no motion without recording, and no driver
+        exception leaves the service."""
+        if self.loop.mode is not Mode.ESTOP:
+            return
         if (fault := self.recorder.fault) is not None:
             raise LoopConflict(f"{fault}; {self.recorder.backlog} records still queued")
-        self.loop.reset()
+        try:
+            self.loop.reset()
+        except DriverFault as fault:
+            raise LoopConflict(f"the drivers are still lost: {fault}") from None
+
+    def estop(self) -> None:
+        """Hold the arm where it is (the operator's e-stop)."""
+        self.loop.estop()
+
+    def stop(self) -> None:
+        """End the current run, if any; the rig holds."""
+        self.loop.stop_program()
+
+    @property
+    def thresholds(self) -> VisionThresholds:
+        return self.loop.thresholds
+
+    def set_thresholds(self, session: Session, thresholds: VisionThresholds) -> None:
+        """Store the rig's thresholds, then hand them to the loop: its next frame is classified
+        with them, and a restart keeps them (the stored ones override the rig file's)."""
+        store_thresholds(session, self.rig_name, thresholds)
+        session.commit()
+        self.loop.thresholds = thresholds
+
+    @property
+    def newest_frame(self) -> Frame | None:
+        return self.loop.last_frame
+
+    @property
+    def frame_interval_s(self) -> float:
+        """The time between two camera frames, on the wall clock (the simulator's runs faster)."""
+        return self.loop.clock.period_s / self.settings.sim_speed
 
     def _cannot_record(self, reason: str) -> None:
         """The recorder's fault (any thread): hold at once and end the run."""
