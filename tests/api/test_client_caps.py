@@ -20,6 +20,9 @@ from tests.api.utils import (
 )
 from tests.waiting import wait_until
 
+STREAMED = {"frame", "revolution"}  # what a streaming socket receives first
+# TestClient.websocket_connect adds its handshake headers to the dict it is given: pass copies,
+# or every later client of these constants sends a second Sec-WebSocket-Key.
 VIEWER_HEADERS = {"Authorization": f"Bearer {VIEWER_TOKEN}"}
 
 
@@ -47,7 +50,7 @@ def wait_for_free(slots: ClientSlots, in_use: int) -> None:
 def test_the_websocket_past_the_cap_is_closed_with_1013_and_the_reason(capped: TestClient) -> None:
     slots = capped.app.state.live_slots
     with capped.websocket_connect("/api/live") as first, capped.websocket_connect("/api/live"):
-        assert first.receive_json()["type"] == "frame"
+        assert first.receive_json()["type"] in STREAMED  # a revolution may come first
         with (
             capped.websocket_connect("/api/live") as third,
             pytest.raises(WebSocketDisconnect) as closed,
@@ -60,7 +63,7 @@ def test_the_websocket_past_the_cap_is_closed_with_1013_and_the_reason(capped: T
         assert slots.in_use == 2
     wait_for_free(slots, 0)
     with capped.websocket_connect("/api/live") as again:
-        assert again.receive_json()["type"] == "frame"
+        assert again.receive_json()["type"] in STREAMED  # a revolution may come first
 
 
 def test_the_mjpeg_stream_past_the_cap_is_429_with_the_reason(capped: TestClient) -> None:
@@ -86,12 +89,12 @@ def test_the_caps_default_to_64_live_clients_and_16_camera_streams() -> None:
 
 def test_viewers_cannot_take_the_operators_live_slot(reserved: TestClient) -> None:
     with (
-        reserved.websocket_connect("/api/live", headers=VIEWER_HEADERS) as first,
-        reserved.websocket_connect("/api/live", headers=VIEWER_HEADERS),
+        reserved.websocket_connect("/api/live", headers=dict(VIEWER_HEADERS)) as first,
+        reserved.websocket_connect("/api/live", headers=dict(VIEWER_HEADERS)),
     ):
-        assert first.receive_json()["type"] == "frame"
+        assert first.receive_json()["type"] in STREAMED  # a revolution may come first
         with (
-            reserved.websocket_connect("/api/live", headers=VIEWER_HEADERS) as third,
+            reserved.websocket_connect("/api/live", headers=dict(VIEWER_HEADERS)) as third,
             pytest.raises(WebSocketDisconnect) as closed,
         ):
             third.receive_json()
@@ -100,8 +103,8 @@ def test_viewers_cannot_take_the_operators_live_slot(reserved: TestClient) -> No
             "too many live clients: at most 2 viewers at once (GYRE_MAX_LIVE_CLIENTS, of which "
             "GYRE_OPERATOR_RESERVED_CLIENTS are the operator's)"
         )
-        with reserved.websocket_connect("/api/live", headers=OPERATOR_HEADERS) as operator:
-            assert operator.receive_json()["type"] == "frame"
+        with reserved.websocket_connect("/api/live", headers=dict(OPERATOR_HEADERS)) as operator:
+            assert operator.receive_json()["type"] in STREAMED  # a revolution may come first
 
 
 def test_viewers_cannot_take_the_operators_camera_stream(reserved: TestClient) -> None:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from playwright.sync_api import Browser, BrowserContext, Page, expect, sync_playwright
+from playwright.sync_api import Browser, BrowserContext, Page, expect
 
 from tests.api.utils import OPERATOR_HEADERS, OPERATOR_TOKEN, VIEWER_TOKEN
 from tests.waiting import wait_until
@@ -28,16 +28,6 @@ from tests.waiting import wait_until
 REPO = Path(__file__).resolve().parents[2]
 FRONTEND = REPO / "frontend"
 DIST = FRONTEND / "dist"
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-]
 SIM_SPEED = float(os.environ.get("GYRE_TEST_SIM_SPEED", "10"))
 # A short paper schedule: 2 runs of a1^k a0^k a1^k a0^10, k = 1..4 = 140 revolutions (100 s sim).
 EXPLORATION = {"schedule": "paper", "runs": 2, "k_min": 1, "k_max": 4}
@@ -185,17 +175,6 @@ def base_url(frontend_dist: Path, server_dir: Path, database_url: str) -> Iterat
 @pytest.fixture(scope="session")
 def rest(base_url: str) -> Rest:
     return Rest(base_url)
-
-
-@pytest.fixture(scope="session")
-def browser() -> Iterator[Browser]:
-    """Debian's Chromium driven by Playwright; never a downloaded browser."""
-    if not CHROMIUM.exists():
-        pytest.fail(f"{CHROMIUM} is missing: install it with .ci/chromium.sh (Debian's chromium)")
-    with sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield chromium
-        chromium.close()
 
 
 @pytest.fixture(autouse=True)

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-# The UI build and Debian's Chromium, as the browser tests have them.
-from tests.browser.conftest import REPO, browser, frontend_dist  # noqa: F401
+# The UI build, as the browser tests have it (Chromium: tests/conftest.py).
+from tests.browser.conftest import REPO, frontend_dist  # noqa: F401
 
 
 @dataclass
