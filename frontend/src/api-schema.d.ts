@@ -85,7 +85,7 @@ export interface paths {
         /**
          * Reset
          * @description Leave e-stop once the drivers answer and the recorder writes again; outside e-stop nothing
-         *     is touched.
+         *     is touched; 409 naming the fault while the drivers or the recorder are lost.
          */
         post: operations["reset_api_rig_reset_post"];
         delete?: never;
@@ -481,7 +481,7 @@ export interface paths {
         get: operations["read_thresholds_api_vision_thresholds_get"];
         /**
          * Set Thresholds
-         * @description Store the thresholds, then hand them to the loop: its next frame is classified with them.
+         * @description Store the thresholds and apply them: the loop's next frame is classified with them.
          */
         put: operations["set_thresholds_api_vision_thresholds_put"];
         post?: never;
