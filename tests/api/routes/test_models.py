@@ -319,7 +319,7 @@ def test_a_rig_whose_a1_costs_3_predicts_r_bar_in_the_api_and_the_cli(tmp_path: 
     )
     with operator_client(create_app(settings)) as client:
         response = client.post("/api/runs/exploration", json={"schedule": "paper"})
-        explored = wait_for_run(client, response.json()["id"], timeout_s=120)
+        explored = wait_for_run(client, response.json()["id"])
         assert explored["status"] == "completed"
         model = client.post("/api/models", json={"run_ids": [explored["id"]], "alpha": 2.0})
         assert model.status_code == 201, model.text
@@ -327,7 +327,7 @@ def test_a_rig_whose_a1_costs_3_predicts_r_bar_in_the_api_and_the_cli(tmp_path: 
         policy = client.post("/api/policies", json={"kind": "model", "model_id": model["id"]})
         body = {"policy_id": policy.json()["id"], "revolutions": 1000, "alpha": 2.0}
         started = client.post("/api/runs/evaluation", json=body)
-        evaluation = wait_for_run(client, started.json()["id"], timeout_s=120)
+        evaluation = wait_for_run(client, started.json()["id"])
         with client.app.state.session_factory() as session:
             transitions = queries.transition_set(session, [explored["id"]], FEATURE_NAMES)
     assert set(transitions.cost[transitions.action == 1]) == {3.0}
