@@ -1,11 +1,11 @@
 """Real-time scheduling of the loop thread: granted where the OS allows it, refused with words."""
 
-import logging
 import os
 import threading
 
 import pytest
 
+from app.control import realtime
 from app.control.clock import SimulatedClock
 from app.control.loop import ControlLoop
 from app.control.realtime import request_fifo
@@ -37,17 +37,19 @@ needs_fifo = pytest.mark.skipif(
 )
 
 
-def test_a_refused_request_leaves_the_thread_normal_and_says_why(monkeypatch, caplog):
+def test_a_refused_request_leaves_the_thread_normal_and_says_why(monkeypatch):
     def refuse(*_args):
         raise PermissionError(1, "Operation not permitted")
 
+    warnings: list[str] = []
     monkeypatch.setattr(os, "sched_setscheduler", refuse)
-    with caplog.at_level(logging.WARNING):
-        scheduling = request_fifo(20)
+    # The module's own logger, not caplog: an earlier test's logging set-up may have disabled it.
+    monkeypatch.setattr(realtime.log, "warning", lambda text, *args: warnings.append(text % args))
+    scheduling = request_fifo(20)
     assert scheduling == (
         "normal (SCHED_FIFO 20 refused: Operation not permitted; needs CAP_SYS_NICE)"
     )
-    assert "normal priority" in caplog.text
+    assert len(warnings) == 1 and "normal priority" in warnings[0]
 
 
 @needs_fifo
