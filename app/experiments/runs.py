@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,11 +14,14 @@ from app.control.programs import Mode, PolicyProgram, ScheduleProgram
 from app.experiments.dataset import transitions_from_revolutions
 from app.learning import EvaluationSummary, Policy, TransitionSet, summarize
 from app.progress import SILENT, Progress
+from app.rig.config import RigConfig
 from app.rig.simulate import SimSession, sim_session
 
 EVALUATION_REVOLUTIONS = 1000
 # Rig seeds of exploration runs count from 0; evaluations use this one.
 EVALUATION_RUN = 100
+# The largest seed of an experiment whose every run's rig seed is 32-bit ([sim] seed).
+MAX_SEED = (2**32 - 1 - EVALUATION_RUN) // 1000
 
 
 def run_seed(seed: int, run: int) -> int:
@@ -37,9 +40,16 @@ def counting_revolutions(session: SimSession, progress: Progress) -> SimSession:
     return session
 
 
-def explore_run(actions: Sequence[str], seed: int, run: int, progress: Progress = SILENT) -> list:
-    """The revolutions of one exploration run, on a fresh rig from rest."""
-    session = counting_revolutions(sim_session(seed=run_seed(seed, run)), progress)
+def explore_run(
+    actions: Sequence[str],
+    seed: int,
+    run: int,
+    progress: Progress = SILENT,
+    config: RigConfig | None = None,
+) -> list:
+    """The revolutions of one exploration run, on a fresh rig from rest (`config`: the simulated
+    rig, by default `RigConfig()`)."""
+    session = counting_revolutions(sim_session(seed=run_seed(seed, run), config=config), progress)
     return session.run(ScheduleProgram(list(actions), label=f"run {run}"))
 
 
@@ -49,6 +59,7 @@ def explore(
     feature_names: Sequence[str] = ("h_bar",),
     workers: int = 1,
     progress: Progress = SILENT,
+    config: RigConfig | None = None,
 ) -> TransitionSet:
     """Record each run of a schedule on a fresh rig from rest; run ids are run positions.
 
@@ -57,10 +68,10 @@ def explore(
     """
     if workers <= 1 or len(runs) <= 1:
         progress.start("explore", sum(len(actions) for actions in runs))
-        recorded = [explore_run(a, seed, run, progress) for run, a in enumerate(runs)]
+        recorded = [explore_run(a, seed, run, progress, config) for run, a in enumerate(runs)]
     else:
         progress.start("explore", len(runs))
-        jobs = (delayed(explore_run)(a, seed, run) for run, a in enumerate(runs))
+        jobs = (delayed(explore_run)(a, seed, run, config=config) for run, a in enumerate(runs))
         recorded = []
         for revolutions in Parallel(n_jobs=workers, return_as="generator")(jobs):
             recorded.append(revolutions)
@@ -93,6 +104,7 @@ def evaluate(
     seed: int = 0,
     keep_frames: int = 0,
     progress: Progress = SILENT,
+    config: RigConfig | None = None,
 ) -> Evaluation:
     """Run a policy (or a schedule, cycled) from rest; keep the first `keep_frames` frames.
 
@@ -100,7 +112,7 @@ def evaluate(
     """
     if revolutions < 1:
         raise ValueError("revolutions must be at least 1")
-    session = counting_revolutions(sim_session(seed=seed), progress)
+    session = counting_revolutions(sim_session(seed=seed, config=config), progress)
     if isinstance(controller, Sequence):
         cycled = [controller[i % len(controller)] for i in range(revolutions)]
         program = ScheduleProgram(cycled, label="schedule", mode=Mode.EVALUATION)
@@ -127,13 +139,16 @@ def evaluate_many(
     keep_frames: int = 0,
     progress: Progress = SILENT,
     phase: str = "evaluate",
+    config: RigConfig | None = None,
+    on_result: Callable[[list[int], Evaluation], None] | None = None,
 ) -> list[Evaluation]:
     """Evaluations in parallel processes (joblib), each on a fresh rig with the same seed.
 
     Common random numbers: every controller meets the same disturbances and sensor noise, so
     differences between them are the controllers' own, and equal policies score equally — so
     equal controllers (the same θ fitted for two α, say) are run once. progress: a phase of one
-    step per distinct controller.
+    step per distinct controller. on_result: called as each distinct controller's evaluation
+    arrives (in order), with the positions in `controllers` that it is the evaluation of.
     """
     distinct: list[Controller] = []
     for controller in controllers:
@@ -141,9 +156,14 @@ def evaluate_many(
             distinct.append(controller)
     progress.start(phase, len(distinct))
     rig_seed = run_seed(seed, EVALUATION_RUN)
-    jobs = [delayed(evaluate)(c, revolutions, rig_seed, keep_frames) for c in distinct]
+    jobs = [
+        delayed(evaluate)(c, revolutions, rig_seed, keep_frames, config=config) for c in distinct
+    ]
     results = []
     for result in Parallel(n_jobs=workers, return_as="generator")(jobs):
+        done = distinct[len(results)]
         results.append(result)
         progress.advance()
+        if on_result is not None:
+            on_result([i for i, c in enumerate(controllers) if c == done], result)
     return [results[distinct.index(c)] for c in controllers]

@@ -10,6 +10,7 @@ import createClient from "openapi-fetch";
 import type { paths } from "./api-schema";
 import type {
   EvaluationRequest,
+  ExperimentRequest,
   ExplorationRequest,
   FitRequest,
   PolicyRequest,
@@ -263,6 +264,24 @@ export function apiWith(signal?: AbortSignal) {
       call(
         `POST /api/policies/${id}/activate`,
         client.POST("/api/policies/{policy_id}/activate", { params: { path: { policy_id: id } }, signal }),
+      ),
+
+    experiments: (query: PageQuery = {}) =>
+      call("GET /api/experiments", client.GET("/api/experiments", { params: { query }, signal })),
+    experiment: (id: number) =>
+      call(
+        `GET /api/experiments/${id}`,
+        client.GET("/api/experiments/{experiment_id}", { params: { path: { experiment_id: id } }, signal }),
+      ),
+    startExperiment: (body: ExperimentRequest) =>
+      call("POST /api/experiments", client.POST("/api/experiments", { body, signal })),
+    cancelExperiment: (id: number) =>
+      call(
+        `POST /api/experiments/${id}/cancel`,
+        client.POST("/api/experiments/{experiment_id}/cancel", {
+          params: { path: { experiment_id: id } },
+          signal,
+        }),
       ),
 
     thresholds: () => call("GET /api/vision/thresholds", client.GET("/api/vision/thresholds", { signal })),

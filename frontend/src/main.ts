@@ -17,6 +17,7 @@ import { SignInBox } from "./sign-in";
 import { TraceBuffer } from "./trace-buffer";
 import { calibrationView } from "./views/calibration";
 import { dataView } from "./views/data";
+import { experimentView } from "./views/experiment";
 import { liveView } from "./views/live";
 import { modelsView } from "./views/models";
 import { policiesView } from "./views/policies";
@@ -27,6 +28,7 @@ const routes: Route[] = [
   { name: "data", title: "Data", view: dataView },
   { name: "models", title: "Models", view: modelsView },
   { name: "policies", title: "Policies", view: policiesView },
+  { name: "experiment", title: "Experiment", view: experimentView },
   { name: "calibration", title: "Calibration", view: calibrationView },
 ];
 

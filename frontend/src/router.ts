@@ -1,6 +1,6 @@
 /**
  * Hash routing: `#/live`, `#/data`, `#/runs/<id>`, `#/models`, `#/models/<id>`, `#/policies`,
- * `#/calibration`. Each view is drawn into an element of its own with an API of its own: leaving it
+ * `#/experiment`, `#/experiment/<id>`, `#/calibration`. Each view is drawn into an element of its own with an API of its own: leaving it
  * aborts its calls, tears it down and detaches its element, so nothing it still does reaches the next.
  */
 import { apiWith } from "./api";

@@ -30,12 +30,15 @@ export type FitJob = Get<"/api/models/jobs/{job_id}">;
 export type Regions = Get<"/api/models/{model_id}/regions">;
 export type RegionsQuery = paths["/api/models/{model_id}/regions"]["get"]["parameters"]["query"];
 export type FeatureColumn = RegionsQuery["y"];
+export type Experiment = Get<"/api/experiments/{experiment_id}">;
+export type ExperimentSummary = Get<"/api/experiments">["items"][number];
 
 export type ExplorationRequest = JsonBody<paths["/api/runs/exploration"]["post"]>;
 export type EvaluationRequest = JsonBody<paths["/api/runs/evaluation"]["post"]>;
 export type FitRequest = JsonBody<paths["/api/models"]["post"]>;
 export type FeatureName = NonNullable<FitRequest["features"]>[number];
 export type PolicyRequest = JsonBody<paths["/api/policies"]["post"]>;
+export type ExperimentRequest = JsonBody<paths["/api/experiments"]["post"]>;
 
 // The live WebSocket's messages (WS /api/live), from the schema's LiveMessage component.
 type Schemas = components["schemas"];

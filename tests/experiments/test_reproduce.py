@@ -4,6 +4,8 @@ One full-size experiment per seed (exploration with the paper's schedule, fits f
 1000-revolution evaluations, and the threshold sweep); the claims must hold for each seed.
 """
 
+import copy
+import itertools
 import json
 import math
 import subprocess
@@ -11,7 +13,15 @@ import sys
 
 import pytest
 
-from app.experiments.reproduce import QUICK, ReproduceSettings, reproduce, table1_markdown
+from app.experiments.reproduce import (
+    PENDING,
+    QUICK,
+    ReproduceSettings,
+    reproduce,
+    run_experiment,
+    table1_markdown,
+    table1_rows,
+)
 from app.learning import SeedModel
 
 SEEDS = (0, 1, 2)
@@ -21,6 +31,15 @@ PREDICTION_TOLERANCE = 0.05
 ORACLE_TOLERANCE = 0.03
 # How much better at a policy's own α another, different policy may score (evaluation noise).
 RIVAL_TOLERANCE = 0.01
+# θ and R̂ at α = 1 and 2 per rig seed as the 10 Lloyd restarts per k-means seed learned them
+# before k-means on H̄ was exact (app.learning.grounding), and how far the exact grounding, the
+# optimum those restarts approximate, may move them (px, px per revolution; the README's bound).
+RESTARTS = {
+    0: (26.9996, 24.5830, 22.0830),
+    1: (26.8309, 24.5642, 22.0868),
+    2: (27.0100, 24.5600, 22.0600),
+}
+EXACT_TOLERANCE_PX = 0.02
 
 
 @pytest.fixture(scope="module")
@@ -31,6 +50,16 @@ def results(tmp_path_factory) -> dict[int, dict]:
 
 def by_alpha(result: dict) -> dict[float, dict]:
     return {row["alpha"]: row for row in result["alphas"]}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SEEDS)
+def test_exact_kmeans_learns_the_thresholds_the_restarts_learned(results, seed):
+    rows = by_alpha(results[seed])
+    theta, *r_hats = RESTARTS[seed]
+    for alpha, r_hat in zip((1.0, 2.0), r_hats, strict=True):
+        assert rows[alpha]["theta"] == pytest.approx(theta, abs=EXACT_TOLERANCE_PX)
+        assert rows[alpha]["r_hat"] == pytest.approx(r_hat, abs=EXACT_TOLERANCE_PX)
 
 
 @pytest.mark.slow
@@ -150,6 +179,41 @@ def test_reproduce_reports_each_phase_to_its_end(tmp_path):
     assert all(done == total for _, total, done in told), told
     # Every threshold evaluated is in the results: the coarse grid, +∞ and the refinement.
     assert len(results["oracle"]) == QUICK.oracle_thresholds + 1 + told[3][1]
+
+
+@pytest.mark.slow
+def test_the_findings_come_as_each_step_completes_and_end_as_the_results():
+    told: list[tuple] = []
+
+    class Recorded:
+        def explored(self, results: dict, transitions) -> None:
+            told.append(("explored", len(transitions), copy.deepcopy(results)))
+
+        def fitted(self, results: dict, alpha: float, model) -> None:
+            told.append(("fitted", alpha, copy.deepcopy(results)))
+
+        def evaluated(self, results: dict) -> None:
+            told.append(("evaluated", None, copy.deepcopy(results)))
+
+    experiment = run_experiment(0, QUICK, findings=Recorded())
+    assert [(kind, detail) for kind, detail, _ in told[:4]] == [
+        ("explored", len(experiment.transitions)),
+        ("fitted", 0.0),
+        ("fitted", 1.0),
+        ("fitted", 2.0),
+    ]
+    assert {kind for kind, _, _ in told[4:]} == {"evaluated"}
+    # Ours: θ and R̂ with each fit, H̄, C̄ and R̄ with each evaluation; once known, never changed.
+    tables = [[row[1:6] for row in table1_rows(results)] for _, _, results in told]
+    assert all(cell == PENDING for row in tables[0] for cell in row)
+    assert [row[0] != PENDING and row[1] == PENDING for row in tables[3]] == [True] * 3
+    for before, after in itertools.pairwise(tables):
+        for row_before, row_after in zip(before, after, strict=True):
+            for cell_before, cell_after in zip(row_before, row_after, strict=True):
+                assert cell_before in (PENDING, cell_after)
+    assert PENDING not in str(tables[-1])
+    assert told[-1][2] == experiment.results
+    assert "seconds" not in experiment.results
 
 
 def table_row(alpha: float, theta, oracle_theta, a1_always: bool) -> dict:
