@@ -2,13 +2,16 @@
 
     .venv/bin/python benchmarks/fit_scale.py [--transitions 1000000] [--db-url URL]
 
-Seeds a fresh database (SQLite by default) with 10 exploration runs of paper-like transitions by
-bulk insert, starts `gyre serve` on it (with GYRE_MAX_FIT_TRANSITIONS at least the total), and
-times POST /api/models (N_s = 10, 5 seeds, α = 1: the UI's defaults) on a fifth of the runs
-(200 000 transitions, the cap until this was measured) and then on all of them: wall time, and
-the CPU seconds of the server and its fit worker (the cost of the work itself when other
-programs load the machine). Peak memory is each process's high-water mark (VmHWM): the server,
-which reads the transitions, and its fit worker, which fits them.
+Seeds a fresh database (SQLite by default; `--db-url` an empty one, e.g. PostgreSQL, recorded
+as fit_scale_postgresql) with 10 exploration runs of paper-like transitions by bulk insert, their
+blocks sealed as the recorder seals them, starts `gyre serve` on it (with
+GYRE_MAX_FIT_TRANSITIONS at least the total), and times POST /api/models with the settings the
+UI's fit form sends (frontend/src/views/models.ts: k-means on H̄, N_s = 10, seeds 0–4, α = 1)
+on a fifth of the runs (200 000 transitions) and then on all of them: wall time, and the CPU
+seconds of the server and its fit worker (the cost of the work itself when other programs load
+the machine). Peak memory is each process's high-water mark (VmHWM): the server, and its fit
+worker, which reads and fits the transitions. The targets (issue 25): ≤ 5 s for 10⁶, ≤ 1.5 s
+for 200 000, server peak RSS ≤ 300 MB.
 """
 
 from __future__ import annotations
@@ -24,13 +27,14 @@ import numpy as np
 import psutil
 from results import record  # a sibling script: run as python benchmarks/fit_scale.py
 from serving import gyre_serve
-from sqlalchemy import insert
+from sqlalchemy import insert, inspect, make_url
 
 from app.config import Settings
 from app.learning.synthetic import paper_like_transitions
 from app.storage.db import make_engine
 from app.storage.migrate import upgrade
 from app.storage.models import Run, TransitionRow
+from app.storage.transition_blocks import seal_runs
 from app.vision.features import FEATURE_NAMES
 
 RUNS = 10
@@ -38,13 +42,24 @@ INSERT_BATCH = 50_000
 TOKEN = "fit-scale-benchmark"
 STARTUP_TIMEOUT_S = 180.0
 FIT_TIMEOUT_S = 1800.0
-FIT = {"alpha": 1.0, "n_states": 10, "seeds": [0, 1, 2, 3, 4]}
+# The UI's fit form as it first shows (frontend/src/views/models.ts).
+FIT = {
+    "alpha": 1.0,
+    "n_states": 10,
+    "method": "kmeans",
+    "seeds": [0, 1, 2, 3, 4],
+    "features": ["h_bar"],
+}
+TARGET_WALL_S = {"fifth": 1.5, "full": 5.0}
+TARGET_SERVER_RSS_MB = 300.0
 
 
 def seed_database(db_url: str, transitions: int) -> list[int]:
     """RUNS completed explorations holding `transitions` in all; their run ids."""
-    upgrade(db_url, "sim")
     engine = make_engine(db_url)
+    if inspect(engine).get_table_names():
+        raise SystemExit(f"fit_scale: {db_url} is not an empty database")
+    upgrade(db_url, "sim")
     per_run = transitions // RUNS
     rng = np.random.default_rng(0)
     run_ids = []
@@ -71,6 +86,7 @@ def seed_database(db_url: str, transitions: int) -> list[int]:
                 connection.execute(
                     insert(TransitionRow), rows(run_id, synthetic, start, start + INSERT_BATCH)
                 )
+            seal_runs(connection, [run_id])
     engine.dispose()
     return run_ids
 
@@ -138,7 +154,7 @@ def timed_fit(http: httpx.Client, server: psutil.Process, run_ids: list[int]) ->
         "worker_peak_rss_mb": high_water_mb(worker),
     }
     print(
-        f"POST /api/models, {figures['transitions']:,} transitions (N_s = 10, 5 seeds): "
+        f"POST /api/models, {figures['transitions']:,} transitions (the UI's settings): "
         f"{wall_s:.1f} s wall, {figures['cpu_s']:.1f} CPU s; peak RSS server "
         f"{figures['server_peak_rss_mb']:.0f} MB, fit worker "
         f"{figures['worker_peak_rss_mb']:.0f} MB; load {os.getloadavg()[0]:.2f}"
@@ -146,7 +162,7 @@ def timed_fit(http: httpx.Client, server: psutil.Process, run_ids: list[int]) ->
     return figures
 
 
-def main() -> dict:
+def main() -> tuple[str, dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--transitions", type=int, default=1_000_000)
     parser.add_argument("--db-url", help="an empty database (default: a new SQLite file)")
@@ -166,13 +182,25 @@ def main() -> dict:
         fifth = timed_fit(served.http, served.process, run_ids[: RUNS // 5])
     with serve(db_url, args.port, cap) as served:
         full = timed_fit(served.http, served.process, run_ids)
-    return {
+    figures = {"fifth": fifth, "full": full}
+    met = all(figures[size]["wall_s"] <= TARGET_WALL_S[size] for size in figures) and all(
+        figures[size]["server_peak_rss_mb"] <= TARGET_SERVER_RSS_MB for size in figures
+    )
+    print(
+        f"targets: ≤ {TARGET_WALL_S['full']} s for 10⁶, ≤ {TARGET_WALL_S['fifth']} s for "
+        f"200 000, server peak RSS ≤ {TARGET_SERVER_RSS_MB:.0f} MB: {'met' if met else 'not met'}"
+    )
+    backend = make_url(db_url).get_backend_name()
+    name = "fit_scale" if backend == "sqlite" else f"fit_scale_{backend}"
+    return name, figures | {
+        "database": backend,
+        "fit": FIT,
         "seed_s": seed_s,
         "server_idle_peak_rss_mb": idle_mb,
-        "fifth": fifth,
-        "full": full,
+        "targets": {"wall_s": TARGET_WALL_S, "server_peak_rss_mb": TARGET_SERVER_RSS_MB},
+        "met": met,
     }
 
 
 if __name__ == "__main__":
-    record("fit_scale", main())
+    record(*main())

@@ -40,7 +40,7 @@ def banded_mdp(n_states: int, random_state: int = 0) -> tuple[np.ndarray, np.nda
 def main() -> dict[str, float]:
     paper = paper_like_transitions([probing_run(range(1, 11))[:252]] * 2, random_state=0)
     paper_s = best_of(5, lambda: fit_model(paper, 1.0))
-    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds, n_init=10: {paper_s:.3f} s (≤ 0.2 s)")
+    print(f"fit, {len(paper)} transitions, N_s=10, 5 seeds: {paper_s:.3f} s (≤ 0.2 s)")
 
     transition, reward = banded_mdp(1000)
     available = np.ones((1000, 2), dtype=bool)
@@ -54,8 +54,8 @@ def main() -> dict[str, float]:
     runs = [np.random.default_rng(run).integers(0, 2, 100_000) for run in range(10)]
     large = paper_like_transitions(runs, random_state=1)
     # Each k-means restart costs ~0.6 s on 10⁶ points, so the large fit makes one per seed.
-    large_s = best_of(1, lambda: fit_model(large, 1.0, n_init=1))
-    print(f"fit, {len(large):,} transitions, N_s=10, 5 seeds, n_init=1: {large_s:.2f} s (≤ 10 s)")
+    large_s = best_of(1, lambda: fit_model(large, 1.0))
+    print(f"fit, {len(large):,} transitions, N_s=10, 5 seeds: {large_s:.2f} s (≤ 10 s)")
     return {
         "paper_fit_transitions": len(paper),
         "paper_fit_s": paper_s,

@@ -33,7 +33,12 @@ def fit(
             help="Comma-separated state features: h_bar, h_std, phase, h_slope, prev_action."
         ),
     ] = "h_bar",
-    n_init: Annotated[int, typer.Option(min=1, help="k-means restarts per seed.")] = 10,
+    n_init: Annotated[
+        int,
+        typer.Option(
+            min=1, help="k-means restarts per seed (over more than H̄: on H̄ alone k-means is exact)."
+        ),
+    ] = 10,
     as_json: Annotated[bool, typer.Option("--json", help="Print the whole model as JSON.")] = False,
     out: Annotated[Path | None, typer.Option(help="Also write the model JSON here.")] = None,
     quiet: QuietOption = False,

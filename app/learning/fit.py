@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from app.learning.errors import FitInputError
 from app.learning.estimation import MDPEstimate, estimate_mdp
-from app.learning.grounding import Grounding, GroundingMethod, ground
+from app.learning.grounding import Grounding, GroundingMethod, ground, is_exact
 from app.learning.jsonable import array_from_json, from_json, to_json
 from app.learning.policies import TablePolicy, ThresholdPolicy
 from app.learning.solver import Solution, solve_average_reward
@@ -24,9 +24,10 @@ N_ACTIONS = max(A0, A1) + 1
 # A policy over more than H̄ is a table, never a threshold on H̄ (its states differ in the rest).
 NOT_A_THRESHOLD = Threshold(math.nan, False)
 PAPER_SEEDS = (0, 1, 2, 3, 4)
-# k-means restarts per seed. Fewer would be faster and closer to the paper's five single runs, but
-# with 1 or 3 a k-means seed of the reproduction (1 in 15 over its seeds 0–2) fell into a
-# clustering where a rarely tried a1 is masked mid-orbit, and its policy was not a threshold.
+# k-means restarts per seed in more than one dimension (in one, k-means is exact: see `ground`).
+# With 1 or 3 restarts, a k-means seed of the reproduction (1 in 15 over its seeds 0–2) fell
+# into a clustering where a rarely tried a1 is masked mid-orbit, and its policy was not a
+# threshold.
 PAPER_N_INIT = 10
 # An action tried fewer times in a state is not offered there: one or two samples make a
 # transition "probability" of 0 or 1 by chance, and the solver would exploit the luck (the
@@ -218,7 +219,8 @@ def fit_model(
         `[actions] a1_cost` then reaches R̂ as it reaches R̄. rest_features: (d,) features of
         the ball at rest, whose state is the initial state; None takes the mean start of each
         run's first usable transition. The uniform grid has no seed, so it yields a single
-        SeedModel (seed None).
+        SeedModel (seed None); k-means in one dimension is exact (`ground`), so every seed's
+        SeedModel is the first's, fitted once.
         min_count: fewest transitions from which an (s, a) pair is estimated (see MIN_COUNT).
         progress: a phase "fit" of three stages per grounding (ground, estimate, solve).
         features: the names of the transitions' d feature columns, H̄ ("h_bar") first; the
@@ -249,11 +251,18 @@ def fit_model(
             "rest_features", f"rest_features must have {transitions.n_features} features"
         )
 
-    seed_models = []
+    seed_models: list[SeedModel] = []
     grounding_seeds = seeds if method != "uniform" else (None,)
     progress.start("fit", 3 * len(grounding_seeds))
     for seed in grounding_seeds:
         name = "uniform grid" if seed is None else f"seed {seed}"
+        if seed_models and is_exact(method, names):  # the first seed's model, found again
+            first = seed_models[0]
+            grounding = replace(first.grounding, seed=seed)
+            seed_models.append(replace(first, seed=seed, grounding=grounding))
+            same = f"{name}: the states of seed {first.seed} (exact k-means in one dimension)"
+            progress.advance(3, stage=same)
+            continue
         grounding = ground(start, n_states, method, 0 if seed is None else seed, n_init, exact)
         progress.advance(stage=f"{name}: grounded {n_states} states")
         estimate = estimate_mdp(

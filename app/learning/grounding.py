@@ -1,15 +1,19 @@
 """Grounding discrete MDP states in feature space: k-means of standardised start states, a
-uniform H̄ grid, or k-means times the previous action (the product grounding)."""
+uniform H̄ grid, or k-means times the previous action (the product grounding).
+
+The server imports this module for `Grounding` (a stored model's states, a table policy's
+lookup), never to ground: scikit-learn, which only `ground` needs, is imported there, so the
+server does not carry it (≈ 70 MB of its resident memory; tests/api/test_server_imports.py).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cache
 from typing import Any, Literal
 
 import numpy as np
-from sklearn.cluster import KMeans
-from sklearn.metrics import pairwise_distances_argmin
-from sklearn.preprocessing import StandardScaler
+from ckmeans import ckmeans
 from threadpoolctl import ThreadpoolController
 
 from app.learning.errors import FitInputError
@@ -20,8 +24,8 @@ GROUNDING_METHODS: tuple[GroundingMethod, ...] = ("kmeans", "uniform", "product"
 # Below this many samples k-means runs on one OpenMP thread: threads gain nothing there, and on a
 # busy machine their spin-waits made a 500-sample fit 20x slower.
 SINGLE_THREAD_MAX_SAMPLES = 100_000
-# Finding the loaded thread pools costs ~3 ms, more than a small fit: do it once.
-THREADPOOLS = ThreadpoolController()
+# Nearest centres are found this many (point, centre, column) differences at a time.
+NEAREST_CHUNK_VALUES = 1 << 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,7 +34,8 @@ class Grounding:
 
     centers: (N_s, k) in feature units, sorted by H̄ (column 0, px). k-means grounds on all d
         features (k = d); the uniform grid on H̄ alone (k = 1, the grid cells' midpoints).
-    method: "kmeans", "uniform" or "product". seed: the k-means random_state (None for the grid).
+    method: "kmeans", "uniform" or "product". seed: the k-means random_state asked for (None for
+        the grid); k-means in one dimension is exact and the same for every seed (`ground`).
     mean, scale: (k,) the standardisation distances are measured in, (x − mean) / scale (the
         StandardScaler fitted to the start states); None measures in feature units.
     exact_column: a discrete column (the product grounding's prev_action) that a state must match
@@ -117,16 +122,14 @@ class Grounding:
             return np.searchsorted((centers[1:] + centers[:-1]) / 2.0, rows[:, 0], side="left")
         points, centers = self._standardised(rows), self._standardised(self.centers)
         column = self.exact_column
+        labels = _nearest(points, centers)
         if column is None:
-            return pairwise_distances_argmin(points, centers)
-        labels = pairwise_distances_argmin(points, centers)
+            return labels
         others = np.arange(k) != column
         for value in np.unique(self.centers[:, column]):
             rows_of, states_of = rows[:, column] == value, self.centers[:, column] == value
             if rows_of.any():
-                nearest = pairwise_distances_argmin(
-                    points[rows_of][:, others], centers[states_of][:, others]
-                )
+                nearest = _nearest(points[rows_of][:, others], centers[states_of][:, others])
                 labels[rows_of] = np.flatnonzero(states_of)[nearest]
         return labels
 
@@ -144,10 +147,17 @@ def ground(
 ) -> Grounding:
     """Ground n_states states in the start features `start` (n, d), H̄ in column 0.
 
-    "kmeans" clusters the standardised rows (sklearn StandardScaler, then Lloyd k-means with
-    `random_state=seed` and `n_init` restarts); "uniform" splits [min H̄, max H̄] into n_states
-    equal cells; "product" clusters the other columns into n_states / m states by k-means and
-    pairs each with every one of the m values of the discrete `exact_column` (prev_action).
+    "kmeans" clusters the standardised rows (sklearn StandardScaler, then k-means); "uniform"
+    splits [min H̄, max H̄] into n_states equal cells; "product" clusters the other columns into
+    n_states / m states by k-means and pairs each with every one of the m values of the discrete
+    `exact_column` (prev_action).
+
+    k-means minimises the within-cluster sum of squared distances. In more than one dimension
+    that is NP-hard, and Lloyd's algorithm (`random_state=seed`, the best of `n_init` restarts)
+    finds a local minimum that depends on the seed. In one dimension (H̄ alone, or the product
+    grounding's H̄ beside prev_action) clusters are intervals and dynamic programming finds
+    the global minimum exactly (Ckmeans.1d.dp: Wang & Song, R Journal 3(2), 2011), the optimum
+    the restarts approximate: no restarts, and the same states for every seed.
     Raises ValueError when n_states exceeds the number of distinct start states.
     """
     if method not in GROUNDING_METHODS:
@@ -167,6 +177,8 @@ def ground(
         return Grounding(((edges[1:] + edges[:-1]) / 2.0)[:, None], "uniform")
     if n_init < 1:
         raise ValueError(f"n_init must be >= 1, got {n_init}")
+    from sklearn.preprocessing import StandardScaler  # only here: see the module's docstring
+
     scaler = StandardScaler().fit(start)
     scaled = scaler.transform(start)
     if method == "kmeans":
@@ -195,11 +207,42 @@ def ground(
     return Grounding(_by_h_bar(centers), "product", seed, scaler.mean_, scaler.scale_, exact_column)
 
 
+def is_exact(method: GroundingMethod, features: tuple[str, ...]) -> bool:
+    """Whether `ground` finds the same states for every seed: the uniform grid, and k-means in
+    one dimension (H̄ alone; H̄ beside prev_action for the product grounding)."""
+    clustered = [name for name in features if not (method == "product" and name == "prev_action")]
+    return method == "uniform" or len(clustered) == 1
+
+
 def _kmeans(scaled: np.ndarray, n_clusters: int, seed: int, n_init: int) -> np.ndarray:
+    """(n_clusters, d) centres of k-means on the rows `scaled` (n, d): exact in one dimension,
+    else the best of `n_init` Lloyd runs from k-means++ seeds drawn with `seed`."""
+    if scaled.shape[1] == 1:
+        return np.array([[cluster.mean()] for cluster in ckmeans(scaled[:, 0], n_clusters)])
+    from sklearn.cluster import KMeans  # only here: see the module's docstring
+
     kmeans = KMeans(n_clusters, n_init=n_init, random_state=seed, algorithm="lloyd")
     threads = 1 if scaled.shape[0] <= SINGLE_THREAD_MAX_SAMPLES else None
-    with THREADPOOLS.limit(limits=threads, user_api="openmp"):
+    with _threadpools().limit(limits=threads, user_api="openmp"):
         return kmeans.fit(scaled).cluster_centers_
+
+
+@cache
+def _threadpools() -> ThreadpoolController:
+    """The loaded thread pools, found once: that costs ~3 ms, more than a small fit."""
+    return ThreadpoolController()
+
+
+def _nearest(points: np.ndarray, centers: np.ndarray) -> np.ndarray:
+    """(n,) index of the Euclidean-nearest of `centers` (m, k) to each row of `points` (n, k),
+    the first on a tie; computed in chunks so that no (n, m, k) array is held at once."""
+    labels = np.empty(points.shape[0], dtype=np.intp)
+    step = max(1, NEAREST_CHUNK_VALUES // centers.size)
+    for first in range(0, points.shape[0], step):
+        chunk = points[first : first + step]
+        distances = ((chunk[:, None, :] - centers[None, :, :]) ** 2).sum(axis=2)
+        labels[first : first + step] = distances.argmin(axis=1)
+    return labels
 
 
 def _by_h_bar(centers: np.ndarray) -> np.ndarray:

@@ -1,13 +1,18 @@
-"""Average-reward policy iteration for multichain MDPs (Puterman 1994, section 9.2)."""
+"""Average-reward policy iteration for multichain MDPs (Puterman 1994, section 9.2).
+
+The server imports this module for `Solution` (a stored model's), never to solve: SciPy is
+imported by the solver's functions, so the server does not carry it (as app.learning.grounding).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse
-import scipy.sparse.csgraph
-import scipy.sparse.linalg
+
+if TYPE_CHECKING:
+    import scipy.sparse
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +54,8 @@ def solve_average_reward(
     tol: relative tolerance; an action replaces the current one only if it is better by more than
         tol · (1 + max|R| + max|h|), so exactly tied actions never cause cycling.
     """
+    import scipy.sparse  # only here and below: see the module's docstring
+
     transition = np.asarray(transition, dtype=float)
     reward = np.asarray(reward, dtype=float)
     available = np.asarray(available, dtype=bool)
@@ -134,6 +141,9 @@ def _evaluate(p: scipy.sparse.csr_matrix, r: np.ndarray) -> tuple[np.ndarray, np
     state's column carries its class's gain instead of its bias, then one for the transient states.
     Both systems are assembled from P's nonzero entries, which keeps a small chain cheap.
     """
+    import scipy.sparse.csgraph
+    import scipy.sparse.linalg
+
     n = r.size
     _, component = scipy.sparse.csgraph.connected_components(p, directed=True, connection="strong")
     edges = p.tocoo()
@@ -194,4 +204,6 @@ def _square(
     data: np.ndarray, rows: np.ndarray, cols: np.ndarray, size: int
 ) -> scipy.sparse.csc_matrix:
     """A (size, size) CSC matrix from triplets; repeated entries add up."""
+    import scipy.sparse
+
     return scipy.sparse.csc_matrix((data, (rows, cols)), shape=(size, size))

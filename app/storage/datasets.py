@@ -32,6 +32,7 @@ from sqlalchemy import JSON, Boolean, Float, Integer, String, insert, select
 from sqlalchemy.orm import Session
 from sqlalchemy.types import TypeEngine
 
+from app.storage import transition_blocks
 from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow
 from app.storage.provenance import code_version
 from app.storage.records import POSITIONS, Count, FrameRecord, RunRecord, TransitionRecord
@@ -97,6 +98,10 @@ class DatasetError(ValueError):
     """The dataset cannot be exported or imported; the message names the file and the field."""
 
 
+class RunsNotFound(DatasetError):
+    """Runs asked for in an export are not in the database."""
+
+
 # A table's file: a plain name in the dataset's directory (no separator, no leading dot).
 FILE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,127}")
 
@@ -154,7 +159,7 @@ def export_dataset(session: Session, run_ids: Sequence[int], out: Path) -> dict[
     runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
     missing = sorted(set(run_ids) - {run.id for run in runs})
     if missing:
-        raise DatasetError(f"runs {missing} not found")
+        raise RunsNotFound(f"runs {missing} not found")
     records = [_run_record(run) for run in runs]
     checked = [_checked(RunRecord, record, f"run {record['id']}") for record in records]
     _make_empty_directory(out)
@@ -251,6 +256,7 @@ def import_dataset(session: Session, directory: Path) -> dict[int, int]:
             row["run_id"] = new_ids[row["run_id"]]
         if rows:
             session.execute(insert(TABLES[name][0]), rows)
+    transition_blocks.seal_runs(session, new_ids.values())
     session.add(ImportedDataset(id=dataset_id, run_ids=list(new_ids.values())))
     return new_ids
 

@@ -1,4 +1,5 @@
-"""Tables: runs, their frames and transitions, fitted models, policies, rig settings and leases.
+"""Tables: runs, their frames and transitions (and those as columns, for fits), fitted models,
+policies, rig settings and leases, the paper's experiments run by a server.
 
 Runs, policies and settings belong to a rig (its name), so that several servers can share one
 database; a lease says which server drives a rig now.
@@ -9,7 +10,16 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any, ClassVar
 
-from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, String
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 from app.vision.features import FEATURE_NAMES
@@ -88,6 +98,27 @@ class TransitionRow(Base):
     valid: Mapped[bool] = mapped_column(Boolean)
 
 
+class TransitionBlock(Base):
+    """A run's transitions with indices in [first_index, first_index + BLOCK_TRANSITIONS), one
+    little-endian array per column, as a fit reads them (app.storage.transition_blocks). Derived
+    from the rows, which stay the record: `count` says how many rows it was made from."""
+
+    __tablename__ = "transition_blocks"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), primary_key=True)
+    first_index: Mapped[int] = mapped_column(Integer, primary_key=True)
+    count: Mapped[int]
+    n_features: Mapped[int]  # d: the run's feature columns (Run.feature_names)
+    index: Mapped[bytes] = mapped_column(LargeBinary)  # int64 (count,)
+    action: Mapped[bytes] = mapped_column(LargeBinary)  # int8 (count,): app.control ACTION_NAMES
+    cost: Mapped[bytes] = mapped_column(LargeBinary)  # float64 (count,)
+    valid: Mapped[bytes] = mapped_column(LargeBinary)  # bool (count,)
+    # float64 (d, count): the vectors column after column (a column at a time for a fit); NaN
+    # where the row has None
+    start_features: Mapped[bytes] = mapped_column(LargeBinary)
+    features: Mapped[bytes] = mapped_column(LargeBinary)
+
+
 class ModelRow(Base):
     """A fitted model: its inputs (runs, α, N_s, method, seeds) and the full fit for audit."""
 
@@ -123,6 +154,35 @@ class PolicyRow(Base):
     active: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
     label: Mapped[str] = mapped_column(String(200))
+
+
+class ExperimentRow(Base):
+    """The paper's experiment run by a server (app.service.experiments): its request, its stage
+    and progress, and what it found so far in results.json's shape (`gyre reproduce`), kept so
+    that it outlives the page that started it and, failed, the server that ran it."""
+
+    __tablename__ = "experiments"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    rig: Mapped[str] = mapped_column(String(RIG_NAME_LENGTH), index=True, default=DEFAULT_RIG)
+    status: Mapped[str] = mapped_column(String(16), index=True)  # running, done, failed
+    size: Mapped[str] = mapped_column(String(16))  # quick or paper: the ReproduceSettings
+    seed: Mapped[int]
+    settings: Mapped[dict[str, Any]]
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
+    ended_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True))
+    # The stage it is in, its steps done of all, and every stage begun: {name, total, started_s}.
+    stage: Mapped[str] = mapped_column(String(32), default="queued")
+    done: Mapped[int] = mapped_column(default=0)
+    total: Mapped[int] = mapped_column(default=0)
+    stages: Mapped[list[Any]] = mapped_column(default=list)
+    results: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    # Per α of ALPHAS, the stored model and the policy made of it (null until fitted).
+    model_ids: Mapped[list[Any]] = mapped_column(default=list)
+    policy_ids: Mapped[list[Any]] = mapped_column(default=list)
+    error: Mapped[str | None] = mapped_column(String(500))
+    # The code and the rig file the experiment simulated.
+    provenance: Mapped[dict[str, Any] | None]
 
 
 class RigSetting(Base):

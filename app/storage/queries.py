@@ -9,8 +9,8 @@ import numpy as np
 from sqlalchemy import Row, Select, func, select
 from sqlalchemy.orm import Session
 
-from app.control.programs import ACTION_NAMES
 from app.learning.transitions import TransitionSet
+from app.storage import transition_blocks
 from app.storage.models import FrameRow, Run, TransitionRow
 from app.vision.features import PAPER_FEATURES, feature_columns, require_features
 
@@ -25,9 +25,8 @@ def transition_set(
     app.vision.features.feature_columns). MissingFeature if a run did not record one.
     up_to: per run id, the last revolution index to read (a run still recording goes on).
 
-    The database picks the columns out of each stored feature vector (JSON_EXTRACT, ->>), run by
-    run, and no row object is built: 10⁶ transitions read in a fraction of the time and memory
-    (benchmarks/fit_scale.py)."""
+    Read as columns (app.storage.transition_blocks), run by run: no row object is built, and
+    10⁶ transitions read in a fraction of a second (benchmarks/fit_scale.py)."""
     columns = feature_columns(features)
     recorded = session.execute(
         select(Run.id, Run.feature_names).where(Run.id.in_(run_ids)).order_by(Run.id)
@@ -37,45 +36,10 @@ def transition_set(
         require_features(features, names, f"run {run_id}")
         positions = [names.index(column) for column in columns]
         last = None if up_to is None else up_to[run_id]
-        runs.append(_run_transitions(session, run_id, positions, last))
+        runs.append(transition_blocks.read_run(session, run_id, positions, last))
     if not runs:
-        runs.append(_as_arrays(0, [], len(columns)))
+        return TransitionSet(**transition_blocks.no_transitions(len(columns)))
     return TransitionSet(**{name: np.concatenate([run[name] for run in runs]) for name in runs[0]})
-
-
-def _run_transitions(
-    session: Session, run_id: int, positions: list[int], last: int | None
-) -> dict[str, np.ndarray]:
-    statement = (
-        select(
-            TransitionRow.index,
-            TransitionRow.action,
-            TransitionRow.cost,
-            TransitionRow.valid,
-            *(TransitionRow.start_features[i].as_float() for i in positions),
-            *(TransitionRow.features[i].as_float() for i in positions),
-        )
-        .where(TransitionRow.run_id == run_id)
-        .order_by(TransitionRow.index)
-    )
-    if last is not None:
-        statement = statement.where(TransitionRow.index <= last)
-    return _as_arrays(run_id, session.execute(statement).all(), len(positions))
-
-
-def _as_arrays(run_id: int, rows: Sequence[Row], d: int) -> dict[str, np.ndarray]:
-    """TransitionSet's columns from rows of (index, action, cost, valid, start…, features…);
-    a feature not measured (None) becomes NaN."""
-    vectors = np.array([row[4:] for row in rows], dtype=float).reshape(-1, 2 * d)
-    return {
-        "start": vectors[:, :d],
-        "action": np.array([ACTION_NAMES.index(row[1]) for row in rows], dtype=int),
-        "features": vectors[:, d:],
-        "cost": np.array([row[2] for row in rows], dtype=float),
-        "run": np.full(len(rows), run_id, dtype=int),
-        "index": np.array([row[0] for row in rows], dtype=int),
-        "valid": np.array([row[3] for row in rows], dtype=bool),
-    }
 
 
 def count_transitions(session: Session, run_ids: Sequence[int]) -> int:

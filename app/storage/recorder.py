@@ -18,6 +18,7 @@ from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.control.events import RevolutionEvent
+from app.storage import transition_blocks
 from app.storage.db import REJECTED, is_transient
 from app.storage.models import FrameRow, Run, TransitionRow, utc_now
 from app.storage.spill import Spill, SpillError, read_spill
@@ -41,6 +42,7 @@ class RevolutionRows:
         session.execute(
             insert(TransitionRow).values(run_id=self.run_id, index=self.index, **self.transition)
         )
+        transition_blocks.after_insert(session, self.run_id, self.index)
         done = self.index + 1  # never lowered: a re-imported revolution may be an earlier one
         session.execute(
             update(Run)
@@ -132,6 +134,7 @@ class RunEnded:
             .where(Run.id == self.run_id)
             .values(status=self.status, reason=reason, ended_at=self.ended_at)
         )
+        transition_blocks.seal_tail(session, self.run_id)
 
     def landed(self, _session: Session) -> bool:
         return False  # writing it again is harmless
@@ -337,6 +340,7 @@ def import_spill(session: Session, path: Path) -> tuple[int, int]:
     it): then nothing is written."""
     records = read_spill(path, record_from_json)
     there = 0
+    written_blocks: set[tuple[int, int]] = set()
     for number, record in enumerate(records, start=1):
         if record.landed(session):
             there += 1
@@ -348,21 +352,33 @@ def import_spill(session: Session, path: Path) -> tuple[int, int]:
                 f"{path}: record {number} ({type(record).__name__} of run {record.run_id}) "
                 f"rejected: {_cause(error)}"
             ) from None
+        if isinstance(record, RevolutionRows):
+            written_blocks.add((record.run_id, transition_blocks.first_of(record.index)))
+    for run_id, first in sorted(written_blocks):  # a revolution may land in a sealed block
+        transition_blocks.seal(
+            session, run_id, first, first + transition_blocks.BLOCK_TRANSITIONS - 1
+        )
     return len(records) - there, there
 
 
 def end_interrupted_runs(session: Session, rig: str) -> int:
-    """Mark the rig's runs left 'running' by a previous process as aborted; return how many.
+    """Mark the rig's runs left 'running' by a previous process as aborted, and seal the blocks
+    of their last transitions (app.storage.transition_blocks); return how many.
 
     Only the holder of the rig's lease may call this: the lease proves that no other server
     is still recording those runs.
     """
-    result = session.execute(
-        update(Run)
-        .where(Run.rig == rig, Run.status == "running")
-        .values(status="aborted", reason="server stopped during the run", ended_at=utc_now())
-    )
-    return result.rowcount
+    interrupted = session.scalars(
+        select(Run.id).where(Run.rig == rig, Run.status == "running").order_by(Run.id)
+    ).all()
+    for run_id in interrupted:
+        session.execute(
+            update(Run)
+            .where(Run.id == run_id)
+            .values(status="aborted", reason="server stopped during the run", ended_at=utc_now())
+        )
+        transition_blocks.seal_tail(session, run_id)
+    return len(interrupted)
 
 
 def feature_list(features: RevolutionFeatures) -> list[float | None]:

@@ -1,12 +1,12 @@
 """Deleting a run: its recorded rows go; what was learned from it stays, naming it.
 
-A run is referenced by its transitions and frames (foreign keys; its settle H̄ are a column of
-its own row), by the models fitted on it (`ModelRow.run_ids`, and the SHA-256 of the exact
-transitions in their provenance) and by the record of the dataset it was imported from. The
-models are kept, and so are their policies, which may be running on a rig: a model is its
-own audit record (counts, P, R, policy), and its `run_ids` then name runs that are gone rather
-than vanish with them. An imported dataset's record forgets the run, and once none of its runs
-is left the dataset may be imported again.
+A run is referenced by its transitions (and their blocks) and frames (foreign keys; its settle
+H̄ are a column of its own row), by the models fitted on it (`ModelRow.run_ids`, and the
+SHA-256 of the exact transitions in their provenance) and by the record of the dataset it was
+imported from. The models are kept, and so are their policies, which may be running on a rig:
+a model is its own audit record (counts, P, R, policy), and its `run_ids` then name runs that
+are gone rather than vanish with them. An imported dataset's record forgets the run, and once
+none of its runs is left the dataset may be imported again.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
-from app.storage.models import FrameRow, ImportedDataset, Run, TransitionRow
+from app.storage.models import FrameRow, ImportedDataset, Run, TransitionBlock, TransitionRow
 
 
 class RunNotFound(LookupError):
@@ -32,6 +32,7 @@ def delete_run(session: Session, run_id: int) -> None:
         raise RunNotFound(f"run {run_id} not found")
     if run.status == "running":
         raise RunStillRunning(f"run {run_id} is running; stop it before deleting it")
+    session.execute(delete(TransitionBlock).where(TransitionBlock.run_id == run_id))
     session.execute(delete(TransitionRow).where(TransitionRow.run_id == run_id))
     session.execute(delete(FrameRow).where(FrameRow.run_id == run_id))
     for dataset in session.scalars(select(ImportedDataset)):

@@ -1,5 +1,6 @@
 """The whole fit on synthetic, paper-like data: thresholds per α, k-means vs uniform grounding."""
 
+import dataclasses
 import json
 import math
 import pickle
@@ -173,17 +174,32 @@ class Recorded:
 
 
 def test_a_fit_reports_grounding_estimation_and_solution_of_each_seed(paper_like):
+    """In one dimension k-means is exact: the second seed's model is the first's, said so."""
     progress = Recorded()
-    fit_model(paper_like, 1.0, seeds=(3, 7), progress=progress)
+    model = fit_model(paper_like, 1.0, seeds=(3, 7), progress=progress)
     assert progress.phases == [("fit", 6)]
     assert progress.stages == [
         "seed 3: grounded 10 states",
         "seed 3: estimated the MDP",
         "seed 3: solved by policy iteration",
-        "seed 7: grounded 10 states",
-        "seed 7: estimated the MDP",
-        "seed 7: solved by policy iteration",
+        "seed 7: the states of seed 3 (exact k-means in one dimension)",
     ]
+    first, second = model.seed_models
+    assert (first.seed, second.seed, second.grounding.seed) == (3, 7, 7)
+    np.testing.assert_array_equal(first.grounding.centers, second.grounding.centers)
+    assert first.solution.gain == second.solution.gain
+
+
+def test_a_fit_in_more_dimensions_grounds_each_seed_itself():
+    rng = np.random.default_rng(4)
+    actions = rng.integers(0, 2, 400)
+    data = paper_like_transitions([actions], random_state=4)
+    two = np.column_stack([data.start[:, 0], rng.normal(0.0, 1.0, len(data))])
+    after = np.column_stack([data.features[:, 0], rng.normal(0.0, 1.0, len(data))])
+    data = dataclasses.replace(data, start=two, features=after)
+    progress = Recorded()
+    fit_model(data, 1.0, 6, seeds=(0, 1), progress=progress, features=("h_bar", "h_std"))
+    assert progress.stages[3] == "seed 1: grounded 6 states"
 
 
 def test_theta_is_the_mean_over_all_seeds_only_when_every_seed_is_a_threshold():

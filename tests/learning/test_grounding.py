@@ -1,4 +1,4 @@
-"""Grounding states by k-means and by a uniform H̄ grid."""
+"""Grounding states by k-means (exact in one dimension) and by a uniform H̄ grid."""
 
 import itertools
 
@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from app.learning.grounding import Grounding, ground
+from app.learning.synthetic import paper_like_transitions
 
 
 @pytest.fixture
@@ -113,3 +114,40 @@ def test_invalid_arguments_raise(start, kwargs, match):
 def test_unsorted_centres_are_rejected():
     with pytest.raises(ValueError, match="sorted"):
         Grounding(np.array([[2.0], [1.0]]), "kmeans")
+
+
+def within_sum_of_squares(values: np.ndarray, labels: np.ndarray) -> float:
+    return float(
+        sum(((values[labels == s] - values[labels == s].mean()) ** 2).sum() for s in set(labels))
+    )
+
+
+def test_kmeans_in_one_dimension_is_the_global_optimum_for_every_seed():
+    """The states of H̄ alone are, of all ways to cut the sample into N_s intervals, the one with
+    the least within-state sum of squares (every way is tried here), whatever the seed."""
+    h_bar = np.random.default_rng(5).normal(20.0, 5.0, 14)
+    ordered = np.sort(h_bar)
+    best = min(
+        sum(((part - part.mean()) ** 2).sum() for part in np.split(ordered, list(cuts)))
+        for cuts in itertools.combinations(range(1, ordered.size), 3)
+    )
+    grounding = ground(h_bar, n_states=4, seed=0)
+    assert within_sum_of_squares(h_bar, grounding.assign(h_bar)) == pytest.approx(best, rel=1e-12)
+    for seed in (1, 2, 3):
+        np.testing.assert_array_equal(
+            ground(h_bar, n_states=4, seed=seed).centers, grounding.centers
+        )
+
+
+@pytest.mark.parametrize("random_state", range(4))
+def test_kmeans_in_one_dimension_is_never_worse_than_lloyds_restarts(random_state):
+    """What it replaced: the best of 10 Lloyd runs per seed, whose sum of squares it matches or
+    beats on paper-like data."""
+    from sklearn.cluster import KMeans
+
+    actions = np.random.default_rng(random_state).integers(0, 2, 600)
+    h_bar = paper_like_transitions([actions], random_state=random_state).start[:, 0]
+    exact = within_sum_of_squares(h_bar, ground(h_bar, n_states=10).assign(h_bar))
+    for seed in range(5):
+        lloyd = KMeans(10, n_init=10, random_state=seed).fit(h_bar[:, None])
+        assert exact <= lloyd.inertia_ * (1 + 1e-9)
