@@ -71,6 +71,7 @@ format: $(STAMP) $(NODE_STAMP)
 	cd frontend && npm run format
 
 # Every benchmark once, into benchmarks/results.json; the README's speed table is written from it.
+# GYRE_BENCH_POSTGRES_URL, an empty PostgreSQL database, adds the fit of stored data on it.
 bench: $(STAMP)
 	rm -f benchmarks/results.json
 	$(BIN)/python benchmarks/sim_speed.py
@@ -82,6 +83,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/service_timing.py
 	$(BIN)/python benchmarks/db_growth.py
 	$(BIN)/python benchmarks/fit_scale.py
+	if [ -n "$$GYRE_BENCH_POSTGRES_URL" ]; then \
+		$(BIN)/python benchmarks/fit_scale.py --db-url "$$GYRE_BENCH_POSTGRES_URL"; fi
 	$(BIN)/python benchmarks/fit_load.py
 	$(BIN)/python benchmarks/readme_table.py
 

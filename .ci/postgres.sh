@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Install and start Debian's PostgreSQL, create the test user and database, print the URL.
 # Usage: export GYRE_TEST_POSTGRES_URL="$(.ci/postgres.sh)"   (needs root, as in CI)
+# GYRE_CI_DATABASE names the database (default gyre_test): two checkouts' suites on one server
+# each get their own, and the tests name theirs after it (tests/storage/postgres.py).
 set -euo pipefail
+database="${GYRE_CI_DATABASE:-gyre_test}"
 
 if ! command -v pg_ctlcluster >/dev/null; then
     apt-get update -qq >&2
@@ -21,7 +24,7 @@ as_postgres() { su postgres -c "psql --port $port -v ON_ERROR_STOP=1 -qtAc \"$1\
 if [ "$(as_postgres "SELECT 1 FROM pg_roles WHERE rolname = 'gyre'")" != "1" ]; then
     as_postgres "CREATE ROLE gyre LOGIN PASSWORD 'gyre'" >&2
 fi
-if [ "$(as_postgres "SELECT 1 FROM pg_database WHERE datname = 'gyre_test'")" != "1" ]; then
-    as_postgres "CREATE DATABASE gyre_test OWNER gyre" >&2
+if [ "$(as_postgres "SELECT 1 FROM pg_database WHERE datname = '$database'")" != "1" ]; then
+    as_postgres "CREATE DATABASE $database OWNER gyre" >&2
 fi
-echo "postgresql+psycopg2://gyre:gyre@127.0.0.1:${port}/gyre_test"
+echo "postgresql+psycopg2://gyre:gyre@127.0.0.1:${port}/$database"

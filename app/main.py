@@ -36,6 +36,7 @@ from app.control.loop import LoopConflict
 from app.service.broadcast import Broadcaster
 from app.service.camera_feed import CameraFeed
 from app.service.errors import Conflict, NotFound
+from app.service.experiments import ExperimentService
 from app.service.fit_jobs import FitJobs
 from app.service.fit_worker import FitWorker
 from app.service.fits import FitService
@@ -43,6 +44,7 @@ from app.service.rig_choice import rig_config, rig_name
 from app.service.rig_service import RigService
 from app.storage import lease
 from app.storage.db import make_engine, make_recording_engine, make_session_factory
+from app.storage.experiments import end_interrupted_experiments
 from app.storage.lease import Holder
 from app.storage.migrate import upgrade
 from app.storage.policies import active_policy_id
@@ -83,6 +85,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         cleanup.callback(heartbeat.stop)
         with session_factory.begin() as session:
             end_interrupted_runs(session, name)
+            end_interrupted_experiments(session, name)
             active_policy = active_policy_id(session, name)
             thresholds = stored_thresholds(session, name)
         broadcaster = Broadcaster(asyncio.get_running_loop(), message_json)
@@ -107,6 +110,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
             settings.max_fit_transitions,
         )
         app.state.fits.start()
+        app.state.experiments = ExperimentService(settings.db_url, session_factory, name, config)
         app.state.camera_feed = CameraFeed(rig.loop)
         keep_out_of_full_collections(cleanup)  # before the loop thread runs: no pause for it
         rig.start()
@@ -120,6 +124,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
             yield
         finally:
             await app.state.fits.stop()
+            await app.state.experiments.stop()
 
 
 def keep_out_of_full_collections(cleanup: ExitStack) -> None:

@@ -56,13 +56,13 @@ def _api_fit(r: dict) -> tuple[str, bool]:
 
 def _fit_scale(r: dict) -> tuple[str, bool]:
     full, fifth = r["full"], r["fifth"]
+    server_mb = max(full["server_peak_rss_mb"], fifth["server_peak_rss_mb"])
     text = (
-        f"{full['wall_s']:.0f} s ({full['cpu_s']:.0f} CPU s); peak RSS server "
-        f"{full['server_peak_rss_mb']:.0f} MB, fit worker {full['worker_peak_rss_mb']:.0f} MB "
-        f"({fifth['transitions']:,}: {fifth['wall_s']:.0f} s, {fifth['cpu_s']:.0f} CPU s)"
+        f"{full['wall_s']:.1f} s ({full['cpu_s']:.1f} CPU s), 200,000: {fifth['wall_s']:.1f} s "
+        f"({fifth['cpu_s']:.1f} CPU s); peak RSS server {server_mb:.0f} MB, fit worker "
+        f"{full['worker_peak_rss_mb']:.0f} MB"
     )
-    peak = max(full["server_peak_rss_mb"], full["worker_peak_rss_mb"])
-    return text, full["wall_s"] <= 60.0 and peak <= 1000.0
+    return text, r["met"]
 
 
 def _service(r: dict) -> tuple[str, bool]:
@@ -96,7 +96,7 @@ ROWS: list[Row] = [
     ("`gyre reproduce`, full", "≤ 30 s", "reproduce_time", _reproduce),
     ("`POST /api/models`, paper's exploration, 5 seeds", "≤ 0.5 s", "api_fit", _api_fit),
     (
-        "fit of 504 transitions, N_s = 10, 5 seeds (k-means `n_init` = 10)",
+        "fit of 504 transitions, N_s = 10, 5 seeds (exact k-means on H̄)",
         "≤ 0.2 s",
         "fit_speed",
         _fit("paper_fit_s", 0.2),
@@ -107,11 +107,18 @@ ROWS: list[Row] = [
         "fit_speed",
         _fit("policy_iteration_1000_states_s", 1.0),
     ),
-    ("fit of 10⁶ transitions (`n_init` = 1)", "≤ 10 s", "fit_speed", _fit("large_fit_s", 10.0)),
+    ("fit of 10⁶ transitions, N_s = 10, 5 seeds", "≤ 10 s", "fit_speed", _fit("large_fit_s", 10.0)),
     (
-        "`POST /api/models` on 10⁶ stored transitions, N_s = 10, 5 seeds",
-        "≤ 60 s, ≤ 1 GB per process",
+        "`POST /api/models` on 10⁶ stored transitions, the UI's settings (N_s = 10, 5 seeds), "
+        "SQLite",
+        "≤ 5 s (200,000: ≤ 1.5 s), server peak RSS ≤ 300 MB",
         "fit_scale",
+        _fit_scale,
+    ),
+    (
+        "the same on PostgreSQL",
+        "≤ 5 s (200,000: ≤ 1.5 s), server peak RSS ≤ 300 MB",
+        "fit_scale_postgresql",
         _fit_scale,
     ),
     (

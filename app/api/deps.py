@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Annotated, TypeVar
+from typing import Annotated
 
 from fastapi import Depends, HTTPException, Path, Request
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 from starlette.convertors import Convertor, register_url_convertor
 
 from app.api.schemas import MAX_ID
 from app.service.camera_feed import CameraFeed
+from app.service.experiments import ExperimentService
 from app.service.fits import FitService
 from app.service.rig_service import RigService
 from hardware.interfaces import Frame
-
-T = TypeVar("T")
 
 
 def get_db(request: Request) -> Iterator[Session]:
@@ -25,6 +24,10 @@ def get_db(request: Request) -> Iterator[Session]:
 
 # The services' dependencies are async: FastAPI runs a sync one on a worker thread, and each hop
 # to a thread and back waits for the GIL behind the event loop (GET /api/rig at 100 Hz, say).
+async def get_session_factory(request: Request) -> sessionmaker:
+    return request.app.state.session_factory
+
+
 async def get_rig(request: Request) -> RigService:
     return request.app.state.rig
 
@@ -37,12 +40,19 @@ async def get_fits(request: Request) -> FitService:
     return request.app.state.fits
 
 
+async def get_experiments(request: Request) -> ExperimentService:
+    return request.app.state.experiments
+
+
 # Closed as the route returns, before its response is sent: a streamed body (a CSV of a run's
 # transitions to a slow client, say) never holds a pooled connection for the request's session.
 SessionDep = Annotated[Session, Depends(get_db, scope="function")]
+# For a streamed body that reads the database as it is sent, in a session of its own.
+SessionFactoryDep = Annotated[sessionmaker, Depends(get_session_factory)]
 RigDep = Annotated[RigService, Depends(get_rig)]
 CameraFeedDep = Annotated[CameraFeed, Depends(get_camera_feed)]
 FitsDep = Annotated[FitService, Depends(get_fits)]
+ExperimentsDep = Annotated[ExperimentService, Depends(get_experiments)]
 
 
 async def get_newest_frame(rig: RigDep) -> Frame:
@@ -73,13 +83,6 @@ class IdConvertor(Convertor[str]):
 register_url_convertor("id", IdConvertor())
 # Every `{..._id:id}` path parameter: a database id, so 422 beyond int64 rather than a driver error.
 IdPath = Annotated[int, Path(ge=1, le=MAX_ID)]
-
-
-def get_or_404(session: Session, table: type[T], id_: int, name: str) -> T:
-    row = session.get(table, id_)
-    if row is None:
-        raise HTTPException(404, f"{name} {id_} not found")
-    return row
 
 
 def unprocessable(field: str, message: str, where: str = "body") -> HTTPException:

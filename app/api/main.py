@@ -8,6 +8,7 @@ from app.api.errors import errors
 from app.api.routes import (
     camera,
     datasets,
+    experiments,
     live,
     models,
     policies,
@@ -25,6 +26,18 @@ api_router = APIRouter(prefix="/api", responses=errors(400, 403, 413, 422))
 api_router.include_router(session.sign_in_router)
 
 guarded = APIRouter(dependencies=[Depends(authorize)], responses=errors(401, 403))
-for module in (session, rig, rigs, runs, models, policies, datasets, camera, vision, live):
+for module in (
+    session,
+    rig,
+    rigs,
+    runs,
+    models,
+    policies,
+    experiments,
+    datasets,
+    camera,
+    vision,
+    live,
+):
     guarded.include_router(module.router)
 api_router.include_router(guarded)

@@ -22,11 +22,13 @@ from pydantic import (
 
 from app.control.loop import LoopStats
 from app.control.programs import ACTION_NAMES
-from app.control.schedules import MAX_REVOLUTIONS, paper_schedule
+from app.control.schedules import MAX_REVOLUTIONS
 from app.learning.fit import MAX_SEEDS, MAX_STATE_SEEDS, MAX_STATES
 from app.learning.jsonable import finite_or_none
 from app.service.fit_jobs import FitJob, FitJobStatus
-from app.service.rig_service import RigStatus, RunState
+from app.service.rig_status import RigStatus
+from app.service.run_state import RunState
+from app.service.stored import StoredModel, StoredPolicy
 from app.storage.records import MAX_ID, ActionName, FeatureColumn, RunKind, RunStatus
 from app.vision.detect import Detection
 from app.vision.features import FEATURE_NAMES
@@ -208,10 +210,6 @@ class PaperExploration(StrictIn):
             raise ValueError("k_max must be >= k_min")
         return self
 
-    def actions(self) -> list[str]:
-        """The runs back to back (ValueError past MAX_REVOLUTIONS, before they are built)."""
-        return [a for run in paper_schedule(self.runs, self.k_min, self.k_max) for a in run]
-
 
 class RandomExploration(StrictIn):
     schedule: Literal["random"]
@@ -352,6 +350,20 @@ class ModelOut(BaseModel):
     # The code and the exact inputs of the fit; None for fits from before it was recorded.
     provenance: dict[str, Any] | None = None
 
+    @classmethod
+    def of(cls, model: StoredModel) -> ModelOut:
+        """The stored fit (`FittedModel.to_dict`, the one model schema) with JSON numbers: an
+        infinite gain or θ is null."""
+        per_seed = [
+            SeedModelOut.model_validate(
+                seed
+                | {"gain": finite_or_none(seed["gain"]), "theta": finite_or_none(seed["theta"])}
+            )
+            for seed in model.seed_models
+        ]
+        fields = {name: getattr(model, name) for name in cls.model_fields if name != "per_seed"}
+        return cls(**fields, per_seed=per_seed)
+
 
 # The most grid cells along one axis of GET /api/models/{id}/regions.
 MAX_REGION_CELLS = 200
@@ -431,6 +443,10 @@ class PolicyOut(BaseModel):
     active: bool
     created_at: UtcDatetime
     label: str
+
+    @classmethod
+    def of(cls, policy: StoredPolicy) -> PolicyOut:
+        return cls.model_validate(policy, from_attributes=True)
 
 
 # A PUT replaces the whole set, so every field is required (with the ranges of VisionThresholds).

@@ -5,11 +5,11 @@ from __future__ import annotations
 import itertools
 import threading
 from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
-Publish = Callable[[dict[str, Any]], None]
+from app.service.live_messages import Publish, fit_message
+
 KEPT_JOBS = 100
 FitJobStatus = Literal["running", "done", "failed"]
 
@@ -31,8 +31,8 @@ class FitJob:
 
 
 class FitJobs:
-    """The newest `KEPT_JOBS` fit jobs. Each change is published to WS /api/live as
-    `{"type": "fit", "job": FitJob}`; updates come from the fit worker's reader thread."""
+    """The newest `KEPT_JOBS` fit jobs. Each change is published to WS /api/live (a fit
+    message, app.service.live_messages); updates come from the fit worker's reader thread."""
 
     def __init__(self, publish: Publish, kept: int = KEPT_JOBS) -> None:
         self._publish = publish
@@ -55,7 +55,7 @@ class FitJobs:
             self._jobs[job.id] = job
             while len(self._jobs) > self._kept:
                 self._jobs.popitem(last=False)
-        self._publish({"type": "fit", "job": job})
+        self._publish(fit_message(job))
         return job
 
     def get(self, job_id: int) -> FitJob | None:
@@ -90,7 +90,7 @@ class FitJobs:
             if changes.get("status") == "done":
                 changes["done"] = job.total
             job = self._jobs[job_id] = replace(job, **changes)
-        self._publish({"type": "fit", "job": job})
+        self._publish(fit_message(job))
         return job
 
 

@@ -12,6 +12,7 @@ from typing import Any, TypeVar
 from app.control.schedules import probing_run
 from app.learning.fit import fit_model
 from app.learning.synthetic import paper_like_transitions
+from app.storage.provenance import code_version
 
 T = TypeVar("T")
 
@@ -44,9 +45,11 @@ def _exit_with_parent(parent: int) -> None:
 
 
 def warm_up_fit() -> None:
-    """A small fit: the worker imports and first runs scikit-learn and the solver here, not in the
-    first request (that cost 3.6 s of a 0.2 s fit)."""
+    """A small fit: the worker imports and first runs the grounding and the solver here, not in
+    the first request (that cost 3.6 s of a 0.2 s fit), and finds the code's version that each
+    model's provenance records (git, in a checkout)."""
     fit_model(paper_like_transitions([probing_run(range(1, 11))]), 1.0, seeds=(0,))
+    code_version()
 
 
 class QueuedProgress:

@@ -26,8 +26,8 @@ from app.vision.features import MissingFeature, feature_columns
 
 
 @cache
-def _sessions(db_url: str) -> sessionmaker:
-    """The worker's own engine, one per database, kept for the worker's next fits."""
+def worker_sessions(db_url: str) -> sessionmaker:
+    """The worker's own engine, one per database, kept for the worker's next jobs."""
     return make_session_factory(make_engine(db_url))
 
 
@@ -43,7 +43,7 @@ def fit_and_store(
     FitInputError names the request's parameter a refused fit is about (a feature a run lacks
     is "features"); a ValueError is the recorded data's own."""
     run_ids: Sequence[int] = inputs["run_ids"]
-    sessions = _sessions(db_url)
+    sessions = worker_sessions(db_url)
     with sessions() as session:
         try:
             transitions = queries.transition_set(session, run_ids, inputs["features"], up_to)

@@ -15,20 +15,20 @@ from functools import partial
 from typing import Any
 
 from sqlalchemy.orm import sessionmaker
-from starlette.concurrency import run_in_threadpool
 
 from app.learning.errors import FitInputError
 from app.learning.grounding import GroundingMethod
+from app.service import catalog
 from app.service.fit_jobs import FitJob, FitJobs
 from app.service.fit_task import fit_and_store
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
+from app.service.stored import StoredModel
 from app.storage import queries
-from app.storage.models import ModelRow
 from app.vision.features import MissingFeature
 
 log = logging.getLogger(__name__)
-# Retry-After before any fit has ended: about one fit of 200 000 transitions (8 s alone,
-# benchmarks/fit_scale.py), the usual size of a lab's data.
+# Retry-After before any fit has ended: a generous bound on one fit of 200 000 transitions, the
+# usual size of a lab's data (benchmarks/fit_scale.py times it); later ones use the last fit's.
 FIRST_RETRY_AFTER_S = 10
 # fit_model's parameters that are not request fields of the same name.
 REQUEST_FIELD = {"transitions": "run_ids"}
@@ -143,7 +143,7 @@ class FitService:
         """The fit's job: a new one in the queue, or the one an identical fit has.
 
         RunsNotFound, FitRefused (more than the transitions cap), FitQueueFull."""
-        extents = await run_in_threadpool(self._extents, request.run_ids, request.features)
+        extents = await asyncio.to_thread(self._extents, request.run_ids, request.features)
         key: FitKey = (request, tuple((run, *extents[run]) for run in sorted(extents)))
         self._forget_ended()
         joined = self._joined(key)
@@ -172,8 +172,8 @@ class FitService:
             return job.model_id
         return await asyncio.shield(outcome)
 
-    async def model(self, model_id: int) -> ModelRow:
-        return await run_in_threadpool(self._read_model, model_id)
+    async def model(self, model_id: int) -> StoredModel:
+        return await asyncio.to_thread(self._read_model, model_id)
 
     def job(self, job_id: int) -> FitJob | None:
         return self._jobs.get(job_id)
@@ -249,11 +249,9 @@ class FitService:
         else:
             self._end(job_id, model_id)
 
-    def _read_model(self, model_id: int) -> ModelRow:
+    def _read_model(self, model_id: int) -> StoredModel:
         with self._session_factory() as session:
-            row = session.get(ModelRow, model_id)
-            assert row is not None, f"model {model_id} was stored"
-            return row
+            return catalog.model(session, model_id)
 
     def _end(self, job_id: int, outcome: int | FitError) -> None:
         queued = self._queued.pop(job_id, None)

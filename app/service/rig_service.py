@@ -3,130 +3,29 @@
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
-from datetime import datetime
-from pathlib import Path
+from dataclasses import asdict, replace
 from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.config import Settings
 from app.control.events import FrameEvent, LoopEvent, ProgramEnded, RevolutionEvent
-from app.control.loop import LoopConflict, LoopStats
+from app.control.loop import LoopConflict
 from app.control.programs import Mode, Program, SettleFirst
 from app.rig.config import RigConfig, open_rig
 from app.rig.simulate import rig_loop
+from app.service.live_messages import Publish, frame_message, revolution_message, run_message
+from app.service.live_run import LiveRun, StateOf
 from app.service.rig_choice import rig_name
+from app.service.rig_status import RigStatus
+from app.service.run_state import RunState
 from app.storage.models import Run, utc_now
 from app.storage.provenance import code_version
-from app.storage.recorder import (
-    Recorder,
-    RecorderLimits,
-    RevolutionRecord,
-    RunEnded,
-    SettleRecord,
-)
+from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
 from app.storage.rig_settings import store_thresholds
 from app.storage.spill import Spill, spill_path
-from app.vision.detect import Detection
-from app.vision.features import RevolutionFeatures
 from app.vision.thresholds import VisionThresholds
 from hardware.interfaces import DriverFault, Frame
-
-Publish = Callable[[dict[str, Any]], None]
-StateOf = Callable[[RevolutionFeatures], int]
-
-
-@dataclass(frozen=True)
-class RunState:
-    """A run as the service knows it while it goes: the stored run's columns, kept up to date in
-    memory, and an evaluation's H̄, C̄ and R̄ = H̄ − α·C̄ over its valid revolutions so far."""
-
-    id: int
-    rig: str
-    kind: str
-    status: str
-    schedule: str | None
-    params: dict[str, Any]
-    policy_id: int | None
-    alpha: float | None
-    started_at: datetime
-    ended_at: datetime | None
-    revolutions_done: int
-    revolutions_planned: int | None
-    reason: str | None
-    feature_names: list[str]
-    settle_h_bars: list[float | None]
-    provenance: dict[str, Any] | None
-    h_bar: float | None = None
-    c_bar: float | None = None
-    r_bar: float | None = None
-
-    @classmethod
-    def of(cls, run: Run) -> RunState:
-        """The stored run as it starts (every column; TypeError if the table gained one)."""
-        return cls(**{column.key: getattr(run, column.key) for column in Run.__table__.columns})
-
-
-@dataclass
-class LiveRun:
-    """The run on the rig now, kept in memory so status and stream never wait on the database."""
-
-    program: Program
-    run: RunState
-    state_of: StateOf | None = None
-    valid_revolutions: int = 0
-    sum_h_bar: float = 0.0
-    sum_cost: float = 0.0
-
-    @property
-    def id(self) -> int:
-        return self.run.id
-
-    def record(self, event: RevolutionEvent) -> None:
-        update: dict[str, Any] = {"revolutions_done": event.index + 1}
-        if event.valid:
-            self.valid_revolutions += 1
-            self.sum_h_bar += event.features.h_bar
-            self.sum_cost += event.cost
-        if self.run.kind == "evaluation" and self.valid_revolutions:
-            h_bar = self.sum_h_bar / self.valid_revolutions
-            c_bar = self.sum_cost / self.valid_revolutions
-            update |= {"h_bar": h_bar, "c_bar": c_bar, "r_bar": h_bar - self.run.alpha * c_bar}
-        self.run = replace(self.run, **update)
-
-    def settle(self, event: RevolutionEvent, recorder: Recorder) -> None:
-        """A hold before the first transition: recorded on the run, never as a transition."""
-        h_bar = event.features.h_bar if event.features.valid else None
-        h_bars = [*self.run.settle_h_bars, h_bar]
-        recorder.put(SettleRecord(self.id, tuple(h_bars)))
-        self.run = replace(self.run, settle_h_bars=h_bars)
-
-    def state(self, features: RevolutionFeatures) -> int | None:
-        return self.state_of(features) if self.state_of and features.valid else None
-
-
-@dataclass(frozen=True)
-class RigStatus:
-    """The rig now: its mode and run, the loop's and the recorder's health, the last detection
-    and the camera's health (how old its newest frame is, how many frames went unread)."""
-
-    mode: Mode
-    run: RunState | None
-    active_policy_id: int | None
-    estop_reason: str | None
-    faults: tuple[str, ...]
-    stats: LoopStats
-    recorder_backlog: int
-    recorder_failures: int
-    recorder_spill: Path | None
-    last_detection: Detection | None
-    frame_age_s: float | None
-    dropped_frames: int | None
-    rig: str
-    rig_name: str
-    sim_speed: float
 
 
 class RigService:
@@ -246,7 +145,7 @@ class RigService:
                 with self.loop.lock:  # its end, even at once, is published after its start
                     self.loop.start_program(program)
                     self._run = live
-                    self._publish({"type": "run", "run": live.run})
+                    self._publish(run_message(live.run))
             except LoopConflict:  # an e-stop came in meanwhile
                 _discard(session, run)
                 raise
@@ -350,12 +249,12 @@ class RigService:
             of_run = live.id if mine and not event.settling else None  # a hold is no transition
             self._publish(revolution_message(event, of_run, state))
             if mine:
-                self._publish({"type": "run", "run": live.run})
+                self._publish(run_message(live.run))
         elif mine:
             self._run, self._next_run = self._next_run, None
             self._record_end(live, event)
             if self._run is not None:
-                self._publish({"type": "run", "run": self._run.run})
+                self._publish(run_message(self._run.run))
         elif (following := self._next_run) is not None and event.program is following.program:
             self._next_run = None  # a queued switch dropped by a stop: it never ran
             self._record_end(following, event)
@@ -364,39 +263,10 @@ class RigService:
         ended_at = utc_now()
         self.recorder.put(RunEnded(live.id, event.status.value, event.reason, ended_at))
         ended = replace(live.run, status=event.status.value, reason=event.reason, ended_at=ended_at)
-        self._publish({"type": "run", "run": ended})
+        self._publish(run_message(ended))
 
 
 def _discard(session: Session, run: Run) -> None:
     """Delete a run whose program the loop refused: it never ran."""
     session.delete(run)
     session.commit()
-
-
-def frame_message(event: FrameEvent, run_id: int | None) -> dict[str, Any]:
-    return {
-        "type": "frame",
-        "t": event.t_s,
-        "index": event.tick,
-        "h": event.detection.h_px,
-        "ok": event.detection.ok,
-        "action": event.action,
-        "targets": event.targets,
-        "mode": event.mode.value,
-        "run_id": run_id,
-    }
-
-
-def revolution_message(
-    event: RevolutionEvent, run_id: int | None, state: int | None
-) -> dict[str, Any]:
-    return {
-        "type": "revolution",
-        "run_id": run_id,
-        "index": event.index,
-        "h_bar": event.features.h_bar if event.features.valid else None,
-        "action": event.action,
-        "state": state,
-        "valid": event.valid,
-        "settling": event.settling,
-    }

@@ -412,6 +412,68 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/experiments": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Experiments
+         * @description Newest first, every rig's; without results (GET one for them).
+         */
+        get: operations["list_experiments_api_experiments_get"];
+        put?: never;
+        /**
+         * Start Experiment
+         * @description Start the experiment and answer at once; follow it at GET /api/experiments/{id}. 409
+         *     while another one runs, and on a real rig (it simulates the rig).
+         */
+        post: operations["start_experiment_api_experiments_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/experiments/{experiment_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Read Experiment */
+        get: operations["read_experiment_api_experiments__experiment_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/experiments/{experiment_id}/cancel": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Cancel Experiment
+         * @description End the running experiment; what it stored (models, policies, results so far) stays.
+         */
+        post: operations["cancel_experiment_api_experiments__experiment_id__cancel_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/datasets": {
         parameters: {
             query?: never;
@@ -581,6 +643,213 @@ export interface components {
             revolutions: number;
             /** Alpha */
             alpha: number;
+        };
+        /**
+         * ExperimentIn
+         * @description Which experiment: its seed and its size; nothing else (a field it does not know is 422,
+         *     so that no one believes they changed the schedule).
+         */
+        ExperimentIn: {
+            /**
+             * Seed
+             * @description the seed of the whole experiment (gyre reproduce --seed)
+             * @default 0
+             */
+            seed: number;
+            /**
+             * Size
+             * @description "paper": the paper's sizes (2 exploration runs of k = 1…10, evaluations of 1000 revolutions); "quick": a smoke run (gyre reproduce --quick)
+             * @default paper
+             * @enum {string}
+             */
+            size: "quick" | "paper";
+        };
+        /** ExperimentOut */
+        ExperimentOut: {
+            /** Id */
+            id: number;
+            /** Rig */
+            rig: string;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "running" | "done" | "failed" | "cancelled";
+            /**
+             * Size
+             * @enum {string}
+             */
+            size: "quick" | "paper";
+            /** Seed */
+            seed: number;
+            /**
+             * Settings
+             * @description its ReproduceSettings (runs, k_max, …)
+             */
+            settings: {
+                [key: string]: unknown;
+            };
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Ended At */
+            ended_at: string | null;
+            /**
+             * Stage
+             * @description the stage it is in, or was in when it ended
+             */
+            stage: string;
+            /**
+             * Done
+             * @description steps of the stage done
+             */
+            done: number;
+            /**
+             * Total
+             * @description steps of the stage
+             */
+            total: number;
+            /** Stages */
+            stages: components["schemas"]["ExperimentStageOut"][];
+            /**
+             * Error
+             * @description why it failed or was cancelled
+             */
+            error: string | null;
+            /**
+             * Model Ids
+             * @description per α (0, 1, 2): its stored model
+             */
+            model_ids: (number | null)[];
+            /**
+             * Policy Ids
+             * @description per α: the policy made of that model
+             */
+            policy_ids: (number | null)[];
+            table1: components["schemas"]["Table1Out"];
+            /** Figure3 */
+            figure3: components["schemas"]["Figure3PolicyOut"][];
+            /**
+             * Results
+             * @description results.json of gyre reproduce so far (a row's keys appear as they become known), without each α's seed models: those are its stored model's
+             */
+            results: {
+                [key: string]: unknown;
+            };
+        };
+        /** ExperimentStageOut */
+        ExperimentStageOut: {
+            /**
+             * Name
+             * @description "explore", "fit", "evaluate" or "refine oracle"
+             */
+            name: string;
+            /**
+             * Total
+             * @description its steps: revolutions or runs, fits, evaluations
+             */
+            total: number;
+            /**
+             * Started S
+             * @description seconds after the experiment began
+             */
+            started_s: number;
+            /**
+             * Ended S
+             * @description null while it goes on
+             */
+            ended_s?: number | null;
+        };
+        /**
+         * ExperimentSummaryOut
+         * @description An experiment: its request, its stage and progress, Table 1 and Figure 3 so far, and at
+         *     its end the models and policies it stored (one per α of 0, 1, 2).
+         */
+        ExperimentSummaryOut: {
+            /** Id */
+            id: number;
+            /** Rig */
+            rig: string;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "running" | "done" | "failed" | "cancelled";
+            /**
+             * Size
+             * @enum {string}
+             */
+            size: "quick" | "paper";
+            /** Seed */
+            seed: number;
+            /**
+             * Settings
+             * @description its ReproduceSettings (runs, k_max, …)
+             */
+            settings: {
+                [key: string]: unknown;
+            };
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Ended At */
+            ended_at: string | null;
+            /**
+             * Stage
+             * @description the stage it is in, or was in when it ended
+             */
+            stage: string;
+            /**
+             * Done
+             * @description steps of the stage done
+             */
+            done: number;
+            /**
+             * Total
+             * @description steps of the stage
+             */
+            total: number;
+            /** Stages */
+            stages: components["schemas"]["ExperimentStageOut"][];
+            /**
+             * Error
+             * @description why it failed or was cancelled
+             */
+            error: string | null;
+            /**
+             * Model Ids
+             * @description per α (0, 1, 2): its stored model
+             */
+            model_ids: (number | null)[];
+            /**
+             * Policy Ids
+             * @description per α: the policy made of that model
+             */
+            policy_ids: (number | null)[];
+            table1: components["schemas"]["Table1Out"];
+            /** Figure3 */
+            figure3: components["schemas"]["Figure3PolicyOut"][];
+        };
+        /**
+         * Figure3PolicyOut
+         * @description One line of Figure 3: R̄ = H̄ − αC̄ over α, from the policy's measured H̄ and C̄.
+         */
+        Figure3PolicyOut: {
+            /** Label */
+            label: string;
+            /**
+             * Alpha
+             * @description the α it was fitted for; null: exploration policy
+             */
+            alpha: number | null;
+            /** H Bar */
+            h_bar: number | null;
+            /** C Bar */
+            c_bar: number | null;
         };
         /**
          * FitJobOut
@@ -780,6 +1049,17 @@ export interface components {
             kind: "model";
             /** Model Id */
             model_id: number;
+        };
+        /** Page[ExperimentSummaryOut] */
+        Page_ExperimentSummaryOut_: {
+            /** Items */
+            items: components["schemas"]["ExperimentSummaryOut"][];
+            /** Total */
+            total: number;
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
         };
         /** Page[FrameOut] */
         Page_FrameOut_: {
@@ -1112,6 +1392,17 @@ export interface components {
              * @description send it as X-CSRF-Token with every state change; null when the caller did not authenticate with the session cookie (a token header, or --no-auth)
              */
             csrf_token: string | null;
+        };
+        /**
+         * Table1Out
+         * @description Table 1 as `gyre reproduce` writes table1.md: ours beside the paper's, "…" where a step
+         *     has not come yet.
+         */
+        Table1Out: {
+            /** Columns */
+            columns: string[];
+            /** Rows */
+            rows: string[][];
         };
         /** ThresholdPolicyIn */
         ThresholdPolicyIn: {
@@ -3255,6 +3546,327 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["PolicyOut"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the rig's state does not allow it (a run is on, e-stop, drivers still lost) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    list_experiments_api_experiments_get: {
+        parameters: {
+            query?: {
+                /** @description items per page */
+                limit?: number;
+                /** @description items skipped */
+                offset?: number;
+            };
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Page_ExperimentSummaryOut_"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    start_experiment_api_experiments_post: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ExperimentIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ExperimentOut"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the rig's state does not allow it (a run is on, e-stop, drivers still lost) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    read_experiment_api_experiments__experiment_id__get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                experiment_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ExperimentOut"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    cancel_experiment_api_experiments__experiment_id__cancel_post: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                experiment_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ExperimentOut"];
                 };
             };
             /** @description the Host header is not one this server answers to */

@@ -14,16 +14,13 @@ from app.config import Settings
 from app.main import create_app
 from tests.api.utils import (
     OPERATOR_HEADERS,
-    VIEWER_TOKEN,
+    VIEWER_HEADERS,
     operator_client,
     wait_for_first_frame,
 )
 from tests.waiting import wait_until
 
 STREAMED = {"frame", "revolution"}  # what a streaming socket receives first
-# TestClient.websocket_connect adds its handshake headers to the dict it is given: pass copies,
-# or every later client of these constants sends a second Sec-WebSocket-Key.
-VIEWER_HEADERS = {"Authorization": f"Bearer {VIEWER_TOKEN}"}
 
 
 @pytest.fixture

@@ -81,7 +81,7 @@ def raise_an_error() -> None:
 def test_a_500_is_json_and_carries_the_security_headers(settings: Settings) -> None:
     app = create_app(settings)
     app.dependency_overrides[get_rig] = raise_an_error
-    with TestClient(app, headers=OPERATOR_HEADERS, raise_server_exceptions=False) as client:
+    with TestClient(app, headers=dict(OPERATOR_HEADERS), raise_server_exceptions=False) as client:
         failed = client.get("/api/rig")
     assert failed.status_code == 500 and failed.json() == {"detail": "Internal Server Error"}
     assert has_security_headers(failed.headers)

@@ -4,8 +4,13 @@ pyproject.toml, run by import-linter), and routes that reach no further than the
 from __future__ import annotations
 
 import ast
+from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
+from grimp import ImportGraph
+from importlinter.adapters.building import GraphBuilder
+from importlinter.application.app_config import settings
 from importlinter.cli import lint_imports
 
 import app.api
@@ -44,9 +49,60 @@ def called(name: str, node: ast.AST) -> bool:
     return (func.id if isinstance(func, ast.Name) else getattr(func, "attr", None)) == name
 
 
+def lint() -> int:
+    """import-linter on pyproject.toml's contracts: 0 when every one is kept; its report
+    (stdout) names each broken contract and the import chain that breaks it."""
+    return lint_imports(config_filename=str(PYPROJECT), no_cache=True, no_logo=True)
+
+
+class PlantedImport(GraphBuilder):
+    """The code's import graph, with one import more: as if `importer` imported `imported`."""
+
+    def __init__(self, importer: str, imported: str) -> None:
+        self.importer, self.imported = importer, imported
+
+    def build(self, *args, **kwargs) -> ImportGraph:
+        graph = super().build(*args, **kwargs)
+        graph.add_import(
+            importer=self.importer,
+            imported=self.imported,
+            line_number=1,
+            line_contents=f"import {self.imported}",
+        )
+        return graph
+
+
+@pytest.fixture
+def plant() -> Iterator:
+    """Plant an import into the graph the contracts are checked on (import-linter's own seam
+    for its builder), for one test."""
+    builder = settings.GRAPH_BUILDER
+    yield lambda importer, imported: settings.configure(
+        GRAPH_BUILDER=PlantedImport(importer, imported)
+    )
+    settings.configure(GRAPH_BUILDER=builder)
+
+
 def test_every_import_contract_is_kept() -> None:
-    """Its report (stdout) names each broken contract and the import chain that breaks it."""
-    assert lint_imports(config_filename=str(PYPROJECT), no_cache=True, no_logo=True) == 0
+    assert lint() == 0
+
+
+@pytest.mark.parametrize(
+    ("importer", "imported"),
+    [
+        ("app.api.routes.runs", "app.storage.models"),  # a route building or reading rows
+        ("app.api.routes.rigs", "app.storage.lease"),
+        ("app.api.routes.rig", "app.control.loop"),  # a route reaching the loop
+        ("app.api.routes.models", "sqlalchemy"),  # a route with a query of its own
+        ("app.api.schemas", "sqlalchemy"),  # a session anywhere in app/api but its deps
+        ("app.service.fits", "starlette"),  # the service on the web framework's threads
+        ("app.storage.recorder", "fastapi"),
+    ],
+)
+def test_a_forbidden_import_breaks_a_contract(plant, importer: str, imported: str) -> None:
+    """The contracts do hold these: each import, were it made, fails the lint."""
+    plant(importer, imported)
+    assert lint() == 1
 
 
 def test_no_route_reaches_the_loop() -> None:

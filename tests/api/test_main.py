@@ -23,11 +23,13 @@ TABLES = {
     "runs",
     "frames",
     "transitions",
+    "transition_blocks",
     "models",
     "policies",
     "rig_settings",
     "rig_leases",
     "imported_datasets",
+    "experiments",
     "alembic_version",
 }
 

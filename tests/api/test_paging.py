@@ -8,7 +8,7 @@ import io
 import pytest
 from fastapi.testclient import TestClient
 
-from app.api.routes.runs import transitions_csv
+from app.service.catalog import transitions_csv
 from app.storage.models import Run, TransitionRow
 from tests.api.test_limits import named_fields
 
@@ -97,7 +97,9 @@ def test_the_csv_download_streams_every_transition_in_batches(client: TestClient
     }
     json_rows = client.get(f"/api/runs/{run}/transitions", params={"limit": 10_000}).json()
     assert [r["h_bar"] for r in json_rows["items"]] == [float(row["h_bar"]) for row in rows]
-    chunks = list(transitions_csv(client.app.state.session_factory, run))
+    factory = client.app.state.session_factory
+    with factory() as session:
+        chunks = list(transitions_csv(session, factory, run))
     assert len(chunks) >= 3 and "".join(chunks) == response.text
 
 

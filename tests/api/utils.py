@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from types import MappingProxyType
 
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
@@ -15,7 +16,12 @@ from tests.waiting import wait_until
 
 OPERATOR_TOKEN = "operator-token-of-the-tests"
 VIEWER_TOKEN = "viewer-token-of-the-tests"
-OPERATOR_HEADERS = {"Authorization": f"Bearer {OPERATOR_TOKEN}"}
+# Read-only: Starlette's TestClient adds its User-Agent, and its websocket_connect its handshake
+# headers, to the dict it is given; a later client sent with that dict then sent two
+# Sec-WebSocket-Keys (HTTP 400). Give those a copy, `dict(OPERATOR_HEADERS)`; httpx and
+# websockets read any mapping.
+OPERATOR_HEADERS = MappingProxyType({"Authorization": f"Bearer {OPERATOR_TOKEN}"})
+VIEWER_HEADERS = MappingProxyType({"Authorization": f"Bearer {VIEWER_TOKEN}"})
 # Settings fields for a test server: known tokens, and TestClient's Host ("testserver") allowed.
 TEST_ACCESS = {
     "token": OPERATOR_TOKEN,
@@ -71,7 +77,7 @@ class ManualClock:
 
 def operator_client(app: FastAPI) -> TestClient:
     """A TestClient sending the operator token with every request and WebSocket handshake."""
-    return TestClient(app, headers=OPERATOR_HEADERS)
+    return TestClient(app, headers=dict(OPERATOR_HEADERS))
 
 
 def getter(client: TestClient, path: str) -> Callable[[], dict]:

@@ -114,6 +114,9 @@ def test_a_viewer_sees_the_read_only_ui_and_its_emergency_stop_works(
         expect(page.get_by_test_id(control)).to_be_disabled()
     page.get_by_test_id("nav-models").click()
     expect(page.get_by_test_id("fit-model")).to_be_disabled()
+    page.get_by_test_id("nav-experiment").click()
+    for control in ("start-experiment", "input-seed", "select-size"):
+        expect(page.get_by_test_id(control)).to_be_disabled()
     page.get_by_test_id("nav-calibration").click()
     expect(page.get_by_test_id("save-thresholds")).to_be_disabled()
     expect(page.get_by_test_id("slider-min_brightness")).to_be_disabled()

@@ -14,7 +14,7 @@ from tests.waiting import wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
-VIEWS = ("live", "data", "models", "policies", "calibration")
+VIEWS = ("live", "data", "models", "policies", "experiment", "calibration")
 
 
 def expect_signed_in(page: Page, role: str) -> None:

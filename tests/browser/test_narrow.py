@@ -64,6 +64,7 @@ def test_every_view_fits_a_phone_and_the_estop_is_on_screen(
         "data": f"run-check-{explored_run}",
         "models": f"open-model-{fitted_model['id']}",
         "policies": "fig3-plot",
+        "experiment": "experiments-table",
         "calibration": "save-status",
         f"runs/{explored_run}": "run-page",
         f"models/{fitted_model['id']}": "model-states",

@@ -21,7 +21,7 @@ from app.control.events import LoopEvent, ProgramEnded, RevolutionEvent
 from app.control.programs import Program
 from app.main import create_app
 from app.service.broadcast import Broadcaster
-from app.service.rig_service import RunState
+from app.service.run_state import RunState
 from app.storage.models import Run, TransitionRow
 from tests.api.utils import TEST_ACCESS, operator_client, wait_for_mode
 from tests.waiting import wait_until

@@ -1,5 +1,7 @@
 """A PostgreSQL database of these tests' own on the server GYRE_TEST_POSTGRES_URL names (see
-.ci/postgres.sh), so that they neither see nor disturb the database other tests migrate."""
+.ci/postgres.sh), so that they neither see nor disturb the database other tests migrate. Its name
+starts with the URL's database, so checkouts given different URLs on one server (two branches'
+suites at once) never migrate each other's databases."""
 
 from __future__ import annotations
 
@@ -15,14 +17,15 @@ POSTGRES_URL = os.environ.get("GYRE_TEST_POSTGRES_URL")
 
 
 def postgres_url(database: str) -> str:
-    """The URL of `database` on the test server, created (owned by the test role) if missing:
-    by the role itself where it may, else as the postgres superuser (root, as in CI). Skips
-    without GYRE_TEST_POSTGRES_URL; the URL's own database where neither can create one."""
+    """The URL of `database` (its name prefixed with the URL's database) on the test server,
+    created (owned by the test role) if missing: by the role itself where it may, else as the
+    postgres superuser (root, as in CI). Skips without GYRE_TEST_POSTGRES_URL; the URL's own
+    database where neither can create one."""
     if not POSTGRES_URL:
         pytest.skip("GYRE_TEST_POSTGRES_URL is not set: no PostgreSQL server (see .ci/postgres.sh)")
     url = make_url(POSTGRES_URL)
-    wanted = url.set(database=database)
-    if _exists(wanted) or _create(url, database):
+    wanted = url.set(database=f"{url.database}_{database}")
+    if _exists(wanted) or _create(url, wanted.database):
         return wanted.render_as_string(hide_password=False)
     return POSTGRES_URL
 

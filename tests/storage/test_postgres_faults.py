@@ -36,7 +36,7 @@ FRAMES_PER_REVOLUTION = 8
 TERMINATE = text(
     "SELECT pg_terminate_backend(pid) FROM pg_stat_activity "
     "WHERE datname = :database AND pid <> pg_backend_pid()"
-).bindparams(database=DATABASE)
+)
 
 
 @pytest.fixture
@@ -47,6 +47,11 @@ def db_url() -> str:
     if url == POSTGRES_URL:
         pytest.skip(f"no database {DATABASE!r} of the test's own could be created")
     return url
+
+
+def database_of(db_url: str) -> str:
+    """The name of the test's own database (tests.storage.postgres prefixes it)."""
+    return make_url(db_url).database
 
 
 @contextmanager
@@ -133,7 +138,8 @@ def test_terminated_backends_and_a_restart_lose_nothing_and_a_long_outage_estops
         run_id = explore(server, planned)
         looped(server, run_id, 20)
         with owner() as connection:
-            assert connection.execute(TERMINATE).all(), "no backend of the server's"
+            terminated = connection.execute(TERMINATE, {"database": database_of(db_url)}).all()
+            assert terminated, "no backend of the server's"
         looped(server, run_id, 60)
         restart_cluster(db_url)
         wait_until(
@@ -156,9 +162,11 @@ def test_terminated_backends_and_a_restart_lose_nothing_and_a_long_outage_estops
         run_id = explore(server, 100_000)
         seen = looped(server, run_id, 10)["run"]["revolutions_done"]
         with owner() as connection:
-            connection.execute(text(f'ALTER DATABASE "{DATABASE}" ALLOW_CONNECTIONS false'))
+            connection.execute(
+                text(f'ALTER DATABASE "{database_of(db_url)}" ALLOW_CONNECTIONS false')
+            )
             try:
-                connection.execute(TERMINATE)
+                connection.execute(TERMINATE, {"database": database_of(db_url)})
                 cut_at = time.monotonic()
                 rig = wait_until(
                     lambda: rig_of(server),
@@ -169,7 +177,9 @@ def test_terminated_backends_and_a_restart_lose_nothing_and_a_long_outage_estops
                 )
                 stopped_after_s = time.monotonic() - cut_at
             finally:
-                connection.execute(text(f'ALTER DATABASE "{DATABASE}" ALLOW_CONNECTIONS true'))
+                connection.execute(
+                    text(f'ALTER DATABASE "{database_of(db_url)}" ALLOW_CONNECTIONS true')
+                )
         reason = rig["estop_reason"]
         assert stopped_after_s >= GIVE_UP_S, (stopped_after_s, reason)
         assert reason.startswith("cannot record: ") and "writes failing for" in reason, reason

@@ -2,18 +2,14 @@
 
 from __future__ import annotations
 
-import io
-import tempfile
-import zipfile
-from pathlib import Path
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, Response
+from fastapi import APIRouter, Query, Response
 
 from app.api.deps import SessionDep
 from app.api.errors import errors
 from app.api.schemas import MAX_ID
-from app.storage.datasets import DatasetError, export_dataset
+from app.service.datasets import dataset_zip
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 MAX_DATASET_RUNS = 100
@@ -55,20 +51,10 @@ def download_dataset(
     ],
 ) -> Response:
     """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, manifest.json."""
-    ids = [int(part) for part in run_ids.split(",")]
-    with tempfile.TemporaryDirectory() as scratch:
-        directory = Path(scratch) / "dataset"
-        try:
-            export_dataset(session, sorted(set(ids)), directory)
-        except DatasetError as error:
-            raise HTTPException(404, str(error)) from None
-        archive = io.BytesIO()
-        with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zipped:
-            for path in sorted(directory.iterdir()):
-                zipped.write(path, f"gyre-dataset/{path.name}")
-    name = "runs_" + "_".join(map(str, sorted(set(ids))[:10])) + ".zip"
+    ids = sorted({int(part) for part in run_ids.split(",")})
+    name = "runs_" + "_".join(map(str, ids[:10])) + ".zip"
     return Response(
-        archive.getvalue(),
+        dataset_zip(session, ids),
         media_type="application/zip",
         headers={"Content-Disposition": f'attachment; filename="{name}"'},
     )

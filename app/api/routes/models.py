@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query
-from sqlalchemy import select
 
-from app.api.deps import FitsDep, IdPath, SessionDep, get_or_404, unprocessable
+from app.api.deps import FitsDep, IdPath, SessionDep, unprocessable
 from app.api.errors import ErrorOut, errors
 from app.api.paging import Page, paging
 from app.api.schemas import (
@@ -16,12 +16,9 @@ from app.api.schemas import (
     ModelOut,
     RegionsOut,
     RegionsQuery,
-    SeedModelOut,
 )
-from app.control.programs import ACTION_NAMES
-from app.learning.fit import SeedModel
-from app.learning.jsonable import finite_or_none
-from app.learning.regions import policy_regions
+from app.service import catalog
+from app.service.errors import Invalid
 from app.service.fit_jobs import FitJob
 from app.service.fits import (
     FitError,
@@ -31,8 +28,7 @@ from app.service.fits import (
     FitService,
     RunsNotFound,
 )
-from app.storage import queries
-from app.storage.models import ModelRow
+from app.service.regions import model_regions
 
 router = APIRouter(prefix="/models", tags=["models"])
 FIT_ERRORS: dict[int | str, dict[str, Any]] = {
@@ -55,33 +51,6 @@ FIT_ERRORS: dict[int | str, dict[str, Any]] = {
 }
 # A stored model is up to 3.4 MB of JSON (N_s = 200, 5 seeds), so pages of models are short.
 ModelsPaging = paging(default=10, maximum=20)
-
-
-def model_out(row: ModelRow) -> ModelOut:
-    """The stored fit (`FittedModel.to_dict`, the one model schema) with its JSON numbers."""
-    per_seed = [
-        SeedModelOut.model_validate(
-            seed | {"gain": finite_or_none(seed["gain"]), "theta": finite_or_none(seed["theta"])}
-        )
-        for seed in row.fit["seed_models"]
-    ]
-    return ModelOut(
-        id=row.id,
-        created_at=row.created_at,
-        run_ids=row.run_ids,
-        rigs=row.rigs,
-        provenance=row.provenance,
-        alpha=row.alpha,
-        n_states=row.n_states,
-        method=row.method,
-        features=row.fit.get("features", ["h_bar"]),
-        seeds=row.seeds,
-        theta=row.theta,
-        theta_is_infinite=row.fit["theta"] == "inf",
-        r_hat=row.r_hat,
-        transitions_used=row.transitions_used,
-        per_seed=per_seed,
-    )
 
 
 def fit_request(body: ModelIn) -> FitRequest:
@@ -124,7 +93,7 @@ async def create_model(body: ModelIn, fits: FitsDep) -> ModelOut:
         model_id = await fits.model_id(job.id)
     except FitError as error:
         raise http_error(error) from None
-    return model_out(await fits.model(model_id))
+    return ModelOut.of(await fits.model(model_id))
 
 
 @router.post("/jobs", status_code=202, responses=FIT_ERRORS)
@@ -152,17 +121,13 @@ def list_models(
     ] = None,
 ) -> Page[ModelOut]:
     """Newest first (`rig`: those fitted on runs of that rig, among others)."""
-    statement = select(ModelRow).order_by(ModelRow.id.desc())
-    if rig is not None:  # a JSON list: read the short column, not the fits, and pick here
-        rigs = session.execute(select(ModelRow.id, ModelRow.rigs)).all()
-        statement = statement.where(ModelRow.id.in_([id_ for id_, names in rigs if rig in names]))
-    total, rows = queries.page(session, statement, **paged.window)
-    return paged.page([model_out(row) for row in rows], total)
+    total, models = catalog.models(session, rig, **paged.window)
+    return paged.page([ModelOut.of(model) for model in models], total)
 
 
 @router.get("/{model_id:id}", responses=errors(404))
 def read_model(model_id: IdPath, session: SessionDep) -> ModelOut:
-    return model_out(get_or_404(session, ModelRow, model_id, "model"))
+    return ModelOut.of(catalog.model(session, model_id))
 
 
 @router.get(
@@ -177,33 +142,8 @@ def read_regions(
 ) -> RegionsOut:
     """One seed's states and its table's action over a grid of two feature columns: the coloured
     regions of a plot of y against x. Columns the policy reads besides x and y are held (`held`)."""
-    row = get_or_404(session, ModelRow, model_id, "model")
-    seeds = row.fit["seed_models"]
-    if grid.seed_index >= len(seeds):
-        message = f"model {model_id} has {len(seeds)} seeds"
-        raise unprocessable("seed_index", message, where="query")
-    seed = SeedModel.from_dict(seeds[grid.seed_index])
-    if not (seed.solution.policy >= 0).any():
-        message = f"seed {seed.seed} of model {model_id} has no state with an action, so no regions"
-        raise unprocessable("seed_index", message, where="query")
-    regions = policy_regions(
-        seed,
-        tuple(row.fit.get("features", ["h_bar"])),
-        grid.x,
-        grid.y,
-        (grid.x_min, grid.x_max),
-        (grid.y_min, grid.y_max),
-        grid.nx,
-        grid.ny,
-    )
-    return RegionsOut(
-        x_column=grid.x,
-        y_column=grid.y,
-        seed=seed.seed,
-        x=regions.x.tolist(),
-        y=regions.y.tolist(),
-        states=regions.states.tolist(),
-        actions=[[ACTION_NAMES[a] for a in row_] for row_ in regions.actions.tolist()],
-        reads=list(regions.reads),
-        held=regions.held,
-    )
+    try:
+        regions = model_regions(session, model_id, **grid.model_dump())
+    except Invalid as error:
+        raise unprocessable(error.field, error.message, where="query") from None
+    return RegionsOut(x_column=grid.x, y_column=grid.y, **asdict(regions))

@@ -3,17 +3,12 @@ delete them."""
 
 from __future__ import annotations
 
-import csv
-import io
-from collections.abc import Iterator
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query, Request
+from fastapi import APIRouter, Query
 from fastapi.responses import StreamingResponse
-from sqlalchemy import select
-from sqlalchemy.orm import sessionmaker
 
-from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, unprocessable
+from app.api.deps import IdPath, RigDep, SessionDep, SessionFactoryDep, unprocessable
 from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import (
@@ -21,71 +16,36 @@ from app.api.schemas import (
     EvaluationIn,
     ExplorationIn,
     FrameOut,
-    PaperExploration,
-    PlanExploration,
     RunOut,
     TransitionOut,
 )
-from app.control.programs import ACTION_NAMES
-from app.control.schedules import parse_plan, random_schedule
-from app.service import runs
-from app.service.policies import PolicySpec, own_policy
-from app.storage import queries
-from app.storage.models import Run
-from app.storage.run_deletion import RunNotFound, RunStillRunning, delete_run
+from app.service import catalog, runs
+from app.service.errors import Invalid
 
 router = APIRouter(prefix="/runs", tags=["runs"])
-CSV_COLUMNS = ("index", "start_h_bar", "action", "h_bar", "cost", "valid")
-# The body field a schedule that cannot be built is about.
-SCHEDULE_FIELD = {"paper": "runs", "plan": "plan", "random": "revolutions"}
 RunsPaging = paging(default=100, maximum=1000)
 TransitionsPaging = paging(default=1000, maximum=10_000)
 FramesPaging = paging(default=500, maximum=5000)
 
 
-def run_out(run: Run, summary: tuple[float, float] | None = None) -> RunOut:
-    """A stored run; an evaluation with H̄, C̄ and R̄ = H̄ − α·C̄ over its valid revolutions."""
-    out = RunOut.model_validate(run, from_attributes=True)
-    if run.kind != "evaluation" or summary is None:
-        return out
-    h_bar, c_bar = summary
-    return out.model_copy(
-        update={"h_bar": h_bar, "c_bar": c_bar, "r_bar": h_bar - run.alpha * c_bar}
-    )
-
-
-def exploration_actions(body: ExplorationIn) -> list[str]:
-    """The schedule's actions; one too long (MAX_REVOLUTIONS) is refused before it is built."""
-    try:
-        if isinstance(body, PaperExploration):
-            return body.actions()
-        if isinstance(body, PlanExploration):
-            return parse_plan(body.plan, ACTION_NAMES)
-        return random_schedule(body.revolutions, body.p_a1, body.seed)
-    except ValueError as error:
-        raise unprocessable(SCHEDULE_FIELD[body.schedule], str(error)) from None
-
-
 @router.post("/exploration", status_code=201, responses=errors(409))
 def start_exploration(body: ExplorationIn, session: SessionDep, rig: RigDep) -> RunOut:
-    actions = exploration_actions(body)
-    return RunOut.of(
-        runs.start_exploration(session, rig, body.schedule, body.model_dump(), actions)
-    )
+    try:
+        return RunOut.of(runs.start_exploration(session, rig, body.model_dump()))
+    except Invalid as error:  # a schedule that cannot be built (too long)
+        raise unprocessable(error.field, error.message) from None
 
 
 @router.post("/evaluation", status_code=201, responses=errors(404, 409))
 def start_evaluation(body: EvaluationIn, session: SessionDep, rig: RigDep) -> RunOut:
-    policy = PolicySpec.of(own_policy(session, rig, body.policy_id))
-    return RunOut.of(runs.start_evaluation(session, rig, policy, body.revolutions, body.alpha))
+    run = runs.start_evaluation(session, rig, body.policy_id, body.revolutions, body.alpha)
+    return RunOut.of(run)
 
 
 @router.post("/control", status_code=201, responses=errors(404, 409))
 def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     """Control with the given policy, or with the active one when no policy_id is given."""
-    policy_id = runs.control_policy_id(rig, body.policy_id)
-    policy = PolicySpec.of(own_policy(session, rig, policy_id))
-    return RunOut.of(runs.start_control(session, rig, policy))
+    return RunOut.of(runs.start_control(session, rig, body.policy_id))
 
 
 @router.get("")
@@ -95,47 +55,20 @@ def list_runs(
     rig: Annotated[str | None, Query(max_length=64, description="only this rig's runs")] = None,
 ) -> Page[RunOut]:
     """Every rig's runs in this database, newest first (`rig`: one rig's)."""
-    statement = select(Run).order_by(Run.id.desc())
-    if rig is not None:
-        statement = statement.where(Run.rig == rig)
-    total, runs = queries.page(session, statement, **paged.window)
-    summaries = queries.mean_h_bar_and_cost(
-        session, [run.id for run in runs if run.kind == "evaluation"]
-    )
-    return paged.page([run_out(run, summaries.get(run.id)) for run in runs], total)
+    total, stored = catalog.runs(session, rig, **paged.window)
+    return paged.page([RunOut.of(run) for run in stored], total)
 
 
 @router.get("/{run_id:id}", responses=errors(404))
 def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
-    run = get_or_404(session, Run, run_id, "run")
-    return run_out(run, queries.mean_h_bar_and_cost(session, [run_id]).get(run_id))
+    return RunOut.of(catalog.run(session, run_id))
 
 
 @router.delete("/{run_id:id}", status_code=204, responses=errors(404, 409))
 def remove_run(run_id: IdPath, session: SessionDep) -> None:
     """Delete a run that is not running, with its transitions and frames (operator only); the
     models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion)."""
-    try:
-        delete_run(session, run_id)
-    except RunNotFound as error:
-        raise HTTPException(404, str(error)) from None
-    except RunStillRunning as error:
-        raise HTTPException(409, str(error)) from None
-    session.commit()
-
-
-def transitions_csv(session_factory: sessionmaker, run_id: int) -> Iterator[str]:
-    """The run's transitions as CSV text, one chunk per batch read from the database."""
-    text = io.StringIO()
-    writer = csv.writer(text)
-    writer.writerow(CSV_COLUMNS)
-    with session_factory() as session:
-        for rows in queries.stream_transition_columns(session, run_id, CSV_COLUMNS):
-            writer.writerows(rows)
-            yield text.getvalue()
-            text.seek(0)
-            text.truncate()
-    yield text.getvalue()
+    runs.delete_run(session, run_id)
 
 
 @router.get(
@@ -147,38 +80,24 @@ def transitions_csv(session_factory: sessionmaker, run_id: int) -> Iterator[str]
 )
 def read_transitions(
     run_id: IdPath,
-    request: Request,
     session: SessionDep,
+    session_factory: SessionFactoryDep,
     paged: TransitionsPaging,
     format: Literal["json", "csv"] = "json",
 ) -> Page[TransitionOut]:
     """A page of the run's transitions in order; `format=csv`: all of them, streamed."""
-    get_or_404(session, Run, run_id, "run")
     if format == "csv":
         return StreamingResponse(
-            transitions_csv(request.app.state.session_factory, run_id),
+            catalog.transitions_csv(session, session_factory, run_id),
             media_type="text/csv",
             headers={"Content-Disposition": f'attachment; filename="run_{run_id}_transitions.csv"'},
         )
-    total, rows = queries.page(session, queries.transitions_in_order(run_id), **paged.window)
-    return paged.page([TransitionOut.model_validate(r, from_attributes=True) for r in rows], total)
+    total, transitions = catalog.transitions(session, run_id, **paged.window)
+    items = [TransitionOut.model_validate(t, from_attributes=True) for t in transitions]
+    return paged.page(items, total)
 
 
 @router.get("/{run_id:id}/frames", responses=errors(404))
 def read_frames(run_id: IdPath, session: SessionDep, paged: FramesPaging) -> Page[FrameOut]:
-    get_or_404(session, Run, run_id, "run")
-    total, rows = queries.page(session, queries.frames_in_order(run_id), **paged.window)
-    items = [
-        FrameOut(
-            index=row.index,
-            t=row.t,
-            h=row.h,
-            ball=None if row.ball_x is None else (row.ball_x, row.ball_y),
-            patch=None if row.patch_x is None else (row.patch_x, row.patch_y),
-            ok=row.ok,
-            targets=(row.target_1, row.target_2),
-            revolution=row.revolution,
-        )
-        for row in rows
-    ]
-    return paged.page(items, total)
+    total, frames = catalog.frames(session, run_id, **paged.window)
+    return paged.page([FrameOut.model_validate(f, from_attributes=True) for f in frames], total)

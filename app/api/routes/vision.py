@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
-import cv2
 from fastapi import APIRouter, Response
 
 from app.api.deps import NewestFrameDep, RigDep, SessionDep
 from app.api.errors import errors
 from app.api.schemas import VisionThresholdsIn
-from app.vision.annotate import draw_detection
-from app.vision.detect import classify, detect
+from app.service import calibration
 from app.vision.thresholds import VisionThresholds
 
 router = APIRouter(prefix="/vision", tags=["vision"])
-BALL_MASK_BGR = (255, 255, 0)
-PATCH_MASK_BGR = (255, 0, 255)
 
 
 @router.get("/thresholds")
@@ -36,13 +32,4 @@ def set_thresholds(body: VisionThresholdsIn, session: SessionDep, rig: RigDep) -
 )
 def mask_png(frame: NewestFrameDep, rig: RigDep) -> Response:
     """The newest frame with ball and patch pixels painted, classified by the current thresholds."""
-    thresholds = rig.thresholds
-    masks = classify(frame.image, thresholds)
-    image = frame.image.copy()
-    image[masks.ball > 0] = BALL_MASK_BGR
-    image[masks.patch > 0] = PATCH_MASK_BGR
-    draw_detection(image, detect(frame.image, thresholds))
-    ok, encoded = cv2.imencode(".png", image)
-    if not ok:
-        raise RuntimeError("PNG encoding failed")
-    return Response(encoded.tobytes(), media_type="image/png")
+    return Response(calibration.mask_png(frame, rig.thresholds), media_type="image/png")

@@ -41,7 +41,8 @@ export function modelPage(model: Model): HTMLElement {
         ...fact("α", String(model.alpha)),
         ...fact("N_s", String(model.n_states), "model-n-states"),
         ...fact("method", model.method),
-        ...fact("runs", model.run_ids.join(", ")),
+        // An experiment's model learned from the experiment's own exploration (its provenance).
+        ...fact("runs", model.run_ids.join(", ") || "— (an experiment's exploration)"),
         ...fact("rigs", model.rigs.join(", "), "model-rigs"),
         ...fact("seeds", model.seeds.join(", ")),
         ...fact("transitions used", String(model.transitions_used)),

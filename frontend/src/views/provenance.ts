@@ -56,8 +56,21 @@ function runFacts(snapshot: Snapshot): Fact[] {
 
 function modelFacts(snapshot: Snapshot): Fact[] {
   const runIds = at(snapshot, "inputs", "run_ids");
+  const experiment = at(snapshot, "experiment", "id");
+  // An experiment's model learned from the experiment's own exploration, not from stored runs.
+  const facts: Fact[] =
+    experiment === undefined
+      ? []
+      : [
+          [
+            "experiment",
+            `experiment ${text(experiment)} (seed ${text(at(snapshot, "experiment", "seed"))})`,
+            "provenance-experiment",
+          ],
+        ];
   return [
-    ["runs", Array.isArray(runIds) ? runIds.join(", ") : "—", "provenance-runs"],
+    ...facts,
+    ["runs", Array.isArray(runIds) && runIds.length ? runIds.join(", ") : "—", "provenance-runs"],
     ["transitions", text(at(snapshot, "transitions", "count")), "provenance-transitions"],
     ["transitions SHA-256", text(at(snapshot, "transitions", "sha256")), "provenance-sha256"],
     ...codeFacts(snapshot),

@@ -198,7 +198,9 @@ def test_a_fit_job_reports_each_stage_live_and_ends_with_its_model(
         "seed 0: estimated the MDP",
         "seed 0: solved by policy iteration",
     ]
-    assert [m["done"] for m in live if m["done"] > 0] == [1, 2, 3, 4, 5, 6, 6]
+    # On H̄ alone k-means is exact: seed 3 finds seed 0's states again, in one step of three.
+    assert stages[3] == "seed 3: the states of seed 0 (exact k-means in one dimension)"
+    assert [m["done"] for m in live if m["done"] > 0] == [1, 2, 3, 6, 6]
     assert live[-1]["total"] == 6 and live[-1]["status"] == "done"
     done = wait_for_job(client, job["id"])
     assert done == live[-1]

@@ -11,9 +11,7 @@ from typer.testing import CliRunner
 
 from app.cli import cli
 from app.storage.models import FrameRow, ImportedDataset, TransitionRow
-from tests.api.utils import VIEWER_TOKEN, explore, wait_for_mode, wait_for_run
-
-VIEWER = {"Authorization": f"Bearer {VIEWER_TOKEN}"}
+from tests.api.utils import VIEWER_HEADERS, explore, wait_for_mode, wait_for_run
 
 
 def rows_of(client: TestClient, run_id: int) -> tuple[int, int]:
@@ -32,7 +30,7 @@ def test_a_deleted_run_goes_with_its_rows_and_its_models_stay_naming_it(
     model = client.post("/api/models", json=body).json()
     policy = client.post("/api/policies", json={"kind": "model", "model_id": model["id"]}).json()
     assert rows_of(client, gone) == (10, 80)
-    refused = client.delete(f"/api/runs/{gone}", headers=VIEWER)
+    refused = client.delete(f"/api/runs/{gone}", headers=VIEWER_HEADERS)
     assert refused.status_code == 403 and rows_of(client, gone) == (10, 80)
     response = client.delete(f"/api/runs/{gone}")
     assert response.status_code == 204, response.text
