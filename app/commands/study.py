@@ -6,7 +6,7 @@ import json
 import shlex
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -35,15 +35,17 @@ def unfinished_note(grid: Grid, rows: list[dict]) -> str:
     """The sentence a report of a stopped study ends with: the configurations it leaves out."""
     from app.experiments.study_report import CONFIG_COLUMNS
 
-    def key(learner: str, features: str, grounding: str, n_states: int, budget: int) -> tuple:
-        return (learner, features, grounding, n_states, budget if grid.snapshots is None else 0)
+    def key(*config: Any) -> tuple:
+        *names, budget = config
+        return (*names, budget if grid.snapshots is None else 0)
 
-    done = {key(*(r[c] for c in CONFIG_COLUMNS[:5])) for r in rows}
+    done = {key(*(r[c] for c in CONFIG_COLUMNS[:-1])) for r in rows}
     configs = grid.configs()
     left = [
         c.label
         for c in configs
-        if key(c.learner, "+".join(c.features), c.grounding, c.n_states, c.budget) not in done
+        if key(c.learner, "+".join(c.features), c.grounding, c.n_states, c.exploration, c.budget)
+        not in done
     ]
     return (
         f"\nThe study was stopped early: {len(configs) - len(left)} of {len(configs)} "
@@ -77,9 +79,10 @@ def study(
     ] = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Explore, fit and evaluate every cell; finished cells in OUT are kept (a rerun resumes)."""
+    """Explore, fit and evaluate every cell; finished cells in OUT are kept (a rerun resumes).
+    Writes cells.csv (and .parquet), oracle.csv, summary.md, settings.json and figures."""
     require_extra("study", "gyre study")
-    from app.experiments.study import StudyOutError, run_study, settings_of
+    from app.experiments.study import StudyOutError, oracle_of, run_study, settings_of
     from app.experiments.study_curves_report import within_markdown, write_curve_figure
     from app.experiments.study_report import summary_markdown, write_cells, write_figures
 
@@ -104,7 +107,7 @@ def study(
         raise typer.Exit(code=1) from None
     command = shlex.join(["gyre", "study", "--grid", str(grid), "--out", str(out)])
     command += " --quick" * quick + " --finished-only" * finished_only
-    write_cells(rows, out)
+    write_cells(rows, oracle_of(settings, out), out)
     summary = summary_markdown(rows, command)
     if finished_only:
         summary += unfinished_note(settings, rows)

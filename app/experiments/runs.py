@@ -10,7 +10,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from app.control.events import LoopEvent, RevolutionEvent
-from app.control.programs import Mode, PolicyProgram, ScheduleProgram
+from app.control.programs import Mode, PolicyProgram, Program, ScheduleProgram
 from app.experiments.dataset import transitions_from_revolutions
 from app.learning import EvaluationSummary, Policy, TransitionSet, summarize
 from app.progress import SILENT, Progress
@@ -37,10 +37,15 @@ def counting_revolutions(session: SimSession, progress: Progress) -> SimSession:
     return session
 
 
-def explore_run(actions: Sequence[str], seed: int, run: int, progress: Progress = SILENT) -> list:
-    """The revolutions of one exploration run, on a fresh rig from rest."""
+def explore_run(
+    program: Sequence[str] | Program, seed: int, run: int, progress: Progress = SILENT
+) -> list:
+    """The revolutions of one exploration run, on a fresh rig from rest: a schedule's actions,
+    or an exploration program (one that chooses as it goes)."""
     session = counting_revolutions(sim_session(seed=run_seed(seed, run)), progress)
-    return session.run(ScheduleProgram(list(actions), label=f"run {run}"))
+    if isinstance(program, Sequence):
+        program = ScheduleProgram(list(program), label=f"run {run}")
+    return session.run(program)
 
 
 def explore(

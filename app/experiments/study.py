@@ -9,9 +9,9 @@ finished task is written to DIR at once, so a killed study resumes where it stop
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
-import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
@@ -20,11 +20,13 @@ from typing import Any
 
 import joblib
 
-from app.control.schedules import probing_run, probing_run_length
+from app.control.schedules import probing_run_length
 from app.experiments.dataset import transitions_from_revolutions
-from app.experiments.runs import EVALUATION_RUN, evaluate, explore_run, run_seed
+from app.experiments.exploration import exploration_runs, exploration_summary
+from app.experiments.runs import EVALUATION_RUN, evaluate, run_seed
 from app.experiments.study_curves import (
     CurveTask,
+    TaskClock,
     curve_rows,
     curve_tasks,
     evaluation_of,
@@ -50,7 +52,11 @@ class OracleTask:
 
 @dataclass(frozen=True)
 class LearnerTask:
-    """One configuration on one seed: explore, then fit and evaluate it for every α."""
+    """One configuration on one seed: explore, then fit and evaluate it for every α.
+
+    Its key hashes the configuration's repr, exploration scheme included: the cells of grids
+    from before the exploration axis (whose rows lack its columns) are not reused.
+    """
 
     config: Config
     seed: int
@@ -66,26 +72,28 @@ Task = OracleTask | LearnerTask | CurveTask
 
 def oracle_rows(task: OracleTask, grid: Grid) -> list[dict[str, Any]]:
     """H̄ and C̄ of the threshold over `grid.revolutions` revolutions from rest."""
+    clock = TaskClock()
     evaluation = evaluate(
         ThresholdPolicy(task.theta), grid.revolutions, run_seed(task.seed, EVALUATION_RUN)
     )
     summary = evaluation.summary(0.0)
-    return [
-        {"seed": task.seed, "theta": task.theta, "h_bar": summary.h_bar, "c_bar": summary.c_bar}
-    ]
+    row = {"seed": task.seed, "theta": task.theta, "h_bar": summary.h_bar, "c_bar": summary.c_bar}
+    return clock.share([row])
 
 
 def learner_rows(task: LearnerTask, grid: Grid) -> list[dict[str, Any]]:
-    """Explore `budget` probing runs with the seed, then per α fit, evaluate and predict R̂.
+    """Explore `budget` runs by the cell's scheme, then per α fit, evaluate and predict R̂.
 
     Evaluations run on the seed's evaluation rig (common random numbers), so equal policies
     score equally and are run once.
     """
-    started = time.perf_counter()
-    config, actions = task.config, probing_run(range(1, grid.k_max + 1))
-    recorded = [explore_run(actions, task.seed, run) for run in range(config.budget)]
+    clock = TaskClock()
+    config = task.config
+    runs = exploration_runs(config, task.seed, grid.k_max)
+    recorded = list(itertools.islice(runs, config.budget))
     columns = feature_columns(config.features)
     transitions = transitions_from_revolutions(recorded, columns)
+    explored = exploration_summary(transitions)
     rows = []
     evaluated: list = []
     for alpha in grid.alphas:
@@ -98,6 +106,7 @@ def learner_rows(task: LearnerTask, grid: Grid) -> list[dict[str, Any]]:
                 "features": "+".join(config.features),
                 "grounding": config.grounding,
                 "n_states": config.n_states,
+                "exploration": config.exploration,
                 "budget": config.budget,
                 "alpha": alpha,
                 "seed": task.seed,
@@ -108,10 +117,11 @@ def learner_rows(task: LearnerTask, grid: Grid) -> list[dict[str, Any]]:
                 "c_bar": summary.c_bar,
                 "r_bar": summary.r_bar,
                 "r_hat": model.policy_r_hat,
+                "available_pairs": int(model.seed_models[0].estimate.available.sum()),
             }
+            | explored
         )
-    seconds = time.perf_counter() - started
-    return [row | {"seconds": seconds / len(rows)} for row in rows]
+    return clock.share(rows)
 
 
 def run_task(task: Task, grid: Grid) -> tuple[str, list[dict[str, Any]]]:
@@ -221,6 +231,14 @@ def run_study(
     return compare_with_oracle(cells, oracle)
 
 
+def oracle_of(grid: Grid, out: Path) -> list[dict[str, Any]]:
+    """The fixed thresholds' H̄ and C̄ on each seed's evaluation rig that the cells in `out`
+    were compared with (those finished)."""
+    store = StudyStore(out, grid)
+    tasks = [t for t in tasks_of(grid) if isinstance(t, OracleTask) and store.done(t)]
+    return [row for task in tasks for row in store.rows(task)]
+
+
 def finished_tasks(tasks: Sequence[Task], store: StudyStore) -> list[Task]:
     """The done oracle tasks, and the cells of the configurations with every seed done."""
     unfinished = {t.config for t in tasks if not isinstance(t, OracleTask) and not store.done(t)}
@@ -259,7 +277,14 @@ def compare_with_oracle(
 def settings_of(grid: Grid) -> dict[str, Any]:
     """The grid's fixed sizes, for the report."""
     fixed = asdict(
-        Config(tuple(grid.features), grid.grounding, grid.n_states, grid.budget, grid.learner)
+        Config(
+            tuple(grid.features),
+            grid.grounding,
+            grid.n_states,
+            grid.budget,
+            grid.learner,
+            grid.exploration,
+        )
     )
     return fixed | {
         "snapshots": grid.snapshots,

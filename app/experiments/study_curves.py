@@ -1,8 +1,9 @@
 """The cells of a snapshot grid: each learner learns once per seed and is evaluated at every
 snapshot of its experience, so one run gives the whole learning curve.
 
-- The model-based learner explores with the probing schedule up to its budget (each run on a
-  fresh rig from rest) and is fitted on the first `experience` revolutions, for every α.
+- The model-based learner explores by its scheme (app.experiments.exploration) up to its budget
+  (each run on a fresh rig from rest) and is fitted on the first `experience` revolutions, for
+  every α.
 - A model-free learner learns on-line, one run per α (its reward depends on α), and its greedy
   policy is frozen at each snapshot (app.experiments.model_free_runs).
 
@@ -19,14 +20,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from app.control.schedules import probing_run
+import numpy as np
+
 from app.experiments.dataset import transitions_from_revolutions
+from app.experiments.exploration import exploration_runs
 from app.experiments.model_free_runs import learn_with_snapshots
-from app.experiments.runs import EVALUATION_RUN, evaluate, explore_run, run_seed
+from app.experiments.runs import EVALUATION_RUN, evaluate, run_seed
 from app.experiments.study_grid import Config, Grid
 from app.learning import ThresholdPolicy, fit_model
 from app.learning.fit import FittedModel
-from app.learning.policies import Policy
+from app.learning.policies import Policy, TablePolicy
 from app.learning.transitions import TransitionSet
 from app.vision.features import feature_columns
 
@@ -57,7 +60,7 @@ def curve_tasks(grid: Grid, seeds: range) -> list[CurveTask]:
 
 def curve_rows(task: CurveTask, grid: Grid) -> list[dict[str, Any]]:
     """One row per snapshot and α: R̄, H̄, C̄ of the policy learnt from that much experience."""
-    started = time.perf_counter()
+    clock = TaskClock()
     config = task.config
     columns = feature_columns(config.features)
     snapshots = grid.snapshots_of(config)
@@ -79,19 +82,17 @@ def curve_rows(task: CurveTask, grid: Grid) -> list[dict[str, Any]]:
         for experience, policy in learnt:
             summary = evaluation_of(policy, evaluated, grid, task.seed).summary(task.alpha)
             rows.append(_row(config, task.seed, task.alpha, experience, summary, math.nan, policy))
-    seconds = time.perf_counter() - started
-    return [row | {"seconds": seconds / len(rows)} for row in rows]
+    return clock.share(rows)
 
 
 def _model_based(
     config: Config, columns: tuple[str, ...], seed: int, snapshots: Sequence[int], grid: Grid
 ) -> list[dict[str, Any]]:
-    """Probing runs up to the budget, fitted on each snapshot's first revolutions, every α."""
-    actions = probing_run(range(1, grid.k_max + 1))
-    run_ids = (run for run in range(10 * config.budget) if run != EVALUATION_RUN)
+    """Exploration runs up to the budget, fitted on each snapshot's first revolutions, every α."""
+    runs = exploration_runs(config, seed, grid.k_max)
     recorded: list[list] = []
     while sum(map(len, recorded)) < config.budget:
-        recorded.append(explore_run(actions, seed, next(run_ids)))
+        recorded.append(next(runs))
     rows, evaluated = [], []
     for experience in snapshots:
         transitions = transitions_from_revolutions(_first(recorded, experience), columns)
@@ -121,6 +122,7 @@ def _row(config: Config, seed: int, alpha: float, experience: int, summary, r_ha
         "features": "+".join(config.features),
         "grounding": config.grounding,
         "n_states": config.n_states,
+        "exploration": config.exploration,
         "budget": experience,
         "alpha": alpha,
         "seed": seed,
@@ -132,6 +134,36 @@ def _row(config: Config, seed: int, alpha: float, experience: int, summary, r_ha
         "r_bar": summary.r_bar,
         "r_hat": r_hat,
     }
+
+
+class TaskClock:
+    """A task's wall and CPU time (its process's, time.process_time), shared out over its rows:
+    summed over a study's rows they give what the study cost."""
+
+    def __init__(self) -> None:
+        self.wall, self.cpu = time.perf_counter(), time.process_time()
+
+    def share(self, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        wall = (time.perf_counter() - self.wall) / len(rows)
+        cpu = (time.process_time() - self.cpu) / len(rows)
+        return [row | {"seconds": wall, "cpu_seconds": cpu} for row in rows]
+
+
+def _alike(one: Policy, other: Policy) -> bool:
+    if isinstance(one, ThresholdPolicy) and isinstance(other, ThresholdPolicy):
+        return one == other
+    if not (isinstance(one, TablePolicy) and isinstance(other, TablePolicy)):
+        return False
+    a, b = one.grounding, other.grounding
+    return (
+        one.features == other.features
+        and np.array_equal(one.actions, other.actions)
+        and (a.method, a.exact_column) == (b.method, b.exact_column)
+        and all(
+            (x is None and y is None) or (x is not None and y is not None and np.array_equal(x, y))
+            for x, y in ((a.centers, b.centers), (a.mean, b.mean), (a.scale, b.scale))
+        )
+    )
 
 
 def fit_cell(transitions: TransitionSet, alpha: float, config: Config, grid: Grid) -> FittedModel:
@@ -147,10 +179,11 @@ def fit_cell(transitions: TransitionSet, alpha: float, config: Config, grid: Gri
 
 
 def evaluation_of(policy: Policy, evaluated: list, grid: Grid, seed: int):
-    """The evaluation of `policy`, reusing that of an equal threshold (ThresholdPolicy is a
-    value; other policies are evaluated each time)."""
+    """The evaluation of `policy`, reusing that of a policy that decides alike (an equal
+    threshold, or a table of the same states and actions: at α = 1 and 2 a model often gives
+    one); other policies are evaluated each time. Evaluations are deterministic for a seed."""
     for done, evaluation in evaluated:
-        if isinstance(policy, ThresholdPolicy) and done == policy:
+        if _alike(done, policy):
             return evaluation
     evaluation = evaluate(policy, grid.revolutions, run_seed(seed, EVALUATION_RUN))
     evaluated.append((policy, evaluation))

@@ -19,7 +19,7 @@ TOLERANCE = 0.03
 # The figure's axis spans the experiment's range even where a learner stopped short of it.
 AXIS_REVOLUTIONS = (80, 125_000)
 PAPER_REVOLUTIONS = 530
-LINE_COLUMNS = ("learner", "features", "grounding", "n_states")
+LINE_COLUMNS = ("learner", "features", "grounding", "n_states", "exploration")
 
 
 def curves(rows: Sequence[dict[str, Any]], alpha: float) -> dict[tuple, dict[int, list[dict]]]:
@@ -48,8 +48,10 @@ def experience_to_within(points: dict[int, list[dict]], tolerance: float = TOLER
 
 
 def label(key: tuple) -> str:
-    learner, features, grounding, n_states = key
-    if learner in ("model_based", "q_learning"):
+    learner, features, grounding, n_states, exploration = key
+    if learner == "model_based":
+        return f"{learner} ({features}, {grounding}, N_s={n_states}, {exploration})"
+    if learner == "q_learning":
         return f"{learner} ({features}, {grounding}, N_s={n_states})"
     return f"{learner} ({features})"
 

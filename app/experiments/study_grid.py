@@ -1,9 +1,10 @@
 """A study's grid (TOML): sweeps over learner configurations, each run on every α and seed.
 
-Two kinds of grid. Without `snapshots`, each cell explores `budget` runs of the probing schedule,
-fits and is evaluated. With `snapshots` (revolutions of experience), each configuration learns
-once per seed up to `budget` revolutions and is evaluated at every snapshot on the way: the
-learning curve of the sample-efficiency experiment, where model-free learners take part.
+Two kinds of grid. Without `snapshots`, each cell explores `budget` runs (each as long as one run
+of the probing schedule) by its `exploration` scheme, fits and is evaluated. With `snapshots`
+(revolutions of experience), each configuration learns once per seed up to `budget` revolutions
+and is evaluated at every snapshot on the way: the learning curve of the sample-efficiency
+experiment, where model-free learners take part.
 """
 
 from __future__ import annotations
@@ -20,12 +21,17 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from app.learning.grounding import GroundingMethod
 from app.vision.features import FEATURE_GROUPS, feature_columns
 
-Axis = Literal["features", "grounding", "n_states", "budget", "learner"]
-AXES: tuple[Axis, ...] = ("features", "grounding", "n_states", "budget", "learner")
+Axis = Literal["features", "grounding", "n_states", "budget", "learner", "exploration"]
+AXES: tuple[Axis, ...] = ("features", "grounding", "n_states", "budget", "learner", "exploration")
 # model_based: the paper's (explore with the probing schedule, then fit); the rest are
 # app.learning.model_free's, and PPO of Stable-Baselines3 (the optional extra gyre[rl]).
 Learner = Literal["model_based", "q_learning", "tile_q", "ppo"]
 MODEL_FREE: tuple[Learner, ...] = ("q_learning", "tile_q", "ppo")
+# How the model-based learner's data is gathered (app.experiments.exploration): the paper's
+# probing schedule, random actions, or optimism for rarely tried state–action pairs. A model-free
+# learner explores on-line by its own ε-greedy rule, so it takes the default alone.
+Exploration = Literal["probing", "random", "optimistic"]
+EXPLORATIONS: tuple[Exploration, ...] = ("probing", "random", "optimistic")
 MAX_PROBING_RUNS = 64
 MAX_EXPERIENCE = 100_000
 
@@ -36,20 +42,22 @@ class GridError(ValueError):
 
 @dataclass(frozen=True, order=True)
 class Config:
-    """One learner: state features, grounding, N_s, exploration budget (probing runs, or the
-    most revolutions of experience in a snapshot grid) and the learning method."""
+    """One learner: state features, grounding, N_s, exploration budget (runs of a probing run's
+    length, or the most revolutions of experience in a snapshot grid), the learning method and
+    the exploration scheme. Its repr names the cell's cached tasks (study.LearnerTask.key)."""
 
     features: tuple[str, ...]
     grounding: GroundingMethod
     n_states: int
     budget: int
     learner: Learner = "model_based"
+    exploration: Exploration = "probing"
 
     @property
     def label(self) -> str:
         return (
             f"{self.learner} {'+'.join(self.features)} {self.grounding} N_s={self.n_states} "
-            f"b={self.budget}"
+            f"b={self.budget} {self.exploration}"
         )
 
 
@@ -63,6 +71,7 @@ class Sweep(BaseModel):
     n_states: list[int] | None = None
     budget: list[int] | None = None
     learner: list[Learner] | None = None
+    exploration: list[Exploration] | None = None
 
     @field_validator("features")
     @classmethod
@@ -75,9 +84,10 @@ class Sweep(BaseModel):
 class Grid(BaseModel):
     """The grid file: defaults of each axis, the sweeps, α values, seeds and evaluation sizes.
 
-    budget is counted in runs of the paper's probing schedule a1^k a0^k a1^k a0^10, k = 1…k_max
-    (265 revolutions each for k_max = 10; 2 runs are the paper's ≈ 530 transitions), or, in a
-    grid with `snapshots`, in revolutions of experience (the most a configuration learns from).
+    budget is counted in runs as long as one of the paper's probing schedule a1^k a0^k a1^k a0^10,
+    k = 1…k_max (265 revolutions each for k_max = 10; 2 runs are the paper's ≈ 530 transitions),
+    whatever the exploration scheme plays in them, or, in a grid with `snapshots`, in revolutions
+    of experience (the most a configuration learns from).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -86,6 +96,7 @@ class Grid(BaseModel):
     n_states: int = Field(10, ge=1, le=200)
     budget: int = Field(2, ge=1, le=MAX_EXPERIENCE)
     learner: Learner = "model_based"
+    exploration: Exploration = "probing"
     alphas: list[float] = Field([1.0, 2.0], min_length=1)
     seeds: int = Field(10, ge=1, le=1000)
     k_max: int = Field(10, ge=1, le=20)
@@ -117,6 +128,11 @@ class Grid(BaseModel):
         for config in self.configs():
             if self.snapshots is None and config.learner in MODEL_FREE:
                 raise ValueError(f"learner {config.learner!r} needs a grid with snapshots")
+            if config.learner in MODEL_FREE and config.exploration != "probing":
+                raise ValueError(
+                    f"exploration {config.exploration!r} is for the model-based learner; "
+                    f"{config.learner!r} explores on-line (put it in a sweep of its own)"
+                )
             if self.snapshots is None and config.budget > MAX_PROBING_RUNS:
                 raise ValueError(f"budget must be at most {MAX_PROBING_RUNS} probing runs")
             if self.snapshots is not None and config.budget < self.snapshots[0]:
@@ -130,9 +146,11 @@ class Grid(BaseModel):
         found: dict[Config, None] = {}
         for sweep in self.sweeps:
             axes = [getattr(sweep, axis) or [self._default(axis)] for axis in AXES]
-            for features, grounding, n_states, budget, learner in itertools.product(*axes):
+            for features, grounding, n_states, budget, learner, exploration in itertools.product(
+                *axes
+            ):
                 names = tuple(n for n in FEATURE_GROUPS if n in feature_columns_of(features))
-                found[Config(names, grounding, n_states, budget, learner)] = None
+                found[Config(names, grounding, n_states, budget, learner, exploration)] = None
         return list(found)
 
     def snapshots_of(self, config: Config) -> list[int]:

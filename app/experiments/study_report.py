@@ -15,7 +15,9 @@ import pyarrow.parquet
 from matplotlib.figure import Figure
 from scipy.stats import bootstrap
 
-CONFIG_COLUMNS = ("learner", "features", "grounding", "n_states", "budget", "alpha")
+CONFIG_COLUMNS = ("learner", "features", "grounding", "n_states", "exploration", "budget", "alpha")
+# Learners whose state is not grounded: their grounding and N_s mean nothing (the summary's "—").
+UNGROUNDED = ("tile_q", "ppo")
 SUMMARY_COLUMNS = (
     ("r_bar", "R̄"),
     ("h_bar", "H̄"),
@@ -26,11 +28,15 @@ SUMMARY_COLUMNS = (
 BOOTSTRAP_RESAMPLES = 2000
 
 
-def write_cells(rows: Sequence[dict[str, Any]], out: Path) -> None:
-    """cells.parquet and cells.csv, one row per configuration × α × seed."""
+def write_cells(
+    rows: Sequence[dict[str, Any]], oracle: Sequence[dict[str, Any]], out: Path
+) -> None:
+    """cells.parquet and cells.csv, one row per configuration × α × seed, and oracle.csv, one
+    per fixed threshold and seed: every number of the summary can be recomputed from them."""
     table = pa.Table.from_pylist(list(rows))
     pyarrow.parquet.write_table(table, out / "cells.parquet")
     pyarrow.csv.write_csv(table, out / "cells.csv")
+    pyarrow.csv.write_csv(pa.Table.from_pylist(list(oracle)), out / "oracle.csv")
 
 
 def groups(rows: Sequence[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
@@ -65,18 +71,22 @@ def summary_markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
         f"{BOOTSTRAP_RESAMPLES} resamples). Regret = R̄ of the best fixed threshold at the same α "
         "and seed − the learner's R̄: negative where the learner beats every threshold.",
         "",
-        "| learner | features | grounding | N_s | budget | α | seeds | "
+        "| learner | features | grounding | N_s | exploration | budget | α | seeds | "
         + " | ".join(label for _, label in SUMMARY_COLUMNS)
         + " | threshold policies |",
-        "|---|---|---|---|---|---|---|" + "---|" * len(SUMMARY_COLUMNS) + "---|",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(SUMMARY_COLUMNS) + "---|",
     ]
     for key, cells in groups(rows).items():
-        learner, features, grounding, n_states, budget, alpha = key
+        learner, features, grounding, n_states, exploration, budget, alpha = key
+        if learner in UNGROUNDED:
+            grounding, n_states = "—", "—"
+        if learner != "model_based":
+            exploration = "on-line"
         stats = [_cell(mean_ci([c[column] for c in cells])) for column, _ in SUMMARY_COLUMNS]
         thresholds = sum(bool(c["is_threshold"]) for c in cells)
         lines.append(
-            f"| {learner} | {features} | {grounding} | {n_states} | {budget} | {alpha:g} | "
-            f"{len(cells)} | " + " | ".join(stats) + f" | {thresholds}/{len(cells)} |"
+            f"| {learner} | {features} | {grounding} | {n_states} | {exploration} | {budget} | "
+            f"{alpha:g} | {len(cells)} | " + " | ".join(stats) + f" | {thresholds}/{len(cells)} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -4,13 +4,15 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
+import pyarrow.csv
 import pyarrow.parquet
 import pytest
 
-from app.experiments.study import compare_with_oracle, run_study
-from app.experiments.study_grid import Config, GridError, load_grid
+from app.experiments.study import LearnerTask, compare_with_oracle, run_study
+from app.experiments.study_grid import EXPLORATIONS, Config, GridError, load_grid
 from app.experiments.study_report import mean_ci, summary_markdown
 
 TINY = """
@@ -110,13 +112,13 @@ def test_a_study_writes_its_outputs_and_resumes_where_it_stopped(tmp_path):
     assert lost.exists()
     assert all(path.stat().st_mtime_ns == stamp for path, stamp in stamps.items())
     assert [without_time(r) for r in again] == [without_time(r) for r in rows]
-    assert "| h_bar | kmeans | 4 | 1 | 2 | 2 |" in summary_markdown(again, "gyre study")
+    assert "| h_bar | kmeans | 4 | probing | 1 | 2 | 2 |" in summary_markdown(again, "gyre study")
     with pytest.raises(ValueError, match="another grid"):
         run_study(grid.model_copy(update={"seeds": 3}), out)
 
 
 def without_time(row: dict) -> dict:
-    return {k: v for k, v in row.items() if k != "seconds"}
+    return {k: v for k, v in row.items() if k not in ("seconds", "cpu_seconds")}
 
 
 @pytest.mark.slow
@@ -139,6 +141,11 @@ def test_the_quick_study_from_the_command_line(tmp_path):
     assert table.num_rows == len(load_grid(Path("examples/study-default.toml"), True).configs()) * 4
     assert {"r_bar", "h_bar", "c_bar", "r_hat_error", "regret"} <= set(table.column_names)
     assert (out / "cells.csv").read_text().count("\n") == table.num_rows + 1
+    assert {"exploration", "cpu_seconds", "explored_h_bar"} <= set(table.column_names)
+    thresholds = pyarrow.csv.read_csv(out / "oracle.csv")
+    assert thresholds.num_rows == 2 * 4 and {"theta", "h_bar", "c_bar"} <= set(
+        thresholds.column_names
+    )
     summary = (out / "summary.md").read_text()
     assert "--quick" in summary and "| h_bar+prev_action | product |" in summary
     assert json.loads((out / "settings.json").read_text())["seeds"] == 2
@@ -146,9 +153,28 @@ def test_the_quick_study_from_the_command_line(tmp_path):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_exploration_is_an_axis_and_part_of_each_cells_key():
+    grid = load_grid(Path("examples/study-default.toml"))
+    schemes = {}
+    for config in grid.configs():
+        schemes.setdefault((config.features, config.budget), set()).add(config.exploration)
+    for features in (("h_bar",), ("h_bar", "phase"), ("h_bar", "h_std"), ("h_bar", "prev_action")):
+        assert schemes[(features, 2)] == {"probing", "random", "optimistic"}, features
+    assert schemes[(("h_bar",), 1)] == schemes[(("h_bar",), 4)] == schemes[(("h_bar",), 2)]
+    probing = Config(("h_bar",), "kmeans", 10, 2)
+    keys = {LearnerTask(replace(probing, exploration=e), 0).key for e in EXPLORATIONS}
+    assert len(keys) == 3  # cached cells of one scheme are never another's
+
+
 @pytest.mark.parametrize(
     "text, key",
     [
+        ("[[sweeps]]\nname = 'x'\nexploration = ['greedy']\n", "exploration"),
+        (
+            "snapshots = [100]\nbudget = 100\n[[sweeps]]\nname = 'x'\nlearner = ['tile_q']\n"
+            "exploration = ['random']\n",
+            "exploration",
+        ),
         ("learner = 'q_learning'\n[[sweeps]]\nname = 'x'\n", "snapshots"),
         ("budget = 100\n[[sweeps]]\nname = 'x'\n", "probing runs"),
         ("snapshots = [100, 1000]\nbudget = 50\n[[sweeps]]\nname = 'x'\n", "budget"),
