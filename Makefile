@@ -7,7 +7,7 @@ NODE_STAMP := frontend/node_modules/.installed
 DIST := frontend/dist/index.html
 FRONTEND_SOURCES := $(shell find frontend/src -type f) frontend/index.html frontend/vite.config.ts
 
-.PHONY: run test test-fast test-fast-loaded lint api-types chromium format bench clean wheel image
+.PHONY: run test test-fast test-fast-loaded lint api-types chromium format bench docs clean wheel image
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -70,7 +70,8 @@ format: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff check --fix .
 	cd frontend && npm run format
 
-# Every benchmark once, into benchmarks/results.json; the README's speed table is written from it.
+# Every benchmark once, into benchmarks/results.json; the README's speed table and the numbers of
+# the docs that quote it are then written from it (make docs).
 bench: $(STAMP)
 	rm -f benchmarks/results.json
 	$(BIN)/python benchmarks/sim_speed.py
@@ -83,7 +84,13 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/db_growth.py
 	$(BIN)/python benchmarks/fit_scale.py
 	$(BIN)/python benchmarks/fit_load.py
-	$(BIN)/python benchmarks/readme_table.py
+	$(BIN)/python benchmarks/settle.py
+	$(BIN)/python -m doc_numbers
+
+# Every generated number of README.md and docs/*.md rewritten from its committed artifact
+# (tests/test_docs_numbers.py fails while one differs).
+docs: $(STAMP)
+	$(BIN)/python -m doc_numbers
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache frontend/node_modules frontend/dist build dist

@@ -4,6 +4,10 @@ Every run goes through the product's control loop on a fresh rig (`app.rig.simul
 measured as the product measures it: rendered camera, vision, revolution bookkeeping.
 
 Run: .venv/bin/python benchmarks/calibrate_sim.py [--seeds 20] [--policy-seeds 10]
+         [--set NAME=VALUE ...] [--criteria 1,2,…] [--out docs/calibration/rig.json]
+
+docs/calibration.md's numbers are generated from the JSON of `--out` (`make docs`): the default
+rig's in docs/calibration/rig.json, every variant tried in docs/calibration/variants/.
 """
 
 from __future__ import annotations
@@ -11,6 +15,8 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import json
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -38,6 +44,21 @@ CLIMB_REVOLUTIONS = 40
 WEAK_REVOLUTIONS = 50
 DECAY_REVOLUTIONS = 30
 POLICY_REVOLUTIONS = 300
+THRESHOLD_FRACTIONS = (math.inf, 0.98, 0.96, 0.94, 0.92, 0.9, 0.85, 0.8, 0.7)
+RECOVERY_COASTS = (1, 2, 4, 6, 8)
+# Open-loop patterns (repeated), each after 20 revolutions of a1; revolutions 100–600 are kept.
+ORBIT_PATTERNS = (
+    ("a1",),
+    ("a1", "a1", "a0"),
+    ("a1", "a0"),
+    ("a1", "a1", "a0", "a0"),
+    ("a1", "a0", "a1", "a0", "a0"),
+    ("a1", "a0", "a0"),
+)
+PATTERN_REVOLUTIONS = 600
+PATTERN_KEPT = slice(100, 600)
+PATTERN_SEEDS = 2
+CRITERIA = ("1", "2", "3", "4", "5", "6", "recovery", "patterns")
 # Table 1 rows α = 1, 2 over the paper's H_hi (its α = 0 row): θ, H̄ and the C̄ its rig spent.
 PAPER_H_HI = PAPER_TABLE1[0.0][1]
 PAPER_THRESHOLD_ROWS = {
@@ -169,6 +190,138 @@ def spread_ratio(
     return out
 
 
+def open_loop_patterns(params: SimParams, seeds: int) -> list[dict]:
+    """H̄ and C̄ of each repeated action pattern played open loop after 20 revolutions of a1,
+    over revolutions 100–600 of one run per seed: which orbits the rig can hold at all."""
+    rows = []
+    for pattern in ORBIT_PATTERNS:
+        h_bars, costs = [], []
+        for seed in range(seeds):
+            run = RigRun.start(params, seed)
+            run.revolution("a0")
+            actions = ["a1"] * 20 + (pattern * PATTERN_REVOLUTIONS)[: PATTERN_REVOLUTIONS - 20]
+            done = run.session.run(ScheduleProgram(actions, label="pattern", mode=Mode.EVALUATION))
+            h = h_bars(done)[PATTERN_KEPT]
+            cost = np.array([r.cost for r in done])[PATTERN_KEPT]
+            h_bars.append(np.nanmean(h))
+            costs.append(np.mean(cost[np.isfinite(h)]))
+        rows.append({"pattern": " ".join(pattern), "h_bar": _mean(h_bars), "c_bar": _mean(costs)})
+    return rows
+
+
+def _mean(values) -> float:
+    return float(np.mean(values))
+
+
+def calibrate(
+    params: SimParams,
+    seeds: int,
+    policy_seeds: int,
+    criteria: set[str],
+    fractions: tuple[float, ...] = THRESHOLD_FRACTIONS,
+) -> dict:
+    """Every criterion asked for, as a JSON-ready dict (docs/calibration.md is written from it);
+    criterion 5 sweeps θ over `fractions` of H_hi."""
+    started = time.process_time()
+    result: dict = {"seeds": seeds, "policy_seeds": policy_seeds}
+    runs = [climb_and_decay(params, s) for s in range(seeds)]
+    h_rest = float(np.nanmean([r[0] for r in runs]))
+    h_hi_seed = np.array([np.nanmean(r[1][HIGH_REVOLUTIONS]) for r in runs])
+    h_hi = float(h_hi_seed.mean())
+    result |= {"h_rest_px": h_rest, "h_hi_px": h_hi, "h_hi_seed_std_px": float(h_hi_seed.std())}
+    if "1" in criteria:
+        firsts = [first_reaching(r[1], 0.9 * hi) for r, hi in zip(runs, h_hi_seed, strict=True)]
+        within = []
+        for r, hi, first in zip(runs, h_hi_seed, firsts, strict=True):
+            after = r[1][(first or CLIMB_REVOLUTIONS) :]
+            within.extend(np.abs(after - hi) <= 0.15 * hi)
+        result["climb"] = {"first_at_0.9_h_hi": firsts, "within_15_percent": float(np.mean(within))}
+    if "2" in criteria:
+        weak = [
+            np.nanmax(RigRun.start(params, s, WEAK_A1).plan(["a0"] + ["a1"] * WEAK_REVOLUTIONS))
+            for s in range(seeds)
+        ]
+        result["weak_max_px"] = float(max(weak))
+    if "3" in criteria:
+        level = h_rest + 0.2 * (h_hi - h_rest)
+        result["decay"] = {
+            "level_px": level,
+            "revolutions": [first_below(r[2], level) for r in runs],
+        }
+    if "4" in criteria:
+        transitions = [t for s in range(seeds) for t in probing_transitions(params, s)]
+        spread = spread_ratio(transitions, 0.3 * h_hi, 0.85 * h_hi)
+        result["spread"] = {
+            "band_px": [0.3 * h_hi, 0.85 * h_hi],
+            **{a: {"n": n, "residual_std_px": std} for a, (n, std) in spread.items()},
+        }
+    if "5" in criteria:
+        result["thresholds"] = [
+            {
+                "fraction": fraction,
+                **dict(
+                    zip(
+                        ("h_bar", "c_bar"),
+                        mean_over_seeds(params, policy_seeds, fraction * h_hi),
+                        strict=True,
+                    )
+                ),
+            }
+            for fraction in fractions
+        ]
+    if "6" in criteria:
+        result["paper_thresholds"] = []
+        for alpha, (fraction, paper_h, paper_c) in PAPER_THRESHOLD_ROWS.items():
+            h_bar, cost = mean_over_seeds(params, policy_seeds, fraction * h_hi)
+            result["paper_thresholds"].append(
+                {
+                    "alpha": alpha,
+                    "fraction": fraction,
+                    "h_bar": h_bar,
+                    "c_bar": cost,
+                    "paper_h_bar_fraction": paper_h,
+                    "paper_c_bar": paper_c,
+                }
+            )
+    if "recovery" in criteria:
+        result["recovery"] = []
+        for k in RECOVERY_COASTS:
+            found = [recovery(params, s, k) for s in range(policy_seeds)]
+            result["recovery"].append(
+                {"coast": k, "low_px": _mean([f[0] for f in found]), "a1": [f[1] for f in found]}
+            )
+    if "patterns" in criteria:
+        result["patterns"] = open_loop_patterns(params, PATTERN_SEEDS)
+    result["cpu_s"] = time.process_time() - started
+    return result
+
+
+def report(result: dict) -> None:
+    """What `calibrate` measured, as lines to read."""
+    h_hi = result["h_hi_px"]
+    print(f"H_rest = {result['h_rest_px']:.2f} px, H_hi = {h_hi:.2f} px")
+    for key in ("climb", "weak_max_px", "decay", "spread"):
+        if key in result:
+            print(f"{key}: {result[key]}")
+    for row in result.get("thresholds", ()):
+        h_bar, c_bar = row["h_bar"], row["c_bar"]
+        print(
+            f"θ = {row['fraction']:g}·H_hi: H̄ {h_bar:.2f}, C̄ {c_bar:.2f}, R(α=1) "
+            f"{h_bar - c_bar:.2f}, R(α=2) {h_bar - 2 * c_bar:.2f}"
+        )
+    for row in result.get("paper_thresholds", ()):
+        print(
+            f"paper's θ at α = {row['alpha']:g}: H̄ {row['h_bar'] / h_hi:.3f}·H_hi, "
+            f"C̄ {row['c_bar']:.2f} (paper {row['paper_h_bar_fraction']:.3f}·H_hi, "
+            f"{row['paper_c_bar']:.2f})"
+        )
+    for row in result.get("recovery", ()):
+        print(f"after {row['coast']} of coasting (H̄ {row['low_px']:.1f} px): a1 {row['a1']}")
+    for row in result.get("patterns", ()):
+        print(f"open loop {row['pattern']}: H̄ {row['h_bar']:.2f}, C̄ {row['c_bar']:.2f}")
+    print(f"CPU time {result['cpu_s']:.0f} s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=20)
@@ -176,77 +329,33 @@ def main() -> None:
     parser.add_argument(
         "--set", nargs="*", default=[], metavar="NAME=VALUE", help="override SimParams fields"
     )
+    parser.add_argument(
+        "--criteria",
+        default=",".join(CRITERIA),
+        help=f"which to measure, of {','.join(CRITERIA)} (H_rest and H_hi always)",
+    )
+    parser.add_argument(
+        "--thresholds",
+        default=",".join(f"{f:g}" for f in THRESHOLD_FRACTIONS),
+        help="criterion 5's θ as fractions of H_hi (inf: always a1)",
+    )
+    parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args()
-    overrides = dict(item.split("=", 1) for item in args.set)
-    params = dataclasses.replace(
-        SimParams(), **{k: ast.literal_eval(v) for k, v in overrides.items()}
-    )
-    seeds = range(args.seeds)
+    overrides = {k: ast.literal_eval(v) for k, v in (item.split("=", 1) for item in args.set)}
+    params = dataclasses.replace(SimParams(), **overrides)
+    criteria = set(args.criteria.split(","))
+    if not criteria <= set(CRITERIA):
+        parser.error(f"--criteria: unknown {sorted(criteria - set(CRITERIA))}")
     print(params)
-
     print(f"advance(0.72) costs {advance_cost_ms(params):.2f} ms of CPU")
-    started = time.process_time()
-    runs = [climb_and_decay(params, s) for s in seeds]
-    h_rest = float(np.nanmean([r[0] for r in runs]))
-    h_hi_seed = np.array([np.nanmean(r[1][HIGH_REVOLUTIONS]) for r in runs])
-    h_hi = float(h_hi_seed.mean())
-    firsts = [first_reaching(r[1], 0.9 * hi) for r, hi in zip(runs, h_hi_seed, strict=True)]
-    within = []
-    for r, hi, first in zip(runs, h_hi_seed, firsts, strict=True):
-        after = r[1][(first or CLIMB_REVOLUTIONS) :]
-        within.extend(np.abs(after - hi) <= 0.15 * hi)
-    ok_first = sum(f is not None and 3 <= f <= 6 for f in firsts) / len(firsts)
-    print(f"\nH_rest = {h_rest:.2f} px, H_hi = {h_hi:.2f} px (per-seed std {h_hi_seed.std():.2f})")
-    print(f"1. first revolution reaching 0.9·H_hi: {firsts}")
-    print(f"   in 3..6: {ok_first:.0%} of seeds (need ≥ 90 %)")
-    print(f"   revolutions within ±15 % of H_hi afterwards: {np.mean(within):.1%} (need ≥ 95 %)")
-
-    weak_max = [
-        np.nanmax(RigRun.start(params, s, WEAK_A1).plan(["a0"] + ["a1"] * WEAK_REVOLUTIONS))
-        for s in seeds
-    ]
-    print(
-        f"2. weak ellipse, max H̄ over {WEAK_REVOLUTIONS} revolutions: "
-        f"{max(weak_max):.2f} px = {max(weak_max) / h_hi:.2f}·H_hi (need < 0.70)"
-    )
-
-    level = h_rest + 0.2 * (h_hi - h_rest)
-    drops = [first_below(r[2], level) for r in runs]
-    print(f"3. a0 revolutions until H̄ < H_rest + 0.2·(H_hi − H_rest) = {level:.1f} px: {drops}")
-    print(f"   in 6..14: {sum(d is not None and 6 <= d <= 14 for d in drops) / len(drops):.0%}")
-
-    transitions = [t for s in seeds for t in probing_transitions(params, s)]
-    spread = spread_ratio(transitions, 0.3 * h_hi, 0.85 * h_hi)
-    ratio = spread["a1"][1] / spread["a0"][1]
-    print(
-        f"4. probing, next-H̄ residual std from {0.3 * h_hi:.0f}–{0.85 * h_hi:.0f} px: "
-        f"a1 {spread['a1'][1]:.2f} px (n={spread['a1'][0]}), "
-        f"a0 {spread['a0'][1]:.2f} px (n={spread['a0'][0]}), ratio {ratio:.1f}"
-    )
-
-    print(
-        f"5. threshold policies over {args.policy_seeds} seeds × {POLICY_REVOLUTIONS} revolutions"
-    )
-    print("   θ/H_hi   H̄      C̄     R(α=1)  R(α=2)")
-    for fraction in (np.inf, 0.98, 0.96, 0.94, 0.92, 0.9, 0.85, 0.8, 0.7):
-        h_bar, cost = mean_over_seeds(params, args.policy_seeds, fraction * h_hi)
-        print(
-            f"   {fraction:6.2f}  {h_bar:6.2f}  {cost:5.2f}  {h_bar - cost:6.2f}  "
-            f"{h_bar - 2 * cost:6.2f}"
-        )
-    print("6. the paper's thresholds, as fractions of its H_hi, against what its rig measured")
-    for alpha, (fraction, paper_h, paper_c) in PAPER_THRESHOLD_ROWS.items():
-        h_bar, cost = mean_over_seeds(params, args.policy_seeds, fraction * h_hi)
-        print(
-            f"   α = {alpha:g}: θ = {fraction:.3f}·H_hi: H̄ {h_bar / h_hi:.3f}·H_hi, C̄ {cost:.2f} "
-            f"(paper {paper_h:.3f}·H_hi, {paper_c:.2f})"
-        )
-    print("   a1 revolutions to regain 0.9·H_hi after coasting k revolutions (from rest: see 1.)")
-    for k in (2, 4, 6, 8):
-        results = [recovery(params, s, k) for s in range(args.policy_seeds)]
-        low_px = np.mean([r[0] for r in results])
-        print(f"   k={k}, from H̄ {low_px:5.1f} px: {[r[1] for r in results]}")
-    print(f"\nCPU time {time.process_time() - started:.0f} s")
+    fractions = tuple(float(f) for f in args.thresholds.split(","))
+    result = calibrate(params, args.seeds, args.policy_seeds, criteria, fractions)
+    report(result)
+    if args.out is not None:
+        document = {"overrides": overrides, "params": dataclasses.asdict(params)} | result
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(document, indent=2) + "\n")
+        print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """H̄ of the simulated ball left at rest, and of a ball coasting down from the a1 orbit: what the
-[settle] rest band (app.rig.config.SettleSection) is chosen from.
+[settle] rest band (app.rig.config.SettleSection) is chosen from. Recorded as `settle` in
+benchmarks/results.json (docs/safety.md quotes it).
 
     .venv/bin/python benchmarks/settle.py
 """
@@ -7,6 +8,7 @@
 from __future__ import annotations
 
 import numpy as np
+from results import record  # a sibling script: run as python benchmarks/settle.py
 
 from app.control.programs import ScheduleProgram
 from app.rig.config import SettleSection
@@ -32,6 +34,17 @@ def main() -> None:
         f"{np.median(at_rest):.2f} px, p95 {np.percentile(at_rest, 95):.2f}, max {max(at_rest):.2f}"
     )
     print(f"from the a1 orbit, revolutions of a0 until two in a row <= {band} px: {to_band}")
+    record(
+        "settle",
+        {
+            "seeds": len(SEEDS),
+            "rest_band_px": band,
+            "rest_h_bar_median_px": float(np.median(at_rest)),
+            "rest_h_bar_p95_px": float(np.percentile(at_rest, 95)),
+            "rest_h_bar_max_px": float(max(at_rest)),
+            "revolutions_to_band": to_band,
+        },
+    )
 
 
 if __name__ == "__main__":

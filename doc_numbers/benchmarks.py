@@ -1,7 +1,5 @@
-"""Rewrite the README's speed table from benchmarks/results.json (run by `make bench`).
-
-The table sits between the BEGIN and END markers below in README.md; nothing else is touched.
-"""
+"""The benchmarks' figures (the README's speed table and the numbers quoted beside it), from
+benchmarks/results.json as `make bench` records it."""
 
 from __future__ import annotations
 
@@ -9,11 +7,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-README = ROOT / "README.md"
-RESULTS = Path(__file__).with_name("results.json")
-BEGIN = "<!-- speed table: written by benchmarks/readme_table.py from benchmarks/results.json -->"
-END = "<!-- end of speed table -->"
+from doc_numbers.registry import exists, renderer
 
 Row = tuple[str, str, str, Callable[[dict], tuple[str, bool]]]
 
@@ -136,7 +130,15 @@ ROWS: list[Row] = [
 ]
 
 
-def table(results: dict) -> str:
+def load(path: Path) -> dict:
+    return json.loads(exists(path).read_text())
+
+
+@renderer("bench.speed_table")
+def speed_table(path: Path) -> str:
+    """Each target, what was measured, and whether it was met."""
+    speed = {benchmark for _, _, benchmark, _ in ROWS}
+    results = {name: r for name, r in load(path).items() if name in speed}
     lines = ["| what | target | measured | met |", "|---|---|---|---|"]
     for what, target, benchmark, cell in ROWS:
         if benchmark in results:
@@ -158,13 +160,53 @@ def table(results: dict) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
-    readme = README.read_text()
-    start, end = readme.index(BEGIN) + len(BEGIN), readme.index(END)
-    README.write_text(readme[:start] + "\n" + table(results) + "\n" + readme[end:])
-    print(f"README.md speed table rewritten from {RESULTS.name}")
+@renderer("bench.db_growth")
+def db_growth(path: Path) -> str:
+    r = load(path)["db_growth"]
+    return (
+        f"{r['db_mb_per_1000_revolutions']:.2f} MB per 1000 revolutions, "
+        f"{r['db_mb_per_rig_hour']:.1f} MB per hour of rig time"
+    )
 
 
-if __name__ == "__main__":
-    main()
+@renderer("bench.fit_scale")
+def fit_scale(path: Path) -> str:
+    r = load(path)["fit_scale"]
+    full, fifth = r["full"], r["fifth"]
+    return (
+        f"{full['wall_s']:.0f} s wall and {full['cpu_s']:.0f} CPU-seconds on {r['cpus']} cores at "
+        f"load average {r['load_average_1min']:g}, with peak RSS "
+        f"{full['server_peak_rss_mb']:.0f} MB in the server and "
+        f"{full['worker_peak_rss_mb']:.0f} MB in the fit worker ({fifth['wall_s']:.0f} s for "
+        f"{fifth['transitions']:,})"
+    )
+
+
+@renderer("bench.queue_wait")
+def queue_wait(path: Path, ahead: str) -> str:
+    """How long a fit waits behind `ahead` fits of 200 000 transitions (fit_scale's fifth)."""
+    r = load(path)["fit_scale"]["fifth"]
+    return f"about {int(ahead) * r['wall_s']:.0f} s at {r['transitions']:,} transitions"
+
+
+@renderer("bench.sim_speed")
+def sim_speed(path: Path) -> str:
+    r = load(path)["sim_speed"]
+    per_frame_us = 1000 / 8
+    return (
+        f"{r['sim_ms_per_revolution']:.2f} ms per 720 ms revolution on one core "
+        f"({r['sim_x_real_time']:.0f}× real time; CPU: physics {r['sim_physics_cpu_ms']:.2f} ms, "
+        f"render {r['sim_render_cpu_ms'] * per_frame_us:.0f} µs and detect "
+        f"{r['sim_detect_cpu_ms'] * per_frame_us:.0f} µs per frame), measured at "
+        f"{r['measured_at'][:10]} at load average {r['load_average_1min']:g}"
+    )
+
+
+@renderer("bench.settle")
+def settle(path: Path) -> str:
+    r = load(path)["settle"]
+    return (
+        f"H̄ p95 {r['rest_h_bar_p95_px']:.1f} px (max {r['rest_h_bar_max_px']:.1f}), and a ball "
+        f"left on the a1 orbit settles after {min(r['revolutions_to_band'])}–"
+        f"{max(r['revolutions_to_band'])} revolutions of hold (seeds 0–{r['seeds'] - 1})"
+    )

@@ -182,11 +182,12 @@ def _oracle_theta(row: dict) -> str:
     return format_theta(theta)
 
 
-def table1_markdown(results: dict) -> str:
-    """Our Table 1 beside the paper's, with the best fixed threshold found by the sweep."""
+def table1_rows(results: dict) -> list[str]:
+    """Our Table 1 beside the paper's, with the best fixed threshold found by the sweep, as
+    Markdown lines (the README's table is these, from docs/figures/results.json)."""
     lines = [
         "| α | θ | H̄ | C̄ | R̄ | R̂ | paper θ | paper H̄ | paper C̄ | paper R̄ | paper R̂ "
-        "| oracle θ | oracle R̄ |",
+        "| best fixed θ | its R̄ |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in results["alphas"]:
@@ -195,10 +196,19 @@ def table1_markdown(results: dict) -> str:
         cells = [f"{row['alpha']:g}", *map(_fmt, ours), *map(_fmt, paper)]
         cells += [_oracle_theta(row), _fmt(row["oracle_r_bar"])]
         lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def exploration_line(results: dict) -> str:
     e = results["exploration"]
-    lines.append("")
+    return f"Exploration policy: H̄ {e['h_bar']:.2f}, C̄ {e['c_bar']:.2f}"
+
+
+def table1_markdown(results: dict) -> str:
+    """table1.md: the table, and what the exploration policy did and the run cost."""
+    lines = [*table1_rows(results), ""]
     lines.append(
-        f"Exploration policy: H̄ {e['h_bar']:.2f}, C̄ {e['c_bar']:.2f}; "
-        f"{results['transitions']} transitions; {results['seconds']} s."
+        f"{exploration_line(results)}; {results['transitions']} transitions; "
+        f"{results['seconds']} s."
     )
     return "\n".join(lines) + "\n"

@@ -1,0 +1,95 @@
+"""Every generated number of README.md and docs/*.md is what its committed artifact gives.
+
+A block is `<!-- generated: NAME … from PATH -->…<!-- end -->` (doc_numbers/blocks.py); `make
+docs` rewrites them all. These tests re-render each block from its artifact and fail on any
+difference, on a missing artifact and on a block no renderer knows.
+"""
+
+from pathlib import Path
+
+import pytest
+
+from doc_numbers.blocks import BlockError, blocks_of
+from doc_numbers.documents import ROOT, UnknownRenderer, all_blocks, documents, render, stale
+from doc_numbers.registry import RENDERERS
+
+BLOCKS = all_blocks()
+
+
+@pytest.mark.parametrize("block", BLOCKS, ids=str)
+def test_a_generated_block_is_what_its_artifact_gives(block):
+    assert (ROOT / block.artifact).exists(), f"{block}: the artifact {block.artifact} is missing"
+    assert block.content == render(block), f"{block} is stale: run make docs"
+
+
+def test_the_docs_hold_blocks_of_every_source_and_every_renderer_is_used():
+    used = {block.name for block in BLOCKS}
+    assert used == set(RENDERERS), f"renderers no document uses: {set(RENDERERS) - used}"
+    sources = {block.artifact.split("/")[0] for block in BLOCKS}
+    assert {"docs", "benchmarks"} <= sources
+    assert {path.name for path in documents()} >= {
+        "README.md",
+        "study.md",
+        "calibration.md",
+        "sample_efficiency.md",
+    }
+
+
+def copy_of_the_docs(tmp_path: Path) -> Path:
+    """README.md and docs/*.md with every artifact they name, under tmp_path."""
+    for path in documents():
+        target = tmp_path / path.relative_to(ROOT)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(path.read_text())
+    for block in BLOCKS:
+        source, target = ROOT / block.artifact, tmp_path / block.artifact
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if source.is_dir():
+            target.mkdir(exist_ok=True)
+            for item in source.iterdir():
+                (target / item.name).write_bytes(item.read_bytes())
+        elif not target.exists():
+            target.write_bytes(source.read_bytes())
+    return tmp_path
+
+
+def test_a_number_changed_by_hand_is_caught(tmp_path):
+    root = copy_of_the_docs(tmp_path)
+    readme = root / "README.md"
+    table = next(b for b in blocks_of(readme) if b.name == "reproduce.table1")
+    start, end = table.span
+    text = readme.read_text()
+    content = text[start:end]
+    changed = content.replace("24.55", "24.65", 1)
+    assert changed != content
+    readme.write_text(text[:start] + changed + text[end:])
+    assert [s.block.name for s in stale(root)] == ["reproduce.table1"]
+
+
+def test_an_artifact_changed_is_caught_and_a_missing_one_fails(tmp_path):
+    root = copy_of_the_docs(tmp_path)
+    results = root / "benchmarks" / "results.json"
+    results.write_text(
+        results.read_text().replace(
+            '"db_mb_per_1000_revolutions": 0.', '"db_mb_per_1000_revolutions": 9.'
+        )
+    )
+    assert "bench.db_growth" in {s.block.name for s in stale(root)}
+    results.unlink()
+    with pytest.raises(FileNotFoundError, match=r"results\.json"):
+        stale(root)
+
+
+def test_a_block_without_its_end_is_refused(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("a\n<!-- generated: bench.db_growth from benchmarks/results.json -->0.96 MB\n")
+    with pytest.raises(BlockError, match="line 2"):
+        blocks_of(page)
+
+
+def test_a_block_no_renderer_knows_is_refused(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("<!-- generated: bench.nothing from benchmarks/results.json -->1<!-- end -->\n")
+    (block,) = blocks_of(page)
+    with pytest.raises(UnknownRenderer, match=r"bench\.nothing"):
+        render(block)
