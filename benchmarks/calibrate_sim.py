@@ -195,17 +195,18 @@ def open_loop_patterns(params: SimParams, seeds: int) -> list[dict]:
     over revolutions 100–600 of one run per seed: which orbits the rig can hold at all."""
     rows = []
     for pattern in ORBIT_PATTERNS:
-        h_bars, costs = [], []
+        per_seed = []
         for seed in range(seeds):
             run = RigRun.start(params, seed)
             run.revolution("a0")
-            actions = ["a1"] * 20 + (pattern * PATTERN_REVOLUTIONS)[: PATTERN_REVOLUTIONS - 20]
+            repeated = list(pattern) * PATTERN_REVOLUTIONS
+            actions = ["a1"] * 20 + repeated[: PATTERN_REVOLUTIONS - 20]
             done = run.session.run(ScheduleProgram(actions, label="pattern", mode=Mode.EVALUATION))
             h = h_bars(done)[PATTERN_KEPT]
             cost = np.array([r.cost for r in done])[PATTERN_KEPT]
-            h_bars.append(np.nanmean(h))
-            costs.append(np.mean(cost[np.isfinite(h)]))
-        rows.append({"pattern": " ".join(pattern), "h_bar": _mean(h_bars), "c_bar": _mean(costs)})
+            per_seed.append((np.nanmean(h), np.mean(cost[np.isfinite(h)])))
+        h_bar, c_bar = np.mean(per_seed, axis=0)
+        rows.append({"pattern": " ".join(pattern), "h_bar": float(h_bar), "c_bar": float(c_bar)})
     return rows
 
 
