@@ -62,12 +62,12 @@ def criteria_table(path: Path) -> str:
         (
             "1. first revolution with H̄ ≥ 0.9·H_hi",
             "3–6 in ≥ 90 % of seeds (paper: at least 4)",
-            f"{_span(firsts)}; in 3–6 in {in_range} of {seeds} seeds",
+            f"{_span(firsts)} ({in_range} of {seeds} seeds in 3–6)",
         ),
         (
             "1. revolutions within ±15 % of H_hi afterwards",
             "≥ 95 %",
-            f"{r['climb']['within_15_percent']:.0%}",
+            f"{r['climb']['within_15_percent'] * 100:.0f} %",
         ),
         (
             "2. weak ellipse (10, 15 notches), max H̄ in 50 revolutions",

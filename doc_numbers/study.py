@@ -33,6 +33,11 @@ EXPLORATION_WORDS = {
     "random": "random actions",
     "optimistic": "optimistic",
 }
+UNDER = {
+    "probing": "under the probing schedule",
+    "random": "with random actions",
+    "optimistic": "under optimistic exploration",
+}
 PAPER_BUDGET = 2
 TOLERANCE = 0.03
 
@@ -114,10 +119,14 @@ def _groups(features: str) -> list[str]:
 
 
 def ci(stat: tuple[float, float, float], digits: int = 2) -> str:
-    mean, low, high = stat
-    if math.isnan(low):
-        return f"{mean:.{digits}f}"
-    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    """ "mean [low, high]" (the mean alone where there is no CI); never "-0.00"."""
+    mean, low, high = (_number(v, digits) for v in stat)
+    return mean if math.isnan(stat[1]) else f"{mean} [{low}, {high}]"
+
+
+def _number(value: float, digits: int) -> str:
+    text = f"{value:.{digits}f}"
+    return text.lstrip("-") if float(text) == 0 else text
 
 
 def verdict(difference: tuple[float, float, float], more_is_better: bool = True) -> str:
@@ -132,6 +141,14 @@ def verdict(difference: tuple[float, float, float], more_is_better: bool = True)
 
 def _alpha(alpha: float) -> str:
     return f"α = {alpha:g}"
+
+
+NOT_YET = "No cell of this table has every seed done: the study was stopped before them."
+
+
+def _table(lines: list[str]) -> str:
+    """A Markdown table, or NOT_YET where it has no row."""
+    return "\n".join(lines) if len(lines) > 2 else NOT_YET
 
 
 def _within(study: Study, key: Key, alpha: float) -> bool:
@@ -193,7 +210,7 @@ def grounding_table(directory: Path) -> str:
                 f"{ci(study.stat(uniform, alpha, 'r_bar'))} | {ci(difference)} | "
                 f"{verdict(difference)} |"
             )
-    return "\n".join(lines)
+    return _table(lines)
 
 
 def exploration_keys(study: Study) -> list[Key]:
@@ -231,7 +248,7 @@ def features_table(directory: Path) -> str:
             f"{ci(study.stat(key, a2, 'c_bar'))} | {ci(study.stat(key, a1, 'r_hat_error'), 3)} | "
             f"{against} |"
         )
-    return "\n".join(lines)
+    return _table(lines)
 
 
 @renderer("study.budgets")
@@ -260,7 +277,7 @@ def budgets_table(directory: Path) -> str:
             f"| {features_label(key)} | {EXPLORATION_WORDS[key[4]]} | {key[5]} (≈ {revolutions}) "
             f"| " + " | ".join(stats) + " |"
         )
-    return "\n".join(lines)
+    return _table(lines)
 
 
 @renderer("study.orbit")
@@ -281,7 +298,7 @@ def orbit_table(directory: Path) -> str:
             f"{study.stat(key, a1, 'c_bar')[0]:.2f} → {study.stat(key, a2, 'c_bar')[0]:.2f} | "
             f"{ci(change)} | {ci(study.stat(key, a2, 'regret'))} |"
         )
-    return "\n".join(lines)
+    return _table(lines)
 
 
 def _cost_change(study: Study, key: Key) -> tuple[float, float, float]:
@@ -307,7 +324,7 @@ def n_states_table(directory: Path) -> str:
         words = " + ".join(FEATURE_WORDS[f] for f in _groups(key[1]))
         stats = [ci(study.stat(key, a, "r_bar")) for a in study.alphas]
         lines.append(f"| {words} ({key[2]}) | {key[3]} | " + " | ".join(stats) + " |")
-    return "\n".join(lines)
+    return _table(lines)
 
 
 @renderer("study.best")
@@ -321,15 +338,17 @@ def best_sentence(directory: Path, alpha: str) -> str:
     closest = min(regrets, key=lambda k: regrets[k][0])
     if winners:
         names = "; ".join(f"{_config_words(k)} (regret {ci(regrets[k], 3)} px)" for k in winners)
-        return f"Met at {_alpha(at)} by {names}."
+        return f"**Met** at {_alpha(at)} by {names}."
+    low = regrets[closest][1]
+    standing = "level with the threshold within its CI" if low <= 0 else "short of the threshold"
     return (
-        f"Not met at {_alpha(at)}: no configuration's regret has its CI below 0. The closest is "
-        f"{_config_words(closest)}, {ci(regrets[closest], 3)} px short of the threshold."
+        f"**Not met** at {_alpha(at)}: no configuration's regret has its CI below 0. The "
+        f"closest is {_config_words(closest)}, {standing} (regret {ci(regrets[closest], 3)} px)."
     )
 
 
 def _config_words(key: Key) -> str:
-    return f"{features_label(key)} under the {EXPLORATION_WORDS[key[4]]}, {key[5]} runs"
+    return f"{features_label(key)} {UNDER[key[4]]}, {key[5]} runs"
 
 
 @renderer("study.cost")
@@ -371,12 +390,17 @@ def _grounding_verdict(study: Study) -> str:
         uniform = (*key[:2], "uniform", *key[3:])
         if key[5] != PAPER_BUDGET or uniform not in study.cells:
             continue
-        results = {verdict(study.paired(key, uniform, a)) for a in study.alphas}
-        outcomes.setdefault("/".join(sorted(results)), []).append(key[3])
+        results = [verdict(study.paired(key, uniform, a)) for a in study.alphas]
+        name = (
+            results[0]
+            if len(set(results)) == 1
+            else ", ".join(f"{r} at α = {a:g}" for r, a in zip(results, study.alphas, strict=True))
+        )
+        outcomes.setdefault(name, []).append(key[3])
     if not outcomes:
         return ""
     parts = [f"{_word(v, 'the uniform grid')} at N_s = {_and(n)}" for v, n in outcomes.items()]
-    return f"K-means grounding {_and(parts)} (α = {_and(f'{a:g}' for a in study.alphas)})."
+    return f"K-means grounding {_and(parts)} (R̄ paired over seeds, at every α unless named)."
 
 
 def _features_verdict(study: Study) -> str:
@@ -386,23 +410,32 @@ def _features_verdict(study: Study) -> str:
         rivals = [k for k in keys if study.baseline(k) not in (None, k)]
         if not rivals:
             continue
-        better = [k for k in rivals if _all(study, k, "better")]
-        tied = [k for k in rivals if k not in better and not _any(study, k, "worse")]
-        words = []
-        if better:
-            words.append(f"{_names(better)} {'beats' if len(better) == 1 else 'beat'} it")
-        if tied:
-            words.append(f"{_names(tied)} {'ties' if len(tied) == 1 else 'tie'} it")
-        worse = len(rivals) - len(better) - len(tied)
-        if worse:
-            words.append(("every other" if words else "every") + " richer state does worse")
-        parts.append(f"under the {EXPLORATION_WORDS[exploration]}, {_and(words)}")
+        groups: dict[str, list[Key]] = {}
+        for key in rivals:
+            outcomes = [verdict(study.paired(key, study.baseline(key), a)) for a in study.alphas]
+            name = (
+                outcomes[0]
+                if len(set(outcomes)) == 1
+                else ", ".join(f"{o} at {a:g}" for o, a in zip(outcomes, study.alphas, strict=True))
+            )
+            groups.setdefault(name, []).append(key)
+        words = [f"{_names(keys)} {_outcome(name, len(keys))}" for name, keys in groups.items()]
+        parts.append(f"{UNDER[exploration]}, {_and(words)}")
     if not parts:
         return ""
     return (
-        "Against H̄ alone under the same exploration at the paper's budget (R̄ at every α, "
-        f"paired over seeds): {'; '.join(parts)}."
+        "Against H̄ alone under the same exploration at the paper's budget (R̄ at "
+        f"α = {_and(f'{a:g}' for a in study.alphas)}, paired over seeds): {'; '.join(parts)}."
     )
+
+
+def _outcome(name: str, count: int) -> str:
+    verb = {"better": "beat", "worse": "lose to", "tie": "tie"}.get(name)
+    if verb is None:
+        return f"{'is' if count == 1 else 'are'} mixed ({name})"
+    if count == 1:
+        verb = {"beat": "beats", "lose to": "loses to", "tie": "ties"}[verb]
+    return f"{verb} it"
 
 
 def _orbit_verdict(study: Study) -> str:
@@ -422,20 +455,12 @@ def _orbit_verdict(study: Study) -> str:
     )
 
 
-def _all(study: Study, key: Key, outcome: str) -> bool:
-    return all(verdict(study.paired(key, study.baseline(key), a)) == outcome for a in study.alphas)
-
-
-def _any(study: Study, key: Key, outcome: str) -> bool:
-    return any(verdict(study.paired(key, study.baseline(key), a)) == outcome for a in study.alphas)
-
-
 def _names(keys: Iterable[Key]) -> str:
     keys, words = list(keys), []
     for key in keys:
         label = features_label(key)
-        if EXPLORATION_WORDS.get(key[4]) and len({k[4] for k in keys}) > 1:
-            label += f" under the {EXPLORATION_WORDS[key[4]]}"
+        if len({k[4] for k in keys}) > 1:
+            label += f" {UNDER[key[4]]}"
         words.append(label)
     return _and(words)
 

@@ -5,8 +5,12 @@ docs` rewrites them all. These tests re-render each block from its artifact and 
 difference, on a missing artifact and on a block no renderer knows.
 """
 
+import itertools
+import json
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from doc_numbers.blocks import BlockError, blocks_of
@@ -93,3 +97,56 @@ def test_a_block_no_renderer_knows_is_refused(tmp_path):
     (block,) = blocks_of(page)
     with pytest.raises(UnknownRenderer, match=r"bench\.nothing"):
         render(block)
+
+
+def synthetic_study(tmp_path: Path, gain: float) -> Path:
+    """cells.csv, oracle.csv and settings.json of H̄ alone and H̄ + phase under two schemes,
+    10 seeds, the phase's R̄ `gain` above H̄'s on every seed (each seed's rig its own)."""
+    import pyarrow as pa
+    import pyarrow.csv
+
+    rows, rig = [], np.random.default_rng(0).normal(0.0, 0.3, 10)
+    for seed, exploration in itertools.product(range(10), ("probing", "random")):
+        for features in ("h_bar", "h_bar+phase_cos+phase_sin"):
+            for alpha in (1.0, 2.0):
+                r_bar = 24.0 + rig[seed] + (gain if features != "h_bar" else 0.0)
+                rows.append(
+                    {
+                        "learner": "model_based",
+                        "features": features,
+                        "grounding": "kmeans",
+                        "n_states": 10,
+                        "exploration": exploration,
+                        "budget": 2,
+                        "alpha": alpha,
+                        "seed": seed,
+                        "r_bar": r_bar,
+                        "h_bar": 27.0,
+                        "c_bar": 2.5,
+                        "regret": 0.5,
+                        "r_hat_error": 0.01,
+                        "best_r_bar": 24.5,
+                        "transitions": 530,
+                        "cpu_seconds": 6.0,
+                    }
+                )
+    oracle = [
+        {"seed": s, "theta": t, "h_bar": h, "c_bar": c, "cpu_seconds": 2.0}
+        for s in range(10)
+        for t, h, c in ((27.0, 27.0, 2.5), (math.inf, 28.0, 5.0))
+    ]
+    pyarrow.csv.write_csv(pa.Table.from_pylist(rows), tmp_path / "cells.csv")
+    pyarrow.csv.write_csv(pa.Table.from_pylist(oracle), tmp_path / "oracle.csv")
+    (tmp_path / "settings.json").write_text(json.dumps({"cells": len(rows)}))
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    "gain, words", [(1.0, "beats it"), (0.0, "ties it"), (-1.0, "loses to it")]
+)
+def test_a_richer_state_is_judged_by_its_paired_ci(tmp_path, gain, words):
+    sentence = RENDERERS["study.verdicts"](synthetic_study(tmp_path, gain), which="features")
+    assert f"with random actions, H̄ + phase (kmeans, N_s = 10) {words}" in sentence
+    assert "CPU-minutes" in RENDERERS["study.cost"](tmp_path) and "every cell" in (
+        RENDERERS["study.cost"](tmp_path)
+    )

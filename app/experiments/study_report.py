@@ -107,7 +107,12 @@ def write_figures(rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
     line is not drawn."""
     figures = [
         ("fig_r_bar_vs_alpha.png", "alpha", "α", lambda key: True),
-        ("fig_learning_curve.png", "budget", "exploration (probing runs)", lambda key: True),
+        (
+            "fig_learning_curve.png",
+            "budget",
+            "exploration (runs of a probing run's length)",
+            lambda key: True,
+        ),
         ("fig_r_bar_vs_n_states.png", "n_states", "N_s", lambda key: True),
         ("fig_kmeans_vs_uniform.png", "n_states", "N_s", lambda key: key[1] == "h_bar"),
     ]

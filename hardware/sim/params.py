@@ -1,6 +1,7 @@
 """Every free parameter of the simulated rig, with what it was calibrated against.
 
-Calibration numbers: docs/calibration.md, from `.venv/bin/python benchmarks/calibrate_sim.py`.
+Calibration numbers: docs/calibration.md, generated from docs/calibration/rig.json, which
+`.venv/bin/python benchmarks/calibrate_sim.py --out docs/calibration/rig.json` writes.
 """
 
 from __future__ import annotations
