@@ -34,7 +34,7 @@ PAPER_TABLE1 = {
 TABLE1_COLUMNS = (
     *("α", "θ", "H̄", "C̄", "R̄", "R̂"),
     *("paper θ", "paper H̄", "paper C̄", "paper R̄", "paper R̂"),
-    *("oracle θ", "oracle R̄"),
+    *("best fixed θ", "its R̄"),
 )
 # A cell of a row whose step has not come yet.
 PENDING = "…"
@@ -316,17 +316,25 @@ def table1_rows(results: dict) -> list[list[str]]:
     return rows
 
 
-def table1_markdown(results: dict) -> str:
-    """Our Table 1 beside the paper's, with the best fixed threshold found by the sweep."""
-    lines = [
+def table1_lines(results: dict) -> list[str]:
+    """Table 1 as Markdown lines (the README's table is these, from docs/figures/results.json)."""
+    return [
         "| " + " | ".join(TABLE1_COLUMNS) + " |",
         "|" + "---|" * len(TABLE1_COLUMNS),
         *("| " + " | ".join(cells) + " |" for cells in table1_rows(results)),
     ]
+
+
+def exploration_line(results: dict) -> str:
     e = results["exploration"]
-    lines.append("")
+    return f"Exploration policy: H̄ {e['h_bar']:.2f}, C̄ {e['c_bar']:.2f}"
+
+
+def table1_markdown(results: dict) -> str:
+    """table1.md: the table, and what the exploration policy did and the run cost."""
+    lines = [*table1_lines(results), ""]
     lines.append(
-        f"Exploration policy: H̄ {e['h_bar']:.2f}, C̄ {e['c_bar']:.2f}; "
-        f"{results['transitions']} transitions; {results['seconds']} s."
+        f"{exploration_line(results)}; {results['transitions']} transitions; "
+        f"{results['seconds']} s."
     )
     return "\n".join(lines) + "\n"
