@@ -10,6 +10,7 @@ range, an image a camera takes), so that no file the loader takes can stall or k
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,11 +32,11 @@ from app.vision.thresholds import VisionThresholds
 from hardware.camera.opencv import MAX_SIDE_PX, MIN_SIDE_PX, OpenCVCameraConfig
 from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, JointLimits, ServoBus
 from hardware.servo import CONFIGS, ServoConfig, open_servo_bus
+from hardware.sim.params import SimParams
 from hardware.sim.projection import DEFAULT_FOCAL_PX, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX
 
 if TYPE_CHECKING:
     from hardware.sim.camera import SceneStyle
-    from hardware.sim.params import SimParams
     from hardware.sim.rig import SimRig
 
 # One camera frame and one loop tick: the paper's rig, 8 frames of 90 ms per revolution.
@@ -64,14 +65,60 @@ class _Section(BaseModel):
     )
 
 
+_CALIBRATED = SimParams()
+Gain = Annotated[float, Field(gt=0, le=50)]
+RotorInertia = Annotated[float, Field(ge=0, le=0.1)]
+# The SimParams fields a rig file may set: the servo gain Table 1's α = 1 row calibrates, and the
+# structural ingredients (docs/calibration.md, "Variant rigs"). Everything else is calibrated once.
+PHYSICS_KEYS = (
+    "timestep_s",
+    "servo_kp_nm_per_rad",
+    "link1_bend_compliance_rad_per_nm",
+    "link1_sag_compliance_rad_per_nm",
+    "link1_flex_damping_ratio",
+    "cord_compliance_m_per_n",
+    "cord_damping_ratio",
+    "servo_rotor_inertia_kgm2",
+)
+
+
 class SimSection(_Section):
-    """The simulated rig: its seed (disturbances, sensor noise) and its camera. The physics is
-    `hardware.sim.params.SimParams`, calibrated once (docs/calibration.md), not a rig-file key."""
+    """The simulated rig: its seed (disturbances, sensor noise), its camera, and the physics a
+    variant rig changes (`PHYSICS_KEYS` of `hardware.sim.params.SimParams`; the defaults are the
+    calibrated rig's, docs/calibration.md). Every ingredient defaults to off."""
 
     seed: int = Field(0, ge=0, le=2**32 - 1)
     width_px: Side = DEFAULT_WIDTH_PX
     height_px: Side = DEFAULT_HEIGHT_PX
     focal_px: float = Field(DEFAULT_FOCAL_PX, gt=0, le=100_000)
+    exposure_s: float = Field(0.0, ge=0, le=MAX_PERIOD_S)  # at most a tick (RigConfig checks)
+    latency_frames: int = Field(0, ge=0, le=10)
+    # RK4 step: 9 ms (calibrated) or a divisor of it, for a stiffer ingredient spring (× CPU).
+    timestep_s: Literal[0.009, 0.0045, 0.003] = _CALIBRATED.timestep_s
+    servo_kp_nm_per_rad: tuple[Gain, Gain] = _CALIBRATED.servo_kp_nm_per_rad
+    link1_bend_compliance_rad_per_nm: float = Field(0.0, ge=0, le=2.0)
+    link1_sag_compliance_rad_per_nm: float = Field(0.0, ge=0, le=2.0)
+    link1_flex_damping_ratio: float = Field(_CALIBRATED.link1_flex_damping_ratio, ge=0, le=1)
+    cord_compliance_m_per_n: float = Field(0.0, ge=0, le=0.2)
+    cord_damping_ratio: float = Field(_CALIBRATED.cord_damping_ratio, ge=0, le=1)
+    servo_rotor_inertia_kgm2: tuple[RotorInertia, RotorInertia] = (
+        _CALIBRATED.servo_rotor_inertia_kgm2
+    )
+
+    @model_validator(mode="after")
+    def _springs_the_step_integrates(self) -> SimSection:
+        from hardware.sim.structure import TooStiff, check_springs
+        from hardware.sim.world import RIG_XML
+
+        try:
+            check_springs(self.params(), RIG_XML)
+        except TooStiff as error:
+            raise RigKeyError(f"sim.{error.field}", str(error)) from None
+        return self
+
+    def params(self) -> SimParams:
+        """The simulator's physics: the calibrated SimParams with this section's keys."""
+        return dataclasses.replace(_CALIBRATED, **{k: getattr(self, k) for k in PHYSICS_KEYS})
 
 
 class LoopSection(_Section):
@@ -161,6 +208,10 @@ class RigConfig(_Section):
                     '(the simulated rig is "sim")',
                 )
         self.actions.check_within(self.joint_limits)
+        if self.sim.exposure_s > self.loop.period_s:
+            raise RigKeyError(
+                "sim.exposure_s", "the exposure is longer than a frame (loop.period_s)"
+            )
         return self
 
     @property
@@ -251,8 +302,8 @@ def open_rig(
 ) -> Rig:
     """Open the configured drivers; `sim_speed` is how many times faster than real time a
     simulated rig runs (math.inf: as fast as possible). A real rig always runs at real time.
-    `params` and `style` replace the simulator's calibrated physics and scene (experiments on
-    the simulator itself only).
+    The simulator's physics is the [sim] section's (`SimSection.params`); `params` and `style`
+    replace it and the scene (experiments on the simulator itself only).
 
     A real driver that cannot be opened is returned closed with its fault in `startup_faults`;
     a config the drivers reject (ValueError) still raises.
@@ -264,8 +315,15 @@ def open_rig(
         from hardware.sim.rig import SimCameraSettings, build_sim_rig
 
         sim = config.sim
-        camera = SimCameraSettings(sim.width_px, sim.height_px, sim.focal_px, style or SceneStyle())
-        world = build_sim_rig(seed=sim.seed, params=params, camera=camera)
+        camera = SimCameraSettings(
+            sim.width_px,
+            sim.height_px,
+            sim.focal_px,
+            style or SceneStyle(),
+            exposure_s=sim.exposure_s,
+            latency_frames=sim.latency_frames,
+        )
+        world = build_sim_rig(seed=sim.seed, params=params or sim.params(), camera=camera)
         clock: Clock = SimulatedClock(period, world.advance, speed=sim_speed)
         return Rig("sim", world.servo, world.camera, clock, actions, config.vision, sim=world)
     servo, frames = _real_drivers(config)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -70,6 +71,19 @@ class SimCameraRenderer:
 
     def render(self, pose: RigPose) -> np.ndarray:
         """A BGR uint8 frame of the rig in `pose`, with sensor noise."""
+        return self._with_noise(self._scene(pose))
+
+    def render_exposure(self, poses: Sequence[RigPose]) -> np.ndarray:
+        """A frame exposed while the rig passed through `poses` (evenly spaced in time): the mean
+        of their scenes, so a moving ball is smeared along its path (motion blur), then one
+        frame's sensor noise."""
+        if len(poses) == 1:
+            return self.render(poses[0])
+        scenes = np.stack([self._scene(pose) for pose in poses])
+        return self._with_noise(np.rint(scenes.mean(axis=0, dtype=np.float32)).astype(np.uint8))
+
+    def _scene(self, pose: RigPose) -> np.ndarray:
+        """The rig in `pose` drawn on the desk, without noise."""
         image = self._background.copy()
         style = self.style
         attachment, elbow_low = pose.attachment_m, pose.elbow_low_m
@@ -88,6 +102,9 @@ class SimCameraRenderer:
         colours = (style.tube_bgr, style.link_2_bgr, style.patch_bgr, style.link_1_bgr)
         for points, bgr in zip(polygons, colours, strict=True):
             cv2.fillConvexPoly(image, points, bgr, lineType=cv2.LINE_AA, shift=SUBPIXEL_BITS)
+        return image
+
+    def _with_noise(self, image: np.ndarray) -> np.ndarray:
         k = self._next_noise()
         cv2.add(image, self._noise_up[k], dst=image)
         cv2.subtract(image, self._noise_down[k], dst=image)

@@ -77,6 +77,33 @@ class SimParams:
     # gained 2 % of the swing energy a minute.
     timestep_s: float = 0.009
 
+    # Structural ingredients the calibrated model lacks (issue 22, goal 4), each off by default:
+    # at these defaults the rig is the calibrated one, bit for bit (tests/sim/test_ingredients.py).
+    # A variant rig file (docs/calibration/rigs/*.toml) switches them on in its [sim] section.
+    #
+    # Compliant link 1. Paper section 3: "the links are not completely rigid". Link 1 (265 mm,
+    # servo 2 on its end) bends at its middle, lumped as a hinge with a spring: in the plane of
+    # motion (about z, against the ball's centrifugal pull) and sagging (about the horizontal
+    # normal of the link, under the weight of link 2, tube and ball). Compliance in rad per N·m;
+    # 0 is rigid (no hinge). Its damping is a ratio of the flex mode's critical damping, with
+    # everything beyond the hinge rigidly attached (structures: a few per cent).
+    link1_bend_compliance_rad_per_nm: float = 0.0
+    link1_sag_compliance_rad_per_nm: float = 0.0
+    link1_flex_damping_ratio: float = 0.05
+    # A stretching cord. Paper section 2: the 215 mm cord runs inside the tube, and section 3: the
+    # ball's centrifugal forces are "transferred to the link via the connecting cord". An elastic
+    # cord lets the ball slide along the tube's axis on a spring (m per N of tension; 0 is
+    # inextensible, no slide joint), damped at a ratio of the ball's critical damping on it.
+    cord_compliance_m_per_n: float = 0.0
+    cord_damping_ratio: float = 0.05
+    # The servos' acceleration limit. Paper section 2: direct drive, "without additional gear
+    # boxes other than the ones already embedded within the servos": each servo's motor turns
+    # N ≈ 200–350 times faster than its output, so its rotor's inertia J appears at the joint as
+    # J·N² (kg·m²), which the stall torque has to accelerate along with the arm. A 130-size motor
+    # (J ≈ 5·10⁻⁸) behind a standard servo's N ≈ 345 gives 6·10⁻³, two thirds of joint 1's load.
+    # 0 (today) leaves the rotors out.
+    servo_rotor_inertia_kgm2: tuple[float, float] = (0.0, 0.0)
+
     # Switches for the conservation tests: air drag and universal-joint friction; random
     # forces; the arm welded at its rest pose (its joints and servos removed).
     damping: bool = True

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +17,7 @@ from hardware.sim.projection import (
     DEFAULT_WIDTH_PX,
     PinholeCamera,
 )
-from hardware.sim.world import SimWorld
+from hardware.sim.world import RigPose, SimWorld
 
 
 class SimServoBus(ServoBus):
@@ -31,14 +32,42 @@ class SimServoBus(ServoBus):
 
 
 class SimCamera(Camera):
-    """Renders the world as it is now; each read is a new frame of the current state."""
+    """Renders the world as it is now; each read is a new frame of the current state.
 
-    def __init__(self, world: SimWorld, renderer: SimCameraRenderer) -> None:
+    With an exposure or a latency (`SimCameraSettings`) the camera instead captures one frame at
+    the end of each tick, from the poses the rig passed through during its exposure
+    (`capture`), and a read returns the frame captured `latency_frames` ticks earlier.
+    """
+
+    def __init__(
+        self,
+        world: SimWorld,
+        renderer: SimCameraRenderer,
+        latency_frames: int = 0,
+        captures: bool = False,
+    ) -> None:
         self._world = world
         self.renderer = renderer
         self._index = 0
+        self._captured: deque[Frame] | None = None
+        if captures:
+            self._captured = deque(maxlen=latency_frames + 1)
+            self.capture([world.pose()])
+
+    @property
+    def captures(self) -> bool:
+        """Whether frames are captured as the rig advances (exposure or latency set)."""
+        return self._captured is not None
+
+    def capture(self, poses: list[RigPose]) -> None:
+        """Expose one frame over `poses`, the last of them now, and queue it."""
+        image = self.renderer.render_exposure(poses)
+        self._captured.append(Frame(image, self._world.time_s, self._index))
+        self._index += 1
 
     def read_latest(self) -> Frame:
+        if self._captured is not None:
+            return self._captured[0]
         frame = Frame(self.renderer.render(self._world.pose()), self._world.time_s, self._index)
         self._index += 1
         return frame
@@ -46,12 +75,28 @@ class SimCamera(Camera):
 
 @dataclass(frozen=True)
 class SimCameraSettings:
-    """Resolution and focal length of the simulated camera (height fixed by the paper)."""
+    """Resolution and focal length of the simulated camera (height fixed by the paper), and
+    the two camera ingredients the calibrated rig lacks (issue 22, goal 4), both off by default.
+
+    exposure_s: the shutter stays open this long before each frame. Paper section 2: the ball
+    and patch are separated by "tuning the color gains, exposure time, light sensitivity" under
+    "regular office lighting", where a webcam's exposure is tens of ms, while the ball moves
+    ~2 m/s. Sampled at the physics step (round(exposure_s / 9 ms) poses ending at the frame),
+    the frame is their mean: motion blur. 0: an instantaneous frame.
+    latency_frames: frames reach the loop this many ticks after they were exposed (capture,
+    transfer and processing at 11 Hz, section 3); 0: none.
+    """
 
     width_px: int = DEFAULT_WIDTH_PX
     height_px: int = DEFAULT_HEIGHT_PX
     focal_px: float = DEFAULT_FOCAL_PX
     style: SceneStyle = field(default_factory=SceneStyle)
+    exposure_s: float = 0.0
+    latency_frames: int = 0
+
+    @property
+    def captures(self) -> bool:
+        return self.exposure_s > 0 or self.latency_frames > 0
 
 
 @dataclass
@@ -63,8 +108,23 @@ class SimRig:
     camera: SimCamera
     pinhole: PinholeCamera
 
+    exposure_steps: int = 0
+
     def advance(self, duration_s: float) -> None:
-        self.world.advance(duration_s)
+        """Advance the physics; a capturing camera exposes its frame over the last steps."""
+        if not self.camera.captures:
+            self.world.advance(duration_s)
+            return
+        step_s = self.world.params.timestep_s
+        samples = max(1, self.exposure_steps)
+        if (samples - 1) * step_s > duration_s:
+            raise ValueError("the camera's exposure is longer than a tick")
+        self.world.advance(duration_s - (samples - 1) * step_s)
+        poses = [self.world.pose()]
+        for _ in range(samples - 1):
+            self.world.advance(step_s)
+            poses.append(self.world.pose())
+        self.camera.capture(poses)
 
 
 def build_sim_rig(
@@ -85,9 +145,11 @@ def build_sim_rig(
     )
     # The renderer's noise stream is seeded apart from the physics' so that either can change alone.
     renderer = SimCameraRenderer(pinhole, seed=seed + 1_000_003, style=settings.style)
+    camera = SimCamera(world, renderer, settings.latency_frames, captures=settings.captures)
     return SimRig(
         world=world,
         servo=SimServoBus(world, limits or JointLimits()),
-        camera=SimCamera(world, renderer),
+        camera=camera,
         pinhole=pinhole,
+        exposure_steps=round(settings.exposure_s / world.params.timestep_s),
     )

@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from hardware.interfaces import NEUTRAL_NOTCH, Targets
+from hardware.sim import structure
 from hardware.sim.params import SimParams
 
 RIG_XML = Path(__file__).with_name("rig.xml")
@@ -44,9 +45,15 @@ def _z_quat(angle_rad: float) -> list[float]:
 
 
 def build_model(params: SimParams) -> mujoco.MjModel:
-    """Compile rig.xml with the masses, damping, servo gains and rest pose of `params`."""
-    spec = mujoco.MjSpec.from_file(str(RIG_XML))
+    """Compile rig.xml with the masses, damping, servo gains and rest pose of `params`, and the
+    structural ingredients it switches on (hardware.sim.structure)."""
     p = params
+    flex, cord = structure.has_flex(p), p.cord_compliance_m_per_n > 0
+    if flex or cord:
+        structure.check_springs(p, RIG_XML)
+        spec = mujoco.MjSpec.from_string(structure.restructured_xml(RIG_XML, p))
+    else:
+        spec = mujoco.MjSpec.from_file(str(RIG_XML))
     spec.option.timestep = p.timestep_s
     if not p.damping:
         spec.option.density = 0.0
@@ -57,7 +64,7 @@ def build_model(params: SimParams) -> mujoco.MjModel:
     # The rest pose lives in the bodies' frames, so qpos of j1, j2 is the offset from rest.
     link1.quat = _z_quat(p.rest_angles_rad[0])
     link2.quat = _z_quat(p.rest_angles_rad[1])
-    link2.pos = [p.link1_m, 0.0, -p.link_offset_m]
+    link2.pos = [p.link1_m / 2 if flex else p.link1_m, 0.0, -p.link_offset_m]
     link1.pos = [0.0, 0.0, p.link_offset_m]
     tube.pos = [p.link2_m, 0.0, 0.0]
     ball.pos = [0.0, 0.0, -p.tube_m]
@@ -94,6 +101,12 @@ def build_model(params: SimParams) -> mujoco.MjModel:
         # The D term on q̇ is joint damping, which the Euler integrator treats implicitly.
         spec.joint(joint).damping = [kv, 0.0, 0.0]
         spec.joint(joint).actfrcrange = [-p.stall_torque_nm[i], p.stall_torque_nm[i]]
+        if p.servo_rotor_inertia_kgm2[i] > 0:
+            spec.joint(joint).armature = p.servo_rotor_inertia_kgm2[i]
+    if flex:
+        structure.apply_flex(spec, p, RIG_XML)
+    if cord:
+        structure.apply_cord(spec, p)
     return spec.compile()
 
 
@@ -114,6 +127,10 @@ class SimWorld:
         self._ball_body = m.body("ball").id
         self._ball_geom = m.geom("ball").id
         self._link1_body = m.body("link1").id
+        # Where link 1 ends: its own body's x axis, or the part beyond its flex hinge.
+        flexes = structure.has_flex(self.params)
+        self._link1_end_body = m.body("link1_tip").id if flexes else self._link1_body
+        self._link1_end_reach_m = self.params.link1_m / 2 if flexes else self.params.link1_m
         self._link2_body = m.body("link2").id
         self._tube_body = m.body("tube").id
         self._pose_bodies = [self._link1_body, self._link2_body, self._tube_body, self._ball_body]
@@ -200,10 +217,13 @@ class SimWorld:
         offsets = d.qpos[self._arm_qpos].tolist() or [0.0, 0.0]
         shoulder, elbow_low, attachment, tube_end = d.xpos[self._pose_bodies].tolist()
         # Link 1 runs along its body's x axis, the first column of its rotation matrix.
-        axis = d.xmat[self._link1_body, 0::3].tolist()
+        end = self._link1_end_body
+        start = shoulder if end == self._link1_body else d.xpos[end].tolist()
+        axis = d.xmat[end, 0::3].tolist()
+        reach = self._link1_end_reach_m
         return RigPose(
             shoulder_m=shoulder,
-            elbow_m=[s + a * p.link1_m for s, a in zip(shoulder, axis, strict=True)],
+            elbow_m=[s + a * reach for s, a in zip(start, axis, strict=True)],
             elbow_low_m=elbow_low,
             attachment_m=attachment,
             tube_end_m=tube_end,

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from app.rig.config import RigConfig, RigConfigError, load_rig_config
+from app.rig.config import RigConfig, RigConfigError, load_rig_config, open_rig
+from hardware.sim.params import SimParams
 
 ROOT = Path(__file__).parents[2]
 REAL = 'kind = "real"\nname = "bench"\n[camera]\nsource = 0\n'
@@ -31,6 +32,30 @@ MAESTRO = REAL + '[servo]\nprotocol = "maestro"\nport = "/dev/ttyACM0"\n'
         ("[sim]\nwidth_px = 1000000\n", "sim.width_px"),
         ("[sim]\nfocal_px = inf\n", "sim.focal_px"),
         ("[sim]\nseed = -1\n", "sim.seed"),
+        ("[sim]\nball_mass_kg = 0.04\n", "sim.ball_mass_kg"),  # calibrated once, not a key
+        ("[sim]\nservo_kp_nm_per_rad = [0, 1.2]\n", "sim.servo_kp_nm_per_rad"),
+        ("[sim]\nservo_kp_nm_per_rad = [2.75]\n", "sim.servo_kp_nm_per_rad"),
+        ("[sim]\nservo_rotor_inertia_kgm2 = [1, 0]\n", "sim.servo_rotor_inertia_kgm2"),
+        ("[sim]\nservo_rotor_inertia_kgm2 = [-1e-3, 0]\n", "sim.servo_rotor_inertia_kgm2"),
+        (
+            "[sim]\nlink1_bend_compliance_rad_per_nm = -0.1\n",
+            "sim.link1_bend_compliance_rad_per_nm",
+        ),
+        # a spring faster than the 9 ms step integrates
+        (
+            "[sim]\nlink1_bend_compliance_rad_per_nm = 0.01\n",
+            "sim.link1_bend_compliance_rad_per_nm",
+        ),
+        ("[sim]\nlink1_sag_compliance_rad_per_nm = 0.01\n", "sim.link1_sag_compliance_rad_per_nm"),
+        ("[sim]\ncord_compliance_m_per_n = 0.001\n", "sim.cord_compliance_m_per_n"),
+        ("[sim]\ncord_compliance_m_per_n = 5\n", "sim.cord_compliance_m_per_n"),
+        ("[sim]\ncord_damping_ratio = nan\n", "sim.cord_damping_ratio"),
+        ("[sim]\nlink1_flex_damping_ratio = 2\n", "sim.link1_flex_damping_ratio"),
+        ("[sim]\nexposure_s = 0.1\n", "sim.exposure_s"),  # longer than the 90 ms frame
+        ("[sim]\nexposure_s = -0.01\n", "sim.exposure_s"),
+        ("[sim]\nlatency_frames = 11\n", "sim.latency_frames"),
+        ("[sim]\ntimestep_s = 0.005\n", "sim.timestep_s"),  # must divide the 90 ms tick
+        ("[sim]\nlatency_frames = 1.5\n", "sim.latency_frames"),
         ("[settle]\nrest_h_bar_px = nan\n", "settle.rest_h_bar_px"),
         ("[vision]\nmin_brightnes = 150\n", "vision.min_brightnes"),
         (MAESTRO.replace("source = 0", "source = 0\nfps = inf"), "camera.fps"),
@@ -112,3 +137,29 @@ def test_gyre_serve_refuses_a_bad_rig_file_in_one_line_without_a_traceback(tmp_p
         "loop.period_s: Input should be a finite number"
     ]
     assert "Traceback" not in result.stdout + result.stderr
+
+
+def test_a_variant_rigs_sim_keys_reach_the_simulator(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_text(
+        'name = "sim-variant"\n[sim]\ncord_compliance_m_per_n = 0.02\n'
+        "servo_kp_nm_per_rad = [3.0, 1.35]\nlatency_frames = 1\nexposure_s = 0.027\n"
+    )
+    rig = open_rig(load_rig_config(path))
+    world = rig.sim.world
+    assert world.params.cord_compliance_m_per_n == 0.02
+    assert world.params.servo_kp_nm_per_rad == (3.0, 1.35)
+    assert world.model.joint("cord").type == 2  # a slide
+    assert rig.sim.exposure_steps == 3 and rig.camera.captures
+    assert RigConfig().sim.params() == SimParams()
+
+
+def test_a_stiffer_spring_is_taken_with_a_finer_step(tmp_path):
+    """A sag compliance too stiff for the 9 ms step is refused there and taken at 4.5 ms."""
+    text = "[sim]\nlink1_sag_compliance_rad_per_nm = 0.023\n"
+    path = tmp_path / "rig.toml"
+    path.write_text(text)
+    with pytest.raises(RigConfigError, match=r"sim\.link1_sag_compliance_rad_per_nm: too stiff"):
+        load_rig_config(path)
+    path.write_text(text + "timestep_s = 0.0045\n")
+    assert load_rig_config(path).sim.params().timestep_s == 0.0045
