@@ -116,13 +116,16 @@ def reproduce(
     seed: int = 0,
     settings: ReproduceSettings | None = None,
     progress: Progress = SILENT,
+    config: RigConfig | None = None,
 ) -> dict:
-    """Run everything and write results.json, table1.md and the three figures into `out`."""
+    """Run everything on the simulated rig `config` (default `RigConfig()`) and write
+    results.json (naming the rig), table1.md and the three figures into `out`."""
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    experiment = run_experiment(seed, settings, progress)
+    experiment = run_experiment(seed, settings, progress, config=config)
     progress.start("figures", 1)
-    results = experiment.results | {"seconds": round(time.perf_counter() - started, 1)}
+    rig = (config or RigConfig()).name
+    results = experiment.results | {"rig": rig, "seconds": round(time.perf_counter() - started, 1)}
     _write_outputs(out, results, experiment)
     progress.advance()
     return results
