@@ -107,11 +107,15 @@ class SimSection(_Section):
 
     @model_validator(mode="after")
     def _springs_the_step_integrates(self) -> SimSection:
-        from hardware.sim.structure import TooStiff, check_springs
+        from hardware.sim.structure import TooStiff, check_springs, has_springs
+
+        params = self.params()
+        if not has_springs(params):
+            return self  # rig.xml as calibrated; loading a rig file imports no MuJoCo
         from hardware.sim.world import RIG_XML
 
         try:
-            check_springs(self.params(), RIG_XML)
+            check_springs(params, RIG_XML)
         except TooStiff as error:
             raise RigKeyError(f"sim.{error.field}", str(error)) from None
         return self

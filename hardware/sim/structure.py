@@ -11,10 +11,12 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-
-import mujoco
+from typing import TYPE_CHECKING
 
 from hardware.sim.params import SimParams
+
+if TYPE_CHECKING:
+    import mujoco
 
 # ω·dt of the stiffest spring the ingredients may add: RK4 is stable to 2.8, accurate well below.
 MAX_OMEGA_DT = 1.0
@@ -26,6 +28,11 @@ FLEX_JOINTS = ("flex_bend", "flex_sag")
 
 def has_flex(p: SimParams) -> bool:
     return p.link1_bend_compliance_rad_per_nm > 0 or p.link1_sag_compliance_rad_per_nm > 0
+
+
+def has_springs(p: SimParams) -> bool:
+    """Whether an ingredient adds a spring joint to rig.xml (a flex hinge or the cord's slide)."""
+    return has_flex(p) or p.cord_compliance_m_per_n > 0
 
 
 def restructured_xml(xml_path: Path, p: SimParams) -> str:
