@@ -4,10 +4,15 @@ Every run goes through the product's control loop on a fresh rig (`app.rig.simul
 measured as the product measures it: rendered camera, vision, revolution bookkeeping.
 
 Run: .venv/bin/python benchmarks/calibrate_sim.py [--seeds 20] [--policy-seeds 10]
-         [--set NAME=VALUE ...] [--criteria 1,2,…] [--out docs/calibration/rig.json]
+         [--rig FILE] [--set NAME=VALUE ...] [--criteria 1,2,…] [--out docs/calibration/rig.json]
 
 docs/calibration.md's numbers are generated from the JSON of `--out` (`make docs`): the default
 rig's in docs/calibration/rig.json, every variant tried in docs/calibration/variants/.
+
+A variant rig, calibrated on criteria 1–5 and Table 1's α = 1 row only (the α = 2 row held out):
+     .venv/bin/python benchmarks/calibrate_sim.py --hold-out \\
+         --rig docs/calibration/rigs/NAME.toml [--set cord_compliance_m_per_n=0.02 …] \\
+         [--record docs/calibration/calibration_tries.json --label L]
 """
 
 from __future__ import annotations
@@ -32,13 +37,13 @@ from app.control.programs import Mode, PolicyProgram, ScheduleProgram
 from app.control.schedules import probing_run
 from app.experiments.reproduce import PAPER_TABLE1
 from app.learning import Policy, ThresholdPolicy
-from app.rig.config import LOOP_PERIOD_S, RigConfig
+from app.rig.config import LOOP_PERIOD_S, RigConfig, SimSection, load_rig_config
 from app.rig.simulate import SimSession, sim_session
 from hardware.interfaces import NEUTRAL_NOTCH
 from hardware.sim.params import SimParams
 from hardware.sim.world import SimWorld
 
-WEAK_A1 = RigConfig().replace("actions", a1_amplitudes_notches=(10, 15))
+WEAK_AMPLITUDES_NOTCHES = (10, 15)
 HIGH_REVOLUTIONS = slice(9, 40)  # revolutions 10–40 of a1 from rest
 CLIMB_REVOLUTIONS = 40
 WEAK_REVOLUTIONS = 50
@@ -97,18 +102,22 @@ def h_bars(revolutions: list[RevolutionEvent]) -> np.ndarray:
     return np.array([r.features.h_bar if r.features.valid else np.nan for r in revolutions])
 
 
-def climb_and_decay(params: SimParams, seed: int) -> tuple[float, np.ndarray, np.ndarray]:
+def climb_and_decay(
+    params: SimParams, seed: int, config: RigConfig | None = None
+) -> tuple[float, np.ndarray, np.ndarray]:
     """H_rest (one hold from rest), H̄ of 40 a1 revolutions, then of 30 a0 revolutions."""
-    run = RigRun.start(params, seed)
+    run = RigRun.start(params, seed, config)
     h_rest = run.revolution("a0")
     climb = run.plan(["a1"] * CLIMB_REVOLUTIONS)
     decay = run.plan(["a0"] * DECAY_REVOLUTIONS)
     return h_rest, climb, decay
 
 
-def probing_transitions(params: SimParams, seed: int) -> list[tuple[float, str, float]]:
+def probing_transitions(
+    params: SimParams, seed: int, config: RigConfig | None = None
+) -> list[tuple[float, str, float]]:
     """(H̄ before, action, H̄ after) under the paper's a1^k a0^k a1^k a0^10, k = 1..10."""
-    run = RigRun.start(params, seed)
+    run = RigRun.start(params, seed, config)
     actions = probing_run(range(1, 11))
     h = run.plan(["a0", *actions])
     return [
@@ -119,26 +128,36 @@ def probing_transitions(params: SimParams, seed: int) -> list[tuple[float, str, 
 
 
 def threshold_policy(
-    params: SimParams, seed: int, threshold_px: float, revolutions: int
+    params: SimParams,
+    seed: int,
+    threshold_px: float,
+    revolutions: int,
+    config: RigConfig | None = None,
 ) -> tuple[float, float]:
     """Mean H̄ and mean cost of 'a1 below θ, a0 above', deciding from the last H̄."""
-    run = RigRun.start(params, seed)
+    run = RigRun.start(params, seed, config)
     run.revolution("a0")
     h, costs = run.policy(ThresholdPolicy(threshold_px), revolutions)
     valid = np.isfinite(h)
     return float(np.mean(h[valid])), float(np.mean(costs[valid]))
 
 
-def mean_over_seeds(params: SimParams, seeds: int, threshold_px: float) -> tuple[float, float]:
+def mean_over_seeds(
+    params: SimParams, seeds: int, threshold_px: float, config: RigConfig | None = None
+) -> tuple[float, float]:
     """Mean H̄ and cost of a threshold policy over rig seeds 0…seeds−1."""
-    results = [threshold_policy(params, s, threshold_px, POLICY_REVOLUTIONS) for s in range(seeds)]
+    results = [
+        threshold_policy(params, s, threshold_px, POLICY_REVOLUTIONS, config) for s in range(seeds)
+    ]
     h_bar, cost = np.mean(results, axis=0)
     return float(h_bar), float(cost)
 
 
-def recovery(params: SimParams, seed: int, coast_revolutions: int) -> tuple[float, int | None]:
+def recovery(
+    params: SimParams, seed: int, coast_revolutions: int, config: RigConfig | None = None
+) -> tuple[float, int | None]:
     """H̄ after coasting k revolutions from the high orbit, and the a1 revolutions to regain it."""
-    run = RigRun.start(params, seed)
+    run = RigRun.start(params, seed, config)
     run.plan(["a0"] + ["a1"] * CLIMB_REVOLUTIONS)
     h_hi = np.nanmean(run.plan(["a1"] * 8))
     low = run.plan(["a0"] * coast_revolutions)[-1]
@@ -190,14 +209,16 @@ def spread_ratio(
     return out
 
 
-def open_loop_patterns(params: SimParams, seeds: int) -> list[dict]:
+def open_loop_patterns(
+    params: SimParams, seeds: int, config: RigConfig | None = None
+) -> list[dict]:
     """H̄ and C̄ of each repeated action pattern played open loop after 20 revolutions of a1,
     over revolutions 100–600 of one run per seed: which orbits the rig can hold at all."""
     rows = []
     for pattern in ORBIT_PATTERNS:
         per_seed = []
         for seed in range(seeds):
-            run = RigRun.start(params, seed)
+            run = RigRun.start(params, seed, config)
             run.revolution("a0")
             repeated = list(pattern) * PATTERN_REVOLUTIONS
             actions = ["a1"] * 20 + repeated[: PATTERN_REVOLUTIONS - 20]
@@ -220,12 +241,16 @@ def calibrate(
     policy_seeds: int,
     criteria: set[str],
     fractions: tuple[float, ...] = THRESHOLD_FRACTIONS,
+    config: RigConfig | None = None,
+    alphas: tuple[float, ...] = tuple(PAPER_THRESHOLD_ROWS),
 ) -> dict:
-    """Every criterion asked for, as a JSON-ready dict (docs/calibration.md is written from it);
-    criterion 5 sweeps θ over `fractions` of H_hi."""
+    """Every criterion asked for, as a JSON-ready dict (docs/calibration.md is written from it),
+    on the rig `config` (default the calibrated one); criterion 5 sweeps θ over `fractions` of
+    H_hi, criterion 6 runs Table 1's rows of `alphas`."""
+    config = config or RigConfig()
     started = time.process_time()
     result: dict = {"seeds": seeds, "policy_seeds": policy_seeds}
-    runs = [climb_and_decay(params, s) for s in range(seeds)]
+    runs = [climb_and_decay(params, s, config) for s in range(seeds)]
     h_rest = float(np.nanmean([r[0] for r in runs]))
     h_hi_seed = np.array([np.nanmean(r[1][HIGH_REVOLUTIONS]) for r in runs])
     h_hi = float(h_hi_seed.mean())
@@ -238,8 +263,9 @@ def calibrate(
             within.extend(np.abs(after - hi) <= 0.15 * hi)
         result["climb"] = {"first_at_0.9_h_hi": firsts, "within_15_percent": float(np.mean(within))}
     if "2" in criteria:
+        weak_rig = config.replace("actions", a1_amplitudes_notches=WEAK_AMPLITUDES_NOTCHES)
         weak = [
-            np.nanmax(RigRun.start(params, s, WEAK_A1).plan(["a0"] + ["a1"] * WEAK_REVOLUTIONS))
+            np.nanmax(RigRun.start(params, s, weak_rig).plan(["a0"] + ["a1"] * WEAK_REVOLUTIONS))
             for s in range(seeds)
         ]
         result["weak_max_px"] = float(max(weak))
@@ -250,7 +276,7 @@ def calibrate(
             "revolutions": [first_below(r[2], level) for r in runs],
         }
     if "4" in criteria:
-        transitions = [t for s in range(seeds) for t in probing_transitions(params, s)]
+        transitions = [t for s in range(seeds) for t in probing_transitions(params, s, config)]
         spread = spread_ratio(transitions, 0.3 * h_hi, 0.85 * h_hi)
         result["spread"] = {
             "band_px": [0.3 * h_hi, 0.85 * h_hi],
@@ -263,7 +289,7 @@ def calibrate(
                 **dict(
                     zip(
                         ("h_bar", "c_bar"),
-                        mean_over_seeds(params, policy_seeds, fraction * h_hi),
+                        mean_over_seeds(params, policy_seeds, fraction * h_hi, config),
                         strict=True,
                     )
                 ),
@@ -272,8 +298,9 @@ def calibrate(
         ]
     if "6" in criteria:
         result["paper_thresholds"] = []
-        for alpha, (fraction, paper_h, paper_c) in PAPER_THRESHOLD_ROWS.items():
-            h_bar, cost = mean_over_seeds(params, policy_seeds, fraction * h_hi)
+        for alpha in alphas:
+            fraction, paper_h, paper_c = PAPER_THRESHOLD_ROWS[alpha]
+            h_bar, cost = mean_over_seeds(params, policy_seeds, fraction * h_hi, config)
             result["paper_thresholds"].append(
                 {
                     "alpha": alpha,
@@ -287,12 +314,12 @@ def calibrate(
     if "recovery" in criteria:
         result["recovery"] = []
         for k in RECOVERY_COASTS:
-            found = [recovery(params, s, k) for s in range(policy_seeds)]
+            found = [recovery(params, s, k, config) for s in range(policy_seeds)]
             result["recovery"].append(
                 {"coast": k, "low_px": _mean([f[0] for f in found]), "a1": [f[1] for f in found]}
             )
     if "patterns" in criteria:
-        result["patterns"] = open_loop_patterns(params, PATTERN_SEEDS)
+        result["patterns"] = open_loop_patterns(params, PATTERN_SEEDS, config)
     result["cpu_s"] = time.process_time() - started
     return result
 
@@ -323,12 +350,77 @@ def report(result: dict) -> None:
     print(f"CPU time {result['cpu_s']:.0f} s")
 
 
+# A variant's calibration: criteria 1–5 and Table 1's α = 1 row, the α = 2 row held out (and the
+# threshold sweep beyond criterion 5's θ, which would show the α = 2 trade-off).
+CRITERION_5_FRACTION = 0.96
+HOLD_OUT_CRITERIA = {"1", "2", "3", "4", "5", "6"}
+HOLD_OUT_FRACTIONS = (math.inf, CRITERION_5_FRACTION)
+PAPER_ALPHA1_H_FRACTION, PAPER_ALPHA1_C_BAR = PAPER_THRESHOLD_ROWS[1.0][1:]
+
+
+def held_out_measures(result: dict) -> dict:
+    """What `verdicts` judges, from a held-out `calibrate` result (the records' flat keys)."""
+    firsts = result["climb"]["first_at_0.9_h_hi"]
+    spread = {a: result["spread"][a]["residual_std_px"] for a in ("a1", "a0")}
+    policy = {row["fraction"]: (row["h_bar"], row["c_bar"]) for row in result["thresholds"]}
+    (h_always, c_always), (h_five, c_five) = policy[math.inf], policy[CRITERION_5_FRACTION]
+    gains = [(h_five - a * c_five) - (h_always - a * c_always) for a in (1, 2)]
+    (row,) = (r for r in result["paper_thresholds"] if r["alpha"] == 1.0)
+    return {
+        **{k: result[k] for k in ("h_rest_px", "h_hi_px", "h_hi_seed_std_px")},
+        "first_09": firsts,
+        "first_09_in_3_6": sum(f is not None and 3 <= f <= 6 for f in firsts) / len(firsts),
+        "within_15": result["climb"]["within_15_percent"],
+        "weak_max_fraction": result["weak_max_px"] / result["h_hi_px"],
+        "decay": result["decay"]["revolutions"],
+        "spread_a1_px": spread["a1"],
+        "spread_a0_px": spread["a0"],
+        "spread_ratio": spread["a1"] / spread["a0"],
+        "gain_alpha1": gains[0],
+        "gain_alpha2": gains[1],
+        "c_always": c_always,
+        "alpha1_row_h_fraction": row["h_bar"] / result["h_hi_px"],
+        "alpha1_row_c_bar": row["c_bar"],
+    }
+
+
+def verdicts(m: dict) -> dict[str, bool]:
+    """Each criterion met or not, at the bounds docs/calibration.md and the slow tests hold."""
+    return {
+        "1": 0.85 * 28 <= m["h_hi_px"] <= 1.15 * 28
+        and m["first_09_in_3_6"] >= 0.9
+        and m["within_15"] >= 0.95,
+        "2": m["weak_max_fraction"] < 0.7,
+        "3": all(d is not None and 6 <= d <= 14 for d in m["decay"]),
+        "4": m["spread_ratio"] > 1.5,
+        "5": m["c_always"] == 5.0 and m["gain_alpha1"] >= 0.5 and m["gain_alpha2"] >= 2.0,
+        "alpha1_row": abs(m["alpha1_row_c_bar"] / PAPER_ALPHA1_C_BAR - 1) <= 0.05
+        and abs(m["alpha1_row_h_fraction"] / PAPER_ALPHA1_H_FRACTION - 1) <= 0.05,
+    }
+
+
+def rig_of(rig_file: Path | None, overrides: dict[str, str]) -> tuple[RigConfig, SimParams]:
+    """The rig file's config (default the calibrated rig) with `--set` overrides: keys of its
+    [sim] section are set there, validated as in a rig file; other SimParams fields directly."""
+    config = load_rig_config(rig_file) if rig_file else RigConfig()
+    values = {k: ast.literal_eval(v) for k, v in overrides.items()}
+    in_file = {k: v for k, v in values.items() if k in SimSection.model_fields}
+    config = config.replace("sim", **in_file) if in_file else config
+    others = {k: v for k, v in values.items() if k not in in_file}
+    return config, dataclasses.replace(config.sim.params(), **others)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--policy-seeds", type=int, default=10)
+    parser.add_argument("--rig", type=Path, help="a simulated rig file (a variant rig)")
     parser.add_argument(
-        "--set", nargs="*", default=[], metavar="NAME=VALUE", help="override SimParams fields"
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override [sim] keys of the rig file, or other SimParams fields",
     )
     parser.add_argument(
         "--criteria",
@@ -340,23 +432,62 @@ def main() -> None:
         default=",".join(f"{f:g}" for f in THRESHOLD_FRACTIONS),
         help="criterion 5's θ as fractions of H_hi (inf: always a1)",
     )
+    parser.add_argument(
+        "--hold-out",
+        action="store_true",
+        help="criteria 1–5 and Table 1's α = 1 row only: calibrating a variant",
+    )
     parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    parser.add_argument("--record", type=Path, help="append the held-out try to this JSON file")
+    parser.add_argument("--label", help="the try's name in --record")
     args = parser.parse_args()
-    overrides = {k: ast.literal_eval(v) for k, v in (item.split("=", 1) for item in args.set)}
-    params = dataclasses.replace(SimParams(), **overrides)
+    if args.record and not args.hold_out:
+        parser.error("--record: a try is recorded with --hold-out")
+    overrides = dict(item.split("=", 1) for item in args.set)
+    config, params = rig_of(args.rig, overrides)
     criteria = set(args.criteria.split(","))
     if not criteria <= set(CRITERIA):
         parser.error(f"--criteria: unknown {sorted(criteria - set(CRITERIA))}")
+    fractions = tuple(float(f) for f in args.thresholds.split(","))
+    alphas = tuple(PAPER_THRESHOLD_ROWS)
+    if args.hold_out:
+        criteria, fractions, alphas = HOLD_OUT_CRITERIA, HOLD_OUT_FRACTIONS, (1.0,)
     print(params)
     print(f"advance(0.72) costs {advance_cost_ms(params):.2f} ms of CPU")
-    fractions = tuple(float(f) for f in args.thresholds.split(","))
-    result = calibrate(params, args.seeds, args.policy_seeds, criteria, fractions)
+    result = calibrate(params, args.seeds, args.policy_seeds, criteria, fractions, config, alphas)
     report(result)
+    if args.hold_out:
+        met = verdicts(held_out_measures(result))
+        print("criteria met: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in met.items()))
     if args.out is not None:
         document = {"overrides": overrides, "params": dataclasses.asdict(params)} | result
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(document, indent=2) + "\n")
         print(f"wrote {args.out}")
+    if args.record:
+        record_try(args, config, held_out_measures(result), result["cpu_s"])
+
+
+def record_try(args: argparse.Namespace, config: RigConfig, measured: dict, cpu_s: float) -> None:
+    """Append this calibration try (what was set, what was measured, its CPU cost) to a file."""
+    tries = json.loads(args.record.read_text()) if args.record.exists() else []
+    changed = config.sim.model_dump(exclude_defaults=True)
+    changed.pop("seed", None)
+    tries.append(
+        {
+            "label": args.label or (args.rig.stem if args.rig else "default"),
+            "rig": str(args.rig) if args.rig else None,
+            "sim": changed,
+            "set": args.set,
+            "seeds": args.seeds,
+            "policy_seeds": args.policy_seeds,
+            "hold_out": True,
+            "criteria": measured,
+            "met": verdicts(measured),
+            "cpu_s": round(cpu_s, 1),
+        }
+    )
+    args.record.write_text(json.dumps(tries, indent=1) + "\n")
 
 
 if __name__ == "__main__":
