@@ -10,12 +10,13 @@ from app.commands.explore import explore
 from app.commands.fit import fit
 from app.commands.jog import jog_command
 from app.commands.reproduce import reproduce
+from app.commands.revision import revision
 from app.commands.serve import serve
 from app.commands.sim import sim
 from app.commands.study import study
 
 cli = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__)
-for command in (serve, sim, explore, fit, evaluate, reproduce, study):
+for command in (serve, sim, explore, fit, evaluate, reproduce, study, revision):
     cli.command()(command)
 cli.command("jog")(jog_command)
 cli.command("export")(export)

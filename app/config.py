@@ -9,6 +9,7 @@ from typing import Annotated, Any
 
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from sqlalchemy import make_url
 
 from app.shipped import ui_dir
 
@@ -30,6 +31,15 @@ def data_dir() -> Path:
     from platformdirs import user_data_dir
 
     return Path(user_data_dir("gyre", appauthor=False))
+
+
+def videos_beside(db_url: str, data_dir: Path) -> Path:
+    """The runs' videos' default directory: `videos` beside an SQLite database file (a database
+    given elsewhere keeps its videos with it, as its spill file), else data_dir/videos."""
+    url = make_url(db_url)
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        return Path(url.database).expanduser().resolve().parent / "videos"
+    return data_dir / "videos"
 
 
 def is_loopback(host: str) -> bool:
@@ -60,6 +70,20 @@ class Settings(BaseSettings):
         default_factory=data_dir, description="where the default database lives (see data_dir)"
     )
     db_url: str = Field("", description="SQLAlchemy URL; empty: SQLite data_dir/gyre.db")
+    video: bool = Field(
+        True, description="keep each run's camera frames as a video (GYRE_VIDEO=off: none)"
+    )
+    video_dir: Path | None = Field(
+        None,
+        description="where the runs' videos are written; default: `videos` beside an SQLite "
+        "database file, data_dir/videos for any other database",
+    )
+    video_max_backlog_mb: float = Field(
+        64.0,
+        gt=0,
+        description="camera frames waiting for the video encoder, in MB of images; a revolution "
+        "that would pass it is dropped from the video (counted: stats.video_dropped_frames)",
+    )
     sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")
     # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).
     seed: int | None = None
@@ -174,16 +198,18 @@ class Settings(BaseSettings):
             raise ValueError("a token cannot be empty")
         return value
 
-    @field_validator("data_dir")
+    @field_validator("data_dir", "video_dir")
     @classmethod
-    def _absolute(cls, path: Path) -> Path:
+    def _absolute(cls, path: Path | None) -> Path | None:
         """As the start-up line says it: the same directory from wherever the server started."""
-        return path.expanduser().resolve()
+        return None if path is None else path.expanduser().resolve()
 
     @model_validator(mode="after")
     def _database_in_data_dir(self) -> Settings:
         if not self.db_url:
             self.db_url = f"sqlite:///{self.data_dir / 'gyre.db'}"
+        if self.video_dir is None:
+            self.video_dir = videos_beside(self.db_url, self.data_dir)
         return self
 
     @model_validator(mode="after")

@@ -1,5 +1,6 @@
 """Fixtures for more than one test directory: Debian's Chromium, one Playwright for the session
-(the browser tests and the wheel's test share it: two sync Playwrights cannot run at once)."""
+(the browser tests and the wheel's test share it: two sync Playwrights cannot run at once), and
+a video directory per test."""
 
 from __future__ import annotations
 
@@ -19,6 +20,15 @@ CHROMIUM_ARGS = [
     "--no-first-run",
     "--disable-quic",
 ]
+
+
+@pytest.fixture(autouse=True)
+def _videos_in_a_temporary_directory(
+    monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """Every test's server writes its runs' videos into a directory of its own, never into the
+    user's data directory (a test on PostgreSQL has no SQLite file to keep them beside)."""
+    monkeypatch.setenv("GYRE_VIDEO_DIR", str(tmp_path_factory.mktemp("videos")))
 
 
 @pytest.fixture(scope="session")

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from starlette.convertors import Convertor, register_url_convertor
 
 from app.api.schemas import MAX_ID
+from app.config import Settings
 from app.service.camera_feed import CameraFeed
 from app.service.fits import FitService
 from app.service.rig_service import RigService
@@ -29,6 +30,10 @@ async def get_rig(request: Request) -> RigService:
     return request.app.state.rig
 
 
+async def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
 async def get_camera_feed(request: Request) -> CameraFeed:
     return request.app.state.camera_feed
 
@@ -43,6 +48,7 @@ SessionDep = Annotated[Session, Depends(get_db, scope="function")]
 RigDep = Annotated[RigService, Depends(get_rig)]
 CameraFeedDep = Annotated[CameraFeed, Depends(get_camera_feed)]
 FitsDep = Annotated[FitService, Depends(get_fits)]
+SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
 async def get_newest_frame(rig: RigDep) -> Frame:

@@ -59,6 +59,24 @@ Alpha = Annotated[float, Field(ge=0, le=MAX_ALPHA, allow_inf_nan=False)]
 MAX_FIT_RUNS = 100
 
 
+class VideoOut(BaseModel):
+    """A run's video (GET /api/runs/{id}/video): frame row k is at `video_pts`·`frame_period_s`
+    in it; the first `lead_in_frames` are the revolutions before the first transition."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    status: Literal["recording", "complete", "empty", "failed", "interrupted"]
+    codec: str
+    frame_period_s: float
+    lead_in_frames: int
+    frames: int
+    dropped_frames: int
+    width_px: int | None
+    height_px: int | None
+    bytes: int
+    reason: str | None
+
+
 class RunOut(BaseModel):
     id: int
     rig: str
@@ -83,6 +101,8 @@ class RunOut(BaseModel):
     # H̄ of the revolutions held before the first transition so that the run begins at rest
     # (explorations and evaluations; docs/safety.md): never among its transitions.
     settle_h_bars: list[float | None] = Field(default_factory=list)
+    # Its camera's frames as video, when kept (GYRE_VIDEO); None while the run is on the rig.
+    video: VideoOut | None = None
 
     @computed_field
     @property
@@ -96,7 +116,7 @@ class RunOut(BaseModel):
         return cls.model_validate(run, from_attributes=True)
 
 
-# The loop's own LoopStats, field for field, and the recorder's health beside them.
+# The loop's own LoopStats, field for field, and the recorder's and the video's health beside them.
 LoopStatsOut = create_model(
     "LoopStatsOut",
     **{name: (kind, ...) for name, kind in get_type_hints(LoopStats).items()},
@@ -104,6 +124,10 @@ LoopStatsOut = create_model(
     recorder_failures=(int, ...),
     # The spill file holding records the database rejected (docs/safety.md), once there is one.
     recorder_spill=(Path | None, ...),
+    # Camera frames the video encoder had to drop, being too far behind (never waited for), and
+    # frames waiting for it; None with no video (GYRE_VIDEO=off).
+    video_dropped_frames=(int | None, ...),
+    video_backlog_frames=(int | None, ...),
 )
 
 
@@ -156,6 +180,8 @@ class RigOut(BaseModel):
                 recorder_backlog=status.recorder_backlog,
                 recorder_failures=status.recorder_failures,
                 recorder_spill=status.recorder_spill,
+                video_dropped_frames=status.video_dropped_frames,
+                video_backlog_frames=status.video_backlog_frames,
             ),
             last_detection=None if detection is None else DetectionOut.of(detection),
             camera=CameraOut(
@@ -265,6 +291,9 @@ class FrameOut(BaseModel):
     ok: bool
     targets: tuple[int, int]
     revolution: int
+    # Its image in the run's video: at video_pts × the video's frame_period_s (RunOut.video);
+    # None when not in it.
+    video_pts: int | None = None
 
 
 FeatureName = Literal["h_bar", "h_std", "phase", "h_slope", "prev_action"]
@@ -449,3 +478,20 @@ VisionThresholdsIn = create_model(
         for name, field in VisionThresholds.model_fields.items()
     },
 )
+
+
+# A re-vision changes some of the recorded thresholds: a field left out keeps the recording's.
+ThresholdsChange = create_model(
+    "ThresholdsChange",
+    __config__=ConfigDict(strict=True, extra="forbid"),
+    **{
+        name: (Annotated[field.annotation, *field.metadata, INTEGRAL_FLOAT] | None, None)
+        for name, field in VisionThresholds.model_fields.items()
+    },
+)
+
+
+class RevisionIn(StrictIn):
+    """The vision thresholds to see a run's video again with; those not given are the run's."""
+
+    thresholds: ThresholdsChange

@@ -1,8 +1,9 @@
-"""`gyre export`, `gyre import` and `gyre prune`: runs as a dataset (Parquet tables and a JSON
-manifest), and a lab database kept small."""
+"""`gyre export`, `gyre import` and `gyre prune`: runs as a dataset (Parquet tables, videos and a
+JSON manifest) or as MCAP, and a lab database kept small."""
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -11,34 +12,78 @@ import typer
 from app.config import Settings
 from app.storage.datasets import DatasetError, export_dataset, import_dataset
 from app.storage.db import make_engine, make_session_factory
+from app.storage.mcap_export import export_mcap
 from app.storage.migrate import upgrade
 from app.storage.prune import prune_frames
 from app.storage.recorder import import_spill
 from app.storage.spill import SpillError, is_spill_file, mark_imported
+from app.storage.video_files import remove_files
 
 DbOption = Annotated[
     str | None, typer.Option("--db", help="SQLAlchemy database URL [GYRE_DB_URL].")
 ]
+VideoDirOption = Annotated[
+    Path | None,
+    typer.Option(help="Where the runs' videos are; default DATA_DIR/videos [GYRE_VIDEO_DIR]."),
+]
+
+
+class ExportFormat(StrEnum):
+    PARQUET = "parquet"
+    MCAP = "mcap"
 
 
 def export(
     runs: Annotated[str, typer.Option(help="Run ids, comma-separated: 1,2,5.")],
-    out: Annotated[Path, typer.Option(help="Directory to write the dataset into.")],
+    out: Annotated[
+        Path,
+        typer.Option(help="The dataset's new or empty directory; for mcap, a new .mcap file."),
+    ],
+    format: Annotated[
+        ExportFormat,
+        typer.Option(help="parquet: a dataset for `gyre import`; mcap: one run for Foxglove."),
+    ] = ExportFormat.PARQUET,
     db: DbOption = None,
+    video_dir: VideoDirOption = None,
 ) -> None:
-    """Write runs as a dataset: transitions.parquet, frames.parquet and manifest.json."""
+    """Write runs as a dataset (transitions.parquet, frames.parquet, their videos and
+    manifest.json), or one run as an MCAP file (docs/foxglove.md)."""
     try:
         run_ids = [int(part) for part in runs.split(",") if part.strip()]
     except ValueError:
         raise typer.BadParameter(f"expected run ids like 1,2, got {runs!r}") from None
-    with _session_factory(db).begin() as session:
+    videos = video_dir_of(video_dir)
+    if format is ExportFormat.MCAP:
+        _export_mcap(run_ids, out, db, videos)
+        return
+    with session_factory(db).begin() as session:
         try:
-            manifest = export_dataset(session, run_ids, out)
+            manifest = export_dataset(session, run_ids, out, videos)
         except DatasetError as error:
             typer.echo(f"export failed: {error}", err=True)
             raise typer.Exit(1) from None
-    rows = ", ".join(f"{entry['rows']} {name}" for name, entry in manifest["files"].items())
-    typer.echo(f"{len(manifest['runs'])} runs ({rows}) → {out}")
+    rows = ", ".join(
+        f"{manifest['files'][name]['rows']} {name}" for name in ("transitions", "frames")
+    )
+    typer.echo(
+        f"{len(manifest['runs'])} runs ({rows}, {len(manifest['files']['videos'])} videos) → {out}"
+    )
+
+
+def _export_mcap(run_ids: list[int], out: Path, db: str | None, video_dir: Path) -> None:
+    if len(run_ids) != 1:
+        raise typer.BadParameter("an MCAP file holds one run: give one id", param_hint="--runs")
+    if out.exists() or out.is_symlink():
+        typer.echo(f"export failed: {out} exists; give a new file", err=True)
+        raise typer.Exit(1)
+    with session_factory(db)() as session:
+        try:
+            written = export_mcap(session, run_ids[0], out, video_dir)
+        except LookupError as error:
+            typer.echo(f"export failed: {error.args[0]}", err=True)
+            raise typer.Exit(1) from None
+    counts = ", ".join(f"{n} {topic}" for topic, n in written.messages.items())
+    typer.echo(f"run {run_ids[0]} ({counts}) → {out}")
 
 
 def import_(
@@ -47,11 +92,12 @@ def import_(
         typer.Argument(help="A dataset written by `gyre export`, or a recorder's spill file."),
     ],
     db: DbOption = None,
+    video_dir: VideoDirOption = None,
 ) -> None:
-    """Load a dataset into a Gyre database, with new run ids and its provenance kept; or the
-    records a server spilled (`…spill.jsonl`), into the runs they belong to."""
+    """Load a dataset into a Gyre database, with new run ids, its videos and its provenance
+    kept; or the records a server spilled (`…spill.jsonl`), into the runs they belong to."""
     if is_spill_file(directory):
-        with _session_factory(db).begin() as session:
+        with session_factory(db).begin() as session:
             try:
                 written, there = import_spill(session, directory)
             except SpillError as error:
@@ -63,9 +109,9 @@ def import_(
             f"stored); the file is now {done.name}"
         )
         return
-    with _session_factory(db).begin() as session:
+    with session_factory(db).begin() as session:
         try:
-            new_ids = import_dataset(session, directory)
+            new_ids = import_dataset(session, directory, video_dir_of(video_dir))
         except DatasetError as error:
             typer.echo(f"import failed, nothing imported: {error}", err=True)
             raise typer.Exit(1) from None
@@ -74,17 +120,29 @@ def import_(
 
 def prune(
     frames_older_than: Annotated[
-        float, typer.Option(min=0.0, help="Drop the frames of runs that ended this many days ago.")
+        float,
+        typer.Option(
+            min=0.0, help="Drop the frames and videos of runs that ended this many days ago."
+        ),
     ],
     db: DbOption = None,
+    video_dir: VideoDirOption = None,
 ) -> None:
-    """Delete old runs' frames; their transitions, and so every fit, stay."""
-    with _session_factory(db).begin() as session:
-        runs, frames = prune_frames(session, frames_older_than)
-    typer.echo(f"deleted {frames} frames of {runs} runs; their transitions are kept")
+    """Delete old runs' frames and videos; their transitions, and so every fit, stay."""
+    with session_factory(db).begin() as session:
+        pruned = prune_frames(session, frames_older_than, video_dir_of(video_dir))
+    files, freed = remove_files(pruned.videos)
+    typer.echo(
+        f"deleted {pruned.frames} frames and {files} videos ({freed / 1e6:.1f} MB) of "
+        f"{pruned.runs} runs; their transitions are kept"
+    )
 
 
-def _session_factory(db: str | None):
+def video_dir_of(given: Path | None) -> Path:
+    return given.expanduser().resolve() if given is not None else Settings().video_dir
+
+
+def session_factory(db: str | None):
     url = db or Settings().db_url
     upgrade(url)
     return make_session_factory(make_engine(url))

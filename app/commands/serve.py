@@ -28,7 +28,8 @@ def serve_settings(**flags: Any) -> Settings:
 def where_line(settings: Settings) -> str:
     """The start-up line that says where this server keeps its data."""
     database = make_url(settings.db_url).render_as_string(hide_password=True)
-    return f"Gyre's data directory: {settings.data_dir}; database: {database}"
+    videos = settings.video_dir if settings.video else "off (GYRE_VIDEO)"
+    return f"Gyre's data directory: {settings.data_dir}; database: {database}; videos: {videos}"
 
 
 def serve(

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
+
+import numpy as np
 
 from app.control.programs import Mode, Program
 from app.vision.detect import Detection
@@ -44,6 +46,9 @@ class RevolutionEvent:
     features: RevolutionFeatures
     frames: tuple[FrameEvent, ...]
     settling: bool = False  # a hold before the program's first transition (SettleFirst)
+    # The camera images of `frames`, one each, when the loop keeps them (`keep_images`: the
+    # service's video); empty otherwise, so that a recording of many revolutions stays small.
+    images: tuple[np.ndarray, ...] = field(default=(), repr=False, compare=False)
 
     @property
     def valid(self) -> bool:

@@ -9,6 +9,8 @@ from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from app.control import switch_interval
 from app.control.actions import Action, Hold
 from app.control.clock import Clock
@@ -82,6 +84,7 @@ class ControlLoop:
         self.thresholds = thresholds or VisionThresholds()
         self.detector = WindowedDetector()
         self.release_on_estop = release_on_estop
+        self.keep_images = False  # hand each revolution's camera images to the listeners
         self.hold = Hold(frames=next(iter(self.actions.values())).frames)
         self._listeners: list[Listener] = []
         self._lock = threading.RLock()
@@ -106,6 +109,7 @@ class ControlLoop:
         self._schedule: list[Targets] = []
         self._action: Action = self.hold
         self._frames: list[FrameEvent] = []
+        self._images: list[np.ndarray] = []
         self._revolution_open = False  # frames after a revolution's commands belong to it
         self._settling = False  # this revolution's hold only brings the ball to rest
         self._revolution = 0
@@ -197,6 +201,7 @@ class ControlLoop:
                 self.faults.append(reason)
                 self._end_program(ended, reason)
                 self._frames = []
+                self._images = []
                 self._schedule = []
                 self._revolution_open = False
                 if self.release_on_estop:
@@ -372,6 +377,8 @@ class ControlLoop:
             self.detection_failures += 1
         if self._revolution_open:
             self._frames.append(self._frame_event(frame, detection))
+            if self.keep_images:
+                self._images.append(frame.image)
         if not self._schedule:
             if self._revolution_open:
                 self._finish_revolution()
@@ -414,8 +421,10 @@ class ControlLoop:
             features=features,
             frames=tuple(self._frames),
             settling=self._settling,
+            images=tuple(self._images),
         )
         self._frames = []
+        self._images = []
         self._previous = features
         self._revolution += 1
         self.last_revolution = event

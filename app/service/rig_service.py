@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import secrets
 import threading
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -18,7 +19,7 @@ from app.control.programs import Mode, Program, SettleFirst
 from app.rig.config import RigConfig, open_rig
 from app.rig.simulate import rig_loop
 from app.service.rig_choice import rig_name
-from app.storage.models import Run, utc_now
+from app.storage.models import Run, VideoRow, utc_now
 from app.storage.provenance import code_version
 from app.storage.recorder import (
     Recorder,
@@ -29,6 +30,8 @@ from app.storage.recorder import (
 )
 from app.storage.rig_settings import store_thresholds
 from app.storage.spill import Spill, spill_path
+from app.storage.video import CODEC_LABEL, SUFFIX
+from app.storage.video_recorder import VideoRecorder
 from app.vision.detect import Detection
 from app.vision.features import RevolutionFeatures
 from app.vision.thresholds import VisionThresholds
@@ -79,6 +82,7 @@ class LiveRun:
     valid_revolutions: int = 0
     sum_h_bar: float = 0.0
     sum_cost: float = 0.0
+    video_lead_in: int = 0  # frames of its video before its first row (app.storage.models)
 
     @property
     def id(self) -> int:
@@ -121,6 +125,8 @@ class RigStatus:
     recorder_backlog: int
     recorder_failures: int
     recorder_spill: Path | None
+    video_dropped_frames: int | None  # None: no video (GYRE_VIDEO=off)
+    video_backlog_frames: int | None
     last_detection: Detection | None
     frame_age_s: float | None
     dropped_frames: int | None
@@ -158,6 +164,12 @@ class RigService:
             spill_path(settings.db_url, self.rig_name, settings.data_dir, settings.record_spill_dir)
         )
         self.recorder = Recorder(session_factory, self._cannot_record, limits, spill=spill)
+        self.video: VideoRecorder | None = None
+        if settings.video:
+            backlog_bytes = int(settings.video_max_backlog_mb * 2**20)
+            self.video = VideoRecorder(settings.video_dir, self.recorder.put, backlog_bytes)
+            self.loop.keep_images = True
+        self._last_revolution: RevolutionEvent | None = None  # a lead-in for the next run's video
         self.active_policy_id: int | None = None
         self._publish = publish
         self._run: LiveRun | None = None
@@ -169,6 +181,8 @@ class RigService:
 
     def start(self) -> None:
         self.recorder.start()
+        if self.video is not None:
+            self.video.start()
         self.loop.start(self.settings.loop_fifo_priority)
 
     def close(self) -> None:
@@ -178,6 +192,9 @@ class RigService:
             self._run = self._next_run = None
         for live in ending:
             self.recorder.put(RunEnded(live.id, "aborted", "server shut down", utc_now()))
+            self._end_video(live)
+        if self.video is not None:
+            self.video.close()  # before the recorder: it records each video's end
         self.recorder.close()
         self.rig.close()
 
@@ -248,6 +265,7 @@ class RigService:
                     self._run = live
                     self._publish({"type": "run", "run": live.run})
             except LoopConflict:  # an e-stop came in meanwhile
+                self._end_video(live)
                 _discard(session, run)
                 raise
         return live.run
@@ -281,6 +299,7 @@ class RigService:
                     self.loop.replace_program(program)
                     self._next_run = following
             except LoopConflict:  # the old run ended meanwhile (an e-stop, a stop)
+                self._end_video(following)
                 _discard(session, run)
                 raise
         return following.run
@@ -307,8 +326,26 @@ class RigService:
         run.rig = self.rig_name
         run.provenance = self.provenance()
         session.add(run)
+        session.flush()
+        video = self._video_row(run.id)
+        if video is not None:
+            session.add(video)
         session.commit()
+        if video is not None and self.video is not None:
+            self.video.open(run.id, video.path, video.frame_period_s)
         return LiveRun(program, RunState.of(run), state_of=state_of)
+
+    def _video_row(self, run_id: int) -> VideoRow | None:
+        """The run's video, to be written (a name no other run has, in the rig's folder)."""
+        if self.video is None:
+            return None
+        return VideoRow(
+            run_id=run_id,
+            path=f"{self.rig_name}/run-{run_id}-{secrets.token_hex(4)}{SUFFIX}",
+            status="recording",
+            codec=CODEC_LABEL,
+            frame_period_s=self.loop.clock.period_s,
+        )
 
     def status(self) -> RigStatus:
         """What the rig is doing, without waiting on any lock (served on the event loop)."""
@@ -324,6 +361,8 @@ class RigService:
             recorder_backlog=self.recorder.backlog,
             recorder_failures=self.recorder.failures,
             recorder_spill=self.recorder.spill.holding,
+            video_dropped_frames=None if self.video is None else self.video.dropped_frames,
+            video_backlog_frames=None if self.video is None else self.video.backlog_frames,
             last_detection=self.loop.last_detection,
             frame_age_s=camera.frame_age_s,
             dropped_frames=camera.dropped_frames,
@@ -343,14 +382,17 @@ class RigService:
             state = None
             if mine and event.settling:
                 live.settle(event, self.recorder)
+                self._film_lead_in(live, event)
             elif mine:
-                self.recorder.put(RevolutionRecord(live.id, event))
+                self.recorder.put(RevolutionRecord.of(live.id, event, self._film(live, event)))
                 live.record(event)
                 state = live.state(event.features)
             of_run = live.id if mine and not event.settling else None  # a hold is no transition
             self._publish(revolution_message(event, of_run, state))
             if mine:
                 self._publish({"type": "run", "run": live.run})
+            if self.video is not None:
+                self._last_revolution = event
         elif mine:
             self._run, self._next_run = self._next_run, None
             self._record_end(live, event)
@@ -360,15 +402,43 @@ class RigService:
             self._next_run = None  # a queued switch dropped by a stop: it never ran
             self._record_end(following, event)
 
+    def _film_lead_in(self, live: LiveRun, event: RevolutionEvent) -> None:
+        """A revolution before the run's first transition, for its video: so that the first
+        transition's start can be seen again too."""
+        if self.video is not None and len(event.images) == len(event.frames):
+            start = live.video_lead_in
+            self.video.put(live.id, [(start + k, image) for k, image in enumerate(event.images)])
+            live.video_lead_in += len(event.images)
+
+    def _film(self, live: LiveRun, event: RevolutionEvent) -> int | None:
+        """Queue a transition's images for the run's video: the video's lead-in (the frames its
+        rows' pts are offset by), or None when the revolution is not in the video."""
+        if self.video is None or len(event.images) != len(event.frames):
+            return None
+        previous = self._last_revolution
+        first_start = previous is not None and previous.features is event.start
+        if event.index == 0 and live.video_lead_in == 0 and first_start:
+            self._film_lead_in(live, previous)  # the revolution the first start comes from
+        lead_in, first = live.video_lead_in, event.index * len(event.frames)
+        images = [(lead_in + first + k, image) for k, image in enumerate(event.images)]
+        return lead_in if self.video.put(live.id, images) else None
+
+    def _end_video(self, live: LiveRun) -> None:
+        if self.video is not None:
+            self.video.end(live.id, live.video_lead_in)
+
     def _record_end(self, live: LiveRun, event: ProgramEnded) -> None:
         ended_at = utc_now()
         self.recorder.put(RunEnded(live.id, event.status.value, event.reason, ended_at))
+        self._end_video(live)
         ended = replace(live.run, status=event.status.value, reason=event.reason, ended_at=ended_at)
         self._publish({"type": "run", "run": ended})
 
 
 def _discard(session: Session, run: Run) -> None:
-    """Delete a run whose program the loop refused: it never ran."""
+    """Delete a run whose program the loop refused: it never ran (its video is left empty)."""
+    if (video := session.get(VideoRow, run.id)) is not None:
+        session.delete(video)
     session.delete(run)
     session.commit()
 

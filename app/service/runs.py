@@ -3,14 +3,17 @@ control, built here so that no route builds a row."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sqlalchemy.orm import Session
 
 from app.control.programs import Mode, PolicyProgram, ScheduleProgram
-from app.service.errors import Conflict
+from app.service.errors import Conflict, NotFound
 from app.service.rig_service import RigService, RunState, StateOf
 from app.storage.models import Run
+from app.storage.run_deletion import RunNotFound, RunStillRunning, delete_run
+from app.storage.video_files import remove_files
 
 if TYPE_CHECKING:  # app.service.policies imports this module
     from app.service.policies import PolicySpec
@@ -67,3 +70,16 @@ def control_policy_id(rig: RigService, policy_id: int | None) -> int:
         # The request is valid; the rig's state (no active policy) is what refuses it.
         raise Conflict("policy_id: no policy is active; give one or activate one")
     return rig.active_policy_id
+
+
+def remove_run(session: Session, run_id: int, video_dir: Path) -> None:
+    """Delete a run that is not running, with its rows and video (app.storage.run_deletion);
+    NotFound, or Conflict while it runs. The video file goes once the rows are gone."""
+    try:
+        files = delete_run(session, run_id, video_dir)
+    except RunNotFound as error:
+        raise NotFound(str(error)) from None
+    except RunStillRunning as error:
+        raise Conflict(str(error)) from None
+    session.commit()
+    remove_files(files)

@@ -1,10 +1,13 @@
-"""Datasets that travel: runs as Parquet tables (transitions, frames) plus a JSON manifest.
+"""Datasets that travel: runs as Parquet tables (transitions, frames), their videos, and a JSON
+manifest.
 
 The manifest carries the runs with their rigs and provenance, the feature names, the units, the
-format version and each table's SHA-256, so a dataset loads anywhere without Gyre's code (as
-LeRobot's datasets do). Importing checks every field against the stored rows' schemas
+format version, each table's and video's SHA-256, so a dataset loads anywhere without Gyre's code
+(as LeRobot's datasets do: one video per run beside the tables, a frame row's image at its
+`video_pts`). Importing checks every field against the stored rows' schemas
 (app.storage.records), remaps run ids, keeps provenance, is refused for a dataset already
 imported, and is one transaction: a corrupt, foreign or invalid dataset imports nothing.
+Format 1 (before videos) is read too.
 """
 
 from __future__ import annotations
@@ -12,9 +15,10 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Any, BinaryIO
+from typing import Annotated, Any, BinaryIO, Literal
 
 import pyarrow as pa
 import pyarrow.compute as pc
@@ -32,20 +36,33 @@ from sqlalchemy import JSON, Boolean, Float, Integer, String, insert, select
 from sqlalchemy.orm import Session
 from sqlalchemy.types import TypeEngine
 
-from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow
+from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow, VideoRow
 from app.storage.provenance import code_version
-from app.storage.records import POSITIONS, Count, FrameRecord, RunRecord, TransitionRecord
+from app.storage.records import (
+    MAX_ID,
+    POSITIONS,
+    Count,
+    FrameRecord,
+    RunRecord,
+    TransitionRecord,
+)
+from app.storage.video import SUFFIX, VideoError, probe_video
+from app.storage.video_files import VideoUnavailable, run_video
 from hardware.secrets import redact, redact_json
 
 FORMAT = "gyre-dataset"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: videos, and the frames' video_pts
+READS_VERSIONS = (1, 2)
 MANIFEST = "manifest.json"
+# The directory of the importing server's videos that imported ones are copied into.
+IMPORTED_VIDEOS = "imported"
 UNITS = {
     "h, h_bar, start_h_bar, ball_x, ball_y, patch_x, patch_y": "px (camera image)",
     "t": "s (camera time of the frame)",
     "target_1, target_2": "servo notches (127 neutral, 180/254° each)",
     "cost": "servo notches per revolution (C(a1) = 5, C(a0) = 0)",
     "index": "revolution (transitions) or frame (frames) number within the run",
+    "video_pts": "frame (frames): its place in the run's video, in loop periods (files.videos)",
 }
 RUN_FIELDS = (
     "id",
@@ -91,6 +108,23 @@ TABLES = {
     "transitions": (TransitionRow, arrow_schema(TransitionRow)),
     "frames": (FrameRow, arrow_schema(FrameRow)),
 }
+# The columns a table had in format 1.
+FORMAT_1_SCHEMAS = {
+    "transitions": TABLES["transitions"][1],
+    "frames": TABLES["frames"][1].remove(TABLES["frames"][1].get_field_index("video_pts")),
+}
+# What a video entry copies of its row (the file's name and digest are the entry's own).
+VIDEO_FIELDS = (
+    "status",
+    "codec",
+    "frame_period_s",
+    "lead_in_frames",
+    "frames",
+    "dropped_frames",
+    "width_px",
+    "height_px",
+    "bytes",
+)
 
 
 class DatasetError(ValueError):
@@ -124,11 +158,42 @@ class FileEntry(BaseModel):
     sha256: str = Field(pattern=SHA256)
 
 
+Side = Annotated[int, Field(ge=1, le=2**16)]
+
+
+class VideoEntry(BaseModel):
+    """A run's video in the dataset: its file (which runs re-visioned from one share) and how
+    its frames line up with the run's rows (app.storage.models.VideoRow)."""
+
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+    run_id: Annotated[int, Field(ge=1, le=MAX_ID)]
+    path: Annotated[str, AfterValidator(_file_name)]
+    sha256: str = Field(pattern=SHA256)
+    status: Literal["complete", "failed", "interrupted"]
+    codec: str = Field(max_length=32)
+    frame_period_s: Annotated[float, Field(gt=0, le=60, allow_inf_nan=False)]
+    lead_in_frames: Count
+    frames: Count
+    dropped_frames: Count
+    width_px: Side | None
+    height_px: Side | None
+    bytes: Count
+
+
 class Files(BaseModel):
     model_config = ConfigDict(strict=True, extra="forbid")
 
     transitions: FileEntry
     frames: FileEntry
+    videos: list[VideoEntry] = Field(default_factory=list, max_length=100_000)
+
+    @model_validator(mode="after")
+    def _one_video_a_run(self) -> Files:
+        ids = [video.run_id for video in self.videos]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"a run has two videos in {ids}")
+        return self
 
 
 class Manifest(BaseModel):
@@ -136,6 +201,7 @@ class Manifest(BaseModel):
 
     model_config = ConfigDict(strict=True)
 
+    format_version: Literal[READS_VERSIONS]
     dataset_id: str = Field(pattern=SHA256)
     runs: list[RunRecord] = Field(min_length=1)
     files: Files
@@ -145,11 +211,17 @@ class Manifest(BaseModel):
         ids = [run.id for run in self.runs]
         if len(set(ids)) != len(ids):
             raise ValueError(f"a run id appears twice in {ids}")
+        strangers = sorted({video.run_id for video in self.files.videos} - set(ids))
+        if strangers:
+            raise ValueError(f"files.videos: runs {strangers} are not in the manifest's runs")
         return self
 
 
-def export_dataset(session: Session, run_ids: Sequence[int], out: Path) -> dict[str, Any]:
-    """Write the runs' tables and manifest into `out`, a new or empty directory (nothing is
+def export_dataset(
+    session: Session, run_ids: Sequence[int], out: Path, video_dir: Path | None = None
+) -> dict[str, Any]:
+    """Write the runs' tables, their videos found in `video_dir` (a run whose video is not
+    there goes without) and the manifest into `out`, a new or empty directory (nothing is
     overwritten and no link followed); return the manifest."""
     runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
     missing = sorted(set(run_ids) - {run.id for run in runs})
@@ -173,6 +245,7 @@ def export_dataset(session: Session, run_ids: Sequence[int], out: Path) -> dict[
         with _create(path) as handle:
             pq.write_table(pa.Table.from_pylist(rows, schema=schema), handle)
         files[name] = {"path": path.name, "rows": len(rows), "sha256": _sha256(path)}
+    files["videos"] = [] if video_dir is None else _export_videos(session, runs, out, video_dir)
     manifest = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -183,10 +256,31 @@ def export_dataset(session: Session, run_ids: Sequence[int], out: Path) -> dict[
         "units": UNITS,
         "files": files,
     }
-    manifest["dataset_id"] = _dataset_id(checked, {name: e["sha256"] for name, e in files.items()})
+    tables = {name: files[name]["sha256"] for name in TABLES}
+    manifest["dataset_id"] = _dataset_id(checked, tables, files["videos"])
     with _create(out / MANIFEST) as handle:
         handle.write(json.dumps(manifest, indent=2).encode())
     return manifest
+
+
+def _export_videos(
+    session: Session, runs: Sequence[Run], out: Path, video_dir: Path
+) -> list[dict[str, Any]]:
+    """Copy each run's video into the dataset (a file shared by several runs once); entries."""
+    entries, copied = [], {}
+    for run in runs:
+        try:
+            video, source = run_video(session, run.id, video_dir)
+        except VideoUnavailable:
+            continue
+        if video.path not in copied:
+            target = out / f"video-run-{run.id}{SUFFIX}"
+            with source.open("rb") as reading, _create(target) as writing:
+                shutil.copyfileobj(reading, writing)
+            copied[video.path] = {"path": target.name, "sha256": _sha256(target)}
+        row = {field: getattr(video, field) for field in VIDEO_FIELDS}
+        entries.append({"run_id": run.id, **copied[video.path], **row})
+    return entries
 
 
 def _make_empty_directory(out: Path) -> None:
@@ -211,12 +305,14 @@ def _create(path: Path) -> BinaryIO:
         raise DatasetError(f"cannot create {path}: {error.strerror or error}") from None
 
 
-def import_dataset(session: Session, directory: Path) -> dict[int, int]:
-    """Load a dataset into this database in the caller's transaction; {old run id: new id}.
+def import_dataset(session: Session, directory: Path, video_dir: Path) -> dict[int, int]:
+    """Load a dataset into this database in the caller's transaction, its videos into
+    `video_dir`/imported; {old run id: new id}.
 
     Everything is read and checked (the schemas of app.storage.records, the files inside the
     directory, their digests) before the first row is written. The dataset's id is computed
-    from its content, whatever its manifest claims, so the same content imports once.
+    from its content, whatever its manifest claims, so the same content imports once. A video
+    copied before a refusal is removed again.
     """
     manifest = read_manifest(directory)
     for number, record in enumerate(manifest.runs):
@@ -226,8 +322,19 @@ def import_dataset(session: Session, directory: Path) -> dict[int, int]:
                 "export it once it has ended"
             )
     entries = {name: getattr(manifest.files, name) for name in TABLES}
-    tables = {name: _read_table(directory, name, entry) for name, entry in entries.items()}
-    dataset_id = _dataset_id(manifest.runs, {name: e.sha256 for name, e in entries.items()})
+    tables = {
+        name: _read_table(directory, name, entry, manifest.format_version)
+        for name, entry in entries.items()
+    }
+    videos = manifest.files.videos
+    sources = {
+        video.path: _video_file(directory, number, video) for number, video in enumerate(videos)
+    }
+    dataset_id = _dataset_id(
+        manifest.runs,
+        {name: e.sha256 for name, e in entries.items()},
+        [video.model_dump() for video in videos],
+    )
     already = session.get(ImportedDataset, dataset_id) or session.get(
         ImportedDataset, manifest.dataset_id
     )
@@ -251,8 +358,51 @@ def import_dataset(session: Session, directory: Path) -> dict[int, int]:
             row["run_id"] = new_ids[row["run_id"]]
         if rows:
             session.execute(insert(TABLES[name][0]), rows)
+    names = _copy_videos(sources, video_dir, f"{IMPORTED_VIDEOS}/{dataset_id[:16]}")
+    for video in videos:
+        row = video.model_dump(include=set(VIDEO_FIELDS))
+        session.add(VideoRow(run_id=new_ids[video.run_id], path=names[video.path], **row))
     session.add(ImportedDataset(id=dataset_id, run_ids=list(new_ids.values())))
     return new_ids
+
+
+def _video_file(directory: Path, number: int, video: VideoEntry) -> Path:
+    """The entry's video, inside the dataset, as its digest says, and an H.264 MP4."""
+    field = f"{MANIFEST}: files.videos.{number}.path"
+    path = _dataset_file(directory, video.path, field)
+    if not path.is_file():
+        raise DatasetError(f"{field}: {video.path!r} is missing")
+    try:
+        if _sha256(path) != video.sha256:
+            raise DatasetError(f"{video.path} is corrupt: its SHA-256 differs from the manifest's")
+    except OSError as error:
+        raise DatasetError(f"{video.path}: not readable ({error.strerror or error})") from None
+    try:
+        probe_video(path)
+    except VideoError as error:
+        raise DatasetError(f"{video.path}: not a Gyre video ({error})") from None
+    return path
+
+
+def _copy_videos(sources: dict[str, Path], video_dir: Path, folder: str) -> dict[str, str]:
+    """Copy the dataset's videos into `video_dir`/`folder`, new files only; {dataset's name:
+    the name a video row gives}. Nothing stays copied if one fails."""
+    names, made = {}, []
+    try:
+        (video_dir / folder).mkdir(parents=True, exist_ok=True)
+        for name, source in sources.items():
+            target = video_dir / folder / name
+            with source.open("rb") as reading, target.open("xb") as writing:
+                made.append(target)
+                shutil.copyfileobj(reading, writing)
+            names[name] = f"{folder}/{name}"
+    except OSError as error:
+        for path in made:
+            path.unlink(missing_ok=True)
+        raise DatasetError(
+            f"cannot copy the videos into {video_dir / folder}: {error.strerror or error}"
+        ) from None
+    return names
 
 
 def _check_rows_belong(file: str, rows: list[dict[str, Any]], runs: dict[int, RunRecord]) -> None:
@@ -298,10 +448,10 @@ def read_manifest(directory: Path) -> Manifest:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise DatasetError(f"{MANIFEST}: format: not a Gyre dataset (format {found!r})")
-    if data.get("format_version") != FORMAT_VERSION:
+    if data.get("format_version") not in READS_VERSIONS:
         raise DatasetError(
             f"{MANIFEST}: format_version: {data.get('format_version')!r}; "
-            f"this Gyre reads version {FORMAT_VERSION}"
+            f"this Gyre reads versions {', '.join(map(str, READS_VERSIONS))}"
         )
     return _checked(Manifest, data, MANIFEST)
 
@@ -339,8 +489,9 @@ def _dataset_file(directory: Path, name: str, field: str) -> Path:
     return path
 
 
-def _read_table(directory: Path, name: str, entry: FileEntry) -> list[dict[str, Any]]:
-    """The table's rows, checked against its digest, its schema and its records' schema."""
+def _read_table(directory: Path, name: str, entry: FileEntry, version: int) -> list[dict[str, Any]]:
+    """The table's rows, checked against its digest, its schema (that of the dataset's format
+    version) and its records' schema."""
     path = _dataset_file(directory, entry.path, f"{MANIFEST}: files.{name}.path")
     if not path.is_file():
         raise DatasetError(f"{MANIFEST}: files.{name}.path: {entry.path!r} is missing")
@@ -350,7 +501,7 @@ def _read_table(directory: Path, name: str, entry: FileEntry) -> list[dict[str, 
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as error:
         raise DatasetError(f"{entry.path}: not a readable Parquet file ({error})") from None
-    expected = TABLES[name][1]
+    expected = TABLES[name][1] if version == FORMAT_VERSION else FORMAT_1_SCHEMAS[name]
     if not table.schema.equals(expected):
         raise DatasetError(
             f"{entry.path}: columns {table.schema.names} of types {table.schema.types}, "
@@ -402,10 +553,19 @@ def _run_record(run: Run) -> dict[str, Any]:
     return record
 
 
-def _dataset_id(runs: Sequence[RunRecord], tables: dict[str, str]) -> str:
-    """A dataset's identity: its runs as checked and its tables' digests (not when or by whom it
-    was made, nor how its manifest spells a number)."""
-    content = {"runs": [run.model_dump(mode="json") for run in runs], "tables": tables}
+def _dataset_id(
+    runs: Sequence[RunRecord], tables: dict[str, str], videos: Sequence[dict[str, Any]]
+) -> str:
+    """A dataset's identity: its runs as checked, its tables' digests and its videos' (not when
+    or by whom it was made, nor how its manifest spells a number)."""
+    content: dict[str, Any] = {
+        "runs": [run.model_dump(mode="json") for run in runs],
+        "tables": tables,
+    }
+    if videos:  # a dataset without has the identity it had before videos
+        content["videos"] = [
+            {"run_id": video["run_id"], "sha256": video["sha256"]} for video in videos
+        ]
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 

@@ -1,4 +1,5 @@
-"""Tables: runs, their frames and transitions, fitted models, policies, rig settings and leases.
+"""Tables: runs, their frames, transitions and videos, fitted models, policies, rig settings and
+leases.
 
 Runs, policies and settings belong to a rig (its name), so that several servers can share one
 database; a lease says which server drives a rig now.
@@ -51,6 +52,8 @@ class Run(Base):
     settle_h_bars: Mapped[list[Any]] = mapped_column(default=list)
     # What produced it: rig file, thresholds, loop, actions, simulator, code (storage.provenance).
     provenance: Mapped[dict[str, Any] | None]
+    # Its camera's frames, when they were kept (loaded with the run: every listing shows it).
+    video: Mapped[VideoRow | None] = relationship(viewonly=True, lazy="selectin")
 
 
 class FrameRow(Base):
@@ -70,6 +73,34 @@ class FrameRow(Base):
     ok: Mapped[bool] = mapped_column(Boolean)
     target_1: Mapped[int]
     target_2: Mapped[int]
+    # Where its image is in the run's video (videos): its pts in loop periods; None when the
+    # frame is not in it (video off, or dropped by an encoder that fell behind).
+    video_pts: Mapped[int | None]
+
+
+class VideoRow(Base):
+    """A run's video: the file, what it holds, and how its frames line up with the run's rows.
+
+    A frame row's image is the video's frame at the row's `video_pts`. The video begins with
+    `lead_in_frames` frames before the first row: the revolutions that led to the first
+    transition's start (the settle holds, or the revolution before), so that every transition can
+    be seen again. A re-visioned run shares its source's file (`path`).
+    """
+
+    __tablename__ = "videos"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), primary_key=True)
+    path: Mapped[str] = mapped_column(String(255), index=True)  # in the video directory
+    status: Mapped[str] = mapped_column(String(16))  # recording, complete, empty, failed
+    codec: Mapped[str] = mapped_column(String(32))
+    frame_period_s: Mapped[float]
+    lead_in_frames: Mapped[int] = mapped_column(default=0)
+    frames: Mapped[int] = mapped_column(default=0)
+    dropped_frames: Mapped[int] = mapped_column(default=0)
+    width_px: Mapped[int | None]
+    height_px: Mapped[int | None]
+    bytes: Mapped[int] = mapped_column(default=0)
+    reason: Mapped[str | None] = mapped_column(String(200))
 
 
 class TransitionRow(Base):

@@ -1,25 +1,39 @@
-"""Pruning a long-lived lab database: frames are the big table (8 rows per revolution), and a
-fit needs only the transitions, so old runs' frames can go while their transitions stay."""
+"""Pruning a long-lived lab database: frames are the big table (8 rows per revolution) and videos
+the big files, and a fit needs only the transitions, so old runs' frames and videos can go while
+their transitions stay."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from datetime import timedelta
+from pathlib import Path
 
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
 from app.storage.models import FrameRow, Run, utc_now
+from app.storage.video_files import forget_videos
 
 
-def prune_frames(session: Session, older_than_days: float) -> tuple[int, int]:
-    """Delete the frames of runs that ended more than `older_than_days` ago; a running run is
-    never touched. Returns (runs pruned, frames deleted); the caller commits."""
+@dataclass(frozen=True)
+class Pruned:
+    """What a prune deleted: rows in the caller's transaction, and the video files that no row
+    names any more, to remove once it is committed (app.storage.video_files.remove_files)."""
+
+    runs: int
+    frames: int
+    videos: list[Path]
+
+
+def prune_frames(session: Session, older_than_days: float, video_dir: Path) -> Pruned:
+    """Delete the frames and the videos of runs that ended more than `older_than_days` ago; a
+    running run is never touched. The caller commits, then removes `Pruned.videos`."""
     if older_than_days < 0:
         raise ValueError(f"older_than_days must be >= 0, got {older_than_days}")
     cutoff = utc_now() - timedelta(days=older_than_days)
     old_runs = select(Run.id).where(Run.status != "running", Run.ended_at < cutoff)
     run_ids = list(session.scalars(old_runs))
     if not run_ids:
-        return 0, 0
+        return Pruned(0, 0, [])
     result = session.execute(delete(FrameRow).where(FrameRow.run_id.in_(run_ids)))
-    return len(run_ids), result.rowcount
+    return Pruned(len(run_ids), result.rowcount, forget_videos(session, run_ids, video_dir))

@@ -8,7 +8,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -19,8 +19,9 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.control.events import RevolutionEvent
 from app.storage.db import REJECTED, is_transient
-from app.storage.models import FrameRow, Run, TransitionRow, utc_now
+from app.storage.models import FrameRow, Run, TransitionRow, VideoRow, utc_now
 from app.storage.spill import Spill, SpillError, read_spill
+from app.storage.video_recorder import VideoEnded
 from app.vision.features import FEATURE_NAMES, RevolutionFeatures
 
 log = logging.getLogger(__name__)
@@ -71,17 +72,29 @@ class RevolutionRows:
 
 @dataclass(frozen=True)
 class RevolutionRecord:
-    """A finished revolution of a run: its frames and its transition."""
+    """A finished revolution of a run: its frames and its transition. `video_lead_in`: the
+    frames of the run's video before its first row (a frame's pts is that plus its index), or
+    None when this revolution is not in the video."""
 
     run_id: int
     event: RevolutionEvent
+    video_lead_in: int | None = None
+
+    @classmethod
+    def of(
+        cls, run_id: int, event: RevolutionEvent, video_lead_in: int | None = None
+    ) -> RevolutionRecord:
+        """The record without the revolution's images, which a backlog must not hold on to."""
+        return cls(run_id, replace(event, images=()), video_lead_in)
 
     def rows(self) -> RevolutionRows:
         event = self.event
         frames_per_revolution = len(event.frames)
+        first = event.index * frames_per_revolution
+        lead_in = self.video_lead_in
         frames = tuple(
             {
-                "index": event.index * frames_per_revolution + frame.frame_in_revolution,
+                "index": first + frame.frame_in_revolution,
                 "revolution": event.index,
                 "t": frame.t_s,
                 "h": frame.detection.h_px,
@@ -92,6 +105,9 @@ class RevolutionRecord:
                 "ok": frame.detection.ok,
                 "target_1": frame.targets[0],
                 "target_2": frame.targets[1],
+                "video_pts": None
+                if lead_in is None
+                else lead_in + first + frame.frame_in_revolution,
             }
             for frame in event.frames
         )
@@ -159,7 +175,7 @@ class SettleRecord:
         return {"type": "settle", "run_id": self.run_id, "h_bars": list(self.h_bars)}
 
 
-Record = RevolutionRecord | RevolutionRows | SettleRecord | RunEnded
+Record = RevolutionRecord | RevolutionRows | SettleRecord | RunEnded | VideoEnded
 
 
 def record_from_json(data: dict[str, Any]) -> Record:
@@ -175,6 +191,8 @@ def record_from_json(data: dict[str, Any]) -> Record:
         return SettleRecord(fields["run_id"], tuple(fields["h_bars"]))
     if kind == "run_ended":
         return RunEnded(**(fields | {"ended_at": datetime.fromisoformat(fields["ended_at"])}))
+    if kind == "video_ended":
+        return VideoEnded(**fields)
     raise ValueError(f"unknown record type {kind!r}")
 
 
@@ -352,7 +370,9 @@ def import_spill(session: Session, path: Path) -> tuple[int, int]:
 
 
 def end_interrupted_runs(session: Session, rig: str) -> int:
-    """Mark the rig's runs left 'running' by a previous process as aborted; return how many.
+    """Mark the rig's runs left 'running' by a previous process as aborted, and its videos left
+    being written as interrupted (a fragmented MP4 is readable up to its last fragment); return
+    how many runs.
 
     Only the holder of the rig's lease may call this: the lease proves that no other server
     is still recording those runs.
@@ -361,6 +381,14 @@ def end_interrupted_runs(session: Session, rig: str) -> int:
         update(Run)
         .where(Run.rig == rig, Run.status == "running")
         .values(status="aborted", reason="server stopped during the run", ended_at=utc_now())
+    )
+    session.execute(
+        update(VideoRow)
+        .where(
+            VideoRow.status == "recording",
+            VideoRow.run_id.in_(select(Run.id).where(Run.rig == rig)),
+        )
+        .values(status="interrupted", reason="the server stopped while writing it")
     )
     return result.rowcount
 

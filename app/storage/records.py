@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, NotRequired
 
 from pydantic import (
     AfterValidator,
@@ -129,6 +129,8 @@ class FrameRecord(TypedDict):
     ok: bool
     target_1: Notch
     target_2: Notch
+    # Its place in the run's video (pts in loop periods); a dataset of format 1 has none.
+    video_pts: NotRequired[Count | None]
 
 
 POSITIONS = (("ball_x", "ball_y"), ("patch_x", "patch_y"))

@@ -6,15 +6,19 @@ transitions in their provenance) and by the record of the dataset it was importe
 models are kept, and so are their policies, which may be running on a rig: a model is its
 own audit record (counts, P, R, policy), and its `run_ids` then name runs that are gone rather
 than vanish with them. An imported dataset's record forgets the run, and once none of its runs
-is left the dataset may be imported again.
+is left the dataset may be imported again. Its video goes too, the file once no other run (one
+re-visioned from it) shares it.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
 from app.storage.models import FrameRow, ImportedDataset, Run, TransitionRow
+from app.storage.video_files import forget_videos
 
 
 class RunNotFound(LookupError):
@@ -25,8 +29,9 @@ class RunStillRunning(RuntimeError):
     """The run is recording (on this rig or another server's): stop it first."""
 
 
-def delete_run(session: Session, run_id: int) -> None:
-    """Delete the run with its transitions and frames in the caller's transaction."""
+def delete_run(session: Session, run_id: int, video_dir: Path) -> list[Path]:
+    """Delete the run with its transitions, frames and video in the caller's transaction;
+    the video files to remove once it is committed (app.storage.video_files.remove_files)."""
     run = session.get(Run, run_id)
     if run is None:
         raise RunNotFound(f"run {run_id} not found")
@@ -34,6 +39,7 @@ def delete_run(session: Session, run_id: int) -> None:
         raise RunStillRunning(f"run {run_id} is running; stop it before deleting it")
     session.execute(delete(TransitionRow).where(TransitionRow.run_id == run_id))
     session.execute(delete(FrameRow).where(FrameRow.run_id == run_id))
+    files = forget_videos(session, [run_id], video_dir)
     for dataset in session.scalars(select(ImportedDataset)):
         if run_id in dataset.run_ids:
             remaining = [other for other in dataset.run_ids if other != run_id]
@@ -42,3 +48,4 @@ def delete_run(session: Session, run_id: int) -> None:
             else:
                 session.delete(dataset)
     session.delete(run)
+    return files

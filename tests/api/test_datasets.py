@@ -142,7 +142,7 @@ def test_prune_drops_old_runs_frames_and_keeps_their_transitions(client: TestCli
     url = client.app.state.settings.db_url
     result = CliRunner().invoke(cli, ["prune", "--frames-older-than", "30", "--db", url])
     assert result.exit_code == 0, result.output
-    assert "deleted 32 frames of 1 runs" in result.output
+    assert "deleted 32 frames and 1 videos" in result.output and "of 1 runs" in result.output
     frames = {r: client.get(f"/api/runs/{r}/frames").json()["total"] for r in (old, recent)}
     assert frames == {old: 0, recent: 32}
     assert client.get(f"/api/runs/{old}/transitions").json()["total"] == 4

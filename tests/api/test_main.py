@@ -28,6 +28,7 @@ TABLES = {
     "rig_settings",
     "rig_leases",
     "imported_datasets",
+    "videos",
     "alembic_version",
 }
 

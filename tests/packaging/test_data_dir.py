@@ -16,6 +16,7 @@ def data_home(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     """The user's data directories (XDG_DATA_HOME, which platformdirs follows on Linux)."""
     monkeypatch.delenv("GYRE_DATA_DIR", raising=False)
     monkeypatch.delenv("GYRE_DB_URL", raising=False)
+    monkeypatch.delenv("GYRE_VIDEO_DIR", raising=False)
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "share"))
     monkeypatch.chdir(tmp_path)
     return tmp_path / "share"
@@ -42,6 +43,7 @@ def test_the_start_up_line_says_where_without_a_password(data_home: Path) -> Non
     settings = Settings(db_url="postgresql://gyre:s3cret@db/gyre")
     line = where_line(settings)
     assert line == (
-        f"Gyre's data directory: {data_home / 'gyre'}; database: postgresql://gyre:***@db/gyre"
+        f"Gyre's data directory: {data_home / 'gyre'}; database: postgresql://gyre:***@db/gyre; "
+        f"videos: {data_home / 'gyre' / 'videos'}"
     )
     assert str(data_home / "gyre" / "gyre.db") in where_line(Settings())

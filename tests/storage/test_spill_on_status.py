@@ -10,7 +10,7 @@ from sqlalchemy import delete
 
 from app.config import Settings
 from app.main import create_app
-from app.storage.models import FrameRow, Run, TransitionRow
+from app.storage.models import FrameRow, Run, TransitionRow, VideoRow
 from app.storage.spill import read_spill
 from tests.api.utils import TEST_ACCESS, getter, operator_client, wait_for_revolutions
 from tests.waiting import wait_until
@@ -31,7 +31,7 @@ def test_a_rejected_revolution_estops_and_the_status_names_its_spill_file(tmp_pa
         run_id = client.post("/api/runs/exploration", json=plan).json()["id"]
         wait_for_revolutions(client, run_id, 3)
         with client.app.state.session_factory.begin() as session:  # the run is gone under it
-            for table in (FrameRow, TransitionRow):
+            for table in (FrameRow, TransitionRow, VideoRow):
                 session.execute(delete(table).where(table.run_id == run_id))
             session.execute(delete(Run).where(Run.id == run_id))
         rig = wait_until(

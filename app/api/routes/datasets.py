@@ -1,4 +1,4 @@
-"""Datasets: a download of runs as Parquet tables and a JSON manifest, zipped."""
+"""Datasets: a download of runs as Parquet tables, their videos and a JSON manifest, zipped."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Response
 
-from app.api.deps import SessionDep
+from app.api.deps import SessionDep, SettingsDep
 from app.api.errors import errors
 from app.api.schemas import MAX_ID
 from app.storage.datasets import DatasetError, export_dataset
@@ -47,6 +47,7 @@ RUN_IDS = f"^{RUN_ID}(,{RUN_ID}){{0,{MAX_DATASET_RUNS - 1}}}$"
 )
 def download_dataset(
     session: SessionDep,
+    settings: SettingsDep,
     run_ids: Annotated[
         str,
         Query(
@@ -54,12 +55,13 @@ def download_dataset(
         ),
     ],
 ) -> Response:
-    """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, manifest.json."""
+    """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, the videos of
+    the runs that have one, manifest.json."""
     ids = [int(part) for part in run_ids.split(",")]
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch) / "dataset"
         try:
-            export_dataset(session, sorted(set(ids)), directory)
+            export_dataset(session, sorted(set(ids)), directory, settings.video_dir)
         except DatasetError as error:
             raise HTTPException(404, str(error)) from None
         archive = io.BytesIO()

@@ -1,19 +1,22 @@
-"""Runs: start exploration, evaluation and control; list them; read their transitions and frames;
-delete them."""
+"""Runs: start exploration, evaluation and control; list them; read their transitions, frames and
+video; export one as MCAP; see one again with other vision thresholds; delete them."""
 
 from __future__ import annotations
 
 import csv
 import io
+import tempfile
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, HTTPException, Query, Request
-from fastapi.responses import StreamingResponse
+from fastapi.responses import FileResponse, StreamingResponse
 from sqlalchemy import select
 from sqlalchemy.orm import sessionmaker
+from starlette.background import BackgroundTask
 
-from app.api.deps import IdPath, RigDep, SessionDep, get_or_404, unprocessable
+from app.api.deps import IdPath, RigDep, SessionDep, SettingsDep, get_or_404, unprocessable
 from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import (
@@ -23,16 +26,19 @@ from app.api.schemas import (
     FrameOut,
     PaperExploration,
     PlanExploration,
+    RevisionIn,
     RunOut,
     TransitionOut,
 )
 from app.control.programs import ACTION_NAMES
 from app.control.schedules import parse_plan, random_schedule
-from app.service import runs
+from app.service import revision, runs
 from app.service.policies import PolicySpec, own_policy
 from app.storage import queries
+from app.storage.mcap_export import export_mcap
 from app.storage.models import Run
-from app.storage.run_deletion import RunNotFound, RunStillRunning, delete_run
+from app.storage.video import MEDIA_TYPE
+from app.storage.video_files import VideoUnavailable, run_video
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 CSV_COLUMNS = ("index", "start_h_bar", "action", "h_bar", "cost", "valid")
@@ -88,6 +94,18 @@ def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     return RunOut.of(runs.start_control(session, rig, policy))
 
 
+@router.post("/{run_id:id}/revision", status_code=201, responses=errors(404, 409))
+def revise_run(
+    run_id: IdPath, body: RevisionIn, session: SessionDep, settings: SettingsDep
+) -> RunOut:
+    """See the run's video again with other vision thresholds (operator only): a new run, its
+    frames and transitions recomputed from the images, its provenance naming the source run and
+    the thresholds (`revision`). 409 for a run still recording or without a video here."""
+    change = body.thresholds.model_dump(exclude_none=True)
+    derived = revision.revise_run(session, run_id, change, settings.video_dir)
+    return run_out(derived, queries.mean_h_bar_and_cost(session, [derived.id]).get(derived.id))
+
+
 @router.get("")
 def list_runs(
     session: SessionDep,
@@ -112,16 +130,10 @@ def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
 
 
 @router.delete("/{run_id:id}", status_code=204, responses=errors(404, 409))
-def remove_run(run_id: IdPath, session: SessionDep) -> None:
-    """Delete a run that is not running, with its transitions and frames (operator only); the
-    models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion)."""
-    try:
-        delete_run(session, run_id)
-    except RunNotFound as error:
-        raise HTTPException(404, str(error)) from None
-    except RunStillRunning as error:
-        raise HTTPException(409, str(error)) from None
-    session.commit()
+def remove_run(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> None:
+    """Delete a run that is not running, with its transitions, frames and video (operator
+    only); the models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion)."""
+    runs.remove_run(session, run_id, settings.video_dir)
 
 
 def transitions_csv(session_factory: sessionmaker, run_id: int) -> Iterator[str]:
@@ -178,7 +190,59 @@ def read_frames(run_id: IdPath, session: SessionDep, paged: FramesPaging) -> Pag
             ok=row.ok,
             targets=(row.target_1, row.target_2),
             revolution=row.revolution,
+            video_pts=row.video_pts,
         )
         for row in rows
     ]
     return paged.page(items, total)
+
+
+@router.get(
+    "/{run_id:id}/video",
+    response_class=FileResponse,
+    responses={200: {"content": {MEDIA_TYPE: {}}, "description": "the run's video"}, **errors(404)},
+)
+def read_video(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> FileResponse:
+    """The run's camera frames as an MP4 (H.264; byte ranges, so a player seeks): frame row k
+    is shown at its `video_pts` × `video.frame_period_s`. 404 while it is still being written,
+    or when there is none here."""
+    get_or_404(session, Run, run_id, "run")
+    try:
+        _, path = run_video(session, run_id, settings.video_dir)
+    except VideoUnavailable as error:
+        raise HTTPException(404, str(error)) from None
+    return FileResponse(
+        path,
+        media_type=MEDIA_TYPE,
+        filename=f"run_{run_id}.mp4",
+        content_disposition_type="inline",
+    )
+
+
+@router.get(
+    "/{run_id:id}/mcap",
+    response_class=FileResponse,
+    responses={
+        200: {"content": {"application/octet-stream": {}}, "description": "the run as MCAP"},
+        **errors(404),
+    },
+)
+def download_mcap(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> FileResponse:
+    """The run as an MCAP file for Foxglove (docs/foxglove.md): camera, detections, H, H̄,
+    actions, servo targets and provenance on one timeline."""
+    get_or_404(session, Run, run_id, "run")
+    scratch = Path(tempfile.mkdtemp(prefix="gyre-mcap-"))
+    path = scratch / f"run_{run_id}.mcap"
+    export_mcap(session, run_id, path, settings.video_dir)
+    return FileResponse(
+        path,
+        media_type="application/octet-stream",
+        filename=path.name,
+        background=BackgroundTask(_remove, scratch),
+    )
+
+
+def _remove(scratch: Path) -> None:
+    for path in scratch.iterdir():
+        path.unlink()
+    scratch.rmdir()

@@ -61,7 +61,9 @@ def test_frames_are_paged(client: TestClient) -> None:
     assert [frame["index"] for frame in page["items"]] == list(range(5, 15))
     frame = page["items"][0]
     assert frame["revolution"] == 0 and len(frame["targets"]) == 2
-    assert set(frame) == {"index", "t", "h", "ball", "patch", "ok", "targets", "revolution"}
+    assert set(frame) == {
+        *("index", "t", "h", "ball", "patch", "ok", "targets", "revolution", "video_pts")
+    }
     assert client.get(f"/api/runs/{run['id']}/frames", params={"limit": 0}).status_code == 422
 
 
