@@ -21,6 +21,7 @@ from app.storage.datasets import RUN_FIELDS, DatasetError, import_dataset
 from hardware.secrets import redact_json
 from tests.api.dataset_edits import edit_manifest, read_manifest, read_rows, rewrite_table
 from tests.api.utils import explore
+from tests.video_frames import finished_video
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,15 @@ TELLING = st.sampled_from(
 VALUES = TELLING | JSON
 TOP_LEVEL = ("format", "format_version", "dataset_id", "runs", "files")
 FILE_FIELDS = ("path", "rows", "sha256")
+VIDEO_FIELDS = (
+    "run_id",
+    "path",
+    "sha256",
+    "status",
+    "frame_period_s",
+    "lead_in_frames",
+    "width_px",
+)
 # A value of each Parquet column type (None too: every column is nullable in the file).
 CELLS = {
     pa.int64(): st.integers(min_value=-(2**63), max_value=2**63 - 1),
@@ -107,8 +117,11 @@ def manifest_mutations(draw) -> Mutation:
     if place == "run":
         keys = ("runs", draw(st.integers(0, 1)), draw(st.sampled_from(RUN_FIELDS)))
     elif place == "file":
-        table = draw(st.sampled_from(["transitions", "frames"]))
-        keys = ("files", table, draw(st.sampled_from(FILE_FIELDS)))
+        table = draw(st.sampled_from(["transitions", "frames", "videos"]))
+        if table == "videos":
+            keys = ("files", "videos", draw(st.integers(0, 1)), draw(st.sampled_from(VIDEO_FIELDS)))
+        else:
+            keys = ("files", table, draw(st.sampled_from(FILE_FIELDS)))
     else:
         keys = (draw(st.sampled_from(TOP_LEVEL)),)
     return set_in(keys, value)
@@ -116,16 +129,18 @@ def manifest_mutations(draw) -> Mutation:
 
 @st.composite
 def path_mutations(draw) -> Mutation:
-    """A table's path pointing elsewhere: out of the dataset, through a link, or at the other
-    table; to a file that exists or to none."""
-    table = draw(st.sampled_from(["transitions", "frames"]))
+    """A table's or a video's path pointing elsewhere: out of the dataset, through a link, or at
+    another of its files; to a file that exists or to none."""
+    table = draw(st.sampled_from(["transitions", "frames", "video"]))
     exists = draw(st.booleans())
     way = draw(st.sampled_from(["absolute", "parent", "link", "other", "subdirectory"]))
 
     def mutate(directory: Path) -> None:
+        keys = ("files", "videos", 0, "path") if table == "video" else ("files", table, "path")
+        own = read_manifest(directory)["files"]["videos"][0]["path"] if table == "video" else None
         outside = directory.parent / "outside.parquet"
         if exists:
-            shutil.copy(directory / f"{table}.parquet", outside)
+            shutil.copy(directory / (own or f"{table}.parquet"), outside)
         path = {
             "absolute": str(outside),
             "parent": "../outside.parquet",
@@ -135,7 +150,7 @@ def path_mutations(draw) -> Mutation:
         }[way]
         if way == "link":
             (directory / path).symlink_to(outside)
-        set_in(("files", table, "path"), path).apply(directory)
+        set_in(keys, path).apply(directory)
 
     return Mutation(f"{table} path {way}, to a file that exists: {exists}", mutate)
 
@@ -163,6 +178,8 @@ MUTATIONS = manifest_mutations() | path_mutations() | cell_mutations()
 @pytest.fixture
 def export_dir(client: TestClient, tmp_path: Path) -> Path:
     run_ids = [explore(client, plan)["id"] for plan in ("a1*12,a0*10", "a1*6,a0*6,a1*6")]
+    for run_id in run_ids:  # so that the download carries both videos
+        finished_video(client, run_id)
     response = client.get("/api/datasets", params={"run_ids": ",".join(map(str, run_ids))})
     archive = tmp_path / "dataset.zip"
     archive.write_bytes(response.content)
@@ -196,9 +213,15 @@ def assert_intact(client: TestClient, directory: Path, new_ids: dict[int, int]) 
             assert got == {key: measured(value) for key, value in row.items() if key != "run_id"}
         frames = client.get(f"/api/runs/{run['id']}/frames?limit=5000").json()
         expected = [row for row in tables["frames"] if row["run_id"] == record["id"]]
-        assert [frame["t"] for frame in frames["items"]] == [
-            row["t"] for row in sorted(expected, key=lambda r: r["index"])
+        assert [(frame["t"], frame["video_pts"]) for frame in frames["items"]] == [
+            (row["t"], row["video_pts"]) for row in sorted(expected, key=lambda r: r["index"])
         ]
+        videos = [v for v in manifest["files"]["videos"] if v["run_id"] == record["id"]]
+        video = client.get(f"/api/runs/{run['id']}/video")
+        if videos:  # imported with its run: served, byte for byte
+            assert video.content == (directory / videos[0]["path"]).read_bytes()
+        else:
+            assert video.status_code == 404
 
 
 @settings(
@@ -218,7 +241,7 @@ def test_every_mutant_of_an_export_is_refused_or_imported_intact(
         mutation.apply(directory)
         with client.app.state.session_factory() as session:
             try:
-                new_ids = import_dataset(session, directory)
+                new_ids = import_dataset(session, directory, client.app.state.settings.video_dir)
                 session.commit()
             except DatasetError as error:
                 session.rollback()

@@ -1,0 +1,114 @@
+"""The video encoder: frames land at their pts and read back as the camera saw them; behind, it
+drops and counts rather than waits; a video it cannot write ends failed, saying why."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.control.programs import ScheduleProgram
+from app.rig.simulate import sim_session
+from app.storage.video import VideoWriter, read_video
+from app.storage.video_recorder import VideoEnded, VideoRecorder
+from tests.waiting import wait_until
+
+PERIOD_S = 0.09
+
+
+@pytest.fixture(scope="module")
+def images() -> list[np.ndarray]:
+    """The simulated camera's frames of the arm swinging the ball, as the loop hands them on."""
+    session = sim_session(seed=0)
+    session.loop.keep_images = True
+    revolutions = session.run(ScheduleProgram(["a1"] * 5))
+    return [image for revolution in revolutions for image in revolution.images]
+
+
+def test_frames_read_back_at_their_pts_as_the_camera_saw_them(tmp_path: Path, images) -> None:
+    writer = VideoWriter(tmp_path / "run.mp4", PERIOD_S)
+    pts = [0, 1, 2, 5, 6, 7, 20, *range(21, 40)]  # gaps: revolutions the encoder dropped
+    for k in pts:
+        writer.write(images[k], k)
+    stats = writer.close()
+    assert (stats.frames, stats.width_px, stats.height_px) == (len(pts), 160, 120)
+    decoded = list(read_video(tmp_path / "run.mp4", PERIOD_S))
+    assert [k for k, _ in decoded] == pts
+    for k, image in decoded:  # H.264 4:4:4 at CRF 14: close, not identical
+        error = np.abs(image.astype(int) - images[k].astype(int))
+        assert error.mean() < 2.5 and image.shape == images[k].shape
+
+
+def test_a_frame_not_after_the_last_or_of_another_size_is_refused(tmp_path: Path, images) -> None:
+    writer = VideoWriter(tmp_path / "run.mp4", PERIOD_S)
+    writer.write(images[0], 3)
+    with pytest.raises(ValueError, match="not after"):
+        writer.write(images[1], 3)
+    with pytest.raises(ValueError, match="80×60 frame in a 160×120 video"):
+        writer.write(images[1][::2, ::2].copy(), 4)
+    with pytest.raises(FileExistsError):  # never over another file
+        VideoWriter(tmp_path / "run.mp4", PERIOD_S)
+    writer.close()
+
+
+class Ends:
+    def __init__(self) -> None:
+        self.ended: list[VideoEnded] = []
+
+    def __call__(self, ended: VideoEnded) -> None:
+        self.ended.append(ended)
+
+
+def test_behind_it_drops_whole_revolutions_and_counts_them_without_waiting(
+    tmp_path: Path, images
+) -> None:
+    ends = Ends()
+    revolution = [(k, images[k]) for k in range(8)]
+    budget = 2 * sum(image.nbytes for _, image in revolution)
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=budget)  # not started: it is stuck
+    recorder.open(7, "sim/run-7.mp4", PERIOD_S)
+    started = time.perf_counter()
+    accepted = [recorder.put(7, [(8 * r + k, image) for k, image in revolution]) for r in range(5)]
+    assert time.perf_counter() - started < 0.05  # five puts, none waited for the encoder
+    assert accepted == [True, True, False, False, False]
+    assert (recorder.dropped_frames, recorder.backlog_frames) == (24, 16)
+    recorder.end(7, lead_in_frames=0)
+    recorder.start()
+    recorder.close()
+    [ended] = ends.ended
+    assert (ended.status, ended.frames, ended.dropped_frames) == ("complete", 16, 24)
+    assert [k for k, _ in read_video(tmp_path / "sim/run-7.mp4", PERIOD_S)] == list(range(16))
+    assert recorder.backlog_frames == 0
+
+
+def test_a_video_that_cannot_be_written_ends_failed_with_the_reason(tmp_path: Path, images) -> None:
+    (tmp_path / "sim").mkdir()
+    (tmp_path / "sim" / "run-1.mp4").write_bytes(b"someone else's")
+    ends = Ends()
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30)
+    recorder.start()
+    recorder.open(1, "sim/run-1.mp4", PERIOD_S)
+    recorder.put(1, [(0, images[0])])
+    recorder.open(2, "../outside.mp4", PERIOD_S)  # a name leading out of the video directory
+    recorder.put(2, [(0, images[0])])
+    recorder.end(1, 0)
+    recorder.end(2, 0)
+    wait_until(lambda: len(ends.ended), lambda n: n == 2, "both videos to end")
+    recorder.close()
+    assert [(e.status, e.dropped_frames) for e in ends.ended] == [("failed", 1), ("failed", 1)]
+    assert "FileExistsError" in ends.ended[0].reason and "not a file inside" in ends.ended[1].reason
+    assert (tmp_path / "sim" / "run-1.mp4").read_bytes() == b"someone else's"
+    assert not (tmp_path.parent / "outside.mp4").exists() and recorder.failures == 2
+
+
+def test_a_run_without_a_frame_leaves_an_empty_video_and_no_file(tmp_path: Path) -> None:
+    ends = Ends()
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**20)
+    recorder.start()
+    recorder.open(3, "sim/run-3.mp4", PERIOD_S)
+    recorder.end(3, 0)
+    recorder.close()
+    assert [(e.status, e.frames) for e in ends.ended] == [("empty", 0)]
+    assert not (tmp_path / "sim" / "run-3.mp4").exists()
