@@ -80,7 +80,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/reproduce_time.py
 	$(BIN)/python benchmarks/api_fit.py
 	$(BIN)/python benchmarks/service_timing.py
+	$(BIN)/python benchmarks/service_timing.py --sim-speed 20
 	$(BIN)/python benchmarks/db_growth.py
+	$(BIN)/python benchmarks/video_codecs.py
 	$(BIN)/python benchmarks/fit_scale.py
 	$(BIN)/python benchmarks/fit_load.py
 	$(BIN)/python benchmarks/readme_table.py

@@ -85,6 +85,37 @@ def _fit_load(r: dict) -> tuple[str, bool]:
     return text, r["met"]
 
 
+# The video may add to the loop's tick error no more than this (issue 24: "unchanged within
+# noise"), and drop no frame.
+VIDEO_TICK_ERROR_MS = 0.2
+
+
+def _video_ticks(r: dict) -> tuple[str, bool]:
+    on, off = r["tick_error_p99_ms_video_on"], r["tick_error_p99_ms_video_off"]
+    text = (
+        f"tick error p99 {on:.2f} ms with video (max {r['tick_error_max_ms_video_on']:.1f}), "
+        f"{off:.2f} ms without (max {r['tick_error_max_ms_video_off']:.1f}); overruns "
+        f"{r['overruns_video_on']} and {r['overruns_video_off']}; "
+        f"{r['video_dropped_frames']} frames dropped by the encoder"
+    )
+    met = on <= off + VIDEO_TICK_ERROR_MS and r["video_dropped_frames"] == 0
+    return text, met and r["overruns_video_on"] <= r["overruns_video_off"]
+
+
+def _video_codec(r: dict) -> tuple[str, bool]:
+    ours, opencv = r["pyav_h264_444"], r["opencv_mp4v"]
+    text = (
+        f"{ours['encode_ms_per_frame']:.2f} ms per frame (640 × 480: "
+        f"{r['pyav_h264_444_640x480']['encode_ms_per_frame']:.1f} ms), "
+        f"{ours['mb_per_rig_hour']:.0f} MB per hour; H off by ≤ {ours['max_h_error_px']:.2f} px, "
+        f"{ours['ok_flips']} detections flip ({ours['ties']} ties of {r['frames']} frames left "
+        f"out); OpenCV's mp4v: {opencv['encode_ms_per_frame']:.2f} ms, "
+        f"{opencv['max_h_error_px']:.2f} px"
+    )
+    met = ours["encode_ms_per_frame"] <= 5 and ours["max_h_error_px"] <= 0.5
+    return text, met and ours["ok_flips"] == 0
+
+
 def _fit(key: str, target_s: float) -> Callable[[dict], tuple[str, bool]]:
     return lambda r: (f"{r[key]:.3f} s", r[key] <= target_s)
 
@@ -125,6 +156,24 @@ ROWS: list[Row] = [
         "p99 ≤ 1 ms, 0 overruns, ≤ 1 encoding per frame, RSS ≤ +20 MB, `GET /api/rig` p99 ≤ 10 ms",
         "service_timing",
         _service,
+    ),
+    (
+        "each run's video on and off, the loop at real time under the same viewers, 60 s",
+        f"tick error p99 with video ≤ without + {VIDEO_TICK_ERROR_MS} ms, 0 frames dropped",
+        "service_timing_video",
+        _video_ticks,
+    ),
+    (
+        "the same at `--sim-speed 20`",
+        f"tick error p99 with video ≤ without + {VIDEO_TICK_ERROR_MS} ms, 0 frames dropped",
+        "service_timing_video_x20",
+        _video_ticks,
+    ),
+    (
+        "video of a run, 160 × 120, H.264 4:4:4 (PyAV), the camera's frames decoded again",
+        "≤ 5 ms per frame; H within 0.5 px, no detection flips (ties left out)",
+        "video_codecs",
+        _video_codec,
     ),
     (
         "25 concurrent fits on 200 000 stored transitions, an exploration at real time, "

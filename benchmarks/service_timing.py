@@ -1,13 +1,19 @@
-"""Viewers cost the loop nothing: tick timing of the served rig at real time under viewers.
+"""Viewers and the video cost the loop nothing: tick timing of the served rig under viewers,
+with each run's video recorded and without.
 
     .venv/bin/python benchmarks/service_timing.py [--duration 60] [--clients 50] [--mjpeg 10]
-        [--pollers 5] [--poll-hz 20]
+        [--pollers 5] [--poll-hz 20] [--video on|off|both] [--sim-speed 1]
 
-The server runs in this process (the sim rig at speed 1, recording a random exploration); the
-clients run in another: WebSocket clients of /api/live, MJPEG clients of /api/camera.mjpg and
-one of GET /api/camera.jpg; each poller of GET /api/rig in one of its own. Prints (and records in
-benchmarks/results.json) the tick period error, overruns, JPEG encodings per frame, the server's
-RSS growth and the latency of GET /api/rig, against the targets of issue 12.
+The server runs in this process (the sim rig at `--sim-speed`, 1: real time, recording a random
+exploration); the clients run in another: WebSocket clients of /api/live, MJPEG clients of
+/api/camera.mjpg and one of GET /api/camera.jpg; each poller of GET /api/rig in one of its own.
+Prints (and records in benchmarks/results.json) the tick period error (against the wall-clock
+period: the loop's divided by the sim speed), overruns, JPEG encodings per frame, the server's
+RSS growth and the latency of GET /api/rig, against the targets of issue 12. `--video both` (the
+default) measures a fresh server with video (GYRE_VIDEO on, as shipped) and one without, one
+after the other, and records the two tick errors side by side (`service_timing_video`, or
+`service_timing_video_xSPEED` at another sim speed): issue 24's "tick error unchanged with video
+on". Run it on a quiet machine: the two minutes are compared with each other.
 """
 
 from __future__ import annotations
@@ -147,33 +153,36 @@ def serve_in_thread(settings: Settings) -> tuple[FastAPI, uvicorn.Server, str]:
     address."""
     app = create_app(settings)
     server = uvicorn.Server(uvicorn.Config(app, port=settings.port, log_level="warning"))
-    threading.Thread(target=server.run, daemon=True).start()
+    name = f"uvicorn-{settings.port}"  # stop_serving joins it
+    threading.Thread(target=server.run, name=name, daemon=True).start()
     while not server.started:
         time.sleep(0.05)
     return app, server, f"http://127.0.0.1:{settings.port}"
 
 
-def main() -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=60.0, help="seconds of load")
-    parser.add_argument("--clients", type=int, default=50, help="WebSocket clients")
-    parser.add_argument("--mjpeg", type=int, default=10, help="MJPEG clients")
-    parser.add_argument("--pollers", type=int, default=5, help="clients polling GET /api/rig")
-    parser.add_argument("--poll-hz", type=float, default=20.0, help="polls per second each")
-    parser.add_argument("--port", type=int, default=8765)
-    args = parser.parse_args()
+def stop_serving(server: uvicorn.Server, port: int) -> None:
+    """Stop the server of `serve_in_thread` and wait for its shutdown (the rig, the recorder,
+    the video encoder): the next measurement has the machine to itself."""
+    server.should_exit = True
+    for thread in threading.enumerate():
+        if thread.name == f"uvicorn-{port}":
+            thread.join()
 
+
+def measure(args: argparse.Namespace, video: bool, port: int) -> dict:
+    """One server (video on or off) under the clients for the duration: its figures."""
     directory = Path(tempfile.mkdtemp(prefix="gyre-bench-"))
     settings = Settings(
         db_url=f"sqlite:///{directory / 'gyre.db'}",
-        sim_speed=1.0,
-        port=args.port,
+        sim_speed=args.sim_speed,
+        port=port,
         frontend_dir=directory / "none",
         token=TOKEN,
+        video=video,
     )
     app, server, url = serve_in_thread(settings)
     rig: RigService = app.state.rig
-    period_s = rig.loop.clock.period_s
+    period_s = rig.frame_interval_s  # on the wall clock
     revolutions = int(args.duration / (8 * period_s)) + 10
     body = {"schedule": "random", "revolutions": revolutions, "p_a1": 0.5}
     httpx.post(f"{url}/api/runs/exploration", json=body, headers=AUTH).raise_for_status()
@@ -202,11 +211,15 @@ def main() -> dict:
         process.join()
     overruns = rig.loop.clock.overruns - overruns_before
     ticks = np.array(starts)
-    server.should_exit = True
+    stop_serving(server, settings.port)
 
     error_ms = 1000.0 * np.abs(np.diff(ticks) - period_s)
     stats = rig.loop.stats()
+    status = rig.status()
     figures = {
+        "video": video,
+        "video_dropped_frames": status.video_dropped_frames,
+        "sim_speed": args.sim_speed,
         "duration_s": args.duration,
         "websocket_clients": args.clients,
         "mjpeg_clients": args.mjpeg,
@@ -238,7 +251,10 @@ def main() -> dict:
         and figures["rig_p99_ms"] <= TARGET_RIG_P99_MS
     )
     f = figures
-    print(f"{f['ticks']} ticks over {args.duration:.0f} s at real time, {1000 * period_s:.0f} ms")
+    print(
+        f"video {'on' if video else 'off'}: {f['ticks']} ticks over {args.duration:.0f} s at "
+        f"sim speed {args.sim_speed:g}, {1000 * period_s:.1f} ms"
+    )
     print(
         f"tick period error: p50 {f['tick_error_p50_ms']:.3f} ms, p99 {f['tick_error_p99_ms']:.3f}"
         f" ms (≤ {TARGET_P99_MS}), max {f['tick_error_max_ms']:.3f} ms; overruns {overruns} (0)"
@@ -258,9 +274,48 @@ def main() -> dict:
         f"{f['rig_p50_ms']:.2f} ms, p99 {f['rig_p99_ms']:.2f} ms (≤ {TARGET_RIG_P99_MS:.0f})"
     )
     print(f"loop thread: {stats.scheduling}")
+    if video:
+        print(f"video: {f['video_dropped_frames']} frames dropped by the encoder")
     print(f"targets: {'met' if figures['met'] else 'NOT met'}")
     return figures
 
 
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0, help="seconds of load")
+    parser.add_argument("--clients", type=int, default=50, help="WebSocket clients")
+    parser.add_argument("--mjpeg", type=int, default=10, help="MJPEG clients")
+    parser.add_argument("--pollers", type=int, default=5, help="clients polling GET /api/rig")
+    parser.add_argument("--poll-hz", type=float, default=20.0, help="polls per second each")
+    parser.add_argument("--port", type=int, default=8765)
+    parser.add_argument(
+        "--video", choices=["on", "off", "both"], default="both", help="record runs' video"
+    )
+    parser.add_argument("--sim-speed", type=float, default=1.0, help="1: real time")
+    args = parser.parse_args()
+    videos = {"on": [True], "off": [False], "both": [True, False]}[args.video]
+    measured = {video: measure(args, video, args.port + i) for i, video in enumerate(videos)}
+    if args.sim_speed == 1.0:  # the speed table's row: as shipped, video on where measured
+        record("service_timing", measured.get(True, measured.get(False)))
+    if len(measured) == 2:
+        on, off = measured[True], measured[False]
+        comparison = {
+            "sim_speed": args.sim_speed,
+            "duration_s": args.duration,
+            **{f"{key}_video_on": on[key] for key in ("tick_error_p99_ms", "tick_error_max_ms")},
+            **{f"{key}_video_off": off[key] for key in ("tick_error_p99_ms", "tick_error_max_ms")},
+            "overruns_video_on": on["overruns"],
+            "overruns_video_off": off["overruns"],
+            "video_dropped_frames": on["video_dropped_frames"],
+        }
+        print(
+            f"tick error p99 with video on {on['tick_error_p99_ms']:.3f} ms, off "
+            f"{off['tick_error_p99_ms']:.3f} ms (max {on['tick_error_max_ms']:.3f}, "
+            f"{off['tick_error_max_ms']:.3f})"
+        )
+        suffix = "" if args.sim_speed == 1.0 else f"_x{args.sim_speed:g}"
+        record(f"service_timing_video{suffix}", comparison)
+
+
 if __name__ == "__main__":
-    record("service_timing", main())
+    main()

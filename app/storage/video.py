@@ -1,17 +1,17 @@
 """A run's video file: H.264 written and read with PyAV, each frame at its place on the run's
 timeline (its `pts` counted in loop periods), so that a frame's row finds its image again.
 
-Why PyAV's libx264 and not OpenCV's VideoWriter (`benchmarks/video_codecs.py` measures both on the
-simulated rig's frames): OpenCV's wheel has no H.264 encoder (`avc1` cannot be opened), only
-MPEG-4 Part 2 (`mp4v`) in 4:2:0, which no browser plays and which moves a frame's H by up to
-2 px after decoding; it is cheap (0.13 ms a frame). libx264 in 4:4:4 (the colour at full
-resolution: the vision classifies pixels by R − G, and 4:2:0 halves colour's resolution) with
-`tune=psnr` (no psycho-visual shaping of edges) at CRF 14 keeps every frame's H within 0.34 px of
-the original's and each frame's `ok`, for about 1.3 ms a frame and 170 MB an hour of the
-simulated rig's 160 × 120 camera; Chromium plays it. The exception is a frame in which the
-ball or the patch shows as two blobs of (nearly) equal size, e.g. cut in two by the arm: which is
-the largest is then a coin the codec's noise can flip, and H jumps by the distance of the two
-halves (about 1 frame in 2000 on the simulated rig).
+Why PyAV's libx264 and not OpenCV's VideoWriter (`benchmarks/video_codecs.py` measures both on
+the simulated camera's frames; when this was written, on a loaded 2-core machine): OpenCV's wheel
+has no H.264 encoder (`avc1` does not open), only MPEG-4 Part 2 (`mp4v`) in 4:2:0, which no
+browser plays and which moves a frame's H by up to 1.4 px once decoded; it is cheap (0.12 ms a
+frame, 20 MB an hour). libx264 in 4:4:4 (colour at full resolution: the vision classifies pixels
+by R − G, and 4:2:0 halves colour's resolution) with `tune=psnr` (no psycho-visual shaping of
+edges) at CRF 14 keeps every frame's `ok` and its H within 0.2 px, for 1.3 ms a frame and about
+200 MB an hour of the simulated rig's 160 × 120 camera (a 640 × 480 camera: 9 ms, 740 MB), and
+Chromium plays it. What no lossy codec keeps is a frame in which the ball or the patch shows as
+two blobs of (nearly) one size, e.g. cut in two by the arm: which is the largest is then a coin
+its noise can flip, and H jumps by the distance of the halves (tests/video_frames.py).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ from app.config import Settings
 from app.main import create_app
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
-from app.storage.models import Run
+from app.storage.models import Run, VideoRow
 from tests.api.utils import operator_client
 
 TABLES = {
@@ -43,14 +43,19 @@ def test_migrations_create_every_table(settings: Settings) -> None:
 
 
 def test_runs_left_running_are_marked_aborted(settings: Settings) -> None:
+    """And their videos, left being written, interrupted (readable up to the last fragment)."""
     upgrade(settings.db_url)
     engine = make_engine(settings.db_url)
     with make_session_factory(engine).begin() as session:
         session.add(Run(kind="exploration", status="running", params={}, revolutions_done=3))
+        session.flush()
+        video = {"path": "sim/run-1.mp4", "codec": "h264 yuv444p", "frame_period_s": 0.09}
+        session.add(VideoRow(run_id=1, status="recording", **video))
     engine.dispose()
     with operator_client(create_app(settings)) as client:
         run = client.get("/api/runs/1").json()
     assert run["status"] == "aborted" and run["revolutions_done"] == 3 and run["ended_at"]
+    assert run["video"]["status"] == "interrupted"
 
 
 def test_the_ui_is_served_when_built(settings: Settings, tmp_path: Path) -> None:

@@ -141,10 +141,9 @@ def test_gyre_export_format_mcap_writes_one_run_to_a_new_file(
         cli, ["export", "--format", "mcap", "--runs", "1,2", "--out", str(tmp_path / "x.mcap")]
     )
     assert two.exit_code == 2 and "one run" in two.output
+    missing_out = str(tmp_path / "y.mcap")
     missing = CliRunner().invoke(
-        cli,
-        ["export", "--format", "mcap", "--runs", "99", "--out", str(tmp_path / "y.mcap")]
-        + ["--db", url],
+        cli, ["export", "--format", "mcap", "--runs", "99", "--out", missing_out, "--db", url]
     )
     assert missing.exit_code == 1 and "run 99 not found" in missing.output
     assert client.get("/api/runs/99/mcap").status_code == 404

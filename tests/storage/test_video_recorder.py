@@ -3,6 +3,9 @@ drops and counts rather than waits; a video it cannot write ends failed, saying 
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -11,7 +14,7 @@ import pytest
 
 from app.control.programs import ScheduleProgram
 from app.rig.simulate import sim_session
-from app.storage.video import VideoWriter, read_video
+from app.storage.video import KEY_FRAME_INTERVAL, VideoWriter, read_video
 from app.storage.video_recorder import VideoEnded, VideoRecorder
 from tests.waiting import wait_until
 
@@ -112,3 +115,42 @@ def test_a_run_without_a_frame_leaves_an_empty_video_and_no_file(tmp_path: Path)
     recorder.close()
     assert [(e.status, e.frames) for e in ends.ended] == [("empty", 0)]
     assert not (tmp_path / "sim" / "run-3.mp4").exists()
+
+
+WRITE_THEN_HANG = """
+import sys, time
+import numpy as np
+from app.storage.video import VideoWriter
+images = np.load(sys.argv[1])
+writer = VideoWriter(__import__("pathlib").Path(sys.argv[2]), 0.09)
+for pts, image in enumerate(images):
+    writer.write(image, pts)
+writer._file.flush()
+print("written", flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_video_whose_server_was_killed_reads_up_to_its_last_fragment(
+    tmp_path: Path, images
+) -> None:
+    frames = np.stack(images * 5)  # 200 frames: several fragments
+    np.save(tmp_path / "images.npy", frames)
+    path = tmp_path / "killed.mp4"
+    child = subprocess.Popen(
+        [sys.executable, "-c", WRITE_THEN_HANG, str(tmp_path / "images.npy"), str(path)],
+        stdout=subprocess.PIPE,
+        text=True,
+        env=os.environ | {"PYTHONPATH": str(Path(__file__).resolve().parents[2])},
+    )
+    try:
+        assert child.stdout.readline().strip() == "written"
+    finally:
+        child.kill()  # as a power cut would: no trailer, no flush of the encoder
+        child.wait()
+    decoded = [pts for pts, _ in read_video(path, PERIOD_S)]
+    # Lost: the fragment being filled, and the frames still in the encoder's look-ahead.
+    assert (
+        decoded == list(range(len(decoded)))
+        and len(decoded) >= len(frames) - 2 * KEY_FRAME_INTERVAL
+    )

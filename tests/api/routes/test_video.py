@@ -138,3 +138,16 @@ def test_prune_removes_old_runs_videos_and_keeps_recent_ones(client: TestClient)
     assert not old_path.exists() and recent_path.is_file()
     assert client.get(f"/api/runs/{old}").json()["video"] is None
     assert client.get(f"/api/runs/{recent}").json()["video"]["status"] == "complete"
+
+
+# The README's bound on the video's growth: 7 kB a frame of the simulated 160 × 120 camera, 280 MB
+# an hour of rig time (benchmarks/db_growth.py measures it: about 200 MB when this was written).
+MAX_VIDEO_BYTES_PER_FRAME = 7_000
+
+
+def test_a_runs_video_grows_within_the_readmes_bound(client: TestClient) -> None:
+    run = explore(client, "a1*20,a0*10")
+    video = finished_video(client, run["id"])["video"]
+    assert video["frames"] >= 30 * FRAMES_PER_REVOLUTION
+    assert video["bytes"] / video["frames"] <= MAX_VIDEO_BYTES_PER_FRAME
+    assert video["bytes"] == video_file(client, run["id"]).stat().st_size
