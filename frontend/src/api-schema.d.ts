@@ -186,6 +186,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/runs/{run_id}/revision": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Revise Run
+         * @description See the run's video again with other vision thresholds (operator only): a new run, its
+         *     frames and transitions recomputed from the images, its provenance naming the source run and
+         *     the thresholds (`revision`). 409 for a run still recording or without a video here.
+         */
+        post: operations["revise_run_api_runs__run_id__revision_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs": {
         parameters: {
             query?: never;
@@ -219,8 +241,8 @@ export interface paths {
         post?: never;
         /**
          * Remove Run
-         * @description Delete a run that is not running, with its transitions and frames (operator only); the
-         *     models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion).
+         * @description Delete a run that is not running, with its transitions, frames and video (operator
+         *     only); the models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion).
          */
         delete: operations["remove_run_api_runs__run_id__delete"];
         options?: never;
@@ -257,6 +279,49 @@ export interface paths {
         };
         /** Read Frames */
         get: operations["read_frames_api_runs__run_id__frames_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/video": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Video
+         * @description The run's camera frames as an MP4 (H.264; byte ranges, so a player seeks): frame row k
+         *     is shown at its `video_pts` × `video.frame_period_s`. 404 while it is still being written,
+         *     or when there is none here.
+         */
+        get: operations["read_video_api_runs__run_id__video_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/mcap": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Download Mcap
+         * @description The run as an MCAP file for Foxglove (docs/foxglove.md): camera, detections, H, H̄,
+         *     actions, servo targets and provenance on one timeline.
+         */
+        get: operations["download_mcap_api_runs__run_id__mcap_get"];
         put?: never;
         post?: never;
         delete?: never;
@@ -421,7 +486,8 @@ export interface paths {
         };
         /**
          * Download Dataset
-         * @description The runs as `gyre import` reads them: transitions.parquet, frames.parquet, manifest.json.
+         * @description The runs as `gyre import` reads them: transitions.parquet, frames.parquet, the videos of
+         *     the runs that have one, manifest.json.
          */
         get: operations["download_dataset_api_datasets_get"];
         put?: never;
@@ -652,6 +718,8 @@ export interface components {
             ];
             /** Revolution */
             revolution: number;
+            /** Video Pts */
+            video_pts?: number | null;
         };
         /**
          * LeaseOut
@@ -710,6 +778,10 @@ export interface components {
             recorder_failures: number;
             /** Recorder Spill */
             recorder_spill: string | null;
+            /** Video Dropped Frames */
+            video_dropped_frames: number | null;
+            /** Video Backlog Frames */
+            video_backlog_frames: number | null;
         };
         /** ModelIn */
         ModelIn: {
@@ -961,6 +1033,13 @@ export interface components {
             };
         };
         /**
+         * RevisionIn
+         * @description The vision thresholds to see a run's video again with; those not given are the run's.
+         */
+        RevisionIn: {
+            thresholds: components["schemas"]["ThresholdsChange"];
+        };
+        /**
          * RigListingOut
          * @description A rig with data in this database; `this_server`: the one this server drives.
          */
@@ -1057,6 +1136,7 @@ export interface components {
             } | null;
             /** Settle H Bars */
             settle_h_bars?: (number | null)[];
+            video?: components["schemas"]["VideoOut"] | null;
             /**
              * Settling
              * @description Still holding for the ball to come to rest: no transition recorded yet.
@@ -1123,6 +1203,19 @@ export interface components {
             /** Theta */
             theta: number;
         };
+        /** ThresholdsChange */
+        ThresholdsChange: {
+            /** Min Brightness */
+            min_brightness?: number | null;
+            /** Ball Margin */
+            ball_margin?: number | null;
+            /** Max Ball Blue */
+            max_ball_blue?: number | null;
+            /** Patch Margin */
+            patch_margin?: number | null;
+            /** Min Blob Px */
+            min_blob_px?: number | null;
+        };
         /** TransitionOut */
         TransitionOut: {
             /** Index */
@@ -1158,6 +1251,36 @@ export interface components {
             type: string;
         } & {
             [key: string]: unknown;
+        };
+        /**
+         * VideoOut
+         * @description A run's video (GET /api/runs/{id}/video): frame row k is at `video_pts`·`frame_period_s`
+         *     in it; the first `lead_in_frames` are the revolutions before the first transition.
+         */
+        VideoOut: {
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "recording" | "complete" | "empty" | "failed" | "interrupted";
+            /** Codec */
+            codec: string;
+            /** Frame Period S */
+            frame_period_s: number;
+            /** Lead In Frames */
+            lead_in_frames: number;
+            /** Frames */
+            frames: number;
+            /** Dropped Frames */
+            dropped_frames: number;
+            /** Width Px */
+            width_px: number | null;
+            /** Height Px */
+            height_px: number | null;
+            /** Bytes */
+            bytes: number;
+            /** Reason */
+            reason: string | null;
         };
         /**
          * VisionThresholds
@@ -2145,6 +2268,98 @@ export interface operations {
             };
         };
     };
+    revise_run_api_runs__run_id__revision_post: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["RevisionIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RunOut"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the rig's state does not allow it (a run is on, e-stop, drivers still lost) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
     list_runs_api_runs_get: {
         parameters: {
             query?: {
@@ -2497,6 +2712,164 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["Page_FrameOut_"];
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    read_video_api_runs__run_id__video_get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the run's video */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "video/mp4": unknown;
+                };
+            };
+            /** @description the Host header is not one this server answers to */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no valid credentials */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a viewer's or a cross-site request, or a signed-in change without its CSRF token */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no such id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the request body is over the limit (GYRE_MAX_BODY_BYTES) */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description a parameter is invalid; the field is named */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    download_mcap_api_runs__run_id__mcap_get: {
+        parameters: {
+            query?: never;
+            header?: {
+                /** @description the session's CSRF token: required on state changes authorised by the session cookie */
+                "X-CSRF-Token"?: string | null;
+            };
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the run as MCAP */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/octet-stream": unknown;
                 };
             };
             /** @description the Host header is not one this server answers to */

@@ -229,6 +229,11 @@ export function apiWith(signal?: AbortSignal) {
         `GET /api/runs/${id}/transitions`,
         client.GET("/api/runs/{run_id}/transitions", { params: { path: { run_id: id }, query }, signal }),
       ),
+    frames: (id: number, query: PageQuery = {}) =>
+      call(
+        `GET /api/runs/${id}/frames`,
+        client.GET("/api/runs/{run_id}/frames", { params: { path: { run_id: id }, query }, signal }),
+      ),
     startExploration: (body: ExplorationRequest) =>
       call("POST /api/runs/exploration", client.POST("/api/runs/exploration", { body, signal })),
     startEvaluation: (body: EvaluationRequest) =>
@@ -278,6 +283,10 @@ export const api = apiWith();
 /** The addresses the browser fetches itself (downloads, images), with the session cookie. */
 export const urls = {
   transitionsCsv: (id: number) => `/api/runs/${id}/transitions?format=csv`,
+  /** The run's camera frames as an MP4 (byte ranges: the player seeks). */
+  video: (id: number) => `/api/runs/${id}/video`,
+  /** The run as an MCAP file for Foxglove (docs/foxglove.md). */
+  mcap: (id: number) => `/api/runs/${id}/mcap`,
   /** The runs as a dataset (a zip of Parquet tables and a manifest), for `gyre import`. */
   dataset: (ids: number[]) => `/api/datasets?run_ids=${ids.join(",")}`,
   camera: () => `/api/camera.jpg?t=${Date.now()}`,

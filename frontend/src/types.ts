@@ -20,6 +20,7 @@ export type Detection = NonNullable<Rig["last_detection"]>;
 export type Run = Get<"/api/runs/{run_id}">;
 export type RunsPage = Get<"/api/runs">;
 export type Transition = Get<"/api/runs/{run_id}/transitions">["items"][number];
+export type Frame = Get<"/api/runs/{run_id}/frames">["items"][number];
 export type ActionName = Transition["action"];
 export type Model = Get<"/api/models/{model_id}">;
 export type ModelsPage = Get<"/api/models">;

@@ -135,6 +135,7 @@ def base_url(frontend_dist: Path, server_dir: Path, database_url: str) -> Iterat
         "GYRE_RIG": "sim",
         "GYRE_TOKEN": OPERATOR_TOKEN,
         "GYRE_VIEWER_TOKEN": VIEWER_TOKEN,
+        "GYRE_VIDEO_DIR": str(server_dir / "videos"),
     }
     log_path = server_dir / "server.log"
     with log_path.open("w") as log:

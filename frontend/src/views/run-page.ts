@@ -1,6 +1,7 @@
 /**
- * One run's page (#/runs/<id>): what it was, how it went, its downloads, and what produced it (its rig, the
- * settings in force and the code). Any rig's run is shown; only its own server drives it.
+ * One run's page (#/runs/<id>): what it was, how it went, its downloads (transitions, MCAP, dataset), its
+ * video beside its H trace, and what produced it (its rig, the settings in force and the code). Any rig's
+ * run is shown; only its own server drives it.
  */
 import { urls } from "../api";
 import type { AppContext, View } from "../context";
@@ -9,6 +10,7 @@ import { date, num, params, revolutions } from "../format";
 import type { Run } from "../types";
 import { datasetDownload } from "./dataset-download";
 import { provenancePanel } from "./provenance";
+import { runVideoPanel } from "./run-video";
 
 function fact(label: string, value: Node | string, testid?: string): HTMLElement[] {
   return [h("dt", {}, label), h("dd", { testid }, value)];
@@ -44,6 +46,7 @@ function runPage(
   ownRig: string | undefined,
   download: HTMLElement,
   remove: HTMLElement,
+  video: HTMLElement,
 ): HTMLElement {
   const own = run.rig === ownRig;
   const evaluation = run.kind === "evaluation";
@@ -64,6 +67,16 @@ function runPage(
             "a",
             { href: urls.transitionsCsv(run.id), download: `run-${run.id}-transitions.csv` },
             "transitions CSV",
+          ),
+          h(
+            "a",
+            {
+              href: urls.mcap(run.id),
+              download: `run_${run.id}.mcap`,
+              testid: "download-mcap",
+              title: "the run for Foxglove: camera, detections, H, H̄, actions, servo targets, provenance",
+            },
+            "MCAP (Foxglove)",
           ),
           download,
           remove,
@@ -105,6 +118,7 @@ function runPage(
               "but cannot control that rig.",
           ),
     ),
+    video,
     provenancePanel("run", run.provenance),
   );
 }
@@ -116,20 +130,28 @@ export const runView: View = (root, ctx, args) => {
     root.append(h("p", { class: "muted" }, "no such run"));
     return () => undefined;
   }
+  let stopVideo: () => void = () => undefined;
+  let left = false;
   void (async () => {
     const [run, rig] = await Promise.all([
       ctx.errors.guard(`Load run ${id}`, () => ctx.api.run(id)),
       ctx.rig.current ?? ctx.api.rig().catch(() => null),
     ]);
-    if (run)
-      root.append(
-        runPage(
-          run,
-          rig?.rig_name,
-          datasetDownload(ctx, () => [run.id]),
-          deleteButton(ctx, run),
-        ),
-      );
+    if (!run || left) return;
+    const video = runVideoPanel(ctx, run);
+    stopVideo = video.stop;
+    root.append(
+      runPage(
+        run,
+        rig?.rig_name,
+        datasetDownload(ctx, () => [run.id]),
+        deleteButton(ctx, run),
+        video.element,
+      ),
+    );
   })();
-  return () => undefined;
+  return () => {
+    left = true;
+    stopVideo();
+  };
 };
