@@ -15,7 +15,7 @@ from app.vision.thresholds import VisionThresholds
 from tests.waiting import wait_until
 
 # Of two blobs of one colour this close in size, which is the largest is the codec's to decide.
-TIE_RATIO = 0.8
+TIE_RATIO = 0.9
 # The codec's loss on a frame that is no tie: its H moves at most this far (app/storage/video.py).
 H_LOSS_PX = 0.5
 

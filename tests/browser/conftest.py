@@ -136,6 +136,8 @@ def base_url(frontend_dist: Path, server_dir: Path, database_url: str) -> Iterat
         "GYRE_TOKEN": OPERATOR_TOKEN,
         "GYRE_VIEWER_TOKEN": VIEWER_TOKEN,
         "GYRE_VIDEO_DIR": str(server_dir / "videos"),
+        # A whole 530-revolution run may wait for the encoder on a loaded machine: none dropped.
+        "GYRE_VIDEO_MAX_BACKLOG_MB": "512",
     }
     log_path = server_dir / "server.log"
     with log_path.open("w") as log:
