@@ -101,7 +101,7 @@ class RunOut(BaseModel):
     # H̄ of the revolutions held before the first transition so that the run begins at rest
     # (explorations and evaluations; docs/safety.md): never among its transitions.
     settle_h_bars: list[float | None] = Field(default_factory=list)
-    # Its camera's frames as video, when kept (GYRE_VIDEO); None while the run is on the rig.
+    # Its camera's frames as video, when kept (GYRE_VIDEO); None in GET /api/rig's run (memory).
     video: VideoOut | None = None
 
     @computed_field

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -233,7 +234,11 @@ def download_mcap(run_id: IdPath, session: SessionDep, settings: SettingsDep) ->
     get_or_404(session, Run, run_id, "run")
     scratch = Path(tempfile.mkdtemp(prefix="gyre-mcap-"))
     path = scratch / f"run_{run_id}.mcap"
-    export_mcap(session, run_id, path, settings.video_dir)
+    try:
+        export_mcap(session, run_id, path, settings.video_dir)
+    except BaseException:
+        _remove(scratch)
+        raise
     return FileResponse(
         path,
         media_type="application/octet-stream",
@@ -243,6 +248,4 @@ def download_mcap(run_id: IdPath, session: SessionDep, settings: SettingsDep) ->
 
 
 def _remove(scratch: Path) -> None:
-    for path in scratch.iterdir():
-        path.unlink()
-    scratch.rmdir()
+    shutil.rmtree(scratch, ignore_errors=True)
