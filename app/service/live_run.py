@@ -28,6 +28,7 @@ class LiveRun:
     valid_revolutions: int = 0
     sum_h_bar: float = 0.0
     sum_cost: float = 0.0
+    video_lead_in: int = 0  # frames of its video before its first row (app.storage.models)
 
     @property
     def id(self) -> int:

@@ -25,6 +25,8 @@ class RigStatus:
     recorder_backlog: int
     recorder_failures: int
     recorder_spill: Path | None
+    video_dropped_frames: int | None  # None: no video (GYRE_VIDEO=off)
+    video_backlog_frames: int | None
     last_detection: Detection | None
     frame_age_s: float | None
     dropped_frames: int | None

@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 from datetime import datetime
 from typing import Any
 
+from app.service.stored import StoredVideo
 from app.storage.models import Run
 
 
@@ -34,11 +35,18 @@ class RunState:
     h_bar: float | None = None
     c_bar: float | None = None
     r_bar: float | None = None
+    video: StoredVideo | None = None  # a stored run's; the live run's is still being written
 
     @classmethod
     def of(cls, run: Run) -> RunState:
         """The stored run as it starts (every column; TypeError if the table gained one)."""
         return cls(**{column.key: getattr(run, column.key) for column in Run.__table__.columns})
+
+    @classmethod
+    def stored(cls, run: Run) -> RunState:
+        """The stored run with its video, if it has one."""
+        video = None if run.video is None else StoredVideo.of(run.video)
+        return replace(cls.of(run), video=video)
 
     def scored(self, h_bar: float, c_bar: float) -> RunState:
         """An evaluation with its H̄ and C̄, and R̄ = H̄ − α·C̄; other runs are not scored."""

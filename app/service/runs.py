@@ -4,6 +4,7 @@ or a schedule."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -17,6 +18,7 @@ from app.service.rig_service import RigService
 from app.service.run_state import RunState
 from app.storage import run_deletion
 from app.storage.models import Run
+from app.storage.video_files import remove_files
 
 # The request field a schedule that cannot be built is about.
 SCHEDULE_FIELD = {"paper": "runs", "plan": "plan", "random": "revolutions"}
@@ -93,13 +95,15 @@ def control_policy_id(rig: RigService, policy_id: int | None) -> int:
     return rig.active_policy_id
 
 
-def delete_run(session: Session, run_id: int) -> None:
-    """Delete a run that is not running, with its transitions and frames; the models fitted on
-    it stay, their `run_ids` naming it (app.storage.run_deletion)."""
+def delete_run(session: Session, run_id: int, video_dir: Path) -> None:
+    """Delete a run that is not running, with its transitions, frames and video; the models
+    fitted on it stay, their `run_ids` naming it (app.storage.run_deletion). NotFound, or
+    Conflict while it runs. The video file goes once the rows are gone."""
     try:
-        run_deletion.delete_run(session, run_id)
+        files = run_deletion.delete_run(session, run_id, video_dir)
     except run_deletion.RunNotFound as error:
         raise NotFound(str(error)) from None
     except run_deletion.RunStillRunning as error:
         raise Conflict(str(error)) from None
     session.commit()
+    remove_files(files)
