@@ -27,7 +27,7 @@ from app.service.rig_choice import rig_config
 from app.service.rig_service import RigService
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
-from app.storage.models import FrameRow, Run, TransitionRow, VideoRow
+from app.storage.models import FrameRow, Run, TransitionBlock, TransitionRow, VideoRow
 from app.storage.video import read_video
 from app.vision.thresholds import VisionThresholds
 from tests.video_frames import H_LOSS_PX, is_tie
@@ -148,6 +148,12 @@ def test_seeing_a_run_again_with_its_own_thresholds_reproduces_it(good: Recorded
         assert run.provenance["thresholds"] == GOOD.model_dump()
         assert (run.kind, run.status, run.revolutions_done) == ("exploration", "completed", 30)
         assert run.params == source.params and run.video.path == source.video.path
+        sealed = session.execute(
+            select(TransitionBlock.first_index, TransitionBlock.count).where(
+                TransitionBlock.run_id == derived
+            )
+        ).all()
+    assert [tuple(block) for block in sealed] == [(0, 30)]  # a fit reads it as columns too
 
 
 def test_bad_thresholds_seen_again_with_good_ones_give_the_good_runs_transitions(
