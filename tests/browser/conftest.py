@@ -50,9 +50,12 @@ class Rest:
         headers = {"Content-Type": "application/json", **OPERATOR_HEADERS}
         return urllib.request.Request(self.base_url + path, data, headers, method=method)
 
-    def call(self, method: str, path: str, body: Any = None) -> tuple[int, Any]:
+    def call(
+        self, method: str, path: str, body: Any = None, timeout_s: float = 30
+    ) -> tuple[int, Any]:
         try:
-            with urllib.request.urlopen(self.request(method, path, body), timeout=30) as response:
+            request = self.request(method, path, body)
+            with urllib.request.urlopen(request, timeout=timeout_s) as response:
                 return response.status, json.loads(response.read() or b"null")
         except urllib.error.HTTPError as error:
             return error.code, json.loads(error.read() or b"null")
@@ -62,8 +65,8 @@ class Rest:
         assert status == 200, f"GET {path} → {status}: {payload}"
         return payload
 
-    def post(self, path: str, body: Any = None) -> Any:
-        status, payload = self.call("POST", path, body)
+    def post(self, path: str, body: Any = None, timeout_s: float = 30) -> Any:
+        status, payload = self.call("POST", path, body, timeout_s)
         assert status in (200, 201), f"POST {path} → {status}: {payload}"
         return payload
 

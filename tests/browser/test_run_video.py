@@ -137,7 +137,9 @@ def test_a_530_revolution_exploration_keeps_its_video_plays_is_revisioned_and_op
     assert video["frames"] == video["lead_in_frames"] + len(frames)
 
     # Seen again with its own thresholds: the same transitions, within the codec's loss.
-    derived = rest.post(f"/api/runs/{run['id']}/revision", {"thresholds": {}})
+    # 4240 frames decoded and detected in the request (about 6 CPU seconds): give a loaded
+    # machine time for it.
+    derived = rest.post(f"/api/runs/{run['id']}/revision", {"thresholds": {}}, timeout_s=180)
     again = rest.get(f"/api/runs/{derived['id']}/transitions?limit=1000")["items"]
     assert [(t["action"], t["valid"]) for t in again] == [
         (t["action"], t["valid"]) for t in transitions
