@@ -81,7 +81,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/reproduce_time.py
 	$(BIN)/python benchmarks/api_fit.py
 	$(BIN)/python benchmarks/service_timing.py
+	$(BIN)/python benchmarks/service_timing.py --sim-speed 20
 	$(BIN)/python benchmarks/db_growth.py
+	$(BIN)/python benchmarks/video_codecs.py
 	$(BIN)/python benchmarks/fit_scale.py
 	if [ -n "$$GYRE_BENCH_POSTGRES_URL" ]; then \
 		$(BIN)/python benchmarks/fit_scale.py --db-url "$$GYRE_BENCH_POSTGRES_URL"; fi

@@ -184,12 +184,12 @@ def test_transitions_written_without_blocks_are_read_from_the_rows(factory):
     assert read(factory, [run_id]).index.tolist() == list(range(12))
 
 
-def test_runs_are_read_in_order_and_a_deleted_runs_blocks_go_with_it(factory):
+def test_runs_are_read_in_order_and_a_deleted_runs_blocks_go_with_it(factory, tmp_path):
     first, second = record(factory, range(10)), record(factory, range(17))
     both = read(factory, [second, first])
     assert both.run.tolist() == [first] * 10 + [second] * 17
     with factory.begin() as session:
-        delete_run(session, first)
+        delete_run(session, first, tmp_path)
     assert blocks(factory, first) == []
     assert_same(read(factory, [second]), read_from_rows(factory, [second]))
 
@@ -199,7 +199,7 @@ def test_an_imported_dataset_is_sealed(factory, tmp_path):
     with factory() as session:
         export_dataset(session, [run_id], tmp_path / "dataset")
     with factory.begin() as session:
-        new_id = import_dataset(session, tmp_path / "dataset")[run_id]
+        new_id = import_dataset(session, tmp_path / "dataset", tmp_path / "videos")[run_id]
     assert blocks(factory, new_id) == [(0, 8), (8, 8), (16, 3)]
     original, imported = read(factory, [run_id]), read(factory, [new_id])
     np.testing.assert_array_equal(original.start, imported.start)
