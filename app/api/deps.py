@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from starlette.convertors import Convertor, register_url_convertor
 
 from app.api.schemas import MAX_ID
+from app.config import Settings
 from app.service.camera_feed import CameraFeed
 from app.service.experiments import ExperimentService
 from app.service.fits import FitService
@@ -30,6 +31,10 @@ async def get_session_factory(request: Request) -> sessionmaker:
 
 async def get_rig(request: Request) -> RigService:
     return request.app.state.rig
+
+
+async def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
 
 
 async def get_camera_feed(request: Request) -> CameraFeed:
@@ -53,6 +58,7 @@ RigDep = Annotated[RigService, Depends(get_rig)]
 CameraFeedDep = Annotated[CameraFeed, Depends(get_camera_feed)]
 FitsDep = Annotated[FitService, Depends(get_fits)]
 ExperimentsDep = Annotated[ExperimentService, Depends(get_experiments)]
+SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
 async def get_newest_frame(rig: RigDep) -> Frame:

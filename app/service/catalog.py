@@ -1,6 +1,6 @@
-"""The read side: pages of the stored runs, transitions, frames, models and policies, and the
-rigs with data, as plain objects (app.service.stored, app.service.run_state); a missing id is
-NotFound."""
+"""The read side: pages of the stored runs (with their videos), transitions, frames, models and
+policies, and the rigs with data, as plain objects (app.service.stored, app.service.run_state);
+a missing id is NotFound."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def _scored(session: Session, rows: list[Run]) -> list[RunState]:
     summaries = queries.mean_h_bar_and_cost(
         session, [row.id for row in rows if row.kind == "evaluation"]
     )
-    states = [RunState.of(row) for row in rows]
+    states = [RunState.stored(row) for row in rows]
     return [
         state.scored(*summaries[state.id]) if state.id in summaries else state for state in states
     ]

@@ -18,13 +18,13 @@ from app.storage.datasets import RunsNotFound, export_dataset
 ZIP_FOLDER = "gyre-dataset"
 
 
-def dataset_zip(session: Session, run_ids: Sequence[int]) -> bytes:
-    """The runs' transitions.parquet, frames.parquet and manifest.json as a zip file; NotFound
-    naming the runs that are not stored."""
+def dataset_zip(session: Session, run_ids: Sequence[int], video_dir: Path) -> bytes:
+    """The runs' transitions.parquet, frames.parquet, their videos found in `video_dir` and
+    manifest.json as a zip file; NotFound naming the runs that are not stored."""
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch) / "dataset"
         try:
-            export_dataset(session, sorted(set(run_ids)), directory)
+            export_dataset(session, sorted(set(run_ids)), directory, video_dir)
         except RunsNotFound as error:
             raise NotFound(str(error)) from None
         archive = io.BytesIO()

@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields
 from datetime import datetime
 from typing import Any, TypeVar
 
-from app.storage.models import Base, FrameRow, ModelRow, PolicyRow, TransitionRow
+from app.storage.models import Base, FrameRow, ModelRow, PolicyRow, TransitionRow, VideoRow
 
 T = TypeVar("T")
 
@@ -48,6 +48,7 @@ class StoredFrame:
     ok: bool
     targets: tuple[int, int]
     revolution: int
+    video_pts: int | None  # its image in the run's video (StoredVideo); None when not in it
 
     @classmethod
     def of(cls, row: FrameRow) -> StoredFrame:
@@ -60,7 +61,29 @@ class StoredFrame:
             ok=row.ok,
             targets=(row.target_1, row.target_2),
             revolution=row.revolution,
+            video_pts=row.video_pts,
         )
+
+
+@dataclass(frozen=True)
+class StoredVideo:
+    """A run's video: frame row k is at its `video_pts` · `frame_period_s` in it; the first
+    `lead_in_frames` are the revolutions before the first transition."""
+
+    status: str
+    codec: str
+    frame_period_s: float
+    lead_in_frames: int
+    frames: int
+    dropped_frames: int
+    width_px: int | None
+    height_px: int | None
+    bytes: int
+    reason: str | None
+
+    @classmethod
+    def of(cls, row: VideoRow) -> StoredVideo:
+        return _columns(cls, row)
 
 
 @dataclass(frozen=True)

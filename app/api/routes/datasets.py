@@ -1,4 +1,4 @@
-"""Datasets: a download of runs as Parquet tables and a JSON manifest, zipped."""
+"""Datasets: a download of runs as Parquet tables, their videos and a JSON manifest, zipped."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Response
 
-from app.api.deps import SessionDep
+from app.api.deps import SessionDep, SettingsDep
 from app.api.errors import errors
 from app.api.schemas import MAX_ID
 from app.service.datasets import dataset_zip
@@ -43,6 +43,7 @@ RUN_IDS = f"^{RUN_ID}(,{RUN_ID}){{0,{MAX_DATASET_RUNS - 1}}}$"
 )
 def download_dataset(
     session: SessionDep,
+    settings: SettingsDep,
     run_ids: Annotated[
         str,
         Query(
@@ -50,11 +51,12 @@ def download_dataset(
         ),
     ],
 ) -> Response:
-    """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, manifest.json."""
+    """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, the videos of
+    the runs that have one, manifest.json."""
     ids = sorted({int(part) for part in run_ids.split(",")})
     name = "runs_" + "_".join(map(str, ids[:10])) + ".zip"
     return Response(
-        dataset_zip(session, ids),
+        dataset_zip(session, ids, settings.video_dir),
         media_type="application/zip",
         headers={"Content-Disposition": f'attachment; filename="{name}"'},
     )

@@ -1,14 +1,15 @@
-"""Runs: start exploration, evaluation and control; list them; read their transitions and frames;
-delete them."""
+"""Runs: start exploration, evaluation and control; list them; read their transitions, frames and
+video; export one as MCAP; see one again with other vision thresholds; delete them."""
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
-from fastapi.responses import StreamingResponse
+from fastapi.responses import FileResponse, StreamingResponse
+from starlette.background import BackgroundTask
 
-from app.api.deps import IdPath, RigDep, SessionDep, SessionFactoryDep, unprocessable
+from app.api.deps import IdPath, RigDep, SessionDep, SessionFactoryDep, SettingsDep, unprocessable
 from app.api.errors import errors
 from app.api.paging import Page, paging
 from app.api.schemas import (
@@ -16,10 +17,11 @@ from app.api.schemas import (
     EvaluationIn,
     ExplorationIn,
     FrameOut,
+    RevisionIn,
     RunOut,
     TransitionOut,
 )
-from app.service import catalog, runs
+from app.service import catalog, revision, run_files, runs
 from app.service.errors import Invalid
 
 router = APIRouter(prefix="/runs", tags=["runs"])
@@ -48,6 +50,17 @@ def start_control(body: ControlIn, session: SessionDep, rig: RigDep) -> RunOut:
     return RunOut.of(runs.start_control(session, rig, body.policy_id))
 
 
+@router.post("/{run_id:id}/revision", status_code=201, responses=errors(404, 409))
+def revise_run(
+    run_id: IdPath, body: RevisionIn, session: SessionDep, settings: SettingsDep
+) -> RunOut:
+    """See the run's video again with other vision thresholds (operator only): a new run, its
+    frames and transitions recomputed from the images, its provenance naming the source run and
+    the thresholds (`revision`). 409 for a run still recording or without a video here."""
+    change = body.thresholds.model_dump(exclude_none=True)
+    return RunOut.of(revision.revise_run(session, run_id, change, settings.video_dir))
+
+
 @router.get("")
 def list_runs(
     session: SessionDep,
@@ -65,10 +78,10 @@ def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
 
 
 @router.delete("/{run_id:id}", status_code=204, responses=errors(404, 409))
-def remove_run(run_id: IdPath, session: SessionDep) -> None:
-    """Delete a run that is not running, with its transitions and frames (operator only); the
-    models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion)."""
-    runs.delete_run(session, run_id)
+def remove_run(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> None:
+    """Delete a run that is not running, with its transitions, frames and video (operator
+    only); the models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion)."""
+    runs.delete_run(session, run_id, settings.video_dir)
 
 
 @router.get(
@@ -101,3 +114,43 @@ def read_transitions(
 def read_frames(run_id: IdPath, session: SessionDep, paged: FramesPaging) -> Page[FrameOut]:
     total, frames = catalog.frames(session, run_id, **paged.window)
     return paged.page([FrameOut.model_validate(f, from_attributes=True) for f in frames], total)
+
+
+@router.get(
+    "/{run_id:id}/video",
+    response_class=FileResponse,
+    responses={
+        200: {"content": {run_files.MEDIA_TYPE: {}}, "description": "the run's video"},
+        **errors(404),
+    },
+)
+def read_video(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> FileResponse:
+    """The run's camera frames as an MP4 (H.264; byte ranges, so a player seeks): frame row k
+    is shown at its `video_pts` × `video.frame_period_s`. 404 while it is still being written,
+    or when there is none here."""
+    return FileResponse(
+        run_files.video_file(session, run_id, settings.video_dir),
+        media_type=run_files.MEDIA_TYPE,
+        filename=f"run_{run_id}.mp4",
+        content_disposition_type="inline",
+    )
+
+
+@router.get(
+    "/{run_id:id}/mcap",
+    response_class=FileResponse,
+    responses={
+        200: {"content": {"application/octet-stream": {}}, "description": "the run as MCAP"},
+        **errors(404),
+    },
+)
+def download_mcap(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> FileResponse:
+    """The run as an MCAP file for Foxglove (docs/foxglove.md): camera, detections, H, H̄,
+    actions, servo targets and provenance on one timeline."""
+    path = run_files.mcap_file(session, run_id, settings.video_dir)
+    return FileResponse(
+        path,
+        media_type="application/octet-stream",
+        filename=path.name,
+        background=BackgroundTask(run_files.discard, path),
+    )
