@@ -94,14 +94,11 @@ class SimCameraRenderer:
             (pose.shoulder_m, pose.elbow_m, style.link_width_m),
         )
         tube, link_2, link_1 = (_bar_corners(*bar) for bar in bars)
-        # Every corner projected at once; drawn lowest first, so the arm hides the ball.
-        corners = (tube, link_2, _patch_corners(attachment, elbow_low, style.patch_side_m), link_1)
-        polygons = np.array(
-            [[self._to_subpixel(c) for c in polygon] for polygon in corners], dtype=np.int32
-        )
+        # Drawn lowest first, so the arm hides the ball.
+        polygons = (tube, link_2, _patch_corners(attachment, elbow_low, style.patch_side_m), link_1)
         colours = (style.tube_bgr, style.link_2_bgr, style.patch_bgr, style.link_1_bgr)
-        for points, bgr in zip(polygons, colours, strict=True):
-            cv2.fillConvexPoly(image, points, bgr, lineType=cv2.LINE_AA, shift=SUBPIXEL_BITS)
+        for points, bgr in zip(self._to_subpixel(polygons), colours, strict=True):
+            cv2.fillConvexPoly(image, points, bgr, cv2.LINE_AA, SUBPIXEL_BITS)
         return image
 
     def _with_noise(self, image: np.ndarray) -> np.ndarray:
@@ -124,9 +121,20 @@ class SimCameraRenderer:
         scale = self.camera.focal_px / depth
         return cx + scale * (point_m[0] - px), cy - scale * (point_m[1] - py), depth
 
-    def _to_subpixel(self, point_m: Point3) -> tuple[int, int]:
-        u, v, _ = self._to_px(point_m)
-        return round(u * SUBPIXEL), round(v * SUBPIXEL)
+    def _to_subpixel(self, polygons: Sequence[Sequence[Point3]]) -> np.ndarray:
+        """Every corner of polygons of equal size projected at once, in 1/SUBPIXEL px, int32
+        (polygons, corners, 2); `_to_px`'s arithmetic inlined, a call per corner being most of
+        the cost."""
+        cx, cy = self._principal
+        px, py, pz = self.camera.position_m
+        focal = self.camera.focal_px
+        flat = []
+        for polygon in polygons:
+            for x, y, z in polygon:
+                scale = focal / (pz - z)
+                flat.append(round((cx + scale * (x - px)) * SUBPIXEL))
+                flat.append(round((cy - scale * (y - py)) * SUBPIXEL))
+        return np.array(flat, np.int32).reshape(len(polygons), -1, 2)
 
     def _draw_ball(self, image: np.ndarray, ball_m: Point3) -> None:
         """A shaded disc: darker rim, lighter towards the light (upper left); all shades stay
@@ -134,14 +142,14 @@ class SimCameraRenderer:
         u, v, depth = self._to_px(ball_m)
         radius = self.camera.focal_px * self.style.ball_radius_m / depth
         for bgr, shrink, shift in self._ball_shades:
-            cv2.circle(
+            cv2.circle(  # arguments by position: OpenCV parses keywords more slowly
                 image,
                 (round((u - shift * radius) * SUBPIXEL), round((v - shift * radius) * SUBPIXEL)),
                 round(shrink * radius * SUBPIXEL),
                 bgr,
-                thickness=-1,
-                lineType=cv2.LINE_AA,
-                shift=SUBPIXEL_BITS,
+                -1,  # thickness: filled
+                cv2.LINE_AA,
+                SUBPIXEL_BITS,
             )
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -22,9 +22,9 @@ DISTURBANCE_DRAWS = 256  # forces drawn at a time: the same stream as one at a t
 Point3 = Sequence[float]  # x, y, z in metres (a list, tuple or array)
 
 
-@dataclass(frozen=True)
-class RigPose:
-    """Key points of the rig in world metres, and the two joint angles."""
+class RigPose(NamedTuple):
+    """Key points of the rig in world metres, and the two joint angles (a tuple: one is made per
+    frame, faster than a frozen dataclass)."""
 
     shoulder_m: Point3
     elbow_m: Point3
@@ -141,6 +141,11 @@ class SimWorld:
         self._disturbance_steps = max(1, round(self.params.disturbance_interval_s / self._dt))
         self._max_step_rad = [v * self._dt for v in self.params.rated_speed_rad_s]
         self._kv = self.params.servo_kv_nms_per_rad
+        # Views of the arrays read and written every step: MjData's buffers never move, and
+        # each attribute read of MjData makes a new array object.
+        d = self.data
+        self._act, self._ctrl, self._xfrc = d.act, d.ctrl, d.xfrc_applied
+        self._qpos, self._xpos, self._xmat, self._geom_xpos = d.qpos, d.xpos, d.xmat, d.geom_xpos
         self.reset()
 
     @property
@@ -183,7 +188,7 @@ class SimWorld:
         A reference k steps from its target moves gap/(k·dt), at most the rated speed, so it
         lands on the target exactly at a step boundary; arrived ones are snapped and held.
         """
-        act = self.data.act
+        act = self._act
         references = act.tolist()
         ctrl = [0.0] * (2 * len(references))
         steps = 1 << 30
@@ -197,7 +202,7 @@ class SimWorld:
             ctrl[2 * i] = rate
             ctrl[2 * i + 1] = self._kv[i] * rate
             steps = min(steps, k)
-        self.data.ctrl[:] = ctrl
+        self._ctrl[:] = ctrl
         return steps
 
     def _redraw_disturbance(self) -> None:
@@ -208,18 +213,20 @@ class SimWorld:
                     0.0, self.params.disturbance_force_n, (DISTURBANCE_DRAWS, 3)
                 )
                 self._forces = draws.tolist()[::-1]
-            self.data.xfrc_applied[self._ball_body, :3] = self._forces.pop()
+            self._xfrc[self._ball_body, :3] = self._forces.pop()
 
     def pose(self) -> RigPose:
         """Key points of the rig now, as plain floats (the renderer's arithmetic is scalar)."""
-        m, d, p = self.model, self.data, self.params
-        mujoco.mj_kinematics(m, d)
-        offsets = d.qpos[self._arm_qpos].tolist() or [0.0, 0.0]
-        shoulder, elbow_low, attachment, tube_end = d.xpos[self._pose_bodies].tolist()
+        p = self.params
+        mujoco.mj_kinematics(self.model, self.data)
+        # Whole arrays to lists, then picked: cheaper than numpy's fancy indexing.
+        qpos, xpos = self._qpos.tolist(), self._xpos.tolist()
+        offsets = [qpos[a] for a in self._arm_qpos] or [0.0, 0.0]
+        shoulder, elbow_low, attachment, tube_end = (xpos[b] for b in self._pose_bodies)
         # Link 1 runs along its body's x axis, the first column of its rotation matrix.
         end = self._link1_end_body
-        start = shoulder if end == self._link1_body else d.xpos[end].tolist()
-        axis = d.xmat[end, 0::3].tolist()
+        start = xpos[end]
+        axis = self._xmat[end, 0::3].tolist()
         reach = self._link1_end_reach_m
         return RigPose(
             shoulder_m=shoulder,
@@ -227,7 +234,7 @@ class SimWorld:
             elbow_low_m=elbow_low,
             attachment_m=attachment,
             tube_end_m=tube_end,
-            ball_m=d.geom_xpos[self._ball_geom].tolist(),
+            ball_m=self._geom_xpos[self._ball_geom].tolist(),
             joint_angles_rad=(p.rest_angles_rad[0] + offsets[0], p.rest_angles_rad[1] + offsets[1]),
         )
 
