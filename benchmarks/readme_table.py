@@ -29,6 +29,14 @@ def _sim(r: dict) -> tuple[str, bool]:
     return text, r["sim_ms_per_revolution"] <= 2.4
 
 
+def _sim_cli(r: dict) -> tuple[str, bool]:
+    text = (
+        f"{r['cli_x_real_time']:.0f}× ({r['cli_wall_s']:.2f} s; CPU {r['cli_cpu_s']:.2f} s = "
+        f"{r['cli_cpu_x_real_time']:.0f}×)"
+    )
+    return text, r["cli_x_real_time"] >= r["cli_target_x_real_time"]
+
+
 def _vision(size: str, target_ms: float) -> Callable[[dict], tuple[str, bool]]:
     def cell(r: dict) -> tuple[str, bool]:
         v = r[f"vision_{size}"]
@@ -91,6 +99,12 @@ def _fit(key: str, target_s: float) -> Callable[[dict], tuple[str, bool]]:
 
 ROWS: list[Row] = [
     ("simulated rig with rendering and vision, one core", "≥ 300× (≤ 2.4 ms)", "sim_speed", _sim),
+    (
+        "`gyre sim` of 2,000 revolutions with `--json`, start-up included, one core",
+        "≥ 400× (≤ 3.6 s)",
+        "sim_speed",
+        _sim_cli,
+    ),
     ("vision, 160×120", "≤ 0.1 ms per frame", "vision_speed", _vision("160x120", 0.1)),
     ("vision, 640×480 render", "≤ 1 ms per frame", "vision_speed", _vision("640x480", 1.0)),
     ("`gyre reproduce`, full", "≤ 30 s", "reproduce_time", _reproduce),

@@ -3,15 +3,21 @@
 Goal (issue 12): ≥ 300× real time, ≤ 2.4 ms per 720 ms revolution, through the real control loop
 (physics, rendering, windowed vision, bookkeeping). Also where the time goes, measured inside the
 same loop: physics (SimWorld.advance), pose, rendering, detection, and the loop's own work.
-The machine is shared, so each figure is the best of REPEATS runs, in wall time and in this
-process's CPU time. Run: .venv/bin/python benchmarks/sim_speed.py
+Goal (issue 25): `gyre sim` as a user runs it, 2 000 revolutions with `--json`, start-up and output
+included, ≥ 400× real time (3.6 s).
+The machine is shared, so each figure is the best of several runs, in wall time and in CPU time
+(this process's, or the command's). Run: .venv/bin/python benchmarks/sim_speed.py
 """
 
 from __future__ import annotations
 
 import os
+import resource
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import cv2
 from results import record  # a sibling script: run as python benchmarks/sim_speed.py
@@ -24,6 +30,11 @@ REVOLUTION_S = 0.72
 FRAMES_PER_REVOLUTION = 8
 REPEATS = 5
 PLAN = (["a1"] * 30 + ["a0"] * 20) * (REVOLUTIONS // 50)
+ROOT = Path(__file__).resolve().parents[1]
+CLI_REVOLUTIONS = 2000
+CLI_PLAN = ",".join(["a1*30", "a0*20"] * (CLI_REVOLUTIONS // 50))  # PLAN's pattern, 2 000 long
+CLI_REPEATS = 3
+CLI_TARGET_X_REAL_TIME = 400
 
 
 def pin_to_one_core() -> None:
@@ -75,6 +86,41 @@ def split_ms(seed: int) -> dict[str, float]:
     return split
 
 
+def cli_run() -> tuple[float, float]:
+    """Wall and CPU seconds of `gyre sim --plan CLI_PLAN --json > /dev/null`, start to exit, on
+    this process's core. Its bytecode may be cached, as an installed gyre's is."""
+    command = [sys.executable, "-m", "app.cli", "sim", "--plan", CLI_PLAN, "--json"]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    started = time.perf_counter()
+    subprocess.run(command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, check=True)
+    wall_s = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_s = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    return wall_s, cpu_s
+
+
+def cli_figures() -> dict[str, float]:
+    runs = [cli_run() for _ in range(CLI_REPEATS)]
+    wall_s, cpu_s = min(wall for wall, _ in runs), min(cpu for _, cpu in runs)
+    real_s = CLI_REVOLUTIONS * REVOLUTION_S
+    figures = {
+        "cli_revolutions": CLI_REVOLUTIONS,
+        "cli_wall_s": wall_s,
+        "cli_x_real_time": real_s / wall_s,
+        "cli_cpu_s": cpu_s,
+        "cli_cpu_x_real_time": real_s / cpu_s,
+        "cli_target_x_real_time": CLI_TARGET_X_REAL_TIME,
+    }
+    print(
+        f"gyre sim, {CLI_REVOLUTIONS} revolutions --json, start-up included, best of "
+        f"{CLI_REPEATS}: {wall_s:.2f} s = {figures['cli_x_real_time']:.0f}× real time (CPU "
+        f"{cpu_s:.2f} s = {figures['cli_cpu_x_real_time']:.0f}×; target ≥ "
+        f"{CLI_TARGET_X_REAL_TIME}×)"
+    )
+    return figures
+
+
 def main() -> dict[str, float]:
     pin_to_one_core()
     runs = [run_plan(sim_session(seed=seed)) for seed in range(REPEATS)]
@@ -102,7 +148,7 @@ def main() -> dict[str, float]:
         f"{split['detect_cpu_ms']:.2f} ms ({split['detect_cpu_ms'] / per_frame:.0f} µs per frame), "
         f"loop and bookkeeping {split['loop_cpu_ms']:.2f} ms"
     )
-    return figures
+    return figures | cli_figures()
 
 
 if __name__ == "__main__":

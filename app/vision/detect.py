@@ -47,15 +47,15 @@ def classify(frame_bgr: np.ndarray, thresholds: VisionThresholds) -> Masks:
     """Classify every pixel of a BGR uint8 frame as ball, patch or neither.
 
     A ball pixel has G − R ≥ a margin ≥ 1, so its max(R, G) is G; a patch pixel's is R. The
-    brightness test is therefore one comparison per class, with the same result.
+    brightness test is therefore one comparison per class, with the same result; the ball's two
+    bounds on single channels (B, G) are one range test of the frame.
     """
     if frame_bgr.ndim != 3 or frame_bgr.shape[2] != 3 or frame_bgr.dtype != np.uint8:
         raise ValueError(f"expected a BGR uint8 image (rows, cols, 3), got {frame_bgr.shape}")
     t = thresholds
-    b, g, r = cv2.split(frame_bgr)
+    _, g, r = cv2.split(frame_bgr)
     ball = cv2.compare(cv2.subtract(g, r), t.ball_margin, cv2.CMP_GE)
-    ball &= cv2.compare(b, t.max_ball_blue, cv2.CMP_LE)
-    ball &= cv2.compare(g, t.min_brightness, cv2.CMP_GE)
+    ball &= cv2.inRange(frame_bgr, (0, t.min_brightness, 0), (t.max_ball_blue, 255, 255))
     patch = cv2.compare(cv2.subtract(r, g), t.patch_margin, cv2.CMP_GE)
     patch &= cv2.compare(r, t.min_brightness, cv2.CMP_GE)
     return Masks(ball=ball, patch=patch)

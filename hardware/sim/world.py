@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -22,9 +22,9 @@ DISTURBANCE_DRAWS = 256  # forces drawn at a time: the same stream as one at a t
 Point3 = Sequence[float]  # x, y, z in metres (a list, tuple or array)
 
 
-class RigPose(NamedTuple):
-    """Key points of the rig in world metres, and the two joint angles (a tuple: one is made per
-    frame, faster than a frozen dataclass)."""
+@dataclass(frozen=True)
+class RigPose:
+    """Key points of the rig in world metres, and the two joint angles."""
 
     shoulder_m: Point3
     elbow_m: Point3
