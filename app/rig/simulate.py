@@ -29,7 +29,8 @@ class Recording:
     endings: list[ProgramEnded] = field(default_factory=list)
 
     def __call__(self, event: LoopEvent) -> None:
-        if isinstance(event, FrameEvent | RevolutionEvent) and event.program is None:
+        # A tuple, not FrameEvent | RevolutionEvent: that union would be built at every event.
+        if isinstance(event, (FrameEvent, RevolutionEvent)) and event.program is None:
             return  # idle ticks between programs are not part of any run
         if isinstance(event, FrameEvent):
             self.frames.append(event)

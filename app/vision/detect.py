@@ -74,7 +74,9 @@ def largest_blob(
     """
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     boxes = [cv2.boundingRect(contour) for contour in contours]
-    order = sorted(range(len(boxes)), key=lambda i: -boxes[i][2] * boxes[i][3])
+    order = range(len(boxes))  # one box, the usual case: nothing to sort
+    if len(boxes) > 1:
+        order = sorted(order, key=lambda i: -boxes[i][2] * boxes[i][3])
     best: Blob | None = None
     for i in order:
         x, y, w, h = boxes[i]

@@ -101,7 +101,7 @@ NO_FEATURES = RevolutionFeatures(math.nan, math.nan, 0, 0, valid=False)
 
 def min_valid_frames(frames: int) -> int:
     """Six of the paper's eight frames; the same three-quarters for other revolution lengths."""
-    return max(1, int(np.ceil(0.75 * frames)))
+    return max(1, math.ceil(0.75 * frames))
 
 
 def revolution_features(detections: Sequence[Detection], action: int) -> RevolutionFeatures:

@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+# Frames are drawn with OpenCV, never with MuJoCo's OpenGL renderer: without this, importing
+# mujoco loads GLFW, about a tenth of `gyre sim`'s start-up. A backend the user chose is kept.
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco
 import numpy as np
