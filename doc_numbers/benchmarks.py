@@ -218,12 +218,12 @@ def speed_table(path: Path) -> str:
             measured, verdict = "not measured", "–"
         lines.append(f"| {what} | {target} | {measured} | {verdict} |")
     loads = sorted({r["load_average_1min"] for r in results.values()})
-    when = min((r["measured_at"] for r in results.values()), default="never")
+    days = sorted({r["measured_at"][:10] for r in results.values()})
     lines.append("")
     lines.append(
-        f"Measured by `make bench` from {when} (UTC) on {next(iter(results.values()))['cpus']} "
-        f"CPUs, 1-minute load average {loads[0]:g}–{loads[-1]:g} while it ran; every figure "
-        "is in `benchmarks/results.json`."
+        f"Measured by `make bench` and its scripts on {' and '.join(days)} (UTC; each figure's "
+        f"time is in `benchmarks/results.json`) on {next(iter(results.values()))['cpus']} "
+        f"CPUs, 1-minute load average {loads[0]:g}–{loads[-1]:g} while they ran."
         if results
         else "Not measured yet: run `make bench`."
     )
