@@ -179,7 +179,8 @@ ROWS: list[Row] = [
         _video_ticks,
     ),
     (
-        "the same at `--sim-speed 20`",
+        "the same at `--sim-speed 20`, no viewers (`service_timing.py --sim-speed 20 --clients 0 "
+        "--mjpeg 0 --pollers 1 --poll-hz 1`)",
         f"tick error p99 with video ≤ without + {VIDEO_TICK_ERROR_MS} ms, 0 frames dropped",
         "service_timing_video_x20",
         _video_ticks,
