@@ -240,6 +240,19 @@ def db_growth(path: Path) -> str:
     )
 
 
+@renderer("bench.video_growth")
+def video_growth(path: Path) -> str:
+    """The video's bytes per frame and per hour (db_growth), and at a USB camera's 640 × 480
+    (video_codecs)."""
+    results = load(path)
+    r, large = results["db_growth"], results["video_codecs"]["pyav_h264_444_640x480"]
+    return (
+        f"{r['video_kb_per_frame']:.1f} kB a frame of the simulated 160 × 120 camera, "
+        f"{r['video_mb_per_rig_hour']:.0f} MB per hour of rig time; at 640 × 480 "
+        f"{large['mb_per_rig_hour']:.0f} MB per hour"
+    )
+
+
 @renderer("bench.fit_scale")
 def fit_scale(path: Path) -> str:
     r = load(path)["fit_scale"]
