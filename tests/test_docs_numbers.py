@@ -73,11 +73,9 @@ def test_a_number_changed_by_hand_is_caught(tmp_path):
 def test_an_artifact_changed_is_caught_and_a_missing_one_fails(tmp_path):
     root = copy_of_the_docs(tmp_path)
     results = root / "benchmarks" / "results.json"
-    results.write_text(
-        results.read_text().replace(
-            '"db_mb_per_1000_revolutions": 0.', '"db_mb_per_1000_revolutions": 9.'
-        )
-    )
+    figures = json.loads(results.read_text())
+    figures["db_growth"]["db_mb_per_1000_revolutions"] += 9.0
+    results.write_text(json.dumps(figures))
     assert "bench.db_growth" in {s.block.name for s in stale(root)}
     results.unlink()
     with pytest.raises(FileNotFoundError, match=r"results\.json"):
