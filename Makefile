@@ -7,7 +7,7 @@ NODE_STAMP := frontend/node_modules/.installed
 DIST := frontend/dist/index.html
 FRONTEND_SOURCES := $(shell find frontend/src -type f) frontend/index.html frontend/vite.config.ts
 
-.PHONY: run test test-fast test-fast-loaded lint api-types chromium format bench clean wheel image
+.PHONY: run test test-fast test-fast-loaded lint api-types chromium format bench docs clean wheel image
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -70,8 +70,9 @@ format: $(STAMP) $(NODE_STAMP)
 	$(BIN)/ruff check --fix .
 	cd frontend && npm run format
 
-# Every benchmark once, into benchmarks/results.json; the README's speed table is written from it.
-# GYRE_BENCH_POSTGRES_URL, an empty PostgreSQL database, adds the fit of stored data on it.
+# Every benchmark once, into benchmarks/results.json; the README's speed table and the numbers of
+# the docs that quote it are then written from it (make docs). GYRE_BENCH_POSTGRES_URL, an empty
+# PostgreSQL database, adds the fit of stored data on it.
 bench: $(STAMP)
 	rm -f benchmarks/results.json
 	$(BIN)/python benchmarks/sim_speed.py
@@ -88,7 +89,13 @@ bench: $(STAMP)
 	if [ -n "$$GYRE_BENCH_POSTGRES_URL" ]; then \
 		$(BIN)/python benchmarks/fit_scale.py --db-url "$$GYRE_BENCH_POSTGRES_URL"; fi
 	$(BIN)/python benchmarks/fit_load.py
-	$(BIN)/python benchmarks/readme_table.py
+	$(BIN)/python benchmarks/settle.py
+	$(BIN)/python -m doc_numbers
+
+# Every generated number of README.md and docs/*.md rewritten from its committed artifact
+# (tests/test_docs_numbers.py fails while one differs).
+docs: $(STAMP)
+	$(BIN)/python -m doc_numbers
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache frontend/node_modules frontend/dist build dist

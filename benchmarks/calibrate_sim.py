@@ -4,6 +4,11 @@ Every run goes through the product's control loop on a fresh rig (`app.rig.simul
 measured as the product measures it: rendered camera, vision, revolution bookkeeping.
 
 Run: .venv/bin/python benchmarks/calibrate_sim.py [--seeds 20] [--policy-seeds 10]
+         [--rig FILE] [--set NAME=VALUE ...] [--criteria 1,2,…] [--out docs/calibration/rig.json]
+
+docs/calibration.md's numbers are generated from the JSON of `--out` (`make docs`): the default
+rig's in docs/calibration/rig.json, every variant tried in docs/calibration/variants/.
+
 A variant rig, calibrated on criteria 1–5 and Table 1's α = 1 row only (the α = 2 row held out):
      .venv/bin/python benchmarks/calibrate_sim.py --hold-out \\
          --rig docs/calibration/rigs/NAME.toml [--set cord_compliance_m_per_n=0.02 …] \\
@@ -16,6 +21,7 @@ import argparse
 import ast
 import dataclasses
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -43,6 +49,21 @@ CLIMB_REVOLUTIONS = 40
 WEAK_REVOLUTIONS = 50
 DECAY_REVOLUTIONS = 30
 POLICY_REVOLUTIONS = 300
+THRESHOLD_FRACTIONS = (math.inf, 0.98, 0.96, 0.94, 0.92, 0.9, 0.85, 0.8, 0.7)
+RECOVERY_COASTS = (1, 2, 4, 6, 8)
+# Open-loop patterns (repeated), each after 20 revolutions of a1; revolutions 100–600 are kept.
+ORBIT_PATTERNS = (
+    ("a1",),
+    ("a1", "a1", "a0"),
+    ("a1", "a0"),
+    ("a1", "a1", "a0", "a0"),
+    ("a1", "a0", "a1", "a0", "a0"),
+    ("a1", "a0", "a0"),
+)
+PATTERN_REVOLUTIONS = 600
+PATTERN_KEPT = slice(100, 600)
+PATTERN_SEEDS = 2
+CRITERIA = ("1", "2", "3", "4", "5", "6", "recovery", "patterns")
 # Table 1 rows α = 1, 2 over the paper's H_hi (its α = 0 row): θ, H̄ and the C̄ its rig spent.
 PAPER_H_HI = PAPER_TABLE1[0.0][1]
 PAPER_THRESHOLD_ROWS = {
@@ -188,107 +209,179 @@ def spread_ratio(
     return out
 
 
-PAPER_ALPHA1_H_FRACTION, PAPER_ALPHA1_C_BAR = PAPER_THRESHOLD_ROWS[1.0][1:]
-CRITERION_5_FRACTION = 0.96
+def open_loop_patterns(
+    params: SimParams, seeds: int, config: RigConfig | None = None
+) -> list[dict]:
+    """H̄ and C̄ of each repeated action pattern played open loop after 20 revolutions of a1,
+    over revolutions 100–600 of one run per seed: which orbits the rig can hold at all."""
+    rows = []
+    for pattern in ORBIT_PATTERNS:
+        per_seed = []
+        for seed in range(seeds):
+            run = RigRun.start(params, seed, config)
+            run.revolution("a0")
+            repeated = list(pattern) * PATTERN_REVOLUTIONS
+            actions = ["a1"] * 20 + repeated[: PATTERN_REVOLUTIONS - 20]
+            done = run.session.run(ScheduleProgram(actions, label="pattern", mode=Mode.EVALUATION))
+            h = h_bars(done)[PATTERN_KEPT]
+            cost = np.array([r.cost for r in done])[PATTERN_KEPT]
+            per_seed.append((np.nanmean(h), np.mean(cost[np.isfinite(h)])))
+        h_bar, c_bar = np.mean(per_seed, axis=0)
+        rows.append({"pattern": " ".join(pattern), "h_bar": float(h_bar), "c_bar": float(c_bar)})
+    return rows
 
 
-def rig_of(rig_file: Path | None, overrides: dict[str, str]) -> tuple[RigConfig, SimParams]:
-    """The rig file's config (default the calibrated rig) with `--set` overrides: keys of its
-    [sim] section are set there, validated as in a rig file; other SimParams fields directly."""
-    config = load_rig_config(rig_file) if rig_file else RigConfig()
-    values = {k: ast.literal_eval(v) for k, v in overrides.items()}
-    in_file = {k: v for k, v in values.items() if k in SimSection.model_fields}
-    config = config.replace("sim", **in_file) if in_file else config
-    others = {k: v for k, v in values.items() if k not in in_file}
-    return config, dataclasses.replace(config.sim.params(), **others)
+def _mean(values) -> float:
+    return float(np.mean(values))
 
 
-def measure(
-    config: RigConfig, params: SimParams, seeds: range, policy_seeds: int, hold_out: bool
+def calibrate(
+    params: SimParams,
+    seeds: int,
+    policy_seeds: int,
+    criteria: set[str],
+    fractions: tuple[float, ...] = THRESHOLD_FRACTIONS,
+    config: RigConfig | None = None,
+    alphas: tuple[float, ...] = tuple(PAPER_THRESHOLD_ROWS),
 ) -> dict:
-    """Criteria 1–6 as docs/calibration.md defines them, printed as they are measured; with
-    `hold_out` only 1–5 and Table 1's α = 1 row (the α = 2 row and the threshold sweep, which
-    would show the α = 2 trade-off, are left out)."""
-    out: dict = {}
-    runs = [climb_and_decay(params, s, config) for s in seeds]
+    """Every criterion asked for, as a JSON-ready dict (docs/calibration.md is written from it),
+    on the rig `config` (default the calibrated one); criterion 5 sweeps θ over `fractions` of
+    H_hi, criterion 6 runs Table 1's rows of `alphas`."""
+    config = config or RigConfig()
+    started = time.process_time()
+    result: dict = {"seeds": seeds, "policy_seeds": policy_seeds}
+    runs = [climb_and_decay(params, s, config) for s in range(seeds)]
     h_rest = float(np.nanmean([r[0] for r in runs]))
     h_hi_seed = np.array([np.nanmean(r[1][HIGH_REVOLUTIONS]) for r in runs])
     h_hi = float(h_hi_seed.mean())
-    firsts = [first_reaching(r[1], 0.9 * hi) for r, hi in zip(runs, h_hi_seed, strict=True)]
-    within = []
-    for r, hi, first in zip(runs, h_hi_seed, firsts, strict=True):
-        after = r[1][(first or CLIMB_REVOLUTIONS) :]
-        within.extend(np.abs(after - hi) <= 0.15 * hi)
-    ok_first = sum(f is not None and 3 <= f <= 6 for f in firsts) / len(firsts)
-    out |= {"h_rest_px": h_rest, "h_hi_px": h_hi, "h_hi_seed_std_px": float(h_hi_seed.std())}
-    out |= {"first_09": firsts, "first_09_in_3_6": ok_first, "within_15": float(np.mean(within))}
-    print(f"\nH_rest = {h_rest:.2f} px, H_hi = {h_hi:.2f} px (per-seed std {h_hi_seed.std():.2f})")
-    print(f"1. first revolution reaching 0.9·H_hi: {firsts}")
-    print(f"   in 3..6: {ok_first:.0%} of seeds (need ≥ 90 %)")
-    print(f"   revolutions within ±15 % of H_hi afterwards: {np.mean(within):.1%} (need ≥ 95 %)")
+    result |= {"h_rest_px": h_rest, "h_hi_px": h_hi, "h_hi_seed_std_px": float(h_hi_seed.std())}
+    if "1" in criteria:
+        firsts = [first_reaching(r[1], 0.9 * hi) for r, hi in zip(runs, h_hi_seed, strict=True)]
+        within = []
+        for r, hi, first in zip(runs, h_hi_seed, firsts, strict=True):
+            after = r[1][(first or CLIMB_REVOLUTIONS) :]
+            within.extend(np.abs(after - hi) <= 0.15 * hi)
+        result["climb"] = {"first_at_0.9_h_hi": firsts, "within_15_percent": float(np.mean(within))}
+    if "2" in criteria:
+        weak_rig = config.replace("actions", a1_amplitudes_notches=WEAK_AMPLITUDES_NOTCHES)
+        weak = [
+            np.nanmax(RigRun.start(params, s, weak_rig).plan(["a0"] + ["a1"] * WEAK_REVOLUTIONS))
+            for s in range(seeds)
+        ]
+        result["weak_max_px"] = float(max(weak))
+    if "3" in criteria:
+        level = h_rest + 0.2 * (h_hi - h_rest)
+        result["decay"] = {
+            "level_px": level,
+            "revolutions": [first_below(r[2], level) for r in runs],
+        }
+    if "4" in criteria:
+        transitions = [t for s in range(seeds) for t in probing_transitions(params, s, config)]
+        spread = spread_ratio(transitions, 0.3 * h_hi, 0.85 * h_hi)
+        result["spread"] = {
+            "band_px": [0.3 * h_hi, 0.85 * h_hi],
+            **{a: {"n": n, "residual_std_px": std} for a, (n, std) in spread.items()},
+        }
+    if "5" in criteria:
+        result["thresholds"] = [
+            {
+                "fraction": fraction,
+                **dict(
+                    zip(
+                        ("h_bar", "c_bar"),
+                        mean_over_seeds(params, policy_seeds, fraction * h_hi, config),
+                        strict=True,
+                    )
+                ),
+            }
+            for fraction in fractions
+        ]
+    if "6" in criteria:
+        result["paper_thresholds"] = []
+        for alpha in alphas:
+            fraction, paper_h, paper_c = PAPER_THRESHOLD_ROWS[alpha]
+            h_bar, cost = mean_over_seeds(params, policy_seeds, fraction * h_hi, config)
+            result["paper_thresholds"].append(
+                {
+                    "alpha": alpha,
+                    "fraction": fraction,
+                    "h_bar": h_bar,
+                    "c_bar": cost,
+                    "paper_h_bar_fraction": paper_h,
+                    "paper_c_bar": paper_c,
+                }
+            )
+    if "recovery" in criteria:
+        result["recovery"] = []
+        for k in RECOVERY_COASTS:
+            found = [recovery(params, s, k, config) for s in range(policy_seeds)]
+            result["recovery"].append(
+                {"coast": k, "low_px": _mean([f[0] for f in found]), "a1": [f[1] for f in found]}
+            )
+    if "patterns" in criteria:
+        result["patterns"] = open_loop_patterns(params, PATTERN_SEEDS, config)
+    result["cpu_s"] = time.process_time() - started
+    return result
 
-    weak = config.replace("actions", a1_amplitudes_notches=WEAK_AMPLITUDES_NOTCHES)
-    weak_max = [
-        np.nanmax(RigRun.start(params, s, weak).plan(["a0"] + ["a1"] * WEAK_REVOLUTIONS))
-        for s in seeds
-    ]
-    out["weak_max_fraction"] = float(max(weak_max) / h_hi)
-    print(
-        f"2. weak ellipse, max H̄ over {WEAK_REVOLUTIONS} revolutions: "
-        f"{max(weak_max):.2f} px = {max(weak_max) / h_hi:.2f}·H_hi (need < 0.70)"
-    )
 
-    level = h_rest + 0.2 * (h_hi - h_rest)
-    drops = [first_below(r[2], level) for r in runs]
-    out["decay"] = drops
-    print(f"3. a0 revolutions until H̄ < H_rest + 0.2·(H_hi − H_rest) = {level:.1f} px: {drops}")
-    print(f"   in 6..14: {sum(d is not None and 6 <= d <= 14 for d in drops) / len(drops):.0%}")
-
-    transitions = [t for s in seeds for t in probing_transitions(params, s, config)]
-    spread = spread_ratio(transitions, 0.3 * h_hi, 0.85 * h_hi)
-    ratio = spread["a1"][1] / spread["a0"][1]
-    out |= {"spread_a1_px": spread["a1"][1], "spread_a0_px": spread["a0"][1]}
-    out["spread_ratio"] = ratio
-    print(
-        f"4. probing, next-H̄ residual std from {0.3 * h_hi:.0f}–{0.85 * h_hi:.0f} px: "
-        f"a1 {spread['a1'][1]:.2f} px (n={spread['a1'][0]}), "
-        f"a0 {spread['a0'][1]:.2f} px (n={spread['a0'][0]}), ratio {ratio:.1f}"
-    )
-
-    def policy(fraction: float) -> tuple[float, float]:
-        return mean_over_seeds(params, policy_seeds, fraction * h_hi, config)
-
-    print(f"5. threshold policies over {policy_seeds} seeds × {POLICY_REVOLUTIONS} revolutions")
-    print("   θ/H_hi   H̄      C̄     R(α=1)  R(α=2)")
-    fractions = (np.inf, 0.98, 0.96, 0.94, 0.92, 0.9, 0.85, 0.8, 0.7)
-    table = {}
-    for fraction in (np.inf, CRITERION_5_FRACTION) if hold_out else fractions:
-        table[fraction] = h_bar, cost = policy(fraction)
+def report(result: dict) -> None:
+    """What `calibrate` measured, as lines to read."""
+    h_hi = result["h_hi_px"]
+    print(f"H_rest = {result['h_rest_px']:.2f} px, H_hi = {h_hi:.2f} px")
+    for key in ("climb", "weak_max_px", "decay", "spread"):
+        if key in result:
+            print(f"{key}: {result[key]}")
+    for row in result.get("thresholds", ()):
+        h_bar, c_bar = row["h_bar"], row["c_bar"]
         print(
-            f"   {fraction:6.2f}  {h_bar:6.2f}  {cost:5.2f}  {h_bar - cost:6.2f}  "
-            f"{h_bar - 2 * cost:6.2f}"
+            f"θ = {row['fraction']:g}·H_hi: H̄ {h_bar:.2f}, C̄ {c_bar:.2f}, R(α=1) "
+            f"{h_bar - c_bar:.2f}, R(α=2) {h_bar - 2 * c_bar:.2f}"
         )
-    (h_always, c_always), (h_five, c_five) = table[np.inf], table[CRITERION_5_FRACTION]
+    for row in result.get("paper_thresholds", ()):
+        print(
+            f"paper's θ at α = {row['alpha']:g}: H̄ {row['h_bar'] / h_hi:.3f}·H_hi, "
+            f"C̄ {row['c_bar']:.2f} (paper {row['paper_h_bar_fraction']:.3f}·H_hi, "
+            f"{row['paper_c_bar']:.2f})"
+        )
+    for row in result.get("recovery", ()):
+        print(f"after {row['coast']} of coasting (H̄ {row['low_px']:.1f} px): a1 {row['a1']}")
+    for row in result.get("patterns", ()):
+        print(f"open loop {row['pattern']}: H̄ {row['h_bar']:.2f}, C̄ {row['c_bar']:.2f}")
+    print(f"CPU time {result['cpu_s']:.0f} s")
+
+
+# A variant's calibration: criteria 1–5 and Table 1's α = 1 row, the α = 2 row held out (and the
+# threshold sweep beyond criterion 5's θ, which would show the α = 2 trade-off).
+CRITERION_5_FRACTION = 0.96
+HOLD_OUT_CRITERIA = {"1", "2", "3", "4", "5", "6"}
+HOLD_OUT_FRACTIONS = (math.inf, CRITERION_5_FRACTION)
+PAPER_ALPHA1_H_FRACTION, PAPER_ALPHA1_C_BAR = PAPER_THRESHOLD_ROWS[1.0][1:]
+
+
+def held_out_measures(result: dict) -> dict:
+    """What `verdicts` judges, from a held-out `calibrate` result (the records' flat keys)."""
+    firsts = result["climb"]["first_at_0.9_h_hi"]
+    spread = {a: result["spread"][a]["residual_std_px"] for a in ("a1", "a0")}
+    policy = {row["fraction"]: (row["h_bar"], row["c_bar"]) for row in result["thresholds"]}
+    (h_always, c_always), (h_five, c_five) = policy[math.inf], policy[CRITERION_5_FRACTION]
     gains = [(h_five - a * c_five) - (h_always - a * c_always) for a in (1, 2)]
-    out |= {"gain_alpha1": gains[0], "gain_alpha2": gains[1], "c_always": c_always}
-    print("6. the paper's thresholds, as fractions of its H_hi, against what its rig measured")
-    for alpha, (fraction, paper_h, paper_c) in PAPER_THRESHOLD_ROWS.items():
-        if hold_out and alpha != 1.0:
-            print(f"   α = {alpha:g}: held out")
-            continue
-        h_bar, cost = policy(fraction)
-        out[f"alpha{alpha:g}_row_h_fraction"], out[f"alpha{alpha:g}_row_c_bar"] = h_bar / h_hi, cost
-        print(
-            f"   α = {alpha:g}: θ = {fraction:.3f}·H_hi: H̄ {h_bar / h_hi:.3f}·H_hi, C̄ {cost:.2f} "
-            f"(paper {paper_h:.3f}·H_hi, {paper_c:.2f})"
-        )
-    if not hold_out:
-        print("   a1 revolutions to regain 0.9·H_hi after coasting k revolutions (from rest: 1.)")
-        for k in (2, 4, 6, 8):
-            results = [recovery(params, s, k, config) for s in range(policy_seeds)]
-            low_px = np.mean([r[0] for r in results])
-            print(f"   k={k}, from H̄ {low_px:5.1f} px: {[r[1] for r in results]}")
-    return out
+    (row,) = (r for r in result["paper_thresholds"] if r["alpha"] == 1.0)
+    return {
+        **{k: result[k] for k in ("h_rest_px", "h_hi_px", "h_hi_seed_std_px")},
+        "first_09": firsts,
+        "first_09_in_3_6": sum(f is not None and 3 <= f <= 6 for f in firsts) / len(firsts),
+        "within_15": result["climb"]["within_15_percent"],
+        "weak_max_fraction": result["weak_max_px"] / result["h_hi_px"],
+        "decay": result["decay"]["revolutions"],
+        "spread_a1_px": spread["a1"],
+        "spread_a0_px": spread["a0"],
+        "spread_ratio": spread["a1"] / spread["a0"],
+        "gain_alpha1": gains[0],
+        "gain_alpha2": gains[1],
+        "c_always": c_always,
+        "alpha1_row_h_fraction": row["h_bar"] / result["h_hi_px"],
+        "alpha1_row_c_bar": row["c_bar"],
+    }
 
 
 def verdicts(m: dict) -> dict[str, bool]:
@@ -306,6 +399,17 @@ def verdicts(m: dict) -> dict[str, bool]:
     }
 
 
+def rig_of(rig_file: Path | None, overrides: dict[str, str]) -> tuple[RigConfig, SimParams]:
+    """The rig file's config (default the calibrated rig) with `--set` overrides: keys of its
+    [sim] section are set there, validated as in a rig file; other SimParams fields directly."""
+    config = load_rig_config(rig_file) if rig_file else RigConfig()
+    values = {k: ast.literal_eval(v) for k, v in overrides.items()}
+    in_file = {k: v for k, v in values.items() if k in SimSection.model_fields}
+    config = config.replace("sim", **in_file) if in_file else config
+    others = {k: v for k, v in values.items() if k not in in_file}
+    return config, dataclasses.replace(config.sim.params(), **others)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=20)
@@ -319,26 +423,49 @@ def main() -> None:
         help="override [sim] keys of the rig file, or other SimParams fields",
     )
     parser.add_argument(
+        "--criteria",
+        default=",".join(CRITERIA),
+        help=f"which to measure, of {','.join(CRITERIA)} (H_rest and H_hi always)",
+    )
+    parser.add_argument(
+        "--thresholds",
+        default=",".join(f"{f:g}" for f in THRESHOLD_FRACTIONS),
+        help="criterion 5's θ as fractions of H_hi (inf: always a1)",
+    )
+    parser.add_argument(
         "--hold-out",
         action="store_true",
         help="criteria 1–5 and Table 1's α = 1 row only: calibrating a variant",
     )
-    parser.add_argument("--record", type=Path, help="append the try to this JSON file")
+    parser.add_argument("--out", type=Path, help="write the results as JSON here")
+    parser.add_argument("--record", type=Path, help="append the held-out try to this JSON file")
     parser.add_argument("--label", help="the try's name in --record")
     args = parser.parse_args()
+    if args.record and not args.hold_out:
+        parser.error("--record: a try is recorded with --hold-out")
     overrides = dict(item.split("=", 1) for item in args.set)
     config, params = rig_of(args.rig, overrides)
+    criteria = set(args.criteria.split(","))
+    if not criteria <= set(CRITERIA):
+        parser.error(f"--criteria: unknown {sorted(criteria - set(CRITERIA))}")
+    fractions = tuple(float(f) for f in args.thresholds.split(","))
+    alphas = tuple(PAPER_THRESHOLD_ROWS)
+    if args.hold_out:
+        criteria, fractions, alphas = HOLD_OUT_CRITERIA, HOLD_OUT_FRACTIONS, (1.0,)
     print(params)
     print(f"advance(0.72) costs {advance_cost_ms(params):.2f} ms of CPU")
-    started = time.process_time()
-    measured = measure(config, params, range(args.seeds), args.policy_seeds, args.hold_out)
-    cpu_s = time.process_time() - started
-    print(f"\nCPU time {cpu_s:.0f} s")
+    result = calibrate(params, args.seeds, args.policy_seeds, criteria, fractions, config, alphas)
+    report(result)
     if args.hold_out:
-        met = verdicts(measured)
+        met = verdicts(held_out_measures(result))
         print("criteria met: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in met.items()))
+    if args.out is not None:
+        document = {"overrides": overrides, "params": dataclasses.asdict(params)} | result
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(document, indent=2) + "\n")
+        print(f"wrote {args.out}")
     if args.record:
-        record_try(args, config, measured, cpu_s)
+        record_try(args, config, held_out_measures(result), result["cpu_s"])
 
 
 def record_try(args: argparse.Namespace, config: RigConfig, measured: dict, cpu_s: float) -> None:
@@ -354,9 +481,9 @@ def record_try(args: argparse.Namespace, config: RigConfig, measured: dict, cpu_
             "set": args.set,
             "seeds": args.seeds,
             "policy_seeds": args.policy_seeds,
-            "hold_out": args.hold_out,
+            "hold_out": True,
             "criteria": measured,
-            "met": verdicts(measured) if args.hold_out else None,
+            "met": verdicts(measured),
             "cpu_s": round(cpu_s, 1),
         }
     )
