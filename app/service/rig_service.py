@@ -332,8 +332,11 @@ class RigService:
 
 
 def _discard(session: Session, run: Run) -> None:
-    """Delete a run whose program the loop refused: it never ran (its video is left empty)."""
+    """Delete a run whose program the loop refused: it never ran (its video is left empty). The
+    video row goes first, in a flush of its own: no relationship tells the unit of work that it
+    refers to the run."""
     if (video := session.get(VideoRow, run.id)) is not None:
         session.delete(video)
+        session.flush()
     session.delete(run)
     session.commit()

@@ -54,6 +54,7 @@ def test_the_job_finds_what_gyre_reproduce_finds_for_the_seed(
     assert done["status"] == "done", done["error"]
     direct = reproduce(tmp_path, QUICK_SEED, QUICK)
     direct.pop("seconds")
+    assert direct.pop("rig") == started["rig"]  # results.json names its rig; the job is kept by it
     expected = json.loads(json.dumps(json_safe(direct)))
     seed_models = [row.pop("models") for row in expected["alphas"]]
     assert done["results"] == expected  # equal, not approximately: the same pipeline and seed
