@@ -68,7 +68,10 @@ def test_estop_is_retried_when_the_session_is_renewed_while_it_is_on_its_way(
 
     renewed: list[dict] = []
     page.route("**/api/rig/estop", renew_first)
-    page.keyboard.press("Escape")
+    # The live socket may show the e-stop before the browser hands its answers over: wait for
+    # the retried request's answer itself.
+    with page.expect_response(lambda r: r.url.endswith("/api/rig/estop") and r.status == 200):
+        page.keyboard.press("Escape")
     expect_estop(page, rest)
     assert statuses == [403, 200], statuses
 
