@@ -465,11 +465,15 @@ def main() -> None:
         args.out.write_text(json.dumps(document, indent=2) + "\n")
         print(f"wrote {args.out}")
     if args.record:
-        record_try(args, config, held_out_measures(result), result["cpu_s"])
+        measured = held_out_measures(result)
+        fields = {"set": args.set, "seeds": args.seeds, "policy_seeds": args.policy_seeds}
+        fields |= {"hold_out": True, "criteria": measured, "met": verdicts(measured)}
+        append_try(args, config, fields | {"cpu_s": round(result["cpu_s"], 1)})
 
 
-def record_try(args: argparse.Namespace, config: RigConfig, measured: dict, cpu_s: float) -> None:
-    """Append this calibration try (what was set, what was measured, its CPU cost) to a file."""
+def append_try(args: argparse.Namespace, config: RigConfig, fields: dict) -> None:
+    """Append a try to the record file `args.record`: its label, rig file and [sim] settings
+    (what differs from the default rig), then `fields` (what it measured, its CPU cost)."""
     tries = json.loads(args.record.read_text()) if args.record.exists() else []
     changed = config.sim.model_dump(exclude_defaults=True)
     changed.pop("seed", None)
@@ -478,13 +482,7 @@ def record_try(args: argparse.Namespace, config: RigConfig, measured: dict, cpu_
             "label": args.label or (args.rig.stem if args.rig else "default"),
             "rig": str(args.rig) if args.rig else None,
             "sim": changed,
-            "set": args.set,
-            "seeds": args.seeds,
-            "policy_seeds": args.policy_seeds,
-            "hold_out": True,
-            "criteria": measured,
-            "met": verdicts(measured),
-            "cpu_s": round(cpu_s, 1),
+            **fields,
         }
     )
     args.record.write_text(json.dumps(tries, indent=1) + "\n")

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from calibrate_sim import append_try  # a sibling script: run as python benchmarks/variant_alpha2.py
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -150,21 +151,8 @@ def main() -> None:
     print(json.dumps(result, indent=1))
     print(f"CPU time {cpu_s:.0f} s")
     if args.record:
-        tries = json.loads(args.record.read_text()) if args.record.exists() else []
-        changed = config.sim.model_dump(exclude_defaults=True)
-        changed.pop("seed", None)
-        tries.append(
-            {
-                "label": args.label or (args.rig.stem if args.rig else "default"),
-                "rig": str(args.rig) if args.rig else None,
-                "sim": changed,
-                "seeds": args.seeds,
-                "result": result,
-                "per_seed": rows,
-                "cpu_s": round(cpu_s, 1),
-            }
-        )
-        args.record.write_text(json.dumps(tries, indent=1) + "\n")
+        fields = {"seeds": args.seeds, "result": result, "per_seed": rows}
+        append_try(args, config, fields | {"cpu_s": round(cpu_s, 1)})
 
 
 if __name__ == "__main__":
