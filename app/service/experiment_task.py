@@ -13,7 +13,7 @@ from sqlalchemy.orm import sessionmaker
 
 from app.experiments.reproduce import ALPHAS, ReproduceSettings, run_experiment
 from app.learning import FittedModel, TransitionSet
-from app.learning.jsonable import finite_or_none, to_json
+from app.learning.jsonable import to_json
 from app.rig.config import RigConfig
 from app.service.fit_task import worker_sessions
 from app.service.policies import model_policy
@@ -105,19 +105,7 @@ class ExperimentStore:
         with self._sessions.begin() as session:
             experiment = session.get(ExperimentRow, self._id)
             assert experiment is not None, f"experiment {self._id} is stored"
-            stored = ModelRow(
-                run_ids=[],
-                rigs=[experiment.rig],
-                alpha=alpha,
-                n_states=inputs["n_states"],
-                method=inputs["method"],
-                seeds=inputs["seeds"],
-                transitions_used=model.n_transitions,
-                theta=finite_or_none(model.theta),
-                r_hat=finite_or_none(model.r_hat),
-                fit=model.to_dict(),
-                provenance=provenance,
-            )
+            stored = ModelRow.of_fit(model, inputs, [], [experiment.rig], provenance)
             session.add(stored)
             session.flush()
             policy = model_policy(stored)

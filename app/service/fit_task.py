@@ -16,7 +16,6 @@ from sqlalchemy.orm import sessionmaker
 from app.learning.errors import FitInputError
 from app.learning.fit import fit_model
 from app.learning.grounding import GroundingMethod
-from app.learning.jsonable import finite_or_none
 from app.progress import SILENT, Progress
 from app.storage import queries
 from app.storage.db import make_engine, make_session_factory
@@ -62,19 +61,8 @@ def fit_and_store(
     read = {"count": len(transitions), "sha256": transitions_digest(transitions)}
     provenance = {"gyre": code_version(), "inputs": dict(inputs), "transitions": read}
     with sessions.begin() as session:
-        row = ModelRow(
-            run_ids=list(run_ids),
-            rigs=queries.rigs_of(session, run_ids),
-            alpha=inputs["alpha"],
-            n_states=inputs["n_states"],
-            method=method,
-            seeds=list(inputs["seeds"]),
-            transitions_used=fitted.n_transitions,
-            theta=finite_or_none(fitted.theta),
-            r_hat=finite_or_none(fitted.r_hat),
-            fit=fitted.to_dict(),
-            provenance=provenance,
-        )
+        rigs = queries.rigs_of(session, run_ids)
+        row = ModelRow.of_fit(fitted, inputs, run_ids, rigs, provenance)
         session.add(row)
         session.flush()
         return row.id

@@ -7,8 +7,9 @@ database; a lease says which server drives a rig now.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from sqlalchemy import (
     JSON,
@@ -22,7 +23,11 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
+from app.learning.jsonable import finite_or_none
 from app.vision.features import FEATURE_NAMES
+
+if TYPE_CHECKING:
+    from app.learning.fit import FittedModel
 
 
 def utc_now() -> datetime:
@@ -168,6 +173,31 @@ class ModelRow(Base):
     fit: Mapped[dict[str, Any]]
     # The code and the exact inputs of the fit (its transitions' digest).
     provenance: Mapped[dict[str, Any] | None]
+
+    @classmethod
+    def of_fit(
+        cls,
+        fitted: FittedModel,
+        inputs: Mapping[str, Any],
+        run_ids: Sequence[int],
+        rigs: Sequence[str],
+        provenance: dict[str, Any],
+    ) -> ModelRow:
+        """The row of a fit of the request `inputs` (alpha, n_states, method, seeds) on the runs'
+        transitions (none named for an experiment's own exploration)."""
+        return cls(
+            run_ids=list(run_ids),
+            rigs=list(rigs),
+            alpha=inputs["alpha"],
+            n_states=inputs["n_states"],
+            method=inputs["method"],
+            seeds=list(inputs["seeds"]),
+            transitions_used=fitted.n_transitions,
+            theta=finite_or_none(fitted.theta),
+            r_hat=finite_or_none(fitted.r_hat),
+            fit=fitted.to_dict(),
+            provenance=provenance,
+        )
 
 
 class PolicyRow(Base):
