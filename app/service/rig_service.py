@@ -25,7 +25,7 @@ from app.storage.provenance import code_version
 from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
 from app.storage.rig_settings import store_thresholds
 from app.storage.spill import Spill, spill_path
-from app.storage.video import CODEC_LABEL, SUFFIX
+from app.storage.video_layout import CODEC_LABEL, SUFFIX
 from app.storage.video_recorder import VideoRecorder
 from app.vision.thresholds import VisionThresholds
 from hardware.interfaces import DriverFault, Frame

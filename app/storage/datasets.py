@@ -47,8 +47,9 @@ from app.storage.records import (
     RunRecord,
     TransitionRecord,
 )
-from app.storage.video import SUFFIX, VideoError, probe_video
+from app.storage.video import VideoError, probe_video
 from app.storage.video_files import VideoUnavailable, run_video
+from app.storage.video_layout import SUFFIX
 from hardware.secrets import redact, redact_json
 
 FORMAT = "gyre-dataset"

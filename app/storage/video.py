@@ -30,16 +30,13 @@ log = logging.getLogger(__name__)
 av.logging.set_level(av.logging.ERROR)  # x264's statistics at every close are not news
 
 CODEC = "libx264"
-CODEC_LABEL = "h264 yuv444p"  # what a reader needs: the stream's codec and pixel format
 # No B-frames: every frame is shown at the time it is stored, which a fragmented MP4 (no edit
 # list) needs for a browser to show frame k at k periods; they would save 9 %.
 CODEC_OPTIONS = {"crf": "14", "preset": "veryfast", "tune": "psnr", "bf": "0"}
 PIXEL_FORMAT = "yuv444p"
-SUFFIX = ".mp4"
 # Fragmented MP4, a fragment per key frame: a file cut short (the server killed mid-run) is
 # readable up to its last fragment, and a browser plays it as it is.
 CONTAINER_OPTIONS = {"movflags": "frag_keyframe+empty_moov+default_base_moof"}
-MEDIA_TYPE = "video/mp4"
 # The container's clock: 90 kHz, MPEG's, fine enough for any loop period (10 ms … 2 s).
 TIME_BASE = Fraction(1, 90_000)
 # A key frame at least this often (frames): a seek decodes at most this many.
@@ -61,7 +58,8 @@ class VideoWriter:
     """Writes BGR frames at their place on the run's timeline (`pts`, in loop periods).
 
     The file is created new (never over another), and the encoder runs on the calling thread,
-    with one thread of its own: the caller is an encoder thread, not the loop.
+    with one thread of its own: the caller is the encoder process (`video_encoder`), or a
+    benchmark, never the loop.
     """
 
     def __init__(self, path: Path, frame_period_s: float) -> None:
@@ -153,13 +151,3 @@ def probe_video(path: Path) -> None:
         codecs = [stream.codec_context.name for stream in container.streams.video]
     if codecs != ["h264"]:
         raise ValueError(f"expected one H.264 video stream, found {codecs or 'none'}")
-
-
-def video_path(root: Path, name: str) -> Path:
-    """The file a video row names, inside the video directory `root` (resolved, links too);
-    ValueError for a name that leads out of it."""
-    base = root.resolve()
-    path = (base / name).resolve()
-    if path == base or not path.is_relative_to(base):
-        raise ValueError(f"video {name!r} is not a file inside {base}")
-    return path

@@ -15,7 +15,7 @@ from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
 from app.storage.models import VideoRow
-from app.storage.video import video_path
+from app.storage.video_layout import video_path
 
 log = logging.getLogger(__name__)
 # A video that ended so has no images to show.

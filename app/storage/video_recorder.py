@@ -1,18 +1,19 @@
-"""The video encoder: one thread fed by a bounded queue, one video file per run.
+"""The server's side of the video: a bounded queue of runs' frames, fed by the loop's
+listener, and a sender thread that hands them to the encoder process (`video_encoder`).
 
-The loop's listener hands it a revolution's images and returns at once: when the images waiting
-would pass the queue's bound (`max_backlog_bytes`), the revolution is dropped from the video and
-counted, never waited for, so that no tick is delayed by encoding. Encoding runs on its own
-thread at a lower priority (Linux nice +10 for that thread), with one x264 thread; a loop on
-SCHED_FIFO preempts it anyway. A video that fails to be written (disk full, say) ends `failed`
-with the reason; the rig goes on, since its rows are what every fit needs.
+The listener's calls return at once: when the images waiting would pass the queue's bound
+(`max_backlog_bytes`), the revolution is dropped from the video and counted, never waited for,
+so that no tick is delayed by encoding. A video that fails to be written (disk full, say) ends
+`failed` with the reason; so does every video the encoder held if its process dies, and the
+next run's video starts a new one. The rig goes on either way: its rows are what every fit
+needs.
 """
 
 from __future__ import annotations
 
 import contextlib
 import logging
-import os
+import multiprocessing
 import queue
 import threading
 from collections.abc import Callable, Sequence
@@ -25,28 +26,23 @@ from sqlalchemy import update
 from sqlalchemy.orm import Session
 
 from app.storage.models import VideoRow
-from app.storage.video import VideoError, VideoWriter, video_path
+from app.storage.video_encoder import Dropped, Encoded, End, Frames, Open, encode
 
 log = logging.getLogger(__name__)
-ENCODER_NICE = 10
 REASON_LENGTH = VideoRow.__table__.c.reason.type.length
 Images = Sequence[tuple[int, np.ndarray]]  # (pts in loop periods, BGR image)
+# A fork server started clean, with the codec loaded once: each encoder process after the first
+# starts in milliseconds, and none inherits the server's threads (forking them is unsafe).
+_START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+_CONTEXT = multiprocessing.get_context(_START_METHOD)
+if _START_METHOD == "forkserver":
+    _CONTEXT.set_forkserver_preload(["app.storage.video"])
 
 
 @dataclass(frozen=True)
-class VideoEnded:
+class VideoEnded(Encoded):
     """A run's video is closed: what it holds. A record for the recorder, which writes it in
     order after the run's revolutions."""
-
-    run_id: int
-    status: str  # complete, empty (no frame reached it) or failed
-    lead_in_frames: int
-    frames: int
-    dropped_frames: int
-    width_px: int | None
-    height_px: int | None
-    bytes: int
-    reason: str | None = None
 
     def write(self, session: Session) -> None:
         reason = None if self.reason is None else self.reason[:REASON_LENGTH]
@@ -61,96 +57,73 @@ class VideoEnded:
         return {"type": "video_ended", **asdict(self)}
 
 
-@dataclass(frozen=True)
-class _Open:
-    run_id: int
-    name: str
-    frame_period_s: float
+class _Encoder:
+    """One encoder process and the thread that hears its closed videos."""
 
+    def __init__(
+        self, root: Path, on_encoded: Callable[[Encoded], None], on_exit: Callable[[str], None]
+    ) -> None:
+        their_inbox, self._inbox = _CONTEXT.Pipe(duplex=False)
+        self._outbox, their_outbox = _CONTEXT.Pipe(duplex=False)
+        self.process = _CONTEXT.Process(
+            target=encode,
+            args=(root, their_inbox, their_outbox),
+            name="gyre-video-encoder",
+            daemon=True,
+        )
+        self.process.start()
+        # The process holds these ends now; while this one did too, the pipes of a process
+        # that died would never end.
+        their_inbox.close()
+        their_outbox.close()
+        self._on_encoded, self._on_exit = on_encoded, on_exit
+        self._listener = threading.Thread(target=self._listen, name="video-ended", daemon=True)
+        self._listener.start()
 
-@dataclass(frozen=True)
-class _Frames:
-    run_id: int
-    images: Images
-    bytes: int
+    @property
+    def running(self) -> bool:
+        return self._listener.is_alive()
 
+    def send(self, item: Open | Frames | Dropped | End, images: Images = ()) -> None:
+        """OSError if the process is gone. A revolution's images go as one message: each write
+        lets go of the interpreter lock and takes it back, and every take can make the loop's
+        thread wait for it."""
+        self._inbox.send(item)
+        if images:
+            self._inbox.send_bytes(b"".join(memoryview(image).cast("B") for _, image in images))
 
-@dataclass(frozen=True)
-class _Dropped:
-    run_id: int
-    frames: int
+    def stop(self, timeout_s: float) -> None:
+        """Let it close its videos, then end it (killed if it takes longer than `timeout_s`)."""
+        with contextlib.suppress(OSError):
+            self._inbox.send(None)
+        self._inbox.close()
+        self._listener.join(timeout_s)
+        if self._listener.is_alive():
+            log.error("the video encoder did not finish in %.0f s: killed", timeout_s)
+            self.process.kill()
+            self._listener.join()
+        self.process.join()
 
+    def wait_ended(self) -> None:
+        self._listener.join()
 
-@dataclass(frozen=True)
-class _End:
-    run_id: int
-    lead_in_frames: int
+    def _listen(self) -> None:
+        with contextlib.suppress(EOFError, OSError):  # the process has ended
+            while True:
+                self._on_encoded(self._outbox.recv())
+        self.process.join()
+        self._outbox.close()
+        self._on_exit(f"the video encoder process ended (exit code {self.process.exitcode})")
 
 
 _STOP = object()
 
 
-class _RunVideo:
-    """One run's file as the encoder thread keeps it: opened at its first frame."""
-
-    def __init__(self, root: Path, item: _Open) -> None:
-        self.root, self.name, self.frame_period_s = root, item.name, item.frame_period_s
-        self.writer: VideoWriter | None = None
-        self.dropped = 0
-        self.reason: str | None = None
-
-    def write(self, images: Images) -> bool:
-        """Encode the images; False if the video failed here (it takes no frame after that)."""
-        if self.reason is not None:
-            self.dropped += len(images)
-            return True
-        try:
-            if self.writer is None:
-                self.writer = VideoWriter(video_path(self.root, self.name), self.frame_period_s)
-            for pts, image in images:
-                self.writer.write(image, pts)
-        except VideoError as error:
-            log.exception("video %s failed", self.name)
-            self.reason = f"{type(error).__name__}: {error}"
-            self.dropped += len(images)
-            if self.writer is not None:
-                self.writer.abandon()
-            return False
-        return True
-
-    def end(self, item: _End) -> VideoEnded:
-        run_id, lead_in = item.run_id, item.lead_in_frames
-        frames = 0 if self.writer is None else self.writer.frames
-        if self.reason is not None:
-            return VideoEnded(
-                run_id, "failed", lead_in, frames, self.dropped, None, None, 0, self.reason
-            )
-        if self.writer is None:
-            return VideoEnded(run_id, "empty", lead_in, 0, self.dropped, None, None, 0)
-        try:
-            stats = self.writer.close()
-        except VideoError as error:
-            log.exception("video %s could not be finished", self.name)
-            reason = f"{type(error).__name__}: {error}"
-            return VideoEnded(
-                run_id, "failed", lead_in, frames, self.dropped, None, None, 0, reason
-            )
-        return VideoEnded(
-            run_id,
-            "complete",
-            lead_in,
-            stats.frames,
-            self.dropped,
-            stats.width_px,
-            stats.height_px,
-            stats.bytes,
-        )
-
-
 class VideoRecorder:
-    """Encodes runs' frames on its own thread; `open`, `put` and `end` never block.
+    """Hands runs' frames to an encoder process; `open`, `put` and `end` never block.
 
-    `on_ended` hears each run's `VideoEnded` (on the encoder thread) once its file is closed.
+    `on_ended` hears each run's `VideoEnded` once its file is closed (on a thread of this
+    recorder's).
     """
 
     def __init__(
@@ -167,20 +140,28 @@ class VideoRecorder:
         self._backlog_bytes = 0
         self._backlog_frames = 0
         self.dropped_frames = 0  # over the server's life, every run's
-        self.failures = 0
-        self._thread = threading.Thread(target=self._run, name="video-encoder", daemon=True)
+        self.failures = 0  # videos ended failed
+        self._encoding: set[int] = set()  # runs opened in the encoder and not yet ended
+        self._encoder: _Encoder | None = None
+        self._sender = threading.Thread(target=self._send, name="video-sender", daemon=True)
 
     @property
     def backlog_frames(self) -> int:
         return self._backlog_frames
 
+    @property
+    def encoder_pid(self) -> int | None:
+        """The encoder process's pid while one runs (one starts with a run's video)."""
+        encoder = self._encoder
+        return encoder.process.pid if encoder is not None and encoder.running else None
+
     def start(self) -> None:
-        self._thread.start()
+        self._sender.start()
 
     def open(self, run_id: int, name: str, frame_period_s: float) -> None:
         """Begin the run's video, the file `name` in the video directory (made at its first
         frame, never over another file)."""
-        self._queue.put(_Open(run_id, name, frame_period_s))
+        self._queue.put(Open(run_id, name, frame_period_s))
 
     def put(self, run_id: int, images: Images) -> bool:
         """Queue a revolution's images for the run's video; False if they were dropped because
@@ -194,39 +175,62 @@ class VideoRecorder:
                 self._backlog_bytes += size
                 self._backlog_frames += len(images)
                 dropped = False
-        self._queue.put(_Dropped(run_id, len(images)) if dropped else _Frames(run_id, images, size))
+        self._queue.put(Dropped(run_id, len(images)) if dropped else (run_id, images, size))
         return not dropped
 
     def end(self, run_id: int, lead_in_frames: int) -> None:
         """Close the run's video once what was queued for it is written; `lead_in_frames`: how
         many of its frames come before its first row."""
-        self._queue.put(_End(run_id, lead_in_frames))
+        self._queue.put(End(run_id, lead_in_frames))
 
     def close(self, timeout_s: float = 30.0) -> None:
         """Write what is queued, close every video, stop."""
         self._queue.put(_STOP)
-        if self._thread.is_alive():
-            self._thread.join(timeout_s)
+        if self._sender.is_alive():
+            self._sender.join(timeout_s)
 
-    def _run(self) -> None:
-        # Linux sets a thread's own nice; elsewhere the thread keeps the process's priority.
-        with contextlib.suppress(AttributeError, OSError):
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), ENCODER_NICE)
-        videos: dict[int, _RunVideo] = {}
+    def _send(self) -> None:
         while (item := self._queue.get()) is not _STOP:
-            if isinstance(item, _Open):
-                videos[item.run_id] = _RunVideo(self.root, item)
-            elif isinstance(item, _Frames):
-                video = videos.get(item.run_id)
-                if video is not None and not video.write(item.images):
-                    self.failures += 1
+            if isinstance(item, tuple):
+                run_id, images, size = item
+                pts = tuple(pts for pts, _ in images)
+                shapes = tuple(image.shape for _, image in images)
+                self._deliver(Frames(run_id, pts, shapes), images)
                 with self._lock:
-                    self._backlog_bytes -= item.bytes
-                    self._backlog_frames -= len(item.images)
-            elif isinstance(item, _Dropped):
-                if (video := videos.get(item.run_id)) is not None:
-                    video.dropped += item.frames
-            elif (video := videos.pop(item.run_id, None)) is not None:
-                self._on_ended(video.end(item))
-        for run_id, video in videos.items():  # a run the service never ended: keep the file
-            self._on_ended(video.end(_End(run_id, 0)))
+                    self._backlog_bytes -= size
+                    self._backlog_frames -= len(images)
+            else:
+                self._deliver(item)
+        if self._encoder is not None:
+            self._encoder.stop(timeout_s=30.0)
+
+    def _deliver(self, item: Open | Frames | Dropped | End, images: Images = ()) -> None:
+        """Send to the encoder, starting one for a run's first message if none runs; a message
+        for a run whose encoder died is dropped (that video has ended failed)."""
+        with self._lock:
+            if isinstance(item, Open):
+                self._encoding.add(item.run_id)
+            elif item.run_id not in self._encoding:
+                return
+        if self._encoder is None or not self._encoder.running:
+            self._encoder = _Encoder(self.root, self._ended, self._encoder_exited)
+        try:
+            self._encoder.send(item, images)
+        except OSError:
+            self._encoder.wait_ended()  # it has ended the runs it held, this one's too
+
+    def _ended(self, encoded: Encoded) -> None:
+        with self._lock:
+            self._encoding.discard(encoded.run_id)
+            if encoded.status == "failed":
+                self.failures += 1
+        self._on_ended(VideoEnded(**asdict(encoded)))
+
+    def _encoder_exited(self, reason: str) -> None:
+        """The process is gone: every video it held ends failed, with `reason`."""
+        with self._lock:
+            orphans, self._encoding = sorted(self._encoding), set()
+            self.failures += len(orphans)
+        for run_id in orphans:
+            log.error("video of run %d: %s", run_id, reason)
+            self._on_ended(VideoEnded(**asdict(Encoded.failed(run_id, reason))))

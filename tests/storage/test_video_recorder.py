@@ -4,9 +4,9 @@ drops and counts rather than waits; a video it cannot write ends failed, saying 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -71,11 +71,10 @@ def test_behind_it_drops_whole_revolutions_and_counts_them_without_waiting(
     ends = Ends()
     revolution = [(k, images[k]) for k in range(8)]
     budget = 2 * sum(image.nbytes for _, image in revolution)
-    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=budget)  # not started: it is stuck
+    # Not started, it is stuck: a put that waited for it would never return.
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=budget)
     recorder.open(7, "sim/run-7.mp4", PERIOD_S)
-    started = time.perf_counter()
     accepted = [recorder.put(7, [(8 * r + k, image) for k, image in revolution]) for r in range(5)]
-    assert time.perf_counter() - started < 0.05  # five puts, none waited for the encoder
     assert accepted == [True, True, False, False, False]
     assert (recorder.dropped_frames, recorder.backlog_frames) == (24, 16)
     recorder.end(7, lead_in_frames=0)
@@ -105,6 +104,29 @@ def test_a_video_that_cannot_be_written_ends_failed_with_the_reason(tmp_path: Pa
     assert "FileExistsError" in ends.ended[0].reason and "not a file inside" in ends.ended[1].reason
     assert (tmp_path / "sim" / "run-1.mp4").read_bytes() == b"someone else's"
     assert not (tmp_path.parent / "outside.mp4").exists() and recorder.failures == 2
+
+
+def test_an_encoder_that_dies_fails_its_videos_and_the_next_run_gets_a_new_one(
+    tmp_path: Path, images
+) -> None:
+    ends = Ends()
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30)
+    recorder.start()
+    recorder.open(1, "sim/run-1.mp4", PERIOD_S)
+    recorder.put(1, [(k, images[k]) for k in range(8)])
+    pid = wait_until(lambda: recorder.encoder_pid, bool, "the encoder process to start")
+    os.kill(pid, signal.SIGKILL)
+    wait_until(lambda: len(ends.ended), lambda n: n == 1, "run 1's video to end")
+    recorder.put(1, [(k, images[k]) for k in range(8, 16)])  # its video has ended: not sent
+    recorder.end(1, 0)
+    recorder.open(2, "sim/run-2.mp4", PERIOD_S)
+    recorder.put(2, [(k, images[k]) for k in range(8)])
+    recorder.end(2, 0)
+    recorder.close()
+    assert [(e.run_id, e.status) for e in ends.ended] == [(1, "failed"), (2, "complete")]
+    assert ends.ended[0].reason == "the video encoder process ended (exit code -9)"
+    assert [k for k, _ in read_video(tmp_path / "sim/run-2.mp4", PERIOD_S)] == list(range(8))
+    assert recorder.failures == 1 and recorder.encoder_pid is None
 
 
 def test_a_run_without_a_frame_leaves_an_empty_video_and_no_file(tmp_path: Path) -> None:
