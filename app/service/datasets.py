@@ -12,7 +12,6 @@ from pathlib import Path
 from sqlalchemy.orm import Session
 
 from app.service.errors import NotFound
-from app.storage.datasets import RunsNotFound, export_dataset
 
 # The folder the zip file holds the dataset's files in.
 ZIP_FOLDER = "gyre-dataset"
@@ -21,6 +20,8 @@ ZIP_FOLDER = "gyre-dataset"
 def dataset_zip(session: Session, run_ids: Sequence[int], video_dir: Path) -> bytes:
     """The runs' transitions.parquet, frames.parquet, their videos found in `video_dir` and
     manifest.json as a zip file; NotFound naming the runs that are not stored."""
+    from app.storage.datasets import RunsNotFound, export_dataset  # see app.service's docstring
+
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch) / "dataset"
         try:

@@ -25,7 +25,6 @@ from app.storage import transition_blocks
 from app.storage.models import FrameRow, Run, TransitionRow, VideoRow
 from app.storage.provenance import code_version
 from app.storage.recorder import feature_list
-from app.storage.video import VideoError, read_video
 from app.storage.video_files import VideoUnavailable, run_video
 from app.vision.detect import Detection, detect
 from app.vision.features import FEATURE_NAMES, RevolutionFeatures, revolution_features
@@ -84,6 +83,8 @@ def revise_run(
     ).all()
     if not transitions or not frames:
         raise Conflict(f"run {run_id} has no recorded revolutions (or its frames were pruned)")
+    from app.storage.video import VideoError, read_video  # PyAV: see app.service's docstring
+
     try:
         seen = {
             pts: detect(image, thresholds) for pts, image in read_video(path, video.frame_period_s)

@@ -10,10 +10,9 @@ from pathlib import Path
 from sqlalchemy.orm import Session
 
 from app.service.errors import NotFound
-from app.storage.mcap_export import export_mcap
 from app.storage.models import Run
-from app.storage.video import MEDIA_TYPE as MEDIA_TYPE  # the video's, for the routes
 from app.storage.video_files import VideoUnavailable, run_video
+from app.storage.video_layout import MEDIA_TYPE as MEDIA_TYPE  # the video's, for the routes
 
 
 def _stored_run(session: Session, run_id: int) -> None:
@@ -38,6 +37,8 @@ def mcap_file(session: Session, run_id: int, video_dir: Path) -> Path:
     _stored_run(session, run_id)
     scratch = Path(tempfile.mkdtemp(prefix="gyre-mcap-"))
     path = scratch / f"run_{run_id}.mcap"
+    from app.storage.mcap_export import export_mcap  # PyAV, Foxglove: see app.service's docstring
+
     try:
         export_mcap(session, run_id, path, video_dir)
     except BaseException:
