@@ -109,8 +109,10 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(
         1024 * 1024, ge=1, description="largest request body; more is refused with 413"
     )
-    max_live_clients: int = Field(64, ge=1, description="WS /api/live clients at once")
-    max_mjpeg_clients: int = Field(16, ge=1, description="camera.mjpg streams at once")
+    # A classroom watching one rig: 100 live clients and 20 camera streams, with room to spare
+    # (benchmarks/service_timing.py holds the loop steady under that many).
+    max_live_clients: int = Field(128, ge=1, description="WS /api/live clients at once")
+    max_mjpeg_clients: int = Field(32, ge=1, description="camera.mjpg streams at once")
     operator_reserved_clients: int = Field(
         4,
         ge=0,

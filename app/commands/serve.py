@@ -134,15 +134,23 @@ def serve(
         raise typer.Exit(code=2) from None
 
     typer.echo(where_line(settings))
-    uvicorn.run(
-        create_app(settings),
-        host=settings.host,
-        port=settings.port,
-        timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
+    uvicorn.run(create_app(settings), **uvicorn_options(settings))
+
+
+def uvicorn_options(settings: Settings) -> dict[str, Any]:
+    """How uvicorn serves the app (benchmarks/service_timing.py serves it so too)."""
+    return {
+        "host": settings.host,
+        "port": settings.port,
+        "timeout_graceful_shutdown": GRACEFUL_SHUTDOWN_S,
         # Forwarded headers name the client and the scheme (the sign-in limit's key, the
         # cookie's Secure flag): believed only from the proxy named, never by default.
-        proxy_headers=bool(settings.behind_proxy),
-        forwarded_allow_ips=settings.behind_proxy,
+        "proxy_headers": bool(settings.behind_proxy),
+        "forwarded_allow_ips": settings.behind_proxy,
         # A WebSocket message is held to the request body's limit.
-        ws_max_size=settings.max_body_bytes,
-    )
+        "ws_max_size": settings.max_body_bytes,
+        # No per-message compression: the live messages are a few hundred bytes of JSON, and
+        # deflating each for each of a hundred viewers kept the event loop from answering
+        # GET /api/rig (p99 ~19 ms with it; benchmarks/service_timing.py).
+        "ws_per_message_deflate": False,
+    }

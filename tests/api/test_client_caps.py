@@ -79,9 +79,9 @@ def test_the_mjpeg_stream_past_the_cap_is_429_with_the_reason(capped: TestClient
         assert stream.status_code == 200
 
 
-def test_the_caps_default_to_64_live_clients_and_16_camera_streams() -> None:
+def test_the_caps_default_to_a_classroom_128_live_clients_and_32_camera_streams() -> None:
     defaults = Settings()
-    assert (defaults.max_live_clients, defaults.max_mjpeg_clients) == (64, 16)
+    assert (defaults.max_live_clients, defaults.max_mjpeg_clients) == (128, 32)
 
 
 def test_viewers_cannot_take_the_operators_live_slot(reserved: TestClient) -> None:
