@@ -81,8 +81,11 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/env_speed.py
 	$(BIN)/python benchmarks/reproduce_time.py
 	$(BIN)/python benchmarks/api_fit.py
-	$(BIN)/python benchmarks/service_timing.py
-	$(BIN)/python benchmarks/service_timing.py --sim-speed 20
+	$(BIN)/python benchmarks/service_timing.py --video on --clients 100 --mjpeg 20 --pollers 10 \
+		--repeat 3
+	$(BIN)/python benchmarks/service_timing.py --video both
+	$(BIN)/python benchmarks/service_timing.py --video both --sim-speed 20 --clients 0 --mjpeg 0 \
+		--pollers 1 --poll-hz 1
 	$(BIN)/python benchmarks/db_growth.py
 	$(BIN)/python benchmarks/video_codecs.py
 	$(BIN)/python benchmarks/fit_scale.py

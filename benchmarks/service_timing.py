@@ -2,7 +2,8 @@
 with each run's video recorded and without.
 
     .venv/bin/python benchmarks/service_timing.py [--duration 60] [--clients 50] [--mjpeg 10]
-        [--pollers 5] [--poll-hz 20] [--video on|off|both] [--sim-speed 1]
+        [--pollers 5] [--poll-hz 20] [--video on|off|both] [--rounds 2] [--repeat 1]
+        [--warm-up 20] [--sim-speed 1]
 
 The server runs in this process (the sim rig at `--sim-speed`, 1: real time, recording a random
 exploration); the clients run in another: WebSocket clients of /api/live, MJPEG clients of
@@ -13,7 +14,8 @@ RSS growth and the latency of GET /api/rig, against the targets of issue 12. `--
 default) measures a fresh server with video (GYRE_VIDEO on, as shipped) and one without, one
 after the other, and records the two tick errors side by side (`service_timing_video`, or
 `service_timing_video_xSPEED` at another sim speed): issue 24's "tick error unchanged with video
-on". Run it on a quiet machine: the two minutes are compared with each other.
+on". It runs `--rounds` (2) pairs in the order on, off, off, on, and records each side's mean
+p99 and every run's. Run it on a quiet machine: the minutes are compared with each other.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import argparse
 import asyncio
 import http.client
 import multiprocessing
+import statistics
 import tempfile
 import threading
 import time
@@ -36,6 +39,7 @@ from fastapi import FastAPI
 from results import record  # a sibling script: run as python benchmarks/service_timing.py
 from websockets.asyncio.client import connect
 
+from app.commands.serve import uvicorn_options
 from app.config import Settings
 from app.main import create_app
 from app.service.rig_service import RigService
@@ -152,7 +156,8 @@ def serve_in_thread(settings: Settings) -> tuple[FastAPI, uvicorn.Server, str]:
     each tick's wake-up), once it answers: the app, its server (`should_exit` stops it), its
     address."""
     app = create_app(settings)
-    server = uvicorn.Server(uvicorn.Config(app, port=settings.port, log_level="warning"))
+    config = uvicorn.Config(app, **uvicorn_options(settings), log_level="warning")  # as served
+    server = uvicorn.Server(config)
     name = f"uvicorn-{settings.port}"  # stop_serving joins it
     threading.Thread(target=server.run, name=name, daemon=True).start()
     while not server.started:
@@ -196,14 +201,17 @@ def measure(args: argparse.Namespace, video: bool, port: int) -> dict:
     ]
     for process in (load, *pollers):
         process.start()
-    assert results.get() == "ready" and all(polls.get() == "ready" for _ in pollers)
+    # A client process that dies (refused past a cap, say) says nothing: wait no longer than this.
+    patience_s = args.duration + 120.0
+    ready = results.get(timeout=patience_s) == "ready"
+    assert ready and all(polls.get(timeout=patience_s) == "ready" for _ in pollers)
     server_process = psutil.Process()
     rss_before = server_process.memory_info().rss
     starts = record_tick_starts(rig)
     overruns_before = rig.loop.clock.overruns
     frames_before, encoded_before = rig.loop.last_frame.index, app.state.camera_feed.encoded
-    jpeg_polls, mjpeg_parts, ws_messages = results.get()
-    rig_latencies = [x for _ in pollers for x in polls.get()]
+    jpeg_polls, mjpeg_parts, ws_messages = results.get(timeout=patience_s)
+    rig_latencies = [x for _ in pollers for x in polls.get(timeout=patience_s)]
     frames = rig.loop.last_frame.index - frames_before
     encoded = app.state.camera_feed.encoded - encoded_before
     rss_growth_mb = (server_process.memory_info().rss - rss_before) / 2**20
@@ -292,29 +300,76 @@ def main() -> None:
         "--video", choices=["on", "off", "both"], default="both", help="record runs' video"
     )
     parser.add_argument("--sim-speed", type=float, default=1.0, help="1: real time")
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=2,
+        help="with --video both: pairs of servers, on then off, then off then on (ABBA: a drift "
+        "of the machine's state falls on both alike)",
+    )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="with --video on or off: servers one after another, each measured alone; the "
+        "targets are met only if every run meets them",
+    )
+    parser.add_argument(
+        "--warm-up",
+        type=float,
+        default=20.0,
+        help="seconds of a first server, not counted: the first server of a process measured "
+        "worse than those after it, whichever its video (p99 1.67 against 0.24 ms, on both)",
+    )
     args = parser.parse_args()
-    videos = {"on": [True], "off": [False], "both": [True, False]}[args.video]
-    measured = {video: measure(args, video, args.port + i) for i, video in enumerate(videos)}
-    if args.sim_speed == 1.0:  # the speed table's row: as shipped, video on where measured
-        record("service_timing", measured.get(True, measured.get(False)))
-    if len(measured) == 2:
-        on, off = measured[True], measured[False]
-        comparison = {
-            "sim_speed": args.sim_speed,
-            "duration_s": args.duration,
-            **{f"{key}_video_on": on[key] for key in ("tick_error_p99_ms", "tick_error_max_ms")},
-            **{f"{key}_video_off": off[key] for key in ("tick_error_p99_ms", "tick_error_max_ms")},
-            "overruns_video_on": on["overruns"],
-            "overruns_video_off": off["overruns"],
-            "video_dropped_frames": on["video_dropped_frames"],
+    if args.warm_up > 0:
+        print(f"warm-up, {args.warm_up:g} s, not counted:")
+        measure(argparse.Namespace(**vars(args) | {"duration": args.warm_up}), True, args.port - 1)
+    if args.video == "both":
+        videos = [video for r in range(args.rounds) for video in (r % 2 == 0, r % 2 == 1)]
+    else:
+        videos = [args.video == "on"] * args.repeat
+    measured: dict[bool, list[dict]] = {True: [], False: []}
+    for i, video in enumerate(videos):
+        measured[video].append(measure(args, video, args.port + i))
+    if args.video == "both":
+        record_comparison(args, measured[True], measured[False])
+    elif args.sim_speed == 1.0:  # the speed table's row
+        record_in_a_row(measured[args.video == "on"])
+
+
+def record_in_a_row(runs: list[dict]) -> None:
+    """Runs one after another: the worst run's figures (by tick error p99), every run's, and
+    whether all met the targets."""
+    worst = max(runs, key=lambda run: run["tick_error_p99_ms"])
+    met = all(run["met"] for run in runs)
+    print(f"{len(runs)} runs in a row: targets {'met' if met else 'NOT met'} in every run")
+    record("service_timing", worst | {"runs": runs, "met": met})
+
+
+def record_comparison(args: argparse.Namespace, on: list[dict], off: list[dict]) -> None:
+    """The tick error with video on and off: the mean of each side's p99, the largest max, each
+    run's p99 (their spread is the noise), overruns per run."""
+    comparison: dict = {"sim_speed": args.sim_speed, "duration_s": args.duration}
+    for side, runs in (("on", on), ("off", off)):
+        comparison |= {
+            f"tick_error_p99_ms_video_{side}": statistics.fmean(
+                run["tick_error_p99_ms"] for run in runs
+            ),
+            f"tick_error_p99_ms_video_{side}_runs": [run["tick_error_p99_ms"] for run in runs],
+            f"tick_error_max_ms_video_{side}": max(run["tick_error_max_ms"] for run in runs),
+            f"overruns_video_{side}": statistics.fmean(run["overruns"] for run in runs),
         }
-        print(
-            f"tick error p99 with video on {on['tick_error_p99_ms']:.3f} ms, off "
-            f"{off['tick_error_p99_ms']:.3f} ms (max {on['tick_error_max_ms']:.3f}, "
-            f"{off['tick_error_max_ms']:.3f})"
-        )
-        suffix = "" if args.sim_speed == 1.0 else f"_x{args.sim_speed:g}"
-        record(f"service_timing_video{suffix}", comparison)
+    comparison["video_dropped_frames"] = sum(run["video_dropped_frames"] for run in on)
+    print(
+        "tick error p99 with video on "
+        + ", ".join(f"{p:.3f}" for p in comparison["tick_error_p99_ms_video_on_runs"])
+        + " ms, off "
+        + ", ".join(f"{p:.3f}" for p in comparison["tick_error_p99_ms_video_off_runs"])
+        + " ms"
+    )
+    suffix = "" if args.sim_speed == 1.0 else f"_x{args.sim_speed:g}"
+    record(f"service_timing_video{suffix}", comparison)
 
 
 if __name__ == "__main__":

@@ -68,11 +68,17 @@ def _fit_scale(r: dict) -> tuple[str, bool]:
 
 
 def _service(r: dict) -> tuple[str, bool]:
+    runs = r["runs"]
+    per_run = ", ".join(f"{run['tick_error_p99_ms']:.2f}" for run in runs)
+    rig_p99 = ", ".join(f"{run['rig_p99_ms']:.1f}" for run in runs)
     text = (
-        f"tick period error p99 {r['tick_error_p99_ms']:.2f} ms (max {r['tick_error_max_ms']:.1f}),"
-        f" {r['overruns']} overruns; {r['jpeg_encodings']} JPEG encodings for {r['frames']} "
-        f"frames, {r['mjpeg_parts_received']} sent; RSS +{r['rss_growth_mb']:.1f} MB; "
-        f"`GET /api/rig` p99 {r['rig_p99_ms']:.1f} ms; loop thread {r['scheduling']}"
+        f"{len(runs)} runs in a row: tick period error p99 {per_run} ms (max "
+        f"{max(run['tick_error_max_ms'] for run in runs):.1f}), overruns "
+        f"{', '.join(str(run['overruns']) for run in runs)}; `GET /api/rig` p99 "
+        f"{rig_p99} ms; RSS growth ≤ "
+        f"{max(run['rss_growth_mb'] for run in runs):.1f} MB; in the worst run "
+        f"{r['jpeg_encodings']} JPEG encodings for {r['frames']} frames, "
+        f"{r['mjpeg_parts_received']} sent; loop thread {r['scheduling']}"
     )
     return text, r["met"]
 
@@ -94,11 +100,13 @@ VIDEO_TICK_ERROR_MS = 0.2
 
 def _video_ticks(r: dict) -> tuple[str, bool]:
     on, off = r["tick_error_p99_ms_video_on"], r["tick_error_p99_ms_video_off"]
+    runs = len(r["tick_error_p99_ms_video_on_runs"])
     text = (
-        f"tick error p99 {on:.2f} ms with video (max {r['tick_error_max_ms_video_on']:.1f}), "
-        f"{off:.2f} ms without (max {r['tick_error_max_ms_video_off']:.1f}); overruns "
-        f"{r['overruns_video_on']} and {r['overruns_video_off']}; "
-        f"{r['video_dropped_frames']} frames dropped by the encoder"
+        f"tick error p99 {on:.2f} ms with video (mean of {runs} runs; max "
+        f"{r['tick_error_max_ms_video_on']:.1f}), {off:.2f} ms without (max "
+        f"{r['tick_error_max_ms_video_off']:.1f}); overruns {r['overruns_video_on']:.0f} and "
+        f"{r['overruns_video_off']:.0f} per run; {r['video_dropped_frames']} frames dropped by "
+        "the encoder"
     )
     met = on <= off + VIDEO_TICK_ERROR_MS and r["video_dropped_frames"] == 0
     return text, met and r["overruns_video_on"] <= r["overruns_video_off"]
@@ -167,13 +175,17 @@ ROWS: list[Row] = [
         lambda r: (f"{r['env_steps_per_s']:.0f} per s", r["env_steps_per_s"] >= 300),
     ),
     (
-        "loop at real time, 50 WebSocket + 10 MJPEG clients, 5 × `GET /api/rig` at 20 Hz, 60 s",
-        "p99 ≤ 1 ms, 0 overruns, ≤ 1 encoding per frame, RSS ≤ +20 MB, `GET /api/rig` p99 ≤ 10 ms",
+        "loop at real time, each run's video on, 100 WebSocket + 20 MJPEG clients, 10 × `GET "
+        "/api/rig` at 20 Hz, 60 s, three runs in a row (`service_timing.py --video on --clients "
+        "100 --mjpeg 20 --pollers 10 --repeat 3`)",
+        "in every run: p99 ≤ 1 ms, 0 overruns, ≤ 1 encoding per frame, RSS ≤ +20 MB, `GET "
+        "/api/rig` p99 ≤ 10 ms",
         "service_timing",
         _service,
     ),
     (
-        "each run's video on and off, the loop at real time under the same viewers, 60 s",
+        "each run's video on and off, the loop at real time under the same viewers, 60 s each "
+        "(on, off, off, on)",
         f"tick error p99 with video ≤ without + {VIDEO_TICK_ERROR_MS} ms, 0 frames dropped",
         "service_timing_video",
         _video_ticks,
