@@ -491,9 +491,14 @@ def test_a_websocket_message_over_the_body_limit_closes_the_socket(
     url, _ = served
     ws_url = url.replace("http://", "ws://") + "/api/live"
     viewer = {"Authorization": f"Bearer {VIEWER_TOKEN}"}
-    with connect(ws_url, additional_headers=viewer, max_size=None) as websocket:
+    with (
+        connect(ws_url, additional_headers=viewer, max_size=None) as websocket,
+        pytest.raises(ConnectionClosed) as closed,
+    ):
+        # Sent uncompressed, the message may still be going out when the server closes.
         websocket.send("x" * (8 * 1024 * 1024))
-        with pytest.raises(ConnectionClosed) as closed:
-            for _ in range(1000):  # a few seconds of frames: the server kept the socket
-                websocket.recv(timeout=30)
-    assert closed.value.rcvd is not None and closed.value.rcvd.code == 1009  # message too big
+        for _ in range(1000):  # a few seconds of frames: the server kept the socket
+            websocket.recv(timeout=30)
+    # The server closes with 1009 (message too big), then drops the connection: a client still
+    # sending the rest of the message may see it reset before the close frame reaches it.
+    assert closed.value.rcvd is None or closed.value.rcvd.code == 1009
