@@ -6,7 +6,8 @@ The listener's calls return at once: when the images waiting would pass the queu
 so that no tick is delayed by encoding. A video that fails to be written (disk full, say) ends
 `failed` with the reason; so does every video the encoder held if its process dies, and the
 next run's video starts a new one. The rig goes on either way: its rows are what every fit
-needs.
+needs. The encoder runs only on CPU time nothing else wants, so on a machine kept busy it may
+not finish: the server's stop waits a bounded time, then ends what it still holds failed.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from app.storage.video_encoder import Dropped, Encoded, End, Frames, Open, encod
 log = logging.getLogger(__name__)
 REASON_LENGTH = VideoRow.__table__.c.reason.type.length
 Images = Sequence[tuple[int, np.ndarray]]  # (pts in loop periods, BGR image)
+CLOSE_TIMEOUT_S = 30.0
 # A fork server started clean, with the codec loaded once: each encoder process after the first
 # starts in milliseconds, and none inherits the server's threads (forking them is unsafe).
 _START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
@@ -77,6 +79,7 @@ class _Encoder:
         their_inbox.close()
         their_outbox.close()
         self._on_encoded, self._on_exit = on_encoded, on_exit
+        self._kill_reason: str | None = None
         self._listener = threading.Thread(target=self._listen, name="video-ended", daemon=True)
         self._listener.start()
 
@@ -92,17 +95,18 @@ class _Encoder:
         if images:
             self._inbox.send_bytes(b"".join(memoryview(image).cast("B") for _, image in images))
 
-    def stop(self, timeout_s: float) -> None:
-        """Let it close its videos, then end it (killed if it takes longer than `timeout_s`)."""
+    def stop(self) -> None:
+        """Let it close its videos and end."""
         with contextlib.suppress(OSError):
             self._inbox.send(None)
         self._inbox.close()
-        self._listener.join(timeout_s)
-        if self._listener.is_alive():
-            log.error("the video encoder did not finish in %.0f s: killed", timeout_s)
-            self.process.kill()
-            self._listener.join()
+        self._listener.join()
         self.process.join()
+
+    def kill(self, reason: str) -> None:
+        """End it now; the videos it held end failed with `reason`."""
+        self._kill_reason = reason
+        self.process.kill()
 
     def wait_ended(self) -> None:
         self._listener.join()
@@ -113,7 +117,10 @@ class _Encoder:
                 self._on_encoded(self._outbox.recv())
         self.process.join()
         self._outbox.close()
-        self._on_exit(f"the video encoder process ended (exit code {self.process.exitcode})")
+        exit_code = self.process.exitcode
+        self._on_exit(
+            self._kill_reason or f"the video encoder process ended (exit code {exit_code})"
+        )
 
 
 _STOP = object()
@@ -144,6 +151,7 @@ class VideoRecorder:
         self._encoding: set[int] = set()  # runs opened in the encoder and not yet ended
         self._encoder: _Encoder | None = None
         self._sender = threading.Thread(target=self._send, name="video-sender", daemon=True)
+        self._given_up: str | None = None  # why close stopped waiting for the encoder
 
     @property
     def backlog_frames(self) -> int:
@@ -183,11 +191,20 @@ class VideoRecorder:
         many of its frames come before its first row."""
         self._queue.put(End(run_id, lead_in_frames))
 
-    def close(self, timeout_s: float = 30.0) -> None:
-        """Write what is queued, close every video, stop."""
+    def close(self, timeout_s: float = CLOSE_TIMEOUT_S) -> None:
+        """Write what is queued, close every video, stop. An encoder still at work after
+        `timeout_s` (on a machine too busy to give it time) is killed: the videos it held, and
+        those still to start, end failed saying so."""
         self._queue.put(_STOP)
-        if self._sender.is_alive():
-            self._sender.join(timeout_s)
+        self._sender.join(timeout_s if self._sender.is_alive() else 0)
+        if not self._sender.is_alive():
+            return
+        self._given_up = f"the video encoder had not finished {timeout_s:g} s after the stop"
+        log.error("%s: killed", self._given_up)
+        while self._sender.is_alive():  # it may be starting one for a queued run
+            if (encoder := self._encoder) is not None:
+                encoder.kill(self._given_up)
+            self._sender.join(0.1)
 
     def _send(self) -> None:
         while (item := self._queue.get()) is not _STOP:
@@ -202,11 +219,15 @@ class VideoRecorder:
             else:
                 self._deliver(item)
         if self._encoder is not None:
-            self._encoder.stop(timeout_s=30.0)
+            self._encoder.stop()
 
     def _deliver(self, item: Open | Frames | Dropped | End, images: Images = ()) -> None:
         """Send to the encoder, starting one for a run's first message if none runs; a message
         for a run whose encoder died is dropped (that video has ended failed)."""
+        if self._given_up is not None:
+            if isinstance(item, Open):
+                self._ended(Encoded.failed(item.run_id, self._given_up))
+            return
         with self._lock:
             if isinstance(item, Open):
                 self._encoding.add(item.run_id)

@@ -129,6 +129,32 @@ def test_an_encoder_that_dies_fails_its_videos_and_the_next_run_gets_a_new_one(
     assert recorder.failures == 1 and recorder.encoder_pid is None
 
 
+def test_an_encoder_given_no_time_is_killed_at_the_stop_and_its_videos_end_failed(
+    tmp_path: Path, images
+) -> None:
+    """A machine too busy to run the encoder: the stop waits its bound, not for ever."""
+    ends = Ends()
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30)
+    recorder.start()
+    recorder.open(1, "sim/run-1.mp4", PERIOD_S)
+    recorder.put(1, [(k, images[k]) for k in range(8)])
+    pid = wait_until(lambda: recorder.encoder_pid, bool, "the encoder process to start")
+    os.kill(pid, signal.SIGSTOP)  # scheduled no more, as under SCHED_IDLE on busy cores
+    for r in range(1, 40):  # more than a pipe holds: the sender waits on a write
+        recorder.put(1, [(8 * r + k, images[k % len(images)]) for k in range(8)])
+    recorder.end(1, 0)
+    recorder.open(2, "sim/run-2.mp4", PERIOD_S)  # queued behind: never reaches an encoder
+    recorder.end(2, 0)
+    recorder.close(timeout_s=0.5)
+    reason = "the video encoder had not finished 0.5 s after the stop"
+    assert [(e.run_id, e.status, e.reason) for e in ends.ended] == [
+        (1, "failed", reason),
+        (2, "failed", reason),
+    ]
+    assert recorder.failures == 2 and recorder.encoder_pid is None
+    assert not (tmp_path / "sim" / "run-2.mp4").exists()
+
+
 def test_a_run_without_a_frame_leaves_an_empty_video_and_no_file(tmp_path: Path) -> None:
     ends = Ends()
     recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**20)
