@@ -1,6 +1,6 @@
 """Fixtures for more than one test directory: Debian's Chromium, one Playwright for the session
 (the browser tests and the wheel's test share it: two sync Playwrights cannot run at once), and
-a video directory per test."""
+videos only for the tests that watch them."""
 
 from __future__ import annotations
 
@@ -23,11 +23,17 @@ CHROMIUM_ARGS = [
 
 
 @pytest.fixture(autouse=True)
-def _videos_in_a_temporary_directory(
-    monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.TempPathFactory
+def _videos_only_where_a_test_watches_them(
+    request: pytest.FixtureRequest,
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path_factory: pytest.TempPathFactory,
 ) -> None:
-    """Every test's server writes its runs' videos into a directory of its own, never into the
-    user's data directory (a test on PostgreSQL has no SQLite file to keep them beside)."""
+    """A test's server keeps videos only if the test is marked `video`, and then in a directory
+    of its own, never in the user's data directory (a test on PostgreSQL has no SQLite file to
+    keep them beside). The encoder runs on CPU time nothing else wants: on cores kept busy,
+    every other server's stop would wait out its bound for videos no test reads."""
+    if request.node.get_closest_marker("video") is None:
+        monkeypatch.setenv("GYRE_VIDEO", "off")
     monkeypatch.setenv("GYRE_VIDEO_DIR", str(tmp_path_factory.mktemp("videos")))
 
 

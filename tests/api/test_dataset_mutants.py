@@ -23,6 +23,8 @@ from tests.api.dataset_edits import edit_manifest, read_manifest, read_rows, rew
 from tests.api.utils import explore
 from tests.video_frames import finished_video
 
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
 
 @dataclass(frozen=True)
 class Mutation:

@@ -24,6 +24,8 @@ from tests.api.test_datasets import one_line_refusal
 from tests.api.utils import explore
 from tests.video_frames import finished_video
 
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
 
 @pytest.fixture
 def with_videos(client: TestClient, tmp_path: Path) -> tuple[list[int], Path]:

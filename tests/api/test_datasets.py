@@ -134,6 +134,7 @@ def test_the_api_downloads_a_dataset_that_gyre_imports(client: TestClient, tmp_p
     assert client.get("/api/datasets?run_ids=1,x").status_code == 422
 
 
+@pytest.mark.video
 def test_prune_drops_old_runs_frames_and_keeps_their_transitions(client: TestClient) -> None:
     old, recent = (explore(client, "a1*4")["id"] for _ in range(2))
     factory = client.app.state.session_factory

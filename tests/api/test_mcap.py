@@ -20,6 +20,8 @@ from app.cli import cli
 from tests.api.utils import explore
 from tests.video_frames import all_items, finished_video
 
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
 WELL_KNOWN = {
     "/camera": "foxglove.CompressedImage",
     "/camera/detections": "foxglove.ImageAnnotations",

@@ -18,6 +18,8 @@ from tests.browser.conftest import Rest
 from tests.video_frames import H_LOSS_PX, is_tie
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
 PLAN = "a1*8,a0*6"
 
 

@@ -18,6 +18,8 @@ from tests.hardware.servo_emulator import ServoEmulator
 from tests.hardware.test_real_rig import write_rig_file
 from tests.video_frames import H_LOSS_PX, all_items, downloaded_frames, finished_video, is_tie
 
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
 WIDTH_PX, HEIGHT_PX = 320, 240
 
 

@@ -39,6 +39,7 @@ def test_a_database_url_given_is_kept(data_home: Path) -> None:
     assert serve_settings(db_url="sqlite:///x.db").db_url == "sqlite:///x.db"
 
 
+@pytest.mark.video  # the videos' line is the shipped default's
 def test_the_start_up_line_says_where_without_a_password(data_home: Path) -> None:
     settings = Settings(db_url="postgresql://gyre:s3cret@db/gyre")
     line = where_line(settings)

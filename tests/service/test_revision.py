@@ -32,6 +32,8 @@ from app.storage.video import read_video
 from app.vision.thresholds import VisionThresholds
 from tests.video_frames import H_LOSS_PX, is_tie
 
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
 PLAN = "a1*12,a0*8,a1*4,a0*6"
 GOOD = VisionThresholds()
 BAD = {"min_blob_px": 60}  # bigger than the patch: it is never found

@@ -3,6 +3,7 @@ are 422 naming the field, and the derived run names its source and fits like any
 
 from __future__ import annotations
 
+import pytest
 from fastapi.testclient import TestClient
 from typer.testing import CliRunner
 
@@ -11,6 +12,8 @@ from app.config import Settings
 from app.main import create_app
 from tests.api.utils import VIEWER_TOKEN, explore, operator_client, wait_for_end
 from tests.video_frames import finished_video
+
+pytestmark = pytest.mark.video  # the test's servers keep their videos
 
 
 def recorded(client: TestClient, plan: str = "a1*10,a0*6") -> dict:

@@ -20,6 +20,8 @@ from app.vision.thresholds import VisionThresholds
 from tests.api.utils import explore, operator_client
 from tests.video_frames import H_LOSS_PX, all_items, downloaded_frames, finished_video, is_tie
 
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
 FRAMES_PER_REVOLUTION = 8
 
 
