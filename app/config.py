@@ -5,7 +5,7 @@ from __future__ import annotations
 import ipaddress
 import os
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -83,6 +83,12 @@ class Settings(BaseSettings):
         gt=0,
         description="camera frames waiting for the video encoder, in MB of images; a revolution "
         "that would pass it is dropped from the video (counted: stats.video_dropped_frames)",
+    )
+    video_encoder: Literal["idle", "nice"] = Field(
+        "idle",
+        description="how the video encoder shares a busy machine: idle, only on CPU time nothing "
+        "else wants (SCHED_IDLE: the loop's ticks first; on cores kept busy the video drops "
+        "revolutions), or nice, at niceness 10 (it keeps a share; the ticks' timing pays)",
     )
     sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")
     # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).

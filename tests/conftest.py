@@ -30,10 +30,13 @@ def _videos_only_where_a_test_watches_them(
 ) -> None:
     """A test's server keeps videos only if the test is marked `video`, and then in a directory
     of its own, never in the user's data directory (a test on PostgreSQL has no SQLite file to
-    keep them beside). The encoder runs on CPU time nothing else wants: on cores kept busy,
-    every other server's stop would wait out its bound for videos no test reads."""
+    keep them beside). As shipped, the encoder runs only on CPU time nothing else wants: on
+    cores kept busy it gets none, every other server's stop would wait out its bound for videos
+    no test reads, and a video test would wait for ever; so theirs runs niced instead."""
     if request.node.get_closest_marker("video") is None:
         monkeypatch.setenv("GYRE_VIDEO", "off")
+    else:
+        monkeypatch.setenv("GYRE_VIDEO_ENCODER", "nice")
     monkeypatch.setenv("GYRE_VIDEO_DIR", str(tmp_path_factory.mktemp("videos")))
 
 

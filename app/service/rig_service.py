@@ -63,7 +63,9 @@ class RigService:
         self.video: VideoRecorder | None = None
         if settings.video:
             backlog_bytes = int(settings.video_max_backlog_mb * 2**20)
-            self.video = VideoRecorder(settings.video_dir, self.recorder.put, backlog_bytes)
+            self.video = VideoRecorder(
+                settings.video_dir, self.recorder.put, backlog_bytes, settings.video_encoder
+            )
             self.loop.keep_images = True
         self._last_revolution: RevolutionEvent | None = None  # a lead-in for the next run's video
         self.active_policy_id: int | None = None

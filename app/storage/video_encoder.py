@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -32,7 +32,9 @@ if TYPE_CHECKING:
     from app.storage.video import VideoWriter
 
 log = logging.getLogger(__name__)
-# Background work: where Linux's SCHED_IDLE is not, the lowest niceness but one.
+# How the encoder shares a busy machine (Settings.video_encoder): "idle", only on CPU time no
+# other task wants (Linux's SCHED_IDLE; elsewhere the niceness below), or "nice", at that niceness.
+Scheduling = Literal["idle", "nice"]
 ENCODER_NICE = 10
 
 
@@ -159,10 +161,13 @@ class _RunVideo:
         )
 
 
-def encode(root: Path, inbox: Connection, outbox: Connection) -> None:
+def encode(root: Path, inbox: Connection, outbox: Connection, scheduling: Scheduling) -> None:
     """The process: encode what the server sends until it says stop or is gone (its end of the
     pipe closed, killed say), then close every video it still holds, keeping what they have."""
-    _yield_to_everything()
+    if scheduling == "idle":
+        _yield_to_everything()
+    else:
+        os.nice(ENCODER_NICE)
     # Ctrl-C at the terminal reaches the whole process group: the server stops the encoder in
     # order, after its last frames, rather than have it die mid-file.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -191,7 +196,7 @@ def _yield_to_everything() -> None:
     the loop's first, takes the core at once. At niceness 10 alone, a waking loop still waited
     behind the encoder's time slice (at 20× real time its tick error p99 went from 0.93 to 2.94
     ms). When the machine is that busy, the queue fills and whole revolutions are dropped from
-    the video and counted, rather than a tick delayed."""
+    the video and counted, rather than a tick delayed; on cores kept busy it gets no time."""
     try:
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     except (AttributeError, OSError):

@@ -27,7 +27,7 @@ from sqlalchemy import update
 from sqlalchemy.orm import Session
 
 from app.storage.models import VideoRow
-from app.storage.video_encoder import Dropped, Encoded, End, Frames, Open, encode
+from app.storage.video_encoder import Dropped, Encoded, End, Frames, Open, Scheduling, encode
 
 log = logging.getLogger(__name__)
 REASON_LENGTH = VideoRow.__table__.c.reason.type.length
@@ -63,13 +63,17 @@ class _Encoder:
     """One encoder process and the thread that hears its closed videos."""
 
     def __init__(
-        self, root: Path, on_encoded: Callable[[Encoded], None], on_exit: Callable[[str], None]
+        self,
+        root: Path,
+        scheduling: Scheduling,
+        on_encoded: Callable[[Encoded], None],
+        on_exit: Callable[[str], None],
     ) -> None:
         their_inbox, self._inbox = _CONTEXT.Pipe(duplex=False)
         self._outbox, their_outbox = _CONTEXT.Pipe(duplex=False)
         self.process = _CONTEXT.Process(
             target=encode,
-            args=(root, their_inbox, their_outbox),
+            args=(root, their_inbox, their_outbox, scheduling),
             name="gyre-video-encoder",
             daemon=True,
         )
@@ -130,7 +134,7 @@ class VideoRecorder:
     """Hands runs' frames to an encoder process; `open`, `put` and `end` never block.
 
     `on_ended` hears each run's `VideoEnded` once its file is closed (on a thread of this
-    recorder's).
+    recorder's); `scheduling`: how the encoder shares a busy machine (`video_encoder`).
     """
 
     def __init__(
@@ -138,8 +142,10 @@ class VideoRecorder:
         root: Path,
         on_ended: Callable[[VideoEnded], None],
         max_backlog_bytes: int,
+        scheduling: Scheduling = "idle",
     ) -> None:
         self.root = root
+        self.scheduling = scheduling
         self._on_ended = on_ended
         self.max_backlog_bytes = max_backlog_bytes
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
@@ -234,7 +240,7 @@ class VideoRecorder:
             elif item.run_id not in self._encoding:
                 return
         if self._encoder is None or not self._encoder.running:
-            self._encoder = _Encoder(self.root, self._ended, self._encoder_exited)
+            self._encoder = _Encoder(self.root, self.scheduling, self._ended, self._encoder_exited)
         try:
             self._encoder.send(item, images)
         except OSError:

@@ -139,6 +139,7 @@ def base_url(frontend_dist: Path, server_dir: Path, database_url: str) -> Iterat
         "GYRE_TOKEN": OPERATOR_TOKEN,
         "GYRE_VIEWER_TOKEN": VIEWER_TOKEN,
         "GYRE_VIDEO": "on",  # as shipped, whatever the test that starts it: one server for all
+        "GYRE_VIDEO_ENCODER": "nice",  # not idle: on cores kept busy it would get no time
         "GYRE_VIDEO_DIR": str(server_dir / "videos"),
         # A whole 530-revolution run may wait for the encoder on a loaded machine: none dropped.
         "GYRE_VIDEO_MAX_BACKLOG_MB": "512",

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from app.config import Settings
 from app.control.programs import ScheduleProgram
 from app.rig.simulate import sim_session
 from app.storage.video import KEY_FRAME_INTERVAL, VideoWriter, read_video
@@ -19,6 +20,7 @@ from app.storage.video_recorder import VideoEnded, VideoRecorder
 from tests.waiting import wait_until
 
 PERIOD_S = 0.09
+# Their encoders niced, not idle: on cores kept busy an idle one gets no time (tests/conftest.py).
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -72,7 +74,7 @@ def test_behind_it_drops_whole_revolutions_and_counts_them_without_waiting(
     revolution = [(k, images[k]) for k in range(8)]
     budget = 2 * sum(image.nbytes for _, image in revolution)
     # Not started, it is stuck: a put that waited for it would never return.
-    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=budget)
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=budget, scheduling="nice")
     recorder.open(7, "sim/run-7.mp4", PERIOD_S)
     accepted = [recorder.put(7, [(8 * r + k, image) for k, image in revolution]) for r in range(5)]
     assert accepted == [True, True, False, False, False]
@@ -90,7 +92,7 @@ def test_a_video_that_cannot_be_written_ends_failed_with_the_reason(tmp_path: Pa
     (tmp_path / "sim").mkdir()
     (tmp_path / "sim" / "run-1.mp4").write_bytes(b"someone else's")
     ends = Ends()
-    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30)
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30, scheduling="nice")
     recorder.start()
     recorder.open(1, "sim/run-1.mp4", PERIOD_S)
     recorder.put(1, [(0, images[0])])
@@ -110,7 +112,7 @@ def test_an_encoder_that_dies_fails_its_videos_and_the_next_run_gets_a_new_one(
     tmp_path: Path, images
 ) -> None:
     ends = Ends()
-    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30)
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30, scheduling="nice")
     recorder.start()
     recorder.open(1, "sim/run-1.mp4", PERIOD_S)
     recorder.put(1, [(k, images[k]) for k in range(8)])
@@ -134,7 +136,7 @@ def test_an_encoder_given_no_time_is_killed_at_the_stop_and_its_videos_end_faile
 ) -> None:
     """A machine too busy to run the encoder: the stop waits its bound, not for ever."""
     ends = Ends()
-    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30)
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30, scheduling="nice")
     recorder.start()
     recorder.open(1, "sim/run-1.mp4", PERIOD_S)
     recorder.put(1, [(k, images[k]) for k in range(8)])
@@ -157,7 +159,7 @@ def test_an_encoder_given_no_time_is_killed_at_the_stop_and_its_videos_end_faile
 
 def test_a_run_without_a_frame_leaves_an_empty_video_and_no_file(tmp_path: Path) -> None:
     ends = Ends()
-    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**20)
+    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**20, scheduling="nice")
     recorder.start()
     recorder.open(3, "sim/run-3.mp4", PERIOD_S)
     recorder.end(3, 0)
@@ -204,3 +206,22 @@ def test_a_video_whose_server_was_killed_reads_up_to_its_last_fragment(
         decoded == list(range(len(decoded)))
         and len(decoded) >= len(frames) - 2 * KEY_FRAME_INTERVAL
     )
+
+
+def test_as_shipped_the_encoder_runs_only_on_time_nothing_else_wants(
+    tmp_path: Path, images
+) -> None:
+    assert Settings().video_encoder == "idle"
+    recorder = VideoRecorder(tmp_path, Ends(), max_backlog_bytes=2**20)
+    recorder.start()
+    recorder.open(1, "sim/run-1.mp4", PERIOD_S)
+    pid = wait_until(lambda: recorder.encoder_pid, bool, "the encoder process to start")
+    wait_until(lambda: os.sched_getscheduler(pid), lambda p: p == os.SCHED_IDLE, "SCHED_IDLE")
+    recorder.close()
+    niced = VideoRecorder(tmp_path, Ends(), max_backlog_bytes=2**20, scheduling="nice")
+    niced.start()
+    niced.open(2, "sim/run-2.mp4", PERIOD_S)
+    pid = wait_until(lambda: niced.encoder_pid, bool, "the niced encoder process to start")
+    wait_until(lambda: os.getpriority(os.PRIO_PROCESS, pid), lambda n: n == 10, "niceness 10")
+    assert os.sched_getscheduler(pid) == os.SCHED_OTHER
+    niced.close()
