@@ -31,6 +31,7 @@ from app.storage.models import FrameRow, Run, TransitionBlock, TransitionRow, Vi
 from app.storage.video import read_video
 from app.vision.thresholds import VisionThresholds
 from tests.video_frames import H_LOSS_PX, is_tie
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.video  # the test's servers keep their videos
 
@@ -77,6 +78,9 @@ def record(tmp_path: Path, thresholds: VisionThresholds, seed: int = 4) -> Recor
         seed=seed,
         fit_warm_up=False,
         video_max_backlog_mb=1024.0,  # the test's whole run fits: nothing dropped
+        # Niced, as tests/conftest.py has video tests' encoders (its env is not yet set for a
+        # module's fixture): on cores kept busy an idle one gets no time.
+        video_encoder="nice",
     )
     upgrade(settings.db_url)
     factory = make_session_factory(make_engine(settings.db_url))
@@ -89,8 +93,15 @@ def record(tmp_path: Path, thresholds: VisionThresholds, seed: int = 4) -> Recor
     with factory() as session:
         run = runs.start_exploration(session, service, {"schedule": "plan", "plan": PLAN})
     service.loop.run_until_idle()
-    service.close()
+    video = wait_until(lambda: video_of(factory, run.id), lambda v: v.status != "recording")
+    service.close()  # after the video's end: on a loaded machine the stop's bound could cut it
+    assert video.status == "complete", video.reason
     return Recorded(factory, run.id, settings.video_dir)
+
+
+def video_of(factory: sessionmaker, run_id: int) -> VideoRow:
+    with factory() as session:
+        return session.get(VideoRow, run_id)
 
 
 @pytest.fixture(scope="module")
