@@ -5,13 +5,14 @@ from __future__ import annotations
 import ipaddress
 import os
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 from sqlalchemy import make_url
 
 from app.shipped import ui_dir
+from app.storage.video_encoder import Scheduling
 
 WILDCARD_HOSTS = frozenset({"", "0.0.0.0", "::"})
 # A browser session ends this long after sign-in (a working day): a browser left signed in does
@@ -84,7 +85,7 @@ class Settings(BaseSettings):
         description="camera frames waiting for the video encoder, in MB of images; a revolution "
         "that would pass it is dropped from the video (counted: stats.video_dropped_frames)",
     )
-    video_encoder: Literal["idle", "nice"] = Field(
+    video_encoder: Scheduling = Field(
         "idle",
         description="how the video encoder shares a busy machine: idle, only on CPU time nothing "
         "else wants (SCHED_IDLE: the loop's ticks first; on cores kept busy the video drops "
