@@ -6,8 +6,9 @@ The listener's calls return at once: when the images waiting would pass the queu
 so that no tick is delayed by encoding. A video that fails to be written (disk full, say) ends
 `failed` with the reason; so does every video the encoder held if its process dies, and the
 next run's video starts a new one. The rig goes on either way: its rows are what every fit
-needs. The encoder runs only on CPU time nothing else wants, so on a machine kept busy it may
-not finish: the server's stop waits a bounded time, then ends what it still holds failed.
+needs. As shipped the encoder runs only on CPU time nothing else wants (`Scheduling`), so on a
+machine kept busy it may not finish: the server's stop waits a bounded time, then ends what it
+still holds failed.
 """
 
 from __future__ import annotations
