@@ -108,15 +108,22 @@ def test_a_video_that_cannot_be_written_ends_failed_with_the_reason(tmp_path: Pa
     assert not (tmp_path.parent / "outside.mp4").exists() and recorder.failures == 2
 
 
-def test_an_encoder_that_dies_fails_its_videos_and_the_next_run_gets_a_new_one(
-    tmp_path: Path, images
-) -> None:
-    ends = Ends()
+def encoding_run_1(
+    tmp_path: Path, ends: Ends, images: list[np.ndarray]
+) -> tuple[VideoRecorder, int]:
+    """A recorder whose encoder has run 1's first revolution, and that encoder's process id."""
     recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30, scheduling="nice")
     recorder.start()
     recorder.open(1, "sim/run-1.mp4", PERIOD_S)
     recorder.put(1, [(k, images[k]) for k in range(8)])
-    pid = wait_until(lambda: recorder.encoder_pid, bool, "the encoder process to start")
+    return recorder, wait_until(lambda: recorder.encoder_pid, bool, "the encoder process to start")
+
+
+def test_an_encoder_that_dies_fails_its_videos_and_the_next_run_gets_a_new_one(
+    tmp_path: Path, images
+) -> None:
+    ends = Ends()
+    recorder, pid = encoding_run_1(tmp_path, ends, images)
     os.kill(pid, signal.SIGKILL)
     wait_until(lambda: len(ends.ended), lambda n: n == 1, "run 1's video to end")
     recorder.put(1, [(k, images[k]) for k in range(8, 16)])  # its video has ended: not sent
@@ -136,11 +143,7 @@ def test_an_encoder_given_no_time_is_killed_at_the_stop_and_its_videos_end_faile
 ) -> None:
     """A machine too busy to run the encoder: the stop waits its bound, not for ever."""
     ends = Ends()
-    recorder = VideoRecorder(tmp_path, ends, max_backlog_bytes=2**30, scheduling="nice")
-    recorder.start()
-    recorder.open(1, "sim/run-1.mp4", PERIOD_S)
-    recorder.put(1, [(k, images[k]) for k in range(8)])
-    pid = wait_until(lambda: recorder.encoder_pid, bool, "the encoder process to start")
+    recorder, pid = encoding_run_1(tmp_path, ends, images)
     os.kill(pid, signal.SIGSTOP)  # scheduled no more, as under SCHED_IDLE on busy cores
     for r in range(1, 40):  # more than a pipe holds: the sender waits on a write
         recorder.put(1, [(8 * r + k, images[k % len(images)]) for k in range(8)])
