@@ -16,11 +16,9 @@ from app.learning.jsonable import array_from_json, from_json, to_json
 from app.learning.policies import TablePolicy, ThresholdPolicy
 from app.learning.solver import Solution, solve_average_reward
 from app.learning.threshold import Threshold, extract_threshold
-from app.learning.transitions import A0, A1, TransitionSet, as_feature_rows
+from app.learning.transitions import N_ACTIONS, TransitionSet, as_feature_rows
 from app.progress import SILENT, Progress
 
-# a0 and a1: a model always has both actions, an action absent from the data is unavailable.
-N_ACTIONS = max(A0, A1) + 1
 # A policy over more than H̄ is a table, never a threshold on H̄ (its states differ in the rest).
 NOT_A_THRESHOLD = Threshold(math.nan, False)
 PAPER_SEEDS = (0, 1, 2, 3, 4)

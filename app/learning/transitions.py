@@ -8,6 +8,8 @@ import numpy as np
 
 A0 = 0
 A1 = 1
+# a0 and a1: a learner always knows both actions; one absent from its data is unavailable.
+N_ACTIONS = max(A0, A1) + 1
 
 
 @dataclass(frozen=True, eq=False)
