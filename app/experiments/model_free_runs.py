@@ -71,6 +71,39 @@ class PPOPolicy:
         return int(action)
 
 
+class Trajectory:
+    """What an on-line learner met, revolution by revolution: the data its ε-greedy exploration
+    gathered, kept for a batch learner to learn from. A row is valid where both the revolution
+    it starts from and its own were measured (the environment's observation of an unmeasured
+    one is zeros)."""
+
+    def __init__(self) -> None:
+        self._rows: list[tuple] = []
+        self._episode = -1
+        self._index = 0
+        self._last: tuple[np.ndarray, bool] | None = None
+
+    def reset(self, obs: np.ndarray, info: dict[str, Any]) -> None:
+        self._episode += 1
+        self._index = 0
+        self._last = (np.asarray(obs, dtype=float), bool(info["valid"]))
+
+    def step(self, action: int, obs: np.ndarray, info: dict[str, Any]) -> None:
+        start, start_valid = self._last
+        following = np.asarray(obs, dtype=float)
+        valid = start_valid and bool(info["valid"])
+        run, index = self._episode, self._index
+        self._rows.append((start, action, following, info["cost"], run, index, valid))
+        self._index += 1
+        self._last = (following, bool(info["valid"]))
+
+    def transitions(self, revolutions: int) -> TransitionSet:
+        """The first `revolutions` transitions."""
+        rows = self._rows[:revolutions]
+        columns = [np.array(column) for column in zip(*rows, strict=True)]
+        return TransitionSet(*columns[:-1], valid=columns[-1].astype(bool))
+
+
 def grounding_sample(columns: Sequence[str], seed: int, k_max: int) -> TransitionSet:
     """The seed's first two probing runs (the paper's ≈ 530 revolutions) with these columns."""
     actions = probing_run(range(1, k_max + 1))
@@ -104,7 +137,28 @@ def learn_with_snapshots(
         env.close()
 
 
-def _tabular(env, sample, columns, grounding, n_states, seed, snapshots):
+def epsilon_greedy_trajectory(
+    columns: tuple[str, ...],
+    grounding: GroundingMethod,
+    n_states: int,
+    alpha: float,
+    seed: int,
+    revolutions: int,
+    k_max: int,
+) -> Trajectory:
+    """The first `revolutions` of the tabular Q-learner's run of `learn_with_snapshots` (the
+    same run: its ε-greedy actions, episodes and rigs), observing `columns`."""
+    env = BallSwingEnv(features=columns, alpha=alpha, max_revolutions=EPISODE_REVOLUTIONS)
+    trajectory = Trajectory()
+    try:
+        sample = grounding_sample(columns, seed, k_max)
+        _tabular(env, sample, columns, grounding, n_states, seed, [revolutions], trajectory)
+    finally:
+        env.close()
+    return trajectory
+
+
+def _tabular(env, sample, columns, grounding, n_states, seed, snapshots, trajectory=None):
     """Differential Q-learning on the model-based learner's grounding of the sample."""
     usable = sample.usable()
     exact = columns.index("prev_action") if "prev_action" in columns else None
@@ -117,6 +171,7 @@ def _tabular(env, sample, columns, grounding, n_states, seed, snapshots):
         lambda: TablePolicy(states, agent.greedy(), columns),
         seed,
         snapshots,
+        trajectory,
     )
 
 
@@ -144,19 +199,25 @@ def _td_run(
     snapshot: Callable[[], Policy],
     seed: int,
     snapshots: Sequence[int],
+    trajectory: Trajectory | None = None,
 ) -> list[tuple[int, Policy]]:
-    """Learn on-line for snapshots[-1] revolutions; no update crosses an episode's end."""
+    """Learn on-line for snapshots[-1] revolutions; no update crosses an episode's end. Every
+    revolution goes to `trajectory` too, if one is given."""
     wanted, taken = set(snapshots), []
-    obs, _ = env.reset(seed=run_seed(seed, LEARNING_RUN))
+    trajectory = trajectory or Trajectory()
+    obs, info = env.reset(seed=run_seed(seed, LEARNING_RUN))
+    trajectory.reset(obs, info)
     state = encode(obs)
     for revolution in range(1, max(snapshots) + 1):
         action = agent.act(state)
-        obs, reward, _, truncated, _ = env.step(action)
+        obs, reward, _, truncated, info = env.step(action)
+        trajectory.step(action, obs, info)
         following = encode(obs)
         agent.update(state, action, reward, following)
         state = following
         if truncated:
-            obs, _ = env.reset()
+            obs, info = env.reset()
+            trajectory.reset(obs, info)
             state = encode(obs)
         if revolution in wanted:
             taken.append((revolution, snapshot()))

@@ -1,10 +1,11 @@
 """The cells of a snapshot grid: each learner learns once per seed and is evaluated at every
 snapshot of its experience, so one run gives the whole learning curve.
 
-- The model-based learner explores by its scheme (app.experiments.exploration) up to its budget
-  (each run on a fresh rig from rest) and is fitted on the first `experience` revolutions, for
-  every α.
-- A model-free learner learns on-line, one run per α (its reward depends on α), and its greedy
+- A batch learner (the model-based one, or fitted Q iteration) gathers data by its scheme up to
+  its budget and learns from the first `experience` revolutions, for every α. The schemes of
+  app.experiments.exploration run each run on a fresh rig from rest; `epsilon_greedy` takes the
+  tabular Q-learner's experience at the cell's α, so its cells are one per α.
+- An on-line learner learns as it goes, one run per α (its reward depends on α), and its greedy
   policy is frozen at each snapshot (app.experiments.model_free_runs).
 
 Every policy is evaluated like the study's other cells: `grid.revolutions` from rest on the
@@ -16,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,11 +25,12 @@ import numpy as np
 
 from app.experiments.dataset import transitions_from_revolutions
 from app.experiments.exploration import exploration_runs
-from app.experiments.model_free_runs import learn_with_snapshots
+from app.experiments.model_free_runs import epsilon_greedy_trajectory, learn_with_snapshots
 from app.experiments.runs import EVALUATION_RUN, evaluate, run_seed
-from app.experiments.study_grid import Config, Grid
+from app.experiments.study_grid import ON_LINE, Config, Grid
 from app.learning import ThresholdPolicy, fit_model
 from app.learning.fit import FittedModel
+from app.learning.fitted_q import fitted_q
 from app.learning.policies import Policy, TablePolicy
 from app.learning.transitions import TransitionSet
 from app.vision.features import feature_columns
@@ -50,10 +52,11 @@ class CurveTask:
 
 
 def curve_tasks(grid: Grid, seeds: range) -> list[CurveTask]:
-    """A model-based task per configuration and seed; a model-free one per α too."""
+    """A task per configuration and seed; one per α too where the experience depends on α."""
     tasks = []
     for config in grid.configs():
-        alphas = [None] if config.learner == "model_based" else grid.alphas
+        per_alpha = config.learner in ON_LINE or config.exploration == "epsilon_greedy"
+        alphas = grid.alphas if per_alpha else [None]
         tasks += [CurveTask(config, seed, alpha) for seed in seeds for alpha in alphas]
     return tasks
 
@@ -64,8 +67,8 @@ def curve_rows(task: CurveTask, grid: Grid) -> list[dict[str, Any]]:
     config = task.config
     columns = feature_columns(config.features)
     snapshots = grid.snapshots_of(config)
-    if config.learner == "model_based":
-        rows = _model_based(config, columns, task.seed, snapshots, grid)
+    if config.learner not in ON_LINE:
+        rows = _batch(task, columns, snapshots, grid)
     else:
         learnt = learn_with_snapshots(
             config.learner,
@@ -85,23 +88,49 @@ def curve_rows(task: CurveTask, grid: Grid) -> list[dict[str, Any]]:
     return clock.share(rows)
 
 
-def _model_based(
-    config: Config, columns: tuple[str, ...], seed: int, snapshots: Sequence[int], grid: Grid
+def _batch(
+    task: CurveTask, columns: tuple[str, ...], snapshots: Sequence[int], grid: Grid
 ) -> list[dict[str, Any]]:
-    """Exploration runs up to the budget, fitted on each snapshot's first revolutions, every α."""
-    runs = exploration_runs(config, seed, grid.k_max)
+    """The scheme's data up to the budget, learnt from at each snapshot's first revolutions (for
+    the task's α, or every α)."""
+    config, seed = task.config, task.seed
+    alphas = grid.alphas if task.alpha is None else [task.alpha]
+    experience_of = _experience(task, columns, grid)
+    rows, evaluated = [], []
+    for experience in snapshots:
+        transitions = experience_of(experience)
+        for alpha in alphas:
+            if config.learner == "fitted_q":
+                policy, r_hat = fitted_q(transitions, alpha, columns, random_state=seed), math.nan
+            else:
+                model = fit_cell(transitions, alpha, config, grid)
+                policy, r_hat = model.policy(), model.policy_r_hat
+            summary = evaluation_of(policy, evaluated, grid, seed).summary(alpha)
+            rows.append(_row(config, seed, alpha, experience, summary, r_hat, policy))
+    return rows
+
+
+def _experience(
+    task: CurveTask, columns: tuple[str, ...], grid: Grid
+) -> Callable[[int], TransitionSet]:
+    """The transitions of the first so many revolutions of the cell's data, up to its budget."""
+    config = task.config
+    if config.exploration == "epsilon_greedy":
+        trajectory = epsilon_greedy_trajectory(
+            columns,
+            config.grounding,
+            config.n_states,
+            task.alpha,
+            task.seed,
+            config.budget,
+            grid.k_max,
+        )
+        return trajectory.transitions
+    runs = exploration_runs(config, task.seed, grid.k_max)
     recorded: list[list] = []
     while sum(map(len, recorded)) < config.budget:
         recorded.append(next(runs))
-    rows, evaluated = [], []
-    for experience in snapshots:
-        transitions = transitions_from_revolutions(_first(recorded, experience), columns)
-        for alpha in grid.alphas:
-            model = fit_cell(transitions, alpha, config, grid)
-            policy = model.policy()
-            summary = evaluation_of(policy, evaluated, grid, seed).summary(alpha)
-            rows.append(_row(config, seed, alpha, experience, summary, model.policy_r_hat, policy))
-    return rows
+    return lambda experience: transitions_from_revolutions(_first(recorded, experience), columns)
 
 
 def _first(runs: Sequence[list], revolutions: int) -> list[list]:

@@ -23,15 +23,18 @@ from app.vision.features import FEATURE_GROUPS, feature_columns
 
 Axis = Literal["features", "grounding", "n_states", "budget", "learner", "exploration"]
 AXES: tuple[Axis, ...] = ("features", "grounding", "n_states", "budget", "learner", "exploration")
-# model_based: the paper's (explore with the probing schedule, then fit); the rest are
-# app.learning.model_free's, and PPO of Stable-Baselines3 (the optional extra gyre[rl]).
-Learner = Literal["model_based", "q_learning", "tile_q", "ppo"]
-MODEL_FREE: tuple[Learner, ...] = ("q_learning", "tile_q", "ppo")
-# How the model-based learner's data is gathered (app.experiments.exploration): the paper's
-# probing schedule, random actions, or optimism for rarely tried state–action pairs. A model-free
-# learner explores on-line by its own ε-greedy rule, so it takes the default alone.
-Exploration = Literal["probing", "random", "optimistic"]
-EXPLORATIONS: tuple[Exploration, ...] = ("probing", "random", "optimistic")
+# Batch learners learn from the data their exploration gathered: model_based, the paper's (ground,
+# count, solve), and fitted_q (app.learning.fitted_q, model-free). On-line learners explore by
+# their own ε-greedy rule: app.learning.model_free's, and PPO of Stable-Baselines3 (gyre[rl]).
+Learner = Literal["model_based", "fitted_q", "q_learning", "tile_q", "ppo"]
+BATCH: tuple[Learner, ...] = ("model_based", "fitted_q")
+ON_LINE: tuple[Learner, ...] = ("q_learning", "tile_q", "ppo")
+# How a batch learner's data is gathered (app.experiments.exploration): the paper's probing
+# schedule, random actions, optimism for rarely tried state–action pairs, or, in a snapshot grid,
+# the ε-greedy experience of the tabular Q-learner of the cell's states (the on-line learner's own
+# data, at the cell's α). An on-line learner takes the default alone.
+Exploration = Literal["probing", "random", "optimistic", "epsilon_greedy"]
+EXPLORATIONS: tuple[Exploration, ...] = ("probing", "random", "optimistic", "epsilon_greedy")
 MAX_PROBING_RUNS = 64
 MAX_EXPERIENCE = 100_000
 
@@ -126,11 +129,13 @@ class Grid(BaseModel):
     @model_validator(mode="after")
     def _budgets(self) -> Grid:
         for config in self.configs():
-            if self.snapshots is None and config.learner in MODEL_FREE:
+            if self.snapshots is None and config.learner != "model_based":
                 raise ValueError(f"learner {config.learner!r} needs a grid with snapshots")
-            if config.learner in MODEL_FREE and config.exploration != "probing":
+            if self.snapshots is None and config.exploration == "epsilon_greedy":
+                raise ValueError("exploration 'epsilon_greedy' needs a grid with snapshots")
+            if config.learner in ON_LINE and config.exploration != "probing":
                 raise ValueError(
-                    f"exploration {config.exploration!r} is for the model-based learner; "
+                    f"exploration {config.exploration!r} is for the batch learners {BATCH}; "
                     f"{config.learner!r} explores on-line (put it in a sweep of its own)"
                 )
             if self.snapshots is None and config.budget > MAX_PROBING_RUNS:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from app.experiments.model_free_runs import learn_with_snapshots
+from app.experiments.model_free_runs import epsilon_greedy_trajectory, learn_with_snapshots
 from app.experiments.study import run_study
 from app.experiments.study_curves_report import experience_to_within, within_markdown
 from app.experiments.study_grid import load_grid
@@ -81,3 +81,56 @@ def test_a_snapshot_grid_gives_every_learner_a_point_per_snapshot(tmp_path):
     table = within_markdown(rows, grid.alphas)
     assert table.count("\n") == 2 + 2  # header, rule, one line per learner
     assert "q_learning (h_bar, kmeans, N_s=4) | 1 | 2 |" in table
+
+
+BATCH = """
+alphas = [1.0, 2.0]
+seeds = 2
+k_max = 2
+revolutions = 30
+fit_seeds = 1
+n_states = 4
+budget = 120
+oracle_thresholds = [26.0, 27.5]
+snapshots = [60, 120]
+
+[[sweeps]]
+name = "fitted Q on the probing schedule's data"
+learner = ["fitted_q"]
+
+[[sweeps]]
+name = "the model-based learner on the tabular Q-learner's experience"
+exploration = ["epsilon_greedy"]
+"""
+
+
+@pytest.mark.slow
+def test_the_q_learners_experience_repeats_grows_by_prefix_and_starts_at_rest():
+    long = epsilon_greedy_trajectory(("h_bar",), "kmeans", 4, 1.0, 3, 120, 2).transitions
+    short = epsilon_greedy_trajectory(("h_bar",), "kmeans", 4, 1.0, 3, 120, 2).transitions(60)
+    np.testing.assert_array_equal(long(60).action, short.action)
+    np.testing.assert_array_equal(long(60).features, short.features)
+    first = long(120)
+    assert len(first) == 120 and set(np.unique(first.action)) <= {0, 1}
+    within = first.run[1:] == first.run[:-1]  # each row's successor starts the next row
+    np.testing.assert_array_equal(first.features[:-1][within], first.start[1:][within])
+    assert first.start[0, 0] < 10.0  # from rest
+
+
+@pytest.mark.slow
+def test_batch_learners_learn_from_the_probing_data_or_the_q_learners_experience(tmp_path):
+    path = tmp_path / "grid.toml"
+    path.write_text(BATCH)
+    grid = load_grid(path)
+    rows = run_study(grid, tmp_path / "batch", jobs=2)
+    lines = {(r["learner"], r["exploration"]) for r in rows}
+    assert lines == {("fitted_q", "probing"), ("model_based", "epsilon_greedy")}
+    assert len(rows) == 2 * 2 * 2 * 2  # two learners × two snapshots × two α × two seeds
+    for row in rows:
+        assert math.isnan(row["r_hat"]) == (row["learner"] == "fitted_q")
+        assert np.isfinite(row["r_bar"]) and row["regret"] == pytest.approx(
+            row["best_r_bar"] - row["r_bar"]
+        )
+    table = within_markdown(rows, grid.alphas)
+    assert "fitted_q (h_bar, probing) | 1 |" in table
+    assert "model_based (h_bar, kmeans, N_s=4, epsilon_greedy) | 2 |" in table

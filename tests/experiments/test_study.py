@@ -163,7 +163,7 @@ def test_exploration_is_an_axis_and_part_of_each_cells_key():
     assert schemes[(("h_bar",), 1)] == schemes[(("h_bar",), 4)] == schemes[(("h_bar",), 2)]
     probing = Config(("h_bar",), "kmeans", 10, 2)
     keys = {LearnerTask(replace(probing, exploration=e), 0).key for e in EXPLORATIONS}
-    assert len(keys) == 3  # cached cells of one scheme are never another's
+    assert len(keys) == len(EXPLORATIONS)  # cached cells of one scheme are never another's
 
 
 @pytest.mark.parametrize(
@@ -180,6 +180,8 @@ def test_exploration_is_an_axis_and_part_of_each_cells_key():
         ("snapshots = [100, 1000]\nbudget = 50\n[[sweeps]]\nname = 'x'\n", "budget"),
         ("snapshots = [0]\nbudget = 50\n[[sweeps]]\nname = 'x'\n", "snapshots"),
         ("[[sweeps]]\nname = 'x'\nlearner = ['dqn']\n", "learner"),
+        ("[[sweeps]]\nname = 'x'\nlearner = ['fitted_q']\n", "snapshots"),
+        ("[[sweeps]]\nname = 'x'\nexploration = ['epsilon_greedy']\n", "snapshots"),
     ],
 )
 def test_a_bad_learner_axis_names_the_key(tmp_path, text, key):
