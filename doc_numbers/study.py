@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pyarrow.csv
 
-from app.experiments.study_report import mean_ci
+from app.experiments.study_report import TOLERANCE, mean_ci, relative_regrets
 from doc_numbers.registry import exists, floats, renderer
 
 CONFIG = ("learner", "features", "grounding", "n_states", "exploration", "budget")
@@ -39,7 +39,6 @@ UNDER = {
     "optimistic": "under optimistic exploration",
 }
 PAPER_BUDGET = 2
-TOLERANCE = 0.03
 
 Key = tuple[str, str, str, int, str, int]
 
@@ -154,7 +153,7 @@ def _table(lines: list[str]) -> str:
 def _within(study: Study, key: Key, alpha: float) -> bool:
     """Whether the mean relative regret over seeds is within 3 % of the best fixed threshold."""
     cells = study.of(key, alpha).values()
-    return float(np.mean([c["regret"] / abs(c["best_r_bar"]) for c in cells])) <= TOLERANCE
+    return float(np.mean(relative_regrets(list(cells)))) <= TOLERANCE
 
 
 @renderer("study.yardstick")

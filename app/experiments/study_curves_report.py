@@ -12,10 +12,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-from app.experiments.study_report import mean_ci
+from app.experiments.study_report import TOLERANCE, mean_ci, relative_regrets
 
 REVOLUTION_S = 0.72
-TOLERANCE = 0.03
 # The figure's axis spans the experiment's range even where a learner stopped short of it.
 AXIS_REVOLUTIONS = (80, 125_000)
 PAPER_REVOLUTIONS = 530
@@ -34,7 +33,7 @@ def curves(rows: Sequence[dict[str, Any]], alpha: float) -> dict[tuple, dict[int
 
 def relative_regret(cells: Sequence[dict[str, Any]]) -> float:
     """The mean over seeds of (R̄ of the best fixed threshold − R̄) / R̄ of that threshold."""
-    return float(np.mean([c["regret"] / abs(c["best_r_bar"]) for c in cells]))
+    return float(np.mean(relative_regrets(cells)))
 
 
 def experience_to_within(points: dict[int, list[dict]], tolerance: float = TOLERANCE) -> int | None:
@@ -53,28 +52,33 @@ def label(key: tuple) -> str:
         return f"{learner} ({features}, {grounding}, N_s={n_states}, {exploration})"
     if learner == "q_learning":
         return f"{learner} ({features}, {grounding}, N_s={n_states})"
+    if learner == "fitted_q":
+        return f"{learner} ({features}, {exploration})"
     return f"{learner} ({features})"
 
 
 def within_markdown(rows: Sequence[dict[str, Any]], alphas: Sequence[float]) -> str:
-    """The table of revolutions (and robot time) each learner needs to come within 3 %."""
+    """The table of revolutions (and robot time) each learner needs to come within 3 % on the
+    mean over seeds, and at its most experience the mean and median relative regret and how
+    many seeds are within (outcomes can be bimodal: a mean can hide them)."""
     lines = [
         f"| learner | α | seeds | revolutions to within {TOLERANCE:.0%} | robot time | "
-        "regret at the most experience |",
-        "|---|---|---|---|---|---|",
+        f"regret at the most experience | median regret | seeds within {TOLERANCE:.0%} |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for alpha in alphas:
         for key, points in curves(rows, alpha).items():
             reached = experience_to_within(points)
             most = max(points)
-            seeds = len(points[most])
+            regrets = relative_regrets(points[most])
             if reached is None:
                 when, robot = f"not within {most:,}", "—"
             else:
                 when, robot = f"{reached:,}", _duration(reached * REVOLUTION_S)
             lines.append(
-                f"| {label(key)} | {alpha:g} | {seeds} | {when} | {robot} | "
-                f"{relative_regret(points[most]):+.1%} |"
+                f"| {label(key)} | {alpha:g} | {len(regrets)} | {when} | {robot} | "
+                f"{regrets.mean():+.1%} | {np.median(regrets):+.1%} | "
+                f"{np.sum(regrets <= TOLERANCE)}/{len(regrets)} |"
             )
     return "\n".join(lines) + "\n"
 

@@ -15,6 +15,8 @@ import pyarrow.parquet
 from matplotlib.figure import Figure
 from scipy.stats import bootstrap
 
+from app.experiments.study_grid import ON_LINE
+
 CONFIG_COLUMNS = ("learner", "features", "grounding", "n_states", "exploration", "budget", "alpha")
 # Learners whose state is not grounded: their grounding and N_s mean nothing (the summary's "—").
 UNGROUNDED = ("tile_q", "ppo")
@@ -26,6 +28,8 @@ SUMMARY_COLUMNS = (
     ("regret", "regret"),
 )
 BOOTSTRAP_RESAMPLES = 2000
+# A learner "within 3 %": its R̄ at most 3 % below the best fixed threshold's, at its α and seed.
+TOLERANCE = 0.03
 
 
 def write_cells(
@@ -45,6 +49,11 @@ def groups(rows: Sequence[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
     for row in sorted(rows, key=lambda r: tuple(r[c] for c in CONFIG_COLUMNS)):
         grouped.setdefault(tuple(row[c] for c in CONFIG_COLUMNS), []).append(row)
     return grouped
+
+
+def relative_regrets(cells: Sequence[dict[str, Any]]) -> np.ndarray:
+    """(R̄ of the best fixed threshold − R̄) / R̄ of that threshold, per cell (seed)."""
+    return np.array([c["regret"] / abs(c["best_r_bar"]) for c in cells], dtype=float)
 
 
 def mean_ci(values: Sequence[float], seed: int = 0) -> tuple[float, float, float]:
@@ -73,20 +82,23 @@ def summary_markdown(rows: Sequence[dict[str, Any]], command: str) -> str:
         "",
         "| learner | features | grounding | N_s | exploration | budget | α | seeds | "
         + " | ".join(label for _, label in SUMMARY_COLUMNS)
-        + " | threshold policies |",
-        "|---|---|---|---|---|---|---|---|" + "---|" * len(SUMMARY_COLUMNS) + "---|",
+        + f" | R̄ median | seeds within {TOLERANCE:.0%} | threshold policies |",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(SUMMARY_COLUMNS) + "---|---|---|",
     ]
     for key, cells in groups(rows).items():
         learner, features, grounding, n_states, exploration, budget, alpha = key
         if learner in UNGROUNDED:
             grounding, n_states = "—", "—"
-        if learner != "model_based":
+        if learner in ON_LINE:
             exploration = "on-line"
         stats = [_cell(mean_ci([c[column] for c in cells])) for column, _ in SUMMARY_COLUMNS]
+        median = float(np.median([c["r_bar"] for c in cells]))
+        within = int(np.sum(relative_regrets(cells) <= TOLERANCE))
         thresholds = sum(bool(c["is_threshold"]) for c in cells)
         lines.append(
             f"| {learner} | {features} | {grounding} | {n_states} | {exploration} | {budget} | "
-            f"{alpha:g} | {len(cells)} | " + " | ".join(stats) + f" | {thresholds}/{len(cells)} |"
+            f"{alpha:g} | {len(cells)} | " + " | ".join(stats) + f" | {median:.3f} | "
+            f"{within}/{len(cells)} | {thresholds}/{len(cells)} |"
         )
     return "\n".join(lines) + "\n"
 

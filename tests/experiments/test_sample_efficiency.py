@@ -44,6 +44,14 @@ def test_the_experience_to_within_3_percent_is_where_the_curve_stays_within():
     assert experience_to_within(points, tolerance=0.25) == 100
 
 
+def test_the_3_percent_table_gives_the_median_and_the_seeds_within_beside_the_mean():
+    line = {"learner": "ppo", "features": "h_bar+h_std", "grounding": "kmeans", "n_states": 10}
+    line |= {"exploration": "probing", "alpha": 2.0}
+    rows = [line | cell(10_000, r) for r in (19.9, 19.5, 19.8, 10.0, 19.9)]
+    (row,) = within_markdown(rows, [2.0]).splitlines()[2:]
+    assert row == "| ppo (h_bar+h_std) | 2 | 5 | not within 10,000 | — | +10.9% | +1.0% | 4/5 |"
+
+
 def frozen(learner: str, snapshots: list[int]) -> list:
     return learn_with_snapshots(learner, ("h_bar", "h_std"), "kmeans", 4, 1.0, 3, snapshots, 2)
 

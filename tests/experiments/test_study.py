@@ -83,6 +83,21 @@ def test_each_cell_meets_the_best_threshold_of_its_alpha_and_seed():
     assert cheap["r_hat_error"] == pytest.approx(1.0 / 25.0)
 
 
+def test_a_bimodal_learner_shows_its_median_and_how_many_seeds_came_within_3_percent():
+    """Two seeds near the best threshold and one that never lifts the ball: the mean alone
+    would read as a learner 30 % short everywhere."""
+    config = {"learner": "q_learning", "features": "h_bar", "grounding": "kmeans"}
+    config |= {"n_states": 10, "exploration": "probing", "budget": 1000, "alpha": 1.0}
+    cells = [
+        config
+        | {"seed": s, "r_bar": r, "h_bar": r, "c_bar": 0.0, "r_hat_error": math.nan}
+        | {"regret": 24.5 - r, "best_r_bar": 24.5, "is_threshold": False}
+        for s, r in enumerate([24.4, 24.0, 3.0])
+    ]
+    (line,) = [row for row in summary_markdown(cells, "gyre study").splitlines() if "q_lea" in row]
+    assert line.endswith("| 24.000 | 2/3 | 0/3 |") and "| on-line |" in line
+
+
 def test_mean_ci_covers_the_mean_of_its_seeds():
     mean, low, high = mean_ci([20.0, 21.0, 22.0, 23.0, 24.0, 20.5, 22.5, 21.5, 23.5, 22.0])
     assert mean == pytest.approx(22.0)
