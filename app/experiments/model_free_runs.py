@@ -20,6 +20,7 @@ import numpy as np
 from app.control.schedules import probing_run
 from app.envs import BallSwingEnv
 from app.experiments.dataset import transitions_from_revolutions
+from app.experiments.learner_settings import UNTUNED, LearnerSettings
 from app.experiments.runs import explore_run, run_seed
 from app.learning.fit import PAPER_N_INIT
 from app.learning.grounding import GroundingMethod, ground
@@ -120,18 +121,19 @@ def learn_with_snapshots(
     seed: int,
     snapshots: Sequence[int],
     k_max: int,
+    settings: LearnerSettings = UNTUNED,
 ) -> list[tuple[int, Policy]]:
     """(experience, greedy policy) at each snapshot of one learning run of `snapshots[-1]`
-    revolutions; `learner` is "q_learning", "tile_q" or "ppo"."""
+    revolutions; `learner` is "q_learning", "tile_q" or "ppo", with its `settings`."""
     env = BallSwingEnv(features=columns, alpha=alpha, max_revolutions=EPISODE_REVOLUTIONS)
     try:
         if learner == "ppo":
-            return _ppo(env, columns, seed, snapshots)
+            return _ppo(env, columns, seed, snapshots, settings)
         sample = grounding_sample(columns, seed, k_max)
         if learner == "q_learning":
-            return _tabular(env, sample, columns, grounding, n_states, seed, snapshots)
+            return _tabular(env, sample, columns, grounding, n_states, seed, snapshots, settings)
         if learner == "tile_q":
-            return _tile_coded(env, sample, columns, seed, snapshots)
+            return _tile_coded(env, sample, columns, seed, snapshots, settings)
         raise ValueError(f"unknown model-free learner {learner!r}")
     finally:
         env.close()
@@ -145,25 +147,30 @@ def epsilon_greedy_trajectory(
     seed: int,
     revolutions: int,
     k_max: int,
+    settings: LearnerSettings = UNTUNED,
 ) -> Trajectory:
     """The first `revolutions` of the tabular Q-learner's run of `learn_with_snapshots` (the
-    same run: its ε-greedy actions, episodes and rigs), observing `columns`."""
+    same run: its ε-greedy actions, episodes and rigs, its `settings`), observing `columns`."""
     env = BallSwingEnv(features=columns, alpha=alpha, max_revolutions=EPISODE_REVOLUTIONS)
     trajectory = Trajectory()
     try:
         sample = grounding_sample(columns, seed, k_max)
-        _tabular(env, sample, columns, grounding, n_states, seed, [revolutions], trajectory)
+        _tabular(
+            env, sample, columns, grounding, n_states, seed, [revolutions], settings, trajectory
+        )
     finally:
         env.close()
     return trajectory
 
 
-def _tabular(env, sample, columns, grounding, n_states, seed, snapshots, trajectory=None):
+def _tabular(env, sample, columns, grounding, n_states, seed, snapshots, settings, trajectory=None):
     """Differential Q-learning on the model-based learner's grounding of the sample."""
     usable = sample.usable()
     exact = columns.index("prev_action") if "prev_action" in columns else None
     states = ground(sample.start[usable], n_states, grounding, 0, PAPER_N_INIT, exact)
-    agent = DifferentialQLearning(n_states=states.n_states, random_state=seed)
+    agent = DifferentialQLearning(
+        n_states=states.n_states, random_state=seed, **settings.q_learning.learner_kwargs()
+    )
     return _td_run(
         env,
         agent,
@@ -175,13 +182,14 @@ def _tabular(env, sample, columns, grounding, n_states, seed, snapshots, traject
     )
 
 
-def _tile_coded(env, sample, columns, seed, snapshots):
+def _tile_coded(env, sample, columns, seed, snapshots, settings):
     """Tile-coded differential Q-learning over the box the sample's features span."""
     usable = sample.features[sample.usable()]
     low, high = usable.min(axis=0), usable.max(axis=0)
     high = np.where(high > low, high, low + 1.0)
-    coder = TileCoder(tuple(low), tuple(high))
-    agent = TileCodedQLearning(coder=coder, random_state=seed)
+    tile = settings.tile_q
+    coder = TileCoder(tuple(low), tuple(high), tile.tiles_per_dim, tile.n_tilings)
+    agent = TileCodedQLearning(coder=coder, random_state=seed, **tile.learner_kwargs())
     return _td_run(
         env,
         agent,
@@ -224,20 +232,24 @@ def _td_run(
     return taken
 
 
-def _ppo(env, columns, seed, snapshots):
+def _ppo(env, columns, seed, snapshots, settings):
     """PPO (Stable-Baselines3, MlpPolicy) with normalised observations and rewards."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     torch.set_num_threads(1)  # one study task per core
-    vector = VecNormalize(DummyVecEnv([lambda: env]))
+    vector = VecNormalize(DummyVecEnv([lambda: env]), gamma=settings.ppo.gamma)
     vector.seed(run_seed(seed, LEARNING_RUN))
     model = PPO(
         "MlpPolicy",
         vector,
         n_steps=PPO_ROLLOUT,
         batch_size=PPO_BATCH,
+        learning_rate=settings.ppo.learning_rate,
+        gamma=settings.ppo.gamma,
+        ent_coef=settings.ppo.ent_coef,
+        n_epochs=settings.ppo.n_epochs,
         seed=seed,
         device="cpu",
         verbose=0,

@@ -38,26 +38,30 @@ from app.vision.features import feature_columns
 
 @dataclass(frozen=True)
 class CurveTask:
-    """One configuration on one seed, learning up to its budget; alpha None: every α at once."""
+    """One configuration on one seed, learning up to its budget; alpha None: every α at once.
+    settings: the hyperparameters the grid sets for it (Grid.settings_key), part of its key."""
 
     config: Config
     seed: int
     alpha: float | None
+    settings: tuple[tuple[str, Any], ...] = ()
 
     @property
     def key(self) -> str:
-        digest = hashlib.sha1(repr(self.config).encode()).hexdigest()[:12]
+        identity = repr(self.config) + (repr(self.settings) if self.settings else "")
+        digest = hashlib.sha1(identity.encode()).hexdigest()[:12]
         alpha = "all" if self.alpha is None else f"{self.alpha:g}"
         return f"curve-s{self.seed}-a{alpha}-{digest}"
 
 
-def curve_tasks(grid: Grid, seeds: range) -> list[CurveTask]:
+def curve_tasks(grid: Grid, seeds: Sequence[int]) -> list[CurveTask]:
     """A task per configuration and seed; one per α too where the experience depends on α."""
     tasks = []
     for config in grid.configs():
         per_alpha = config.learner in ON_LINE or config.exploration == "epsilon_greedy"
         alphas = grid.alphas if per_alpha else [None]
-        tasks += [CurveTask(config, seed, alpha) for seed in seeds for alpha in alphas]
+        settings = grid.settings_key(config)
+        tasks += [CurveTask(config, seed, alpha, settings) for seed in seeds for alpha in alphas]
     return tasks
 
 
@@ -79,6 +83,7 @@ def curve_rows(task: CurveTask, grid: Grid) -> list[dict[str, Any]]:
             task.seed,
             snapshots,
             grid.k_max,
+            grid.settings,
         )
         evaluated: list = []
         rows = []
@@ -101,7 +106,8 @@ def _batch(
         transitions = experience_of(experience)
         for alpha in alphas:
             if config.learner == "fitted_q":
-                policy, r_hat = fitted_q(transitions, alpha, columns, random_state=seed), math.nan
+                settings = grid.settings.fitted_q.fitted_q_settings()
+                policy, r_hat = fitted_q(transitions, alpha, columns, settings, seed), math.nan
             else:
                 model = fit_cell(transitions, alpha, config, grid)
                 policy, r_hat = model.policy(), model.policy_r_hat
@@ -124,6 +130,7 @@ def _experience(
             task.seed,
             config.budget,
             grid.k_max,
+            grid.settings,
         )
         return trajectory.transitions
     runs = exploration_runs(config, task.seed, grid.k_max)

@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from app.experiments.learner_settings import LearnerSettings
 from app.learning.grounding import GroundingMethod
 from app.vision.features import FEATURE_GROUPS, feature_columns
 
@@ -111,6 +112,8 @@ class Grid(BaseModel):
     )
     # Revolutions of experience at which each learner is evaluated (a learning-curve grid).
     snapshots: list[int] | None = Field(None, min_length=1)
+    # Each learner's hyperparameters ([settings.q_learning] …), its own defaults where unset.
+    settings: LearnerSettings = LearnerSettings()
     sweeps: list[Sweep] = Field(min_length=1)
 
     @field_validator("features")
@@ -157,6 +160,16 @@ class Grid(BaseModel):
                 names = tuple(n for n in FEATURE_GROUPS if n in feature_columns_of(features))
                 found[Config(names, grounding, n_states, budget, learner, exploration)] = None
         return list(found)
+
+    def settings_key(self, config: Config) -> tuple[tuple[str, Any], ...]:
+        """The settings a configuration's cells depend on that the grid sets (none: ()): its
+        learner's, and for ε-greedy experience the tabular Q-learner's whose it is."""
+        given = self.settings.given(config.learner)
+        if config.exploration == "epsilon_greedy" and (
+            explorer := self.settings.given("q_learning")
+        ):
+            given += (("q_learning", explorer),)
+        return given
 
     def snapshots_of(self, config: Config) -> list[int]:
         """The revolutions of experience at which a configuration is evaluated (its budget last)."""

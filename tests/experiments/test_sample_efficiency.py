@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from app.experiments.learner_settings import LearnerSettings, TileSettings
 from app.experiments.model_free_runs import epsilon_greedy_trajectory, learn_with_snapshots
 from app.experiments.study import run_study
 from app.experiments.study_curves_report import experience_to_within, within_markdown
@@ -54,6 +55,15 @@ def test_the_3_percent_table_gives_the_median_and_the_seeds_within_beside_the_me
 
 def frozen(learner: str, snapshots: list[int]) -> list:
     return learn_with_snapshots(learner, ("h_bar", "h_std"), "kmeans", 4, 1.0, 3, snapshots, 2)
+
+
+def test_the_tile_coders_settings_reach_its_learner():
+    settings = LearnerSettings(tile_q=TileSettings(tiles_per_dim=3, n_tilings=2, step_size=0.1))
+    ((_, policy),) = learn_with_snapshots(
+        "tile_q", ("h_bar",), "kmeans", 4, 1.0, 0, [5], 2, settings
+    )
+    assert (policy.coder.tiles_per_dim, policy.coder.n_tilings) == (3, 2)
+    assert policy.weights.shape == (2, 2 * (3 + 1))
 
 
 @pytest.mark.slow

@@ -11,7 +11,7 @@ import pyarrow.csv
 import pyarrow.parquet
 import pytest
 
-from app.experiments.study import LearnerTask, compare_with_oracle, run_study
+from app.experiments.study import LearnerTask, compare_with_oracle, run_study, tasks_of
 from app.experiments.study_grid import EXPLORATIONS, Config, GridError, load_grid
 from app.experiments.study_report import mean_ci, summary_markdown
 
@@ -202,6 +202,50 @@ def test_exploration_is_an_axis_and_part_of_each_cells_key():
 def test_a_bad_learner_axis_names_the_key(tmp_path, text, key):
     with pytest.raises(GridError, match=key):
         load_grid(write(tmp_path, text))
+
+
+SETTINGS_GRID = """
+snapshots = [100]
+budget = 100
+[[sweeps]]
+name = "every learner"
+learner = ["model_based", "q_learning", "tile_q"]
+[[sweeps]]
+name = "the model-based learner on the Q-learner's experience"
+exploration = ["epsilon_greedy"]
+"""
+
+
+def keys(grid) -> dict[tuple[str, str], set[str]]:
+    found: dict[tuple[str, str], set[str]] = {}
+    for task in tasks_of(grid):
+        if hasattr(task, "config"):
+            found.setdefault((task.config.learner, task.config.exploration), set()).add(task.key)
+    return found
+
+
+def test_a_learners_settings_are_part_of_its_cells_and_of_no_other_learners(tmp_path):
+    untuned = keys(load_grid(write(tmp_path, SETTINGS_GRID)))
+    tuned = load_grid(
+        write(tmp_path, SETTINGS_GRID + "[settings.q_learning]\nstep_size = 0.3\nepsilon = 0.2\n")
+    )
+    assert tuned.settings.q_learning.step_size == 0.3
+    changed = {line for line, cells in keys(tuned).items() if cells != untuned[line]}
+    # epsilon = 0.2 is the default: only the step size counts, where the Q-learner acts.
+    assert changed == {("q_learning", "probing"), ("model_based", "epsilon_greedy")}
+
+
+@pytest.mark.parametrize(
+    "table, key",
+    [
+        ("[settings.q_learning]\nstep = 0.3\n", "step"),
+        ("[settings.ppo]\ngamma = 1.0\n", "gamma"),
+        ("[settings.dqn]\nlr = 1\n", "dqn"),
+    ],
+)
+def test_a_bad_setting_names_its_key(tmp_path, table, key):
+    with pytest.raises(GridError, match=key):
+        load_grid(write(tmp_path, SETTINGS_GRID + table))
 
 
 def test_a_snapshot_grid_evaluates_each_learner_up_to_its_own_budget(tmp_path):
