@@ -20,6 +20,7 @@ COMMANDS = {
     "evaluate": "app.commands.evaluate:evaluate",
     "reproduce": "app.commands.reproduce:reproduce",
     "study": "app.commands.study:study",
+    "tune": "app.commands.tune:tune",
     "revision": "app.commands.revision:revision",
     "jog": "app.commands.jog:jog_command",
     "export": "app.commands.datasets:export",

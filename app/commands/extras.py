@@ -8,7 +8,7 @@ import importlib
 import typer
 
 EXTRAS: dict[str, tuple[str, ...]] = {
-    "study": ("dask", "distributed", "matplotlib", "gymnasium"),
+    "study": ("dask", "distributed", "matplotlib", "gymnasium", "optuna"),
     "gym": ("gymnasium",),
     "rl": ("gymnasium", "stable_baselines3", "torch"),
 }

@@ -1,0 +1,222 @@
+"""`gyre tune`: a learner's few hyperparameters searched by Optuna (TPE) on seeds kept apart from
+the ones a study reports, so no reported number is a tuned one.
+
+A trial runs the learner's configuration of a snapshot grid with the trial's settings, on each
+tuning seed, up to a tuning budget; its score is the mean R̄ over those seeds and the grid's
+snapshots up to that budget, so a learner is rewarded for learning early as well as well. The
+trials live in an Optuna SQLite file beside the result, so a killed search resumes where it
+stopped; the result (`LEARNER.json`) keeps every trial with its settings, score and CPU time.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import joblib
+import numpy as np
+import optuna
+
+from app.experiments.learner_settings import LearnerSettings
+from app.experiments.study_curves import CurveTask, curve_rows
+from app.experiments.study_grid import Config, Grid
+from app.progress import SILENT, Progress
+
+TUNING_SEEDS = (900, 901)
+SAMPLER_SEED = 0
+# A space gives a trial's settings of its learner and, for a grounded learner, its N_s.
+Space = Callable[[optuna.Trial], tuple[dict[str, Any], int | None]]
+
+
+def _tabular(trial: optuna.Trial) -> dict[str, Any]:
+    return {
+        "step_size": trial.suggest_float("step_size", 0.02, 1.0, log=True),
+        "epsilon": trial.suggest_float("epsilon", 0.01, 0.5, log=True),
+        "half_life": trial.suggest_float("half_life", 1e3, 1e5, log=True),
+        "average_step": trial.suggest_float("average_step", 0.01, 1.0, log=True),
+    }
+
+
+def _n_states(trial: optuna.Trial) -> int:
+    return trial.suggest_categorical("n_states", [4, 6, 8, 10, 14, 20])
+
+
+SPACES: dict[str, Space] = {
+    "model_based": lambda t: ({}, _n_states(t)),
+    "fitted_q": lambda t: (
+        {
+            "iterations": t.suggest_categorical("iterations", [10, 25, 50, 100]),
+            "min_leaf": t.suggest_int("min_leaf", 1, 50, log=True),
+        },
+        None,
+    ),
+    "q_learning": lambda t: (_tabular(t), _n_states(t)),
+    "tile_q": lambda t: (
+        _tabular(t)
+        | {
+            "tiles_per_dim": t.suggest_categorical("tiles_per_dim", [4, 8, 16]),
+            "n_tilings": t.suggest_categorical("n_tilings", [4, 8, 16]),
+        },
+        None,
+    ),
+    "ppo": lambda t: (
+        {
+            "learning_rate": t.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+            "gamma": t.suggest_float("gamma", 0.9, 0.999),
+            "ent_coef": t.suggest_float("ent_coef", 1e-5, 0.05, log=True),
+            "n_epochs": t.suggest_categorical("n_epochs", [3, 5, 10, 20]),
+        },
+        None,
+    ),
+}
+
+
+class TuningError(ValueError):
+    """A search that cannot be run as asked; `field` names the option it is about."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
+@dataclass(frozen=True)
+class Search:
+    """What is tuned: a configuration of the grid, on `seeds` at α, up to `budget` revolutions."""
+
+    grid: Grid
+    config: Config
+    seeds: tuple[int, ...]
+    alpha: float
+    budget: int
+
+    @property
+    def snapshots(self) -> list[int]:
+        return [s for s in self.grid.snapshots if s <= self.budget]
+
+
+def search_of(
+    grid: Grid,
+    learner: str,
+    features: Sequence[str] | None = None,
+    seeds: Sequence[int] = TUNING_SEEDS,
+    alpha: float = 1.0,
+    budget: int = 10_000,
+) -> Search:
+    """The grid's first configuration of `learner` (with these features, if given), checked."""
+    if grid.snapshots is None:
+        raise TuningError("grid", "tuning needs a grid with snapshots (a learning curve)")
+    configs = [
+        c
+        for c in grid.configs()
+        if c.learner == learner and (features is None or c.features == tuple(features))
+    ]
+    if not configs:
+        raise TuningError("learner", f"the grid has no configuration of {learner} {features}")
+    reported = [s for s in seeds if s < grid.seeds]
+    if reported:
+        raise TuningError(
+            "seeds", f"seeds {reported} are among the grid's reported 0..{grid.seeds - 1}"
+        )
+    if budget < grid.snapshots[0]:
+        raise TuningError("budget", f"budget {budget} is before the grid's first snapshot")
+    config = replace(configs[0], budget=min(configs[0].budget, budget))
+    return Search(grid.model_copy(update={"alphas": [alpha]}), config, tuple(seeds), alpha, budget)
+
+
+def trial_rows(search: Search, settings: dict[str, Any], n_states: int | None, jobs: int):
+    """Every row of one trial: the configuration with these settings on each tuning seed."""
+    learner = search.config.learner
+    tuned = LearnerSettings.model_validate(search.grid.settings.model_dump() | {learner: settings})
+    grid = search.grid.model_copy(update={"settings": tuned, "snapshots": search.snapshots})
+    config = search.config if n_states is None else replace(search.config, n_states=n_states)
+    alpha = None if learner in ("model_based", "fitted_q") else search.alpha
+    tasks = [CurveTask(config, seed, alpha) for seed in search.seeds]
+    parallel = joblib.Parallel(n_jobs=min(jobs, len(tasks)))
+    return [
+        row for rows in parallel(joblib.delayed(curve_rows)(t, grid) for t in tasks) for row in rows
+    ]
+
+
+def tune(
+    search: Search, trials: int, out: Path, jobs: int = 2, progress: Progress = SILENT
+) -> dict[str, Any]:
+    """Run the trials not yet in OUT's storage, up to `trials`; write and return the result."""
+    learner = search.config.learner
+    out.mkdir(parents=True, exist_ok=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        study_name=f"{learner}-{'+'.join(search.config.features)}",
+        storage=f"sqlite:///{out / f'{learner}.sqlite3'}",
+        direction="maximize",
+        sampler=optuna.samplers.TPESampler(seed=SAMPLER_SEED),
+        load_if_exists=True,
+    )
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    progress.start(f"tune {learner}", trials)
+    progress.advance(len(done))
+
+    def objective(trial: optuna.Trial) -> float:
+        settings, n_states = SPACES[learner](trial)
+        rows = trial_rows(search, settings, n_states, jobs)
+        trial.set_user_attr("cpu_seconds", float(sum(r["cpu_seconds"] for r in rows)))
+        trial.set_user_attr("settings", settings)
+        trial.set_user_attr("n_states", n_states)
+        progress.advance()
+        return float(np.mean([r["r_bar"] for r in rows]))
+
+    if len(done) < trials:
+        study.optimize(objective, n_trials=trials - len(done))
+    result = result_of(study, search)
+    (out / f"{learner}.json").write_text(json.dumps(result, indent=2))
+    return result
+
+
+def result_of(study: optuna.Study, search: Search) -> dict[str, Any]:
+    """The search, each complete trial, the best, and the CPU time they cost."""
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    best = max(complete, key=lambda t: t.value)
+    return {
+        "learner": search.config.learner,
+        "configuration": search.config.label,
+        "seeds": list(search.seeds),
+        "alpha": search.alpha,
+        "budget": search.budget,
+        "snapshots": search.snapshots,
+        "evaluation_revolutions": search.grid.revolutions,
+        "score": "mean R̄ over the seeds and snapshots (px/revolution)",
+        "trials": [
+            {
+                "number": t.number,
+                "settings": t.user_attrs["settings"],
+                "n_states": t.user_attrs["n_states"],
+                "score": t.value,
+                "cpu_seconds": t.user_attrs["cpu_seconds"],
+            }
+            for t in complete
+        ],
+        "best": {
+            "settings": best.user_attrs["settings"],
+            "n_states": best.user_attrs["n_states"],
+            "score": best.value,
+        },
+        "cpu_seconds": float(sum(t.user_attrs["cpu_seconds"] for t in complete)),
+    }
+
+
+def settings_toml(result: dict[str, Any]) -> str:
+    """The best settings as the grid's `[settings.LEARNER]` table (and N_s as a comment)."""
+    lines = [f"[settings.{result['learner']}]"]
+    lines += [f"{k} = {_toml(v)}" for k, v in sorted(result["best"]["settings"].items())]
+    if result["best"]["n_states"] is not None:
+        lines.append(f"# n_states = {result['best']['n_states']} (the sweep's N_s)")
+    return "\n".join(lines) + "\n"
+
+
+def _toml(value: Any) -> str:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"no TOML number for {value}")
+    return f"{value:.6g}" if isinstance(value, float) else str(value)

@@ -1,0 +1,106 @@
+"""`gyre tune`: trials on seeds the study does not report, resumable, the best as a grid table."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from app.experiments.study_grid import load_grid
+from app.experiments.tuning import TuningError, search_of, settings_toml, tune
+
+TINY = """
+alphas = [1.0, 2.0]
+seeds = 3
+k_max = 2
+revolutions = 20
+fit_seeds = 1
+n_states = 4
+budget = 60
+oracle_thresholds = [26.0]
+snapshots = [30, 60]
+
+[[sweeps]]
+name = "tabular Q and fitted Q"
+learner = ["q_learning", "fitted_q"]
+"""
+
+
+@pytest.fixture
+def grid(tmp_path: Path):
+    path = tmp_path / "grid.toml"
+    path.write_text(TINY)
+    return load_grid(path)
+
+
+@pytest.mark.parametrize(
+    "field, kwargs",
+    [
+        ("seeds", {"learner": "q_learning", "seeds": (2, 900)}),
+        ("learner", {"learner": "ppo"}),
+        ("budget", {"learner": "q_learning", "budget": 10}),
+    ],
+)
+def test_a_search_that_would_tune_on_reported_seeds_or_nothing_is_refused(grid, field, kwargs):
+    with pytest.raises(TuningError) as refused:
+        search_of(grid, **kwargs)
+    assert refused.value.field == field
+
+
+@pytest.mark.slow
+def test_a_search_keeps_its_trials_resumes_and_its_best_reads_back_as_grid_settings(grid, tmp_path):
+    search = search_of(grid, "q_learning", seeds=(900,), budget=30)
+    first = tune(search, 2, tmp_path / "tuning", jobs=1)
+    again = tune(search, 3, tmp_path / "tuning", jobs=1)  # one more trial, the first two kept
+    assert [t["number"] for t in first["trials"]] == [0, 1]
+    assert [t["settings"] for t in again["trials"][:2]] == [t["settings"] for t in first["trials"]]
+    assert len(again["trials"]) == 3 and again["best"]["score"] == max(
+        t["score"] for t in again["trials"]
+    )
+    assert again["snapshots"] == [30] and again["seeds"] == [900]
+    assert json.loads((tmp_path / "tuning" / "q_learning.json").read_text()) == again
+    table = tomllib.loads(settings_toml(again))["settings"]["q_learning"]
+    tuned = load_grid(_with(tmp_path, settings_toml(again)))
+    assert tuned.settings.q_learning.model_dump() == pytest.approx(
+        tuned.settings.q_learning.model_copy(update=table).model_dump(), rel=1e-5
+    )
+
+
+def _with(tmp_path: Path, table: str) -> Path:
+    path = tmp_path / "tuned.toml"
+    path.write_text(TINY + table)
+    return path
+
+
+def gyre_tune(grid: Path, *options: str) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "app.cli", "tune", "--grid", str(grid), *options]
+    return subprocess.run(command, capture_output=True, text=True, check=False)
+
+
+@pytest.mark.slow
+def test_gyre_tune_runs_fitted_q_and_prints_its_table(tmp_path):
+    path = tmp_path / "grid.toml"
+    path.write_text(TINY)
+    out = str(tmp_path / "t")
+    done = gyre_tune(
+        path,
+        "--learner",
+        "fitted_q",
+        "--trials",
+        "1",
+        "--budget",
+        "30",
+        "--seeds",
+        "900",
+        "--out",
+        out,
+        "-q",
+    )
+    assert done.returncode == 0, done.stderr
+    assert "1 trials of fitted_q" in done.stdout and "[settings.fitted_q]" in done.stdout
+    refused = gyre_tune(path, "--learner", "fitted_q", "--seeds", "1,900", "--out", out)
+    assert refused.returncode == 2 and "--seeds" in refused.stderr
