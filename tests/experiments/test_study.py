@@ -251,8 +251,11 @@ def test_a_bad_setting_names_its_key(tmp_path, table, key):
 def test_a_snapshot_grid_evaluates_each_learner_up_to_its_own_budget(tmp_path):
     grid = load_grid(Path("examples/study-sample-efficiency.toml"))
     learners = {c.learner for c in grid.configs()}
-    assert learners == {"model_based", "q_learning", "tile_q", "ppo"}
-    assert grid.seeds >= 5 and grid.snapshots[0] == 100
+    assert learners == {"model_based", "fitted_q", "q_learning", "tile_q", "ppo"}
+    assert grid.seeds >= 10 and grid.snapshots[0] == 100
+    batch = {(c.learner, c.exploration) for c in grid.configs() if c.features == ("h_bar",)}
+    assert {("fitted_q", "probing"), ("model_based", "epsilon_greedy")} <= batch
+    assert max(c.budget for c in grid.configs() if c.learner == "ppo") == 100_000
     capped = load_grid(
         write(tmp_path, "snapshots = [100, 300, 1000]\nbudget = 300\n[[sweeps]]\nname = 'x'\n")
     )
