@@ -232,9 +232,7 @@ def fit_model(
             f"features {names} must name the {transitions.n_features} columns, h_bar first",
         )
     exact = names.index("prev_action") if "prev_action" in names else None
-    usable = transitions.usable()
-    if not usable.any():
-        raise FitInputError("transitions", "no usable transitions to fit")
+    usable = transitions.usable_to_fit()
     start = transitions.start[usable]
     features = transitions.features[usable]
     action = transitions.action[usable]

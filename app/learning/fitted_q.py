@@ -69,9 +69,7 @@ def fitted_q(
         raise FitInputError(
             "features", f"features {features} must name the {transitions.n_features} columns"
         )
-    usable = transitions.usable()
-    if not usable.any():
-        raise FitInputError("transitions", "no usable transitions to fit")
+    usable = transitions.usable_to_fit()
     start = transitions.start[usable]
     successor = transitions.features[usable]
     action = transitions.action[usable]

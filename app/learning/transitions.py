@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.learning.errors import FitInputError
+
 A0 = 0
 A1 = 1
 # a0 and a1: a learner always knows both actions; one absent from its data is unavailable.
@@ -77,6 +79,13 @@ class TransitionSet:
     def usable(self) -> np.ndarray:
         """(n,) bool mask of the transitions a model may learn from (valid, finite cost)."""
         return self.valid & np.isfinite(self.cost)
+
+    def usable_to_fit(self) -> np.ndarray:
+        """`usable()`, refusing a fit when no transition is (FitInputError on "transitions")."""
+        usable = self.usable()
+        if not usable.any():
+            raise FitInputError("transitions", "no usable transitions to fit")
+        return usable
 
     @classmethod
     def from_runs(cls, runs: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> TransitionSet:
