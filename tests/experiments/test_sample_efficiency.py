@@ -11,8 +11,8 @@ from app.experiments.study import run_study
 from app.experiments.study_curves_report import experience_to_within, within_markdown
 from app.experiments.study_grid import load_grid
 
-TINY = """
-alphas = [1.0]
+# A snapshot grid at smoke-test size, its α and sweeps to follow.
+SMALL = """
 seeds = 2
 k_max = 2
 revolutions = 30
@@ -21,11 +21,24 @@ n_states = 4
 budget = 120
 oracle_thresholds = [26.0, 27.5]
 snapshots = [60, 120]
-
+"""
+TINY = (
+    "alphas = [1.0]\n"
+    + SMALL
+    + """
 [[sweeps]]
 name = "model-based and tabular Q"
 learner = ["model_based", "q_learning"]
 """
+)
+
+
+def studied(tmp_path, text: str):
+    """A grid file's grid, and the rows of its study on both cores."""
+    path = tmp_path / "grid.toml"
+    path.write_text(text)
+    grid = load_grid(path)
+    return grid, run_study(grid, tmp_path / "study", jobs=2)
 
 
 def cell(experience: int, r_bar: float, best: float = 20.0) -> dict:
@@ -84,10 +97,7 @@ def test_a_snapshot_is_the_policy_of_a_run_stopped_there(learner):
 
 @pytest.mark.slow
 def test_a_snapshot_grid_gives_every_learner_a_point_per_snapshot(tmp_path):
-    path = tmp_path / "grid.toml"
-    path.write_text(TINY)
-    grid = load_grid(path)
-    rows = run_study(grid, tmp_path / "curves", jobs=2)
+    grid, rows = studied(tmp_path, TINY)
     assert len(rows) == 2 * 2 * 2  # two learners × two snapshots × two seeds
     learners = ("model_based", "q_learning")
     assert {(r["learner"], r["budget"]) for r in rows} == {
@@ -101,17 +111,10 @@ def test_a_snapshot_grid_gives_every_learner_a_point_per_snapshot(tmp_path):
     assert "q_learning (h_bar, kmeans, N_s=4) | 1 | 2 |" in table
 
 
-BATCH = """
-alphas = [1.0, 2.0]
-seeds = 2
-k_max = 2
-revolutions = 30
-fit_seeds = 1
-n_states = 4
-budget = 120
-oracle_thresholds = [26.0, 27.5]
-snapshots = [60, 120]
-
+BATCH = (
+    "alphas = [1.0, 2.0]\n"
+    + SMALL
+    + """
 [[sweeps]]
 name = "fitted Q on the probing schedule's data"
 learner = ["fitted_q"]
@@ -120,6 +123,7 @@ learner = ["fitted_q"]
 name = "the model-based learner on the tabular Q-learner's experience"
 exploration = ["epsilon_greedy"]
 """
+)
 
 
 @pytest.mark.slow
@@ -137,10 +141,7 @@ def test_the_q_learners_experience_repeats_grows_by_prefix_and_starts_at_rest():
 
 @pytest.mark.slow
 def test_batch_learners_learn_from_the_probing_data_or_the_q_learners_experience(tmp_path):
-    path = tmp_path / "grid.toml"
-    path.write_text(BATCH)
-    grid = load_grid(path)
-    rows = run_study(grid, tmp_path / "batch", jobs=2)
+    grid, rows = studied(tmp_path, BATCH)
     lines = {(r["learner"], r["exploration"]) for r in rows}
     assert lines == {("fitted_q", "probing"), ("model_based", "epsilon_greedy")}
     assert len(rows) == 2 * 2 * 2 * 2  # two learners × two snapshots × two α × two seeds
