@@ -18,7 +18,14 @@ from app.storage.models import Run, VideoRow, utc_now
 from app.vision.detect import detect
 from app.vision.thresholds import VisionThresholds
 from tests.api.utils import explore, operator_client
-from tests.video_frames import H_LOSS_PX, all_items, downloaded_frames, finished_video, is_tie
+from tests.video_frames import (
+    H_LOSS_PX,
+    all_items,
+    downloaded_frames,
+    finished_video,
+    is_tie,
+    x264_options,
+)
 
 pytestmark = pytest.mark.video  # the test's servers keep their videos
 
@@ -47,6 +54,8 @@ def test_an_exploration_keeps_its_video_frame_for_frame(client: TestClient, tmp_
     assert [row["video_pts"] for row in rows] == [lead_in + row["index"] for row in rows]
     images = downloaded_frames(client, run["id"], tmp_path)
     assert sorted(images) == list(range(lead_in + len(rows)))
+    # Faster than real time (200×): the ultrafast preset, which has no CABAC.
+    assert "cabac=0" in x264_options(tmp_path / f"run-{run['id']}.mp4").split()
     thresholds = VisionThresholds.model_validate(run["provenance"]["thresholds"])
     ties = 0
     for row in rows:  # each row's image, seen again, is what the loop saw
