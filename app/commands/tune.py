@@ -11,14 +11,16 @@ from app.commands.extras import require_extra
 from app.commands.progress import QuietOption, progress_bars
 from app.commands.study import grid_file
 from app.config import data_dir
-from app.experiments.study_grid import LEARNERS, GridError, load_grid
+from app.experiments.study_grid import GridError, load_grid
 
 
 def tune(
     grid: Annotated[
         str, typer.Option(help="A shipped snapshot grid (sample-efficiency) or a grid TOML's path.")
     ],
-    learner: Annotated[str, typer.Option(help=f"The learner to tune: {', '.join(LEARNERS)}.")],
+    learner: Annotated[
+        str, typer.Option(help="The learner to tune: fitted_q, q_learning, tile_q or ppo.")
+    ],
     trials: Annotated[int, typer.Option(min=1, help="Trials in all (those in OUT count).")] = 16,
     features: Annotated[
         str | None,

@@ -28,7 +28,6 @@ AXES: tuple[Axis, ...] = ("features", "grounding", "n_states", "budget", "learne
 # count, solve), and fitted_q (app.learning.fitted_q, model-free). On-line learners explore by
 # their own ε-greedy rule: app.learning.model_free's, and PPO of Stable-Baselines3 (gyre[rl]).
 Learner = Literal["model_based", "fitted_q", "q_learning", "tile_q", "ppo"]
-LEARNERS: tuple[Learner, ...] = ("model_based", "fitted_q", "q_learning", "tile_q", "ppo")
 BATCH: tuple[Learner, ...] = ("model_based", "fitted_q")
 ON_LINE: tuple[Learner, ...] = ("q_learning", "tile_q", "ppo")
 # How a batch learner's data is gathered (app.experiments.exploration): the paper's probing

@@ -23,13 +23,16 @@ import optuna
 
 from app.experiments.learner_settings import LearnerSettings
 from app.experiments.study_curves import CurveTask, curve_rows
-from app.experiments.study_grid import Config, Grid
+from app.experiments.study_grid import BATCH, Config, Grid
 from app.progress import SILENT, Progress
 
 TUNING_SEEDS = (900, 901)
 SAMPLER_SEED = 0
-# A space gives a trial's settings of its learner and, for a grounded learner, its N_s.
-Space = Callable[[optuna.Trial], tuple[dict[str, Any], int | None]]
+# A space gives a trial's settings of its learner. The states are not tuned: every grounded
+# learner (model-based, tabular Q) keeps the grid's N_s, the paper's 10, so that they compare on
+# the same states (docs/study.md sweeps N_s for the model-based learner), and the model-based
+# learner has nothing else to tune.
+Space = Callable[[optuna.Trial], dict[str, Any]]
 
 
 def _tabular(trial: optuna.Trial) -> dict[str, Any]:
@@ -41,37 +44,25 @@ def _tabular(trial: optuna.Trial) -> dict[str, Any]:
     }
 
 
-def _n_states(trial: optuna.Trial) -> int:
-    return trial.suggest_categorical("n_states", [4, 6, 8, 10, 14, 20])
-
-
 SPACES: dict[str, Space] = {
-    "model_based": lambda t: ({}, _n_states(t)),
-    "fitted_q": lambda t: (
-        {
-            "iterations": t.suggest_categorical("iterations", [10, 25, 50, 100]),
-            "min_leaf": t.suggest_int("min_leaf", 1, 50, log=True),
-        },
-        None,
-    ),
-    "q_learning": lambda t: (_tabular(t), _n_states(t)),
+    "fitted_q": lambda t: {
+        "iterations": t.suggest_categorical("iterations", [10, 25, 50, 100]),
+        "min_leaf": t.suggest_int("min_leaf", 1, 50, log=True),
+    },
+    "q_learning": _tabular,
     "tile_q": lambda t: (
         _tabular(t)
         | {
             "tiles_per_dim": t.suggest_categorical("tiles_per_dim", [4, 8, 16]),
             "n_tilings": t.suggest_categorical("n_tilings", [4, 8, 16]),
-        },
-        None,
+        }
     ),
-    "ppo": lambda t: (
-        {
-            "learning_rate": t.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
-            "gamma": t.suggest_float("gamma", 0.9, 0.999),
-            "ent_coef": t.suggest_float("ent_coef", 1e-5, 0.05, log=True),
-            "n_epochs": t.suggest_categorical("n_epochs", [3, 5, 10, 20]),
-        },
-        None,
-    ),
+    "ppo": lambda t: {
+        "learning_rate": t.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
+        "gamma": t.suggest_float("gamma", 0.9, 0.999),
+        "ent_coef": t.suggest_float("ent_coef", 1e-5, 0.05, log=True),
+        "n_epochs": t.suggest_categorical("n_epochs", [3, 5, 10, 20]),
+    },
 }
 
 
@@ -107,6 +98,8 @@ def search_of(
     budget: int = 10_000,
 ) -> Search:
     """The grid's first configuration of `learner` (with these features, if given), checked."""
+    if learner not in SPACES:
+        raise TuningError("learner", f"{learner} has no settings to tune; tuned: {list(SPACES)}")
     if grid.snapshots is None:
         raise TuningError("grid", "tuning needs a grid with snapshots (a learning curve)")
     configs = [
@@ -127,14 +120,13 @@ def search_of(
     return Search(grid.model_copy(update={"alphas": [alpha]}), config, tuple(seeds), alpha, budget)
 
 
-def trial_rows(search: Search, settings: dict[str, Any], n_states: int | None, jobs: int):
+def trial_rows(search: Search, settings: dict[str, Any], jobs: int) -> list[dict[str, Any]]:
     """Every row of one trial: the configuration with these settings on each tuning seed."""
     learner = search.config.learner
     tuned = LearnerSettings.model_validate(search.grid.settings.model_dump() | {learner: settings})
     grid = search.grid.model_copy(update={"settings": tuned, "snapshots": search.snapshots})
-    config = search.config if n_states is None else replace(search.config, n_states=n_states)
-    alpha = None if learner in ("model_based", "fitted_q") else search.alpha
-    tasks = [CurveTask(config, seed, alpha) for seed in search.seeds]
+    alpha = None if learner in BATCH else search.alpha
+    tasks = [CurveTask(search.config, seed, alpha) for seed in search.seeds]
     parallel = joblib.Parallel(n_jobs=min(jobs, len(tasks)))
     return [
         row for rows in parallel(joblib.delayed(curve_rows)(t, grid) for t in tasks) for row in rows
@@ -160,11 +152,10 @@ def tune(
     progress.advance(len(done))
 
     def objective(trial: optuna.Trial) -> float:
-        settings, n_states = SPACES[learner](trial)
-        rows = trial_rows(search, settings, n_states, jobs)
+        settings = SPACES[learner](trial)
+        rows = trial_rows(search, settings, jobs)
         trial.set_user_attr("cpu_seconds", float(sum(r["cpu_seconds"] for r in rows)))
         trial.set_user_attr("settings", settings)
-        trial.set_user_attr("n_states", n_states)
         progress.advance()
         return float(np.mean([r["r_bar"] for r in rows]))
 
@@ -192,27 +183,20 @@ def result_of(study: optuna.Study, search: Search) -> dict[str, Any]:
             {
                 "number": t.number,
                 "settings": t.user_attrs["settings"],
-                "n_states": t.user_attrs["n_states"],
                 "score": t.value,
                 "cpu_seconds": t.user_attrs["cpu_seconds"],
             }
             for t in complete
         ],
-        "best": {
-            "settings": best.user_attrs["settings"],
-            "n_states": best.user_attrs["n_states"],
-            "score": best.value,
-        },
+        "best": {"settings": best.user_attrs["settings"], "score": best.value},
         "cpu_seconds": float(sum(t.user_attrs["cpu_seconds"] for t in complete)),
     }
 
 
 def settings_toml(result: dict[str, Any]) -> str:
-    """The best settings as the grid's `[settings.LEARNER]` table (and N_s as a comment)."""
+    """The best settings as the grid's `[settings.LEARNER]` table."""
     lines = [f"[settings.{result['learner']}]"]
     lines += [f"{k} = {_toml(v)}" for k, v in sorted(result["best"]["settings"].items())]
-    if result["best"]["n_states"] is not None:
-        lines.append(f"# n_states = {result['best']['n_states']} (the sweep's N_s)")
     return "\n".join(lines) + "\n"
 
 

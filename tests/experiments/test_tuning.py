@@ -41,7 +41,8 @@ def grid(tmp_path: Path):
     "field, kwargs",
     [
         ("seeds", {"learner": "q_learning", "seeds": (2, 900)}),
-        ("learner", {"learner": "ppo"}),
+        ("learner", {"learner": "ppo"}),  # none in the grid
+        ("learner", {"learner": "model_based"}),  # nothing to tune: N_s is the grid's
         ("budget", {"learner": "q_learning", "budget": 10}),
     ],
 )
