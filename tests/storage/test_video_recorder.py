@@ -21,6 +21,10 @@ from app.storage.video_recorder import VideoEnded, VideoRecorder
 from tests.waiting import wait_until
 
 PERIOD_S = 0.09
+# The README's bounds on the video's growth, by preset (app.storage.video_encoder): at real time
+# 7 kB a frame of the simulated 160 × 120 camera, 280 MB an hour of rig time; faster than real
+# time 16 kB, 640 MB (benchmarks/video_codecs.py and db_growth.py measure them).
+MAX_BYTES_PER_FRAME = {"veryfast": 7_000, "ultrafast": 16_000}
 # Their encoders niced, not idle: on cores kept busy an idle one gets no time (tests/conftest.py).
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -44,6 +48,7 @@ def test_frames_read_back_at_their_pts_as_the_camera_saw_them(
         writer.write(images[k], k)
     stats = writer.close()
     assert (stats.frames, stats.width_px, stats.height_px) == (len(pts), 160, 120)
+    assert stats.bytes / stats.frames <= MAX_BYTES_PER_FRAME[preset]
     decoded = list(read_video(tmp_path / "run.mp4", PERIOD_S))
     assert [k for k, _ in decoded] == pts
     for k, image in decoded:  # H.264 4:4:4 at CRF 14: close, not identical

@@ -151,9 +151,10 @@ def test_prune_removes_old_runs_videos_and_keeps_recent_ones(client: TestClient)
     assert client.get(f"/api/runs/{recent}").json()["video"]["status"] == "complete"
 
 
-# The README's bound on the video's growth: 7 kB a frame of the simulated 160 × 120 camera, 280 MB
-# an hour of rig time (benchmarks/db_growth.py measures it: about 200 MB when this was written).
-MAX_VIDEO_BYTES_PER_FRAME = 7_000
+# The README's bound on the video's growth faster than real time (this server's 200×, x264's
+# ultrafast): 16 kB a frame of the simulated 160 × 120 camera, 640 MB an hour of rig time
+# (benchmarks/db_growth.py measures it at 20×). At real time: tests/storage/test_video_recorder.py.
+MAX_VIDEO_BYTES_PER_FRAME = 16_000
 
 
 def test_a_runs_video_grows_within_the_readmes_bound(client: TestClient) -> None:
