@@ -6,8 +6,7 @@ frame every 90 ms), and what the vision sees in the decoded frames against the o
 whose `ok` flips, the largest H error over frames that are no tie (tests/video_frames.py: no ball
 or patch in two halves of one size), and the ties. PyAV also at 640 × 480 (the frames enlarged),
 a USB camera's resolution. OpenCV's wheel has no H.264 encoder (`avc1` does not open); it is
-measured with `mp4v` (MPEG-4 Part 2), which it has. PyAV also with x264's `ultrafast` preset, which
-a simulated rig faster than real time encodes with (`video_encoder.preset_for`).
+measured with `mp4v` (MPEG-4 Part 2), which it has.
 Run: .venv/bin/python benchmarks/video_codecs.py [--revolutions 100]
 """
 
@@ -17,7 +16,6 @@ import argparse
 import sys
 import tempfile
 import time
-from functools import partial
 from pathlib import Path
 
 import cv2
@@ -28,7 +26,6 @@ from app.control.programs import ScheduleProgram
 from app.control.schedules import random_schedule
 from app.rig.simulate import sim_session
 from app.storage.video import VideoWriter, read_video
-from app.storage.video_encoder import Preset
 from app.vision.detect import detect
 from app.vision.thresholds import VisionThresholds
 
@@ -47,10 +44,8 @@ def filmed(revolutions: int) -> list[np.ndarray]:
     return [image for revolution in played for image in revolution.images]
 
 
-def pyav(
-    images: list[np.ndarray], path: Path, preset: Preset = "veryfast"
-) -> tuple[float, list[np.ndarray]]:
-    writer = VideoWriter(path, PERIOD_S, preset)
+def pyav(images: list[np.ndarray], path: Path) -> tuple[float, list[np.ndarray]]:
+    writer = VideoWriter(path, PERIOD_S)
     started = time.process_time()
     for pts, image in enumerate(images):
         writer.write(image, pts)
@@ -102,7 +97,6 @@ def main() -> dict:
     figures: dict = {"frames": len(images)}
     for name, encode, frames in (
         ("pyav_h264_444", pyav, images),
-        ("pyav_h264_444_ultrafast", partial(pyav, preset="ultrafast"), images),
         ("opencv_mp4v", opencv, images),
         ("pyav_h264_444_640x480", pyav, large),
     ):

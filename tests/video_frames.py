@@ -49,13 +49,6 @@ def downloaded_frames(client: TestClient, run_id: int, tmp_path: Path) -> dict[i
     return dict(read_video(path, period_s))
 
 
-def x264_options(path: Path) -> str:
-    """The settings x264 wrote into the video's stream (its SEI text: "… options: cabac=1 …")."""
-    data = path.read_bytes()
-    start = data.index(b"options: ") + len(b"options: ")
-    return data[start : data.index(b"\x00", start)].decode()
-
-
 def is_tie(image: np.ndarray, thresholds: VisionThresholds) -> bool:
     """Whether the ball's or the patch's two largest blobs are within TIE_RATIO in size."""
     masks = classify(image, thresholds)

@@ -25,7 +25,6 @@ from app.storage.provenance import code_version
 from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
 from app.storage.rig_settings import store_thresholds
 from app.storage.spill import Spill, spill_path
-from app.storage.video_encoder import preset_for
 from app.storage.video_layout import CODEC_LABEL, SUFFIX
 from app.storage.video_recorder import VideoRecorder
 from app.vision.thresholds import VisionThresholds
@@ -64,13 +63,8 @@ class RigService:
         self.video: VideoRecorder | None = None
         if settings.video:
             backlog_bytes = int(settings.video_max_backlog_mb * 2**20)
-            clock = self.loop.clock
             self.video = VideoRecorder(
-                settings.video_dir,
-                self.recorder.put,
-                backlog_bytes,
-                settings.video_encoder,
-                preset_for(clock.period_s, clock.wall_period_s),
+                settings.video_dir, self.recorder.put, backlog_bytes, settings.video_encoder
             )
             self.loop.keep_images = True
         self._last_revolution: RevolutionEvent | None = None  # a lead-in for the next run's video
@@ -141,7 +135,7 @@ class RigService:
     @property
     def frame_interval_s(self) -> float:
         """The time between two camera frames, on the wall clock (the simulator's runs faster)."""
-        return self.loop.clock.wall_period_s
+        return self.loop.clock.period_s / self.settings.sim_speed
 
     def _cannot_record(self, reason: str) -> None:
         """The recorder's fault (any thread): hold at once and end the run."""

@@ -9,9 +9,7 @@ frame, 20 MB an hour). libx264 in 4:4:4 (colour at full resolution: the vision c
 by R − G, and 4:2:0 halves colour's resolution) with `tune=psnr` (no psycho-visual shaping of
 edges) at CRF 14 keeps every frame's `ok` and its H within 0.2 px, for 1.3 ms a frame and about
 200 MB an hour of the simulated rig's 160 × 120 camera (a 640 × 480 camera: 9 ms, 740 MB), and
-Chromium plays it. A simulated rig faster than real time encodes with x264's `ultrafast` preset
-instead of `veryfast` (`video_encoder.preset_for`): 40 % of the CPU time, 2.5 times the bytes,
-its H as close. What no lossy codec keeps is a frame in which the ball or the patch shows as
+Chromium plays it. What no lossy codec keeps is a frame in which the ball or the patch shows as
 two blobs of (nearly) one size, e.g. cut in two by the arm: which is the largest is then a coin
 its noise can flip, and H jumps by the distance of the halves (tests/video_frames.py).
 """
@@ -28,15 +26,13 @@ import av
 import av.error
 import numpy as np
 
-from app.storage.video_encoder import Preset
-
 log = logging.getLogger(__name__)
 av.logging.set_level(av.logging.ERROR)  # x264's statistics at every close are not news
 
 CODEC = "libx264"
 # No B-frames: every frame is shown at the time it is stored, which a fragmented MP4 (no edit
 # list) needs for a browser to show frame k at k periods; they would save 9 %.
-CODEC_OPTIONS = {"crf": "14", "tune": "psnr", "bf": "0"}
+CODEC_OPTIONS = {"crf": "14", "preset": "veryfast", "tune": "psnr", "bf": "0"}
 PIXEL_FORMAT = "yuv444p"
 # Fragmented MP4, a fragment per key frame: a file cut short (the server killed mid-run) is
 # readable up to its last fragment, and a browser plays it as it is.
@@ -66,10 +62,9 @@ class VideoWriter:
     benchmark, never the loop.
     """
 
-    def __init__(self, path: Path, frame_period_s: float, preset: Preset = "veryfast") -> None:
+    def __init__(self, path: Path, frame_period_s: float) -> None:
         self.path = path
         self.frame_period_s = frame_period_s
-        self.preset = preset
         self.frames = 0
         self._last_pts = -1
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -80,8 +75,7 @@ class VideoWriter:
     def _open(self, width_px: int, height_px: int) -> av.VideoStream:
         self._container = av.open(self._file, "w", format="mp4", options=CONTAINER_OPTIONS)
         rate = Fraction(1 / self.frame_period_s).limit_denominator(1000)
-        options = CODEC_OPTIONS | {"preset": self.preset}
-        stream = self._container.add_stream(CODEC, rate=rate, options=options)
+        stream = self._container.add_stream(CODEC, rate=rate, options=CODEC_OPTIONS)
         stream.width, stream.height, stream.pix_fmt = width_px, height_px, PIXEL_FORMAT
         stream.time_base = TIME_BASE
         stream.codec_context.time_base = TIME_BASE

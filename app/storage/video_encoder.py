@@ -36,16 +36,6 @@ log = logging.getLogger(__name__)
 # other task wants (Linux's SCHED_IDLE; elsewhere the niceness below), or "nice", at that niceness.
 Scheduling = Literal["idle", "nice"]
 ENCODER_NICE = 10
-# x264's preset (app.storage.video): "veryfast" at real time. A simulated rig faster than real
-# time gives each frame that much less of a core, and there "ultrafast" encodes a frame in about
-# 40 % of the CPU time, for about 2.5 times the bytes and frames as faithful to the camera's.
-Preset = Literal["veryfast", "ultrafast"]
-
-
-def preset_for(period_s: float, wall_period_s: float) -> Preset:
-    """The preset of a rig whose loop ticks every `period_s` of its own time and every
-    `wall_period_s` of the wall clock's (0: as fast as it can)."""
-    return "ultrafast" if wall_period_s < period_s else "veryfast"
 
 
 @dataclass(frozen=True)
@@ -56,7 +46,6 @@ class Open:
     run_id: int
     name: str
     frame_period_s: float
-    preset: Preset = "veryfast"
 
 
 @dataclass(frozen=True)
@@ -123,7 +112,6 @@ class _RunVideo:
 
     def __init__(self, root: Path, item: Open) -> None:
         self.root, self.name, self.frame_period_s = root, item.name, item.frame_period_s
-        self.preset = item.preset
         self.writer: VideoWriter | None = None
         self.dropped = 0
         self.reason: str | None = None
@@ -137,8 +125,7 @@ class _RunVideo:
             return
         try:
             if self.writer is None:
-                path = video_path(self.root, self.name)
-                self.writer = VideoWriter(path, self.frame_period_s, self.preset)
+                self.writer = VideoWriter(video_path(self.root, self.name), self.frame_period_s)
             for pts, image in images:
                 self.writer.write(image, pts)
         except VideoError as error:

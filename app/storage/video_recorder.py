@@ -28,16 +28,7 @@ from sqlalchemy import update
 from sqlalchemy.orm import Session
 
 from app.storage.models import VideoRow
-from app.storage.video_encoder import (
-    Dropped,
-    Encoded,
-    End,
-    Frames,
-    Open,
-    Preset,
-    Scheduling,
-    encode,
-)
+from app.storage.video_encoder import Dropped, Encoded, End, Frames, Open, Scheduling, encode
 
 log = logging.getLogger(__name__)
 REASON_LENGTH = VideoRow.__table__.c.reason.type.length
@@ -144,8 +135,7 @@ class VideoRecorder:
     """Hands runs' frames to an encoder process; `open`, `put` and `end` never block.
 
     `on_ended` hears each run's `VideoEnded` once its file is closed (on a thread of this
-    recorder's); `scheduling`: how the encoder shares a busy machine, and `preset`: x264's for
-    the rig's pace (`video_encoder`).
+    recorder's); `scheduling`: how the encoder shares a busy machine (`video_encoder`).
     """
 
     def __init__(
@@ -154,11 +144,9 @@ class VideoRecorder:
         on_ended: Callable[[VideoEnded], None],
         max_backlog_bytes: int,
         scheduling: Scheduling = "idle",
-        preset: Preset = "veryfast",
     ) -> None:
         self.root = root
         self.scheduling = scheduling
-        self.preset = preset
         self._on_ended = on_ended
         self.max_backlog_bytes = max_backlog_bytes
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
@@ -188,7 +176,7 @@ class VideoRecorder:
     def open(self, run_id: int, name: str, frame_period_s: float) -> None:
         """Begin the run's video, the file `name` in the video directory (made at its first
         frame, never over another file)."""
-        self._queue.put(Open(run_id, name, frame_period_s, self.preset))
+        self._queue.put(Open(run_id, name, frame_period_s))
 
     def put(self, run_id: int, images: Images) -> bool:
         """Queue a revolution's images for the run's video; False if they were dropped because

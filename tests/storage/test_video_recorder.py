@@ -16,15 +16,10 @@ from app.config import Settings
 from app.control.programs import ScheduleProgram
 from app.rig.simulate import sim_session
 from app.storage.video import KEY_FRAME_INTERVAL, VideoWriter, read_video
-from app.storage.video_encoder import preset_for
 from app.storage.video_recorder import VideoEnded, VideoRecorder
 from tests.waiting import wait_until
 
 PERIOD_S = 0.09
-# The README's bounds on the video's growth, by preset (app.storage.video_encoder): at real time
-# 7 kB a frame of the simulated 160 × 120 camera, 280 MB an hour of rig time; faster than real
-# time 16 kB, 640 MB (benchmarks/video_codecs.py and db_growth.py measure them).
-MAX_BYTES_PER_FRAME = {"veryfast": 7_000, "ultrafast": 16_000}
 # Their encoders niced, not idle: on cores kept busy an idle one gets no time (tests/conftest.py).
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -38,29 +33,18 @@ def images() -> list[np.ndarray]:
     return [image for revolution in revolutions for image in revolution.images]
 
 
-@pytest.mark.parametrize("preset", ["veryfast", "ultrafast"])
-def test_frames_read_back_at_their_pts_as_the_camera_saw_them(
-    tmp_path: Path, images, preset
-) -> None:
-    writer = VideoWriter(tmp_path / "run.mp4", PERIOD_S, preset)
+def test_frames_read_back_at_their_pts_as_the_camera_saw_them(tmp_path: Path, images) -> None:
+    writer = VideoWriter(tmp_path / "run.mp4", PERIOD_S)
     pts = [0, 1, 2, 5, 6, 7, 20, *range(21, 40)]  # gaps: revolutions the encoder dropped
     for k in pts:
         writer.write(images[k], k)
     stats = writer.close()
     assert (stats.frames, stats.width_px, stats.height_px) == (len(pts), 160, 120)
-    assert stats.bytes / stats.frames <= MAX_BYTES_PER_FRAME[preset]
     decoded = list(read_video(tmp_path / "run.mp4", PERIOD_S))
     assert [k for k, _ in decoded] == pts
     for k, image in decoded:  # H.264 4:4:4 at CRF 14: close, not identical
         error = np.abs(image.astype(int) - images[k].astype(int))
         assert error.mean() < 2.5 and image.shape == images[k].shape
-
-
-def test_a_rig_faster_than_real_time_encodes_with_the_cheaper_preset() -> None:
-    assert preset_for(PERIOD_S, PERIOD_S) == "veryfast"  # a real rig, or the sim at real time
-    assert preset_for(PERIOD_S, PERIOD_S / 20) == "ultrafast"
-    assert preset_for(PERIOD_S, 0.0) == "ultrafast"  # as fast as it can
-    assert preset_for(PERIOD_S, 2 * PERIOD_S) == "veryfast"  # slower than real time
 
 
 def test_a_frame_not_after_the_last_or_of_another_size_is_refused(tmp_path: Path, images) -> None:

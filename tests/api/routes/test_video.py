@@ -18,14 +18,7 @@ from app.storage.models import Run, VideoRow, utc_now
 from app.vision.detect import detect
 from app.vision.thresholds import VisionThresholds
 from tests.api.utils import explore, operator_client
-from tests.video_frames import (
-    H_LOSS_PX,
-    all_items,
-    downloaded_frames,
-    finished_video,
-    is_tie,
-    x264_options,
-)
+from tests.video_frames import H_LOSS_PX, all_items, downloaded_frames, finished_video, is_tie
 
 pytestmark = pytest.mark.video  # the test's servers keep their videos
 
@@ -54,8 +47,6 @@ def test_an_exploration_keeps_its_video_frame_for_frame(client: TestClient, tmp_
     assert [row["video_pts"] for row in rows] == [lead_in + row["index"] for row in rows]
     images = downloaded_frames(client, run["id"], tmp_path)
     assert sorted(images) == list(range(lead_in + len(rows)))
-    # Faster than real time (200×): the ultrafast preset, which has no CABAC.
-    assert "cabac=0" in x264_options(tmp_path / f"run-{run['id']}.mp4").split()
     thresholds = VisionThresholds.model_validate(run["provenance"]["thresholds"])
     ties = 0
     for row in rows:  # each row's image, seen again, is what the loop saw
@@ -151,10 +142,9 @@ def test_prune_removes_old_runs_videos_and_keeps_recent_ones(client: TestClient)
     assert client.get(f"/api/runs/{recent}").json()["video"]["status"] == "complete"
 
 
-# The README's bound on the video's growth faster than real time (this server's 200×, x264's
-# ultrafast): 16 kB a frame of the simulated 160 × 120 camera, 640 MB an hour of rig time
-# (benchmarks/db_growth.py measures it at 20×). At real time: tests/storage/test_video_recorder.py.
-MAX_VIDEO_BYTES_PER_FRAME = 16_000
+# The README's bound on the video's growth: 7 kB a frame of the simulated 160 × 120 camera, 280 MB
+# an hour of rig time (benchmarks/db_growth.py measures it: about 200 MB when this was written).
+MAX_VIDEO_BYTES_PER_FRAME = 7_000
 
 
 def test_a_runs_video_grows_within_the_readmes_bound(client: TestClient) -> None:
