@@ -135,7 +135,7 @@ class RigService:
     @property
     def frame_interval_s(self) -> float:
         """The time between two camera frames, on the wall clock (the simulator's runs faster)."""
-        return self.loop.clock.period_s / self.settings.sim_speed
+        return self.loop.clock.wall_period_s
 
     def _cannot_record(self, reason: str) -> None:
         """The recorder's fault (any thread): hold at once and end the run."""

@@ -15,7 +15,7 @@ from app.vision.thresholds import VisionThresholds
 from tests.api.utils import TEST_ACCESS, operator_client, wait_for_run
 from tests.hardware.conftest import LOSSLESS_FOURCC, SimVideo
 from tests.hardware.servo_emulator import ServoEmulator
-from tests.hardware.test_real_rig import write_rig_file
+from tests.hardware.test_real_rig import PERIOD_S, write_rig_file
 from tests.video_frames import H_LOSS_PX, all_items, downloaded_frames, finished_video, is_tie
 
 pytestmark = pytest.mark.video  # the test's servers keep their videos
@@ -44,9 +44,11 @@ def test_a_real_rigs_run_keeps_its_video_at_the_cameras_resolution(
         db_url=f"sqlite:///{tmp_path / 'gyre.db'}",
         frontend_dir=tmp_path / "no-frontend",
         fit_warm_up=False,
+        sim_speed=20,  # the simulator's setting: a real rig keeps real time whatever it says
         **TEST_ACCESS,
     )
     with operator_client(create_app(settings)) as client:
+        assert client.app.state.rig.frame_interval_s == PERIOD_S
         response = client.post("/api/runs/exploration", json={"schedule": "plan", "plan": "a1*3"})
         run = wait_for_run(client, response.json()["id"])
         assert run["status"] == "completed", run
