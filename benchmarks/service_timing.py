@@ -2,7 +2,7 @@
 with each run's video recorded and without.
 
     .venv/bin/python benchmarks/service_timing.py [--duration 60] [--clients 50] [--mjpeg 10]
-        [--pollers 5] [--poll-hz 20] [--video on|off|both] [--rounds 2] [--repeat 1]
+        [--pollers 5] [--poll-hz 20] [--video on|off|both] [--rounds 3] [--repeat 1]
         [--warm-up 20] [--sim-speed 1]
 
 The server runs in this process (the sim rig at `--sim-speed`, 1: real time, recording a random
@@ -14,8 +14,9 @@ RSS growth and the latency of GET /api/rig, against the targets of issue 12. `--
 default) measures a fresh server with video (GYRE_VIDEO on, as shipped) and one without, one
 after the other, and records the two tick errors side by side (`service_timing_video`, or
 `service_timing_video_xSPEED` at another sim speed): issue 24's "tick error unchanged with video
-on". It runs `--rounds` (2) pairs in the order on, off, off, on, and records each side's mean
-p99 and every run's. Run it on a quiet machine: the minutes are compared with each other.
+on". It runs `--rounds` (3) pairs in the order on, off, off, on, on, off, and records each side's
+mean p99 and overruns and every run's: their spread is the noise the two sides are compared
+within. Run it on a quiet machine: the minutes are compared with each other.
 """
 
 from __future__ import annotations
@@ -303,7 +304,7 @@ def main() -> None:
     parser.add_argument(
         "--rounds",
         type=int,
-        default=2,
+        default=3,
         help="with --video both: pairs of servers, on then off, then off then on (ABBA: a drift "
         "of the machine's state falls on both alike)",
     )
@@ -359,6 +360,7 @@ def record_comparison(args: argparse.Namespace, on: list[dict], off: list[dict])
             f"tick_error_p99_ms_video_{side}_runs": [run["tick_error_p99_ms"] for run in runs],
             f"tick_error_max_ms_video_{side}": max(run["tick_error_max_ms"] for run in runs),
             f"overruns_video_{side}": statistics.fmean(run["overruns"] for run in runs),
+            f"overruns_video_{side}_runs": [run["overruns"] for run in runs],
         }
     comparison["video_dropped_frames"] = sum(run["video_dropped_frames"] for run in on)
     print(

@@ -4,6 +4,8 @@ benchmarks/results.json as `make bench` records it."""
 from __future__ import annotations
 
 import json
+import math
+import statistics
 from collections.abc import Callable
 from pathlib import Path
 
@@ -93,23 +95,41 @@ def _fit_load(r: dict) -> tuple[str, bool]:
     return text, r["met"]
 
 
-# The video may add to the loop's tick error no more than this (issue 24: "unchanged within
-# noise"), and drop no frame.
+# Issue 24: the video leaves the loop's tick error "unchanged within noise", and drops no frame.
+# The noise is two standard errors of the difference of the two sides' means, from the spread of
+# each side's runs. Unchanged: the rise, noise added (about a 95 % upper bound), stays within
+# VIDEO_TICK_ERROR_MS; so noisy runs cannot pass for unchanged ones. Overruns: no rise beyond
+# the noise.
 VIDEO_TICK_ERROR_MS = 0.2
 
 
-def _video_ticks(r: dict) -> tuple[str, bool]:
-    on, off = r["tick_error_p99_ms_video_on"], r["tick_error_p99_ms_video_off"]
-    runs = len(r["tick_error_p99_ms_video_on_runs"])
+VIDEO_TARGET = (
+    f"tick error p99's rise with video + its noise (2 SE) ≤ {VIDEO_TICK_ERROR_MS} ms, overruns "
+    "no higher than without beyond the noise, 0 frames dropped"
+)
+
+
+def noise(on: list[float], off: list[float]) -> float:
+    """Two standard errors of mean(on) − mean(off), from each side's sample variance."""
+    return 2 * math.sqrt(statistics.variance(on) / len(on) + statistics.variance(off) / len(off))
+
+
+def video_ticks(r: dict) -> tuple[str, bool]:
+    on_runs, off_runs = r["tick_error_p99_ms_video_on_runs"], r["tick_error_p99_ms_video_off_runs"]
+    on, off = statistics.fmean(on_runs), statistics.fmean(off_runs)
+    within = noise(on_runs, off_runs)
+    overruns = r["overruns_video_on_runs"], r["overruns_video_off_runs"]
+    rise = statistics.fmean(overruns[0]) - statistics.fmean(overruns[1])
     text = (
-        f"tick error p99 {on:.2f} ms with video (mean of {runs} runs; max "
-        f"{r['tick_error_max_ms_video_on']:.1f}), {off:.2f} ms without (max "
-        f"{r['tick_error_max_ms_video_off']:.1f}); overruns {r['overruns_video_on']:.0f} and "
-        f"{r['overruns_video_off']:.0f} per run; {r['video_dropped_frames']} frames dropped by "
-        "the encoder"
+        f"tick error p99 {on:.2f} ms with video, {off:.2f} ms without (means of "
+        f"{len(on_runs)} runs each; max {r['tick_error_max_ms_video_on']:.1f} and "
+        f"{r['tick_error_max_ms_video_off']:.1f}): {on - off:+.2f} ms against a noise of "
+        f"±{within:.2f}; overruns {statistics.fmean(overruns[0]):.0f} and "
+        f"{statistics.fmean(overruns[1]):.0f} per run ({rise:+.0f} against ±"
+        f"{noise(*overruns):.0f}); {r['video_dropped_frames']} frames dropped by the encoder"
     )
-    met = on <= off + VIDEO_TICK_ERROR_MS and r["video_dropped_frames"] == 0
-    return text, met and r["overruns_video_on"] <= r["overruns_video_off"]
+    met = on - off + within <= VIDEO_TICK_ERROR_MS and rise <= noise(*overruns)
+    return text, met and r["video_dropped_frames"] == 0
 
 
 def _video_codec(r: dict) -> tuple[str, bool]:
@@ -185,17 +205,17 @@ ROWS: list[Row] = [
     ),
     (
         "each run's video on and off, the loop at real time under the same viewers, 60 s each "
-        "(on, off, off, on)",
-        f"tick error p99 with video ≤ without + {VIDEO_TICK_ERROR_MS} ms, 0 frames dropped",
+        "(on, off, off, on, on, off)",
+        VIDEO_TARGET,
         "service_timing_video",
-        _video_ticks,
+        video_ticks,
     ),
     (
         "the same at `--sim-speed 20`, no viewers (`service_timing.py --sim-speed 20 --clients 0 "
         "--mjpeg 0 --pollers 1 --poll-hz 1`)",
-        f"tick error p99 with video ≤ without + {VIDEO_TICK_ERROR_MS} ms, 0 frames dropped",
+        VIDEO_TARGET,
         "service_timing_video_x20",
-        _video_ticks,
+        video_ticks,
     ),
     (
         "video of a run, 160 × 120, H.264 4:4:4 (PyAV), the camera's frames decoded again",

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from doc_numbers.benchmarks import video_ticks
 from doc_numbers.blocks import BlockError, blocks_of
 from doc_numbers.documents import ROOT, UnknownRenderer, all_blocks, documents, render, stale
 from doc_numbers.registry import RENDERERS
@@ -148,3 +149,28 @@ def test_a_richer_state_is_judged_by_its_paired_ci(tmp_path, gain, words):
     assert "CPU-minutes" in RENDERERS["study.cost"](tmp_path) and "every cell" in (
         RENDERERS["study.cost"](tmp_path)
     )
+
+
+def video_comparison(on: list[float], off: list[float], overruns=([0, 0, 0], [0, 0, 0])) -> dict:
+    return {
+        "tick_error_p99_ms_video_on_runs": on,
+        "tick_error_p99_ms_video_off_runs": off,
+        "tick_error_max_ms_video_on": max(on),
+        "tick_error_max_ms_video_off": max(off),
+        "overruns_video_on_runs": overruns[0],
+        "overruns_video_off_runs": overruns[1],
+        "video_dropped_frames": 0,
+    }
+
+
+@pytest.mark.parametrize(
+    "on, off, overruns, met",
+    [
+        ([0.35, 0.40, 0.30], [0.38, 0.33, 0.36], ([0, 0, 0], [0, 0, 0]), True),  # alike, quiet
+        ([0.55, 0.60, 0.58], [0.35, 0.40, 0.37], ([0, 0, 0], [0, 0, 0]), False),  # a clear rise
+        ([2.27, 1.22, 0.99], [0.72, 1.16, 0.55], ([0, 0, 0], [0, 0, 0]), False),  # noisy
+        ([0.46, 0.59, 0.52], [0.39, 0.47, 0.53], ([46, 48, 60], [31, 35, 43]), False),  # overruns
+    ],
+)
+def test_video_on_passes_for_unchanged_only_where_its_runs_bound_the_rise(on, off, overruns, met):
+    assert video_ticks(video_comparison(on, off, overruns))[1] is met
