@@ -159,11 +159,14 @@ def tune(
         progress.advance()
         return float(np.mean([r["r_bar"] for r in rows]))
 
+    def write(study: optuna.Study, _trial: optuna.trial.FrozenTrial) -> None:
+        """The result so far, after every trial: a search cut short still says what it found."""
+        (out / f"{learner}.json").write_text(json.dumps(result_of(study, search), indent=2))
+
     if len(done) < trials:
-        study.optimize(objective, n_trials=trials - len(done))
-    result = result_of(study, search)
-    (out / f"{learner}.json").write_text(json.dumps(result, indent=2))
-    return result
+        study.optimize(objective, n_trials=trials - len(done), callbacks=[write])
+    write(study, None)
+    return result_of(study, search)
 
 
 def result_of(study: optuna.Study, search: Search) -> dict[str, Any]:

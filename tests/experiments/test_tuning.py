@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from app.experiments import tuning
 from app.experiments.study_grid import load_grid
 from app.experiments.tuning import TuningError, search_of, settings_toml, tune
 
@@ -56,6 +57,7 @@ def test_a_search_that_would_tune_on_reported_seeds_or_nothing_is_refused(grid, 
 def test_a_search_keeps_its_trials_resumes_and_its_best_reads_back_as_grid_settings(grid, tmp_path):
     search = search_of(grid, "q_learning", seeds=(900,), budget=30)
     first = tune(search, 2, tmp_path / "tuning", jobs=1)
+    assert json.loads((tmp_path / "tuning" / "q_learning.json").read_text()) == first
     again = tune(search, 3, tmp_path / "tuning", jobs=1)  # one more trial, the first two kept
     assert [t["number"] for t in first["trials"]] == [0, 1]
     assert [t["settings"] for t in again["trials"][:2]] == [t["settings"] for t in first["trials"]]
@@ -105,3 +107,21 @@ def test_gyre_tune_runs_fitted_q_and_prints_its_table(tmp_path):
     assert "1 trials of fitted_q" in done.stdout and "[settings.fitted_q]" in done.stdout
     refused = gyre_tune(path, "--learner", "fitted_q", "--seeds", "1,900", "--out", out)
     assert refused.returncode == 2 and "--seeds" in refused.stderr
+
+
+@pytest.mark.slow
+def test_a_search_cut_short_keeps_what_it_found(grid, tmp_path, monkeypatch):
+    search = search_of(grid, "q_learning", seeds=(900,), budget=30)
+    real_rows, calls = tuning.trial_rows, []
+
+    def rows_then_fail(*args):
+        calls.append(args)
+        if len(calls) == 2:
+            raise RuntimeError("the machine went down")
+        return real_rows(*args)
+
+    monkeypatch.setattr(tuning, "trial_rows", rows_then_fail)
+    with pytest.raises(RuntimeError):
+        tune(search, 3, tmp_path / "tuning", jobs=1)
+    kept = json.loads((tmp_path / "tuning" / "q_learning.json").read_text())
+    assert [t["number"] for t in kept["trials"]] == [0]
