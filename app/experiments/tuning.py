@@ -159,7 +159,7 @@ def tune(
         progress.advance()
         return float(np.mean([r["r_bar"] for r in rows]))
 
-    def write(study: optuna.Study, _trial: optuna.trial.FrozenTrial) -> None:
+    def write(study: optuna.Study, _trial: optuna.trial.FrozenTrial | None) -> None:
         """The result so far, after every trial: a search cut short still says what it found."""
         (out / f"{learner}.json").write_text(json.dumps(result_of(study, search), indent=2))
 
