@@ -212,20 +212,22 @@ def _td_run(
     """Learn on-line for snapshots[-1] revolutions; no update crosses an episode's end. Every
     revolution goes to `trajectory` too, if one is given."""
     wanted, taken = set(snapshots), []
-    trajectory = trajectory or Trajectory()
     obs, info = env.reset(seed=run_seed(seed, LEARNING_RUN))
-    trajectory.reset(obs, info)
+    if trajectory is not None:
+        trajectory.reset(obs, info)
     state = encode(obs)
     for revolution in range(1, max(snapshots) + 1):
         action = agent.act(state)
         obs, reward, _, truncated, info = env.step(action)
-        trajectory.step(action, obs, info)
+        if trajectory is not None:
+            trajectory.step(action, obs, info)
         following = encode(obs)
         agent.update(state, action, reward, following)
         state = following
         if truncated:
             obs, info = env.reset()
-            trajectory.reset(obs, info)
+            if trajectory is not None:
+                trajectory.reset(obs, info)
             state = encode(obs)
         if revolution in wanted:
             taken.append((revolution, snapshot()))
