@@ -70,6 +70,7 @@ def tune(
         result = run_tune(search, trials, out, jobs, progress)
     typer.echo(
         f"{len(result['trials'])} trials of {learner}, {result['cpu_seconds'] / 60:.0f} CPU-min, "
-        f"best mean R̄ {result['best']['score']:.3f} → {out / f'{learner}.json'}"
+        f"best mean R̄ {result['best']['score']:.3f} (defaults {result['untuned']['score']:.3f})"
+        f" → {out / f'{learner}.json'}"
     )
     typer.echo(settings_toml(result), nl=False)

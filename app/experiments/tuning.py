@@ -5,7 +5,8 @@ A trial runs the learner's configuration of a snapshot grid with the trial's set
 tuning seed, up to a tuning budget; its score is the mean R̄ over those seeds and the grid's
 snapshots up to that budget, so a learner is rewarded for learning early as well as well. The
 trials live in an Optuna SQLite file beside the result, so a killed search resumes where it
-stopped; the result (`LEARNER.json`) keeps every trial with its settings, score and CPU time.
+stopped; the result (`LEARNER.json`) keeps every trial with its settings, score and CPU time,
+and the learner's defaults scored the same way, so a reader sees what the tuning bought.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import joblib
 import numpy as np
 import optuna
 
-from app.experiments.learner_settings import LearnerSettings
+from app.experiments.learner_settings import UNTUNED, LearnerSettings
 from app.experiments.study_curves import CurveTask, curve_rows
 from app.experiments.study_grid import BATCH, Config, Grid
 from app.progress import SILENT, Progress
@@ -148,16 +149,16 @@ def tune(
         load_if_exists=True,
     )
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    progress.start(f"tune {learner}", trials)
-    progress.advance(len(done))
+    progress.start(f"tune {learner}", trials + 1)
+    progress.advance(len(done) + ("untuned" in study.user_attrs))
 
     def objective(trial: optuna.Trial) -> float:
         settings = SPACES[learner](trial)
         rows = trial_rows(search, settings, jobs)
-        trial.set_user_attr("cpu_seconds", float(sum(r["cpu_seconds"] for r in rows)))
+        trial.set_user_attr("cpu_seconds", _cpu_seconds(rows))
         trial.set_user_attr("settings", settings)
         progress.advance()
-        return float(np.mean([r["r_bar"] for r in rows]))
+        return _score(rows)
 
     def write(study: optuna.Study, _trial: optuna.trial.FrozenTrial | None) -> None:
         """The result so far, after every trial: a search cut short still says what it found."""
@@ -165,16 +166,32 @@ def tune(
 
     if len(done) < trials:
         study.optimize(objective, n_trials=trials - len(done), callbacks=[write])
+    if "untuned" not in study.user_attrs:
+        rows = trial_rows(search, {}, jobs)
+        study.set_user_attr("untuned", {"score": _score(rows), "cpu_seconds": _cpu_seconds(rows)})
+        progress.advance()
     write(study, None)
     return result_of(study, search)
 
 
+def _score(rows: list[dict[str, Any]]) -> float:
+    return float(np.mean([r["r_bar"] for r in rows]))
+
+
+def _cpu_seconds(rows: list[dict[str, Any]]) -> float:
+    return float(sum(r["cpu_seconds"] for r in rows))
+
+
 def result_of(study: optuna.Study, search: Search) -> dict[str, Any]:
-    """The search, each complete trial, the best, and the CPU time they cost."""
+    """The search, each complete trial, the best, the CPU time they cost, and the learner's
+    default settings scored the same way (null until the trials are done)."""
+    learner = search.config.learner
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     best = max(complete, key=lambda t: t.value)
+    untuned = study.user_attrs.get("untuned")
+    defaults = getattr(UNTUNED, learner).model_dump()
     return {
-        "learner": search.config.learner,
+        "learner": learner,
         "configuration": search.config.label,
         "seeds": list(search.seeds),
         "alpha": search.alpha,
@@ -193,6 +210,7 @@ def result_of(study: optuna.Study, search: Search) -> dict[str, Any]:
         ],
         "best": {"settings": best.user_attrs["settings"], "score": best.value},
         "cpu_seconds": float(sum(t.user_attrs["cpu_seconds"] for t in complete)),
+        "untuned": None if untuned is None else {"settings": defaults} | untuned,
     }
 
 

@@ -8,9 +8,11 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.experiments import tuning
+from app.experiments.learner_settings import UNTUNED
 from app.experiments.study_grid import load_grid
 from app.experiments.tuning import TuningError, search_of, settings_toml, tune
 
@@ -66,6 +68,16 @@ def test_a_search_keeps_its_trials_resumes_and_its_best_reads_back_as_grid_setti
     )
     assert again["snapshots"] == [30] and again["seeds"] == [900]
     assert json.loads((tmp_path / "tuning" / "q_learning.json").read_text()) == again
+    untuned = tuning.trial_rows(search, {}, 1)  # the defaults, scored as a trial is
+    assert (
+        first["untuned"]
+        == again["untuned"]
+        == {
+            "settings": UNTUNED.q_learning.model_dump(),
+            "score": pytest.approx(np.mean([r["r_bar"] for r in untuned])),
+            "cpu_seconds": pytest.approx(first["untuned"]["cpu_seconds"]),
+        }
+    )
     table = tomllib.loads(settings_toml(again))["settings"]["q_learning"]
     tuned = load_grid(_with(tmp_path, settings_toml(again)))
     assert tuned.settings.q_learning.model_dump() == pytest.approx(
@@ -105,6 +117,7 @@ def test_gyre_tune_runs_fitted_q_and_prints_its_table(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert "1 trials of fitted_q" in done.stdout and "[settings.fitted_q]" in done.stdout
+    assert "(defaults " in done.stdout
     refused = gyre_tune(path, "--learner", "fitted_q", "--seeds", "1,900", "--out", out)
     assert refused.returncode == 2 and "--seeds" in refused.stderr
 
@@ -124,4 +137,4 @@ def test_a_search_cut_short_keeps_what_it_found(grid, tmp_path, monkeypatch):
     with pytest.raises(RuntimeError):
         tune(search, 3, tmp_path / "tuning", jobs=1)
     kept = json.loads((tmp_path / "tuning" / "q_learning.json").read_text())
-    assert [t["number"] for t in kept["trials"]] == [0]
+    assert [t["number"] for t in kept["trials"]] == [0] and kept["untuned"] is None
