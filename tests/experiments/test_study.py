@@ -255,6 +255,8 @@ def test_a_snapshot_grid_evaluates_each_learner_up_to_its_own_budget(tmp_path):
     assert grid.seeds >= 10 and grid.snapshots[0] == 100
     batch = {(c.learner, c.exploration) for c in grid.configs() if c.features == ("h_bar",)}
     assert {("fitted_q", "probing"), ("model_based", "epsilon_greedy")} <= batch
+    fitted_q_data = {e for learner, e in batch if learner == "fitted_q"}
+    assert fitted_q_data <= {e for learner, e in batch if learner == "model_based"}
     assert max(c.budget for c in grid.configs() if c.learner == "ppo") == 100_000
     capped = load_grid(
         write(tmp_path, "snapshots = [100, 300, 1000]\nbudget = 300\n[[sweeps]]\nname = 'x'\n")
