@@ -183,13 +183,17 @@ def _cpu_seconds(rows: list[dict[str, Any]]) -> float:
 
 
 def result_of(study: optuna.Study, search: Search) -> dict[str, Any]:
-    """The search, each complete trial, the best, the CPU time they cost, and the learner's
-    default settings scored the same way (null until the trials are done)."""
+    """The search, each complete trial, the CPU time they cost, the learner's default settings
+    scored the same way (null until the trials are done), and the best: the best trial's
+    settings, or the defaults where no trial scored higher (its `trial` null)."""
     learner = search.config.learner
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    best = max(complete, key=lambda t: t.value)
+    top = max(complete, key=lambda t: t.value)
+    best = {"settings": top.user_attrs["settings"], "score": top.value, "trial": top.number}
     untuned = study.user_attrs.get("untuned")
     defaults = getattr(UNTUNED, learner).model_dump()
+    if untuned is not None and untuned["score"] >= top.value:
+        best = {"settings": defaults, "score": untuned["score"], "trial": None}
     return {
         "learner": learner,
         "configuration": search.config.label,
@@ -208,7 +212,7 @@ def result_of(study: optuna.Study, search: Search) -> dict[str, Any]:
             }
             for t in complete
         ],
-        "best": {"settings": best.user_attrs["settings"], "score": best.value},
+        "best": best,
         "cpu_seconds": float(sum(t.user_attrs["cpu_seconds"] for t in complete)),
         "untuned": None if untuned is None else {"settings": defaults} | untuned,
     }
