@@ -1,11 +1,15 @@
 """The sample-efficiency study's numbers (docs/sample_efficiency.md), from the summary.md it
 wrote: its per-seed cells were not committed, so its means and CIs are taken as the summary
-gives them and cannot be recomputed here."""
+gives them and cannot be recomputed here. The learners' tuning for its rerun is read from the
+committed searches (`tuning/LEARNER.json`)."""
 
 from __future__ import annotations
 
+import json
+import math
 import re
 from pathlib import Path
+from typing import Any
 
 from app.experiments.study_curves_report import REVOLUTION_S
 from doc_numbers.registry import exists, floats, renderer
@@ -107,3 +111,41 @@ def best(path: Path, alpha: str) -> str:
     row = rows[0]
     mean = lambda text: float(CELL.match(text)["mean"])  # noqa: E731
     return f"{mean(row['R̄']) + mean(row['regret']):.2f}"
+
+
+TUNED_WORDS = {
+    "fitted_q": "fitted Q iteration",
+    "q_learning": "tabular differential Q-learning",
+    "tile_q": "tile-coded differential Q-learning",
+    "ppo": "PPO (Stable-Baselines3)",
+}
+
+
+@renderer("sample_efficiency.tuning")
+def tuning(directory: Path) -> str:
+    """Each learner's search: its trials and their CPU time, the defaults' score and the best's
+    (the same score: mean R̄ over the tuning seeds and snapshots), and the best settings."""
+    results = [json.loads(p.read_text()) for p in sorted(exists(directory).glob("*.json"))]
+    lines = [
+        "| learner | tuned on | trials | CPU time | score of the defaults | best score | "
+        "best settings |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for result in sorted(results, key=lambda r: list(TUNED_WORDS).index(r["learner"])):
+        untuned = "—" if result["untuned"] is None else f"{result['untuned']['score']:.2f}"
+        best = result["best"]
+        settings = ", ".join(f"{k} {_setting(v)}" for k, v in best["settings"].items())
+        if best["trial"] is None:
+            settings = f"its defaults ({settings}): no trial scored higher"
+        seeds = ", ".join(str(s) for s in result["seeds"])
+        lines.append(
+            f"| {TUNED_WORDS[result['learner']]} | seeds {seeds}, α = {result['alpha']:g}, "
+            f"to {result['budget']:,} revolutions | {len(result['trials'])} | "
+            f"{result['cpu_seconds'] / 60:.0f} CPU-min | {untuned} | "
+            f"{best['score']:.2f} | {settings} |"
+        )
+    return "\n".join(lines)
+
+
+def _setting(value: Any) -> str:
+    return f"{value:.3g}" if isinstance(value, float) and math.isfinite(value) else str(value)

@@ -63,9 +63,8 @@ def test_a_search_keeps_its_trials_resumes_and_its_best_reads_back_as_grid_setti
     again = tune(search, 3, tmp_path / "tuning", jobs=1)  # one more trial, the first two kept
     assert [t["number"] for t in first["trials"]] == [0, 1]
     assert [t["settings"] for t in again["trials"][:2]] == [t["settings"] for t in first["trials"]]
-    assert len(again["trials"]) == 3 and again["best"]["score"] == max(
-        t["score"] for t in again["trials"]
-    )
+    scores = [t["score"] for t in again["trials"]] + [again["untuned"]["score"]]
+    assert len(again["trials"]) == 3 and again["best"]["score"] == max(scores)
     assert again["snapshots"] == [30] and again["seeds"] == [900]
     assert json.loads((tmp_path / "tuning" / "q_learning.json").read_text()) == again
     untuned = tuning.trial_rows(search, {}, 1)  # the defaults, scored as a trial is
@@ -82,6 +81,25 @@ def test_a_search_keeps_its_trials_resumes_and_its_best_reads_back_as_grid_setti
     tuned = load_grid(_with(tmp_path, settings_toml(again)))
     assert tuned.settings.q_learning.model_dump() == pytest.approx(
         tuned.settings.q_learning.model_copy(update=table).model_dump(), rel=1e-5
+    )
+
+
+def test_where_no_trial_beats_the_defaults_the_defaults_are_the_best(grid, tmp_path, monkeypatch):
+    """A search whose trials all score below the learner's defaults gives the defaults."""
+    search = search_of(grid, "q_learning", seeds=(900,), budget=30)
+
+    def scored(_search, settings, _jobs):
+        return [{"r_bar": 20.0 if settings else 21.0, "cpu_seconds": 1.0}]
+
+    monkeypatch.setattr(tuning, "trial_rows", scored)
+    result = tune(search, 2, tmp_path / "tuning", jobs=1)
+    assert result["best"] == {
+        "settings": UNTUNED.q_learning.model_dump(),
+        "score": 21.0,
+        "trial": None,
+    }
+    assert tomllib.loads(settings_toml(result))["settings"]["q_learning"] == pytest.approx(
+        UNTUNED.q_learning.model_dump()
     )
 
 
@@ -138,3 +156,25 @@ def test_a_search_cut_short_keeps_what_it_found(grid, tmp_path, monkeypatch):
         tune(search, 3, tmp_path / "tuning", jobs=1)
     kept = json.loads((tmp_path / "tuning" / "q_learning.json").read_text())
     assert [t["number"] for t in kept["trials"]] == [0] and kept["untuned"] is None
+
+
+SHIPPED = Path("examples/study-sample-efficiency.toml")
+TUNED = Path("docs/sample_efficiency/tuning")
+
+
+def test_the_sample_efficiency_grid_runs_every_learner_with_its_committed_tuning():
+    """Each tunable learner of the shipped grid has its search committed, run on that grid's
+    configuration and on seeds the grid does not report, and the grid runs the search's best."""
+    grid = load_grid(SHIPPED)
+    results = {path.stem: json.loads(path.read_text()) for path in TUNED.glob("*.json")}
+    assert set(results) == {c.learner for c in grid.configs()} & set(tuning.SPACES)
+    for learner, result in results.items():
+        assert result["configuration"] == search_of(grid, learner).config.label
+        assert not set(result["seeds"]) & set(range(grid.seeds))
+        scores = [t["score"] for t in result["trials"]] + [result["untuned"]["score"]]
+        assert result["best"]["score"] == max(scores)
+        table = tomllib.loads(settings_toml(result))["settings"][learner]
+        shipped = getattr(grid.settings, learner)
+        assert shipped.model_dump() == pytest.approx(
+            shipped.model_copy(update=table).model_dump(), rel=1e-5
+        )
