@@ -6,7 +6,8 @@ tuning seed, up to a tuning budget; its score is the mean R̄ over those seeds a
 snapshots up to that budget, so a learner is rewarded for learning early as well as well. The
 trials live in an Optuna SQLite file beside the result, so a killed search resumes where it
 stopped; the result (`LEARNER.json`) keeps every trial with its settings, score and CPU time,
-and the learner's defaults scored the same way, so a reader sees what the tuning bought.
+and the learner's defaults scored the same way, so a reader sees what the tuning bought; where
+no trial beats the defaults, they are the best.
 """
 
 from __future__ import annotations
