@@ -8,6 +8,7 @@ import json
 import random
 
 from app.service.broadcast import Broadcaster
+from tests.apart import run_apart
 
 
 def _texts(queue: asyncio.Queue[str | None]) -> list[str | None]:
@@ -49,7 +50,7 @@ def test_clients_that_come_and_go_get_every_message_from_their_start_in_order() 
             else:
                 assert got == list(range(first, 300))
 
-    asyncio.run(scenario())
+    run_apart(scenario())
 
 
 def test_a_callback_scheduled_behind_a_message_runs_before_the_last_client_has_it() -> None:
@@ -68,7 +69,7 @@ def test_a_callback_scheduled_behind_a_message_runs_before_the_last_client_has_i
         assert all(q.qsize() == 1 for q in queues)
         return handed
 
-    (handed_when_it_ran,) = asyncio.run(scenario())
+    (handed_when_it_ran,) = run_apart(scenario())
     assert handed_when_it_ran <= 3
 
 
@@ -87,4 +88,4 @@ def test_a_full_queue_loses_its_oldest_and_close_ends_every_stream() -> None:
         await _settled()
         assert _texts(other) == []
 
-    asyncio.run(scenario())
+    run_apart(scenario())

@@ -3,24 +3,13 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Coroutine
-from concurrent.futures import ThreadPoolExecutor
-from typing import Any, TypeVar
 
 import cv2
 import numpy as np
 
 from app.rig.simulate import sim_session
 from app.service.camera_feed import CameraFeed
-
-T = TypeVar("T")
-
-
-def run_apart(coroutine: Coroutine[Any, Any, T]) -> T:
-    """asyncio.run on a thread of its own: the browser tests' Playwright keeps an event loop
-    running on the main thread for the whole session."""
-    with ThreadPoolExecutor(1) as pool:
-        return pool.submit(asyncio.run, coroutine).result()
+from tests.apart import run_apart
 
 
 def decode(jpeg: bytes) -> np.ndarray:

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import asyncio
 import math
 import os
 import subprocess
 import sys
-from collections.abc import Coroutine
-from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
-from typing import Any
 
 import psutil
 import pytest
@@ -20,14 +16,9 @@ from app.config import Settings
 from app.main import create_app
 from app.service.fit_process import WORKER_NICENESS
 from app.service.fit_worker import FitWorker, FitWorkerCrashed
+from tests.apart import run_apart
 from tests.api.utils import TEST_ACCESS, operator_client
 from tests.waiting import PATIENCE_S
-
-
-def run_async(coroutine: Coroutine[Any, Any, Any]) -> Any:
-    """Run a coroutine on its own event loop, in a thread: other tests' loops may be running."""
-    with ThreadPoolExecutor(max_workers=1) as thread:
-        return thread.submit(asyncio.run, coroutine).result()
 
 
 async def crash_then_fit(worker: FitWorker) -> float:
@@ -39,9 +30,9 @@ async def crash_then_fit(worker: FitWorker) -> float:
 def test_a_crashed_worker_is_replaced_and_the_next_fit_runs() -> None:
     worker = FitWorker()
     try:
-        assert run_async(crash_then_fit(worker)) == 4.0
+        assert run_apart(crash_then_fit(worker)) == 4.0
         with pytest.raises(ValueError, match="math domain error"):
-            run_async(worker.run(partial(math.sqrt, -1.0)))
+            run_apart(worker.run(partial(math.sqrt, -1.0)))
     finally:
         worker.shutdown()
 
@@ -51,7 +42,7 @@ def test_warm_up_starts_the_worker_at_once_and_the_first_job_runs_in_it() -> Non
     try:
         worker.warm_up()
         started = {child.pid for child in psutil.Process().children()}
-        assert run_async(worker.run(os.getpid)) in started
+        assert run_apart(worker.run(os.getpid)) in started
     finally:
         worker.shutdown()
 
@@ -61,7 +52,7 @@ def test_the_worker_runs_nicer_than_the_server() -> None:
     to release the GIL)."""
     worker = FitWorker()
     try:
-        pid = run_async(worker.run(os.getpid))
+        pid = run_apart(worker.run(os.getpid))
         assert psutil.Process(pid).nice() >= min(19, psutil.Process().nice() + WORKER_NICENESS)
     finally:
         worker.shutdown()
@@ -89,7 +80,7 @@ def test_every_progress_report_of_a_job_reaches_the_caller_before_its_result() -
     worker = FitWorker()
     recorded = Recorded()
     try:
-        pid = run_async(worker.run(reporting_job, recorded))
+        pid = run_apart(worker.run(reporting_job, recorded))
     finally:
         worker.shutdown()
     assert pid != os.getpid()
