@@ -95,7 +95,9 @@ def test_signing_out_ends_the_sessions_live_socket_and_camera_stream(settings: S
             browser.websocket_connect("/api/live") as websocket,
             browser.stream("GET", "/api/camera.mjpg") as stream,
         ):
-            assert websocket.receive_json()["type"] == "frame"
+            # A socket that joins between a frame and its revolution's message gets that first.
+            kinds = (websocket.receive_json()["type"] for _ in range(20))
+            assert "frame" in kinds
             frames = stream.iter_bytes()
             assert next(frames).startswith(b"--frame")
             assert browser.delete("/api/session", headers=csrf).status_code == 204
