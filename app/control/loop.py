@@ -34,6 +34,9 @@ OPERATOR_ESTOP = "emergency stop"
 # plus however long the camera may wait for a frame before it faults on its own.
 WATCHDOG_PERIODS = 5
 WATCHDOG_FLOOR_S = 2.0
+# How long an e-stop or a reset waits for a servo write in flight: longer than any write a rig
+# file allows (`write_timeout_s` ≤ 1 s), so only a write that hangs is not waited out.
+COMMAND_WAIT_S = 2.0
 
 
 class LoopConflict(RuntimeError):
@@ -62,6 +65,8 @@ class ControlLoop:
     Commands from other threads (start, stop, e-stop, reset) only set state under a lock; a new
     program begins at the next revolution boundary, so a revolution is never split between two
     actions. Listeners are called on the loop thread and must not block (hand off to a queue).
+    Servo targets are sent outside that lock, one at a time under a lock of their own: a write
+    that hangs holds up no e-stop and no watchdog, and none is sent once the rig is in e-stop.
 
     On its thread (`start`) the loop cannot die silently: whatever escapes a tick or the clock
     puts it into e-stop with the reason, and a watchdog puts a loop that stopped ticking there.
@@ -88,6 +93,7 @@ class ControlLoop:
         self.hold = Hold(frames=next(iter(self.actions.values())).frames)
         self._listeners: list[Listener] = []
         self._lock = threading.RLock()
+        self._command_lock = threading.Lock()  # held while a target is sent (`_command`)
         self._thread: threading.Thread | None = None
         self._watchdog: threading.Thread | None = None
         self._stop_thread = threading.Event()
@@ -195,21 +201,33 @@ class ControlLoop:
         self._halt(reason, ProgramStatus.FAILED)
 
     def _halt(self, reason: str, ended: ProgramStatus) -> None:
+        """E-stop, then wait out the target being sent, if one is, so that none follows the
+        e-stop's return (or its release); a write that hangs is not waited for past
+        COMMAND_WAIT_S, and a release it holds up is owed."""
         with self._lock:
-            if self._estop_reason is None:
-                self._estop_reason = reason
-                self.faults.append(reason)
-                self._end_program(ended, reason)
-                self._frames = []
-                self._images = []
-                self._schedule = []
-                self._revolution_open = False
-                if self.release_on_estop:
-                    self._release()
+            if self._estop_reason is not None:
+                return
+            self._estop_reason = reason
+            self.faults.append(reason)
+            self._end_program(ended, reason)
+            self._frames = []
+            self._images = []
+            self._schedule = []
+            self._revolution_open = False
+        if not self._command_lock.acquire(timeout=COMMAND_WAIT_S):
+            self.faults.append(f"a servo write has not returned within {COMMAND_WAIT_S:g} s")
+            self._release_owed = self.release_on_estop
+            return
+        try:
+            if self.release_on_estop:
+                self._release()
+        finally:
+            self._command_lock.release()
 
     def _release(self) -> None:
         """Servos limp (no pulses) until `reset`: no tick writes a target while in e-stop. A
-        release that fails is owed, and sent once the port is back."""
+        release that fails is owed, and sent once the port is back. Called holding
+        `_command_lock`."""
         try:
             self.servo.release()
         except DriverFault as fault:
@@ -226,10 +244,15 @@ class ControlLoop:
         e-stop could not reach a port that the fault had closed. A loop thread that ended is
         started again."""
         with self._lock:
-            self.servo.reconnect()
-            self.faults.extend(self.servo.controller_errors())  # what led to the fault, if known
-            if self._release_owed:
-                self._release()
+            if not self._command_lock.acquire(timeout=COMMAND_WAIT_S):
+                raise DriverFault(f"a servo write has not returned within {COMMAND_WAIT_S:g} s")
+            try:
+                self.servo.reconnect()
+                self.faults.extend(self.servo.controller_errors())  # what led to the fault
+                if self._release_owed:
+                    self._release()
+            finally:
+                self._command_lock.release()
             self.camera.reconnect()
             self._drivers_opened += 1  # a read that raced with the reconnect is not a fault
             self._estop_reason = None
@@ -339,13 +362,15 @@ class ControlLoop:
     def tick(self) -> None:
         """One frame: read, detect, account the revolution, decide, command.
 
-        The camera is read and the frame classified outside the lock: a camera may block up to its
-        timeout, and status requests and e-stops must not wait behind it.
+        The camera is read, the frame classified and the targets sent outside the lock: a driver
+        may block up to its timeout (or, failing, longer), and status requests, e-stops and the
+        watchdog must not wait behind it.
         """
         started = time.perf_counter()
         frame: Frame | None = None
         detection: Detection | None = None
         fault: DriverFault | None = None
+        targets: Targets | None = None
         drivers_opened = self._drivers_opened
         try:
             frame = self.camera.read_latest()
@@ -361,7 +386,9 @@ class ControlLoop:
                 if fault is not None and drivers_opened == self._drivers_opened:
                     self.fault(f"camera fault: {fault}")
                 elif frame is not None and detection is not None:
-                    self._tick_running(frame, detection)
+                    targets = self._tick_running(frame, detection)
+        if targets is not None:
+            self._command(targets)
         self.ticks += 1
         self._tick_ms.append(1000.0 * (time.perf_counter() - started))
 
@@ -370,8 +397,8 @@ class ControlLoop:
         self._section_ms[section].append(1000.0 * (now - since))
         return now
 
-    def _tick_running(self, frame: Frame, detection: Detection) -> None:
-        """Account the frame to its revolution; at a boundary decide; send the next target."""
+    def _tick_running(self, frame: Frame, detection: Detection) -> Targets | None:
+        """Account the frame to its revolution; at a boundary decide; the next target to send."""
         t = time.perf_counter()
         if not detection.ok:
             self.detection_failures += 1
@@ -383,16 +410,23 @@ class ControlLoop:
             if self._revolution_open:
                 self._finish_revolution()
             self._begin_revolution()
-        t = self._timed("decide", t)
+        self._timed("decide", t)
         if self._estop_reason is not None:  # a listener e-stopped (cannot record): no command
-            return
-        targets = self._schedule.pop(0)
+            return None
+        return self._schedule.pop(0)
+
+    def _command(self, targets: Targets) -> None:
+        """Send a tick's targets, unless the rig went into e-stop since they were chosen."""
+        started = time.perf_counter()
         try:
-            self._targets = self.servo.write(targets)
-        except DriverFault as fault:
+            with self._command_lock:
+                if self._estop_reason is not None:
+                    return
+                self._targets = self.servo.write(targets)
+        except DriverFault as fault:  # the lock is let go by now: the e-stop takes it
             self.fault(f"servo fault: {fault}")
             return
-        self._timed("command", t)
+        self._timed("command", started)
 
     def _frame_event(self, frame: Frame, detection: Detection) -> FrameEvent:
         event = FrameEvent(

@@ -392,6 +392,97 @@ class FlakyServo(LoggingServo):
             raise DriverFault("cannot open port")
 
 
+class WedgedServo(LoggingServo):
+    """A logging servo bus whose write, once `wedge` is set, blocks until `unwedge` is (a
+    USB-serial adapter that stopped draining its buffer)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.wedge, self.unwedge, self.wedged = (
+            threading.Event(),
+            threading.Event(),
+            threading.Event(),
+        )
+
+    def _send(self, targets) -> None:
+        if self.wedge.is_set():
+            self.wedged.set()
+            self.unwedge.wait()
+        super()._send(targets)
+
+
+def wedged_loop(release: bool) -> tuple[ControlLoop, WedgedServo]:
+    rig = build_sim_rig(seed=5)
+    servo = WedgedServo()
+    clock = SimulatedClock(0.09, rig.advance, speed=math.inf)
+    loop = ControlLoop(servo, rig.camera, clock, ActionsSection().build(), release_on_estop=release)
+    loop.start_program(ScheduleProgram(["a1"] * 1000))
+    return loop, servo
+
+
+def estop_apart(loop: ControlLoop) -> threading.Event:
+    """Press the e-stop on a thread of its own; the event is set once it has returned."""
+    returned = threading.Event()
+    threading.Thread(target=lambda: (loop.estop(), returned.set()), daemon=True).start()
+    return returned
+
+
+def test_a_servo_write_that_hangs_holds_up_neither_the_watchdog_nor_the_operators_estop(
+    monkeypatch,
+):
+    monkeypatch.setattr("app.control.loop.WATCHDOG_FLOOR_S", 0.5)
+    monkeypatch.setattr("app.control.loop.COMMAND_WAIT_S", 0.5)
+    loop, servo = wedged_loop(release=True)
+    loop.start()
+    try:
+        wait_until(lambda: len(servo.log), lambda n: n > 8, "a revolution's targets")
+        servo.wedge.set()
+        wait_until(lambda: loop.mode, lambda mode: mode is Mode.ESTOP, "the watchdog's e-stop")
+        assert loop.estop_reason.startswith("loop stalled: no tick for ")
+        assert estop_apart(loop).wait(PATIENCE_S), "the operator's e-stop did not return"
+        assert "a servo write has not returned within 0.5 s" in loop.faults
+        with pytest.raises(DriverFault, match="a servo write has not returned"):
+            loop.reset()
+
+        servo.wedge.clear()
+        servo.unwedge.set()  # the write returns: the release it held up is sent at the reset
+        wait_until(lambda: loop.ticks, lambda n: n > 0 and loop._command_lock.acquire(False))
+        loop._command_lock.release()
+        sent = len(servo.log)
+        loop.reset()
+        assert servo.log[sent:] == ["release"]
+    finally:
+        servo.unwedge.set()
+        loop.close()
+
+
+@pytest.mark.parametrize("release", [False, True])
+def test_an_estop_returns_once_the_target_being_sent_is_out_and_none_follows_it(
+    monkeypatch, release
+):
+    monkeypatch.setattr("app.control.loop.COMMAND_WAIT_S", PATIENCE_S)
+    loop, servo = wedged_loop(release)
+    for _ in range(8):
+        loop.tick()
+        loop.clock.wait_next()
+    servo.wedge.set()
+    ticking = threading.Thread(target=loop.tick)
+    ticking.start()
+    assert servo.wedged.wait(PATIENCE_S)
+    returned = estop_apart(loop)
+    wait_until(lambda: loop.mode, lambda mode: mode is Mode.ESTOP, "the e-stop's state")
+    assert not returned.is_set()  # it waits for the write in flight
+    servo.unwedge.set()
+    assert returned.wait(PATIENCE_S)
+    ticking.join()
+    sent = len(servo.log)
+    for _ in range(16):
+        loop.tick()
+        loop.clock.wait_next()
+    assert servo.log[8:] == [servo.log[8]] + (["release"] if release else [])
+    assert len(servo.log) == sent and servo.log[8] != "release"
+
+
 def test_a_release_the_fault_kept_from_the_port_is_sent_once_the_port_is_back():
     rig = build_sim_rig(seed=5)
     servo = FlakyServo()
