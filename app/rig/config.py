@@ -30,7 +30,14 @@ from app.control.actions import (
 from app.control.clock import Clock, SimulatedClock, WallClock
 from app.vision.thresholds import VisionThresholds
 from hardware.camera.opencv import MAX_SIDE_PX, MIN_SIDE_PX, OpenCVCameraConfig
-from hardware.interfaces import NEUTRAL_NOTCH, Camera, DriverFault, JointLimits, ServoBus
+from hardware.interfaces import (
+    NEUTRAL_NOTCH,
+    Camera,
+    DriverFault,
+    JointLimits,
+    ServoBus,
+    Targets,
+)
 from hardware.servo import CONFIGS, ServoConfig, open_servo_bus
 from hardware.sim.params import SimParams
 from hardware.sim.projection import DEFAULT_FOCAL_PX, DEFAULT_HEIGHT_PX, DEFAULT_WIDTH_PX
@@ -292,6 +299,7 @@ class Rig:
     startup_faults: tuple[str, ...] = ()
     sim: SimRig | None = None  # the simulated world behind the drivers, for a simulated rig
     release_on_estop: bool = False  # [servo] estop = "release": e-stop stops the servo pulses
+    home_targets: Targets = (NEUTRAL_NOTCH, NEUTRAL_NOTCH)  # held when idle: a1's centre
 
     def close(self) -> None:
         self.servo.close()
@@ -329,13 +337,30 @@ def open_rig(
         )
         world = build_sim_rig(seed=sim.seed, params=params or sim.params(), camera=camera)
         clock: Clock = SimulatedClock(period, world.advance, speed=sim_speed)
-        return Rig("sim", world.servo, world.camera, clock, actions, config.vision, sim=world)
+        return Rig(
+            "sim",
+            world.servo,
+            world.camera,
+            clock,
+            actions,
+            config.vision,
+            sim=world,
+            home_targets=config.actions.center_notches,
+        )
     servo, frames = _real_drivers(config)
     faults = tuple(fault for fault in map(_connect, (servo, frames)) if fault is not None)
     release = config.servo.estop == "release"
     clock = WallClock(period)
     return Rig(
-        "real", servo, frames, clock, actions, config.vision, faults, release_on_estop=release
+        "real",
+        servo,
+        frames,
+        clock,
+        actions,
+        config.vision,
+        faults,
+        release_on_estop=release,
+        home_targets=config.actions.center_notches,
     )
 
 

@@ -67,6 +67,7 @@ def rig_loop(rig: Rig) -> ControlLoop:
         rig.clock,
         rig.actions,
         rig.thresholds,
+        home_targets=rig.home_targets,
         release_on_estop=rig.release_on_estop,
     )
 

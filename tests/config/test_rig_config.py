@@ -1,10 +1,12 @@
 """Rig configuration files: the examples load, bad files are refused naming the key."""
 
+import math
 from pathlib import Path
 
 import pytest
 
 from app.rig.config import RigConfigError, load_rig_config, open_rig
+from app.rig.simulate import rig_loop
 from hardware.servo import MaestroConfig, MiniSSCConfig
 
 EXAMPLES = Path(__file__).parents[2] / "examples"
@@ -76,3 +78,14 @@ def test_estop_holds_by_default_and_a_maestro_may_release(tmp_path):
     path.write_text('[servo]\nprotocol = "maestro"\nport = "/dev/ttyX"\nestop = "release"\n')
     assert load_rig_config(path).servo.estop == "release"
     assert load_rig_config(EXAMPLES / "rig-minissc.toml").servo.estop == "hold"
+
+
+def test_an_idle_rig_holds_its_arm_at_the_ellipses_centre(tmp_path):
+    """Not at the neutral notch: on a rig whose limits exclude it, every hold was clamped, and
+    the first a1 revolution jumped from a limit to the ellipse."""
+    path = tmp_path / "rig.toml"
+    path.write_text("[actions]\ncenter_notches = [140, 150]\n")
+    rig = open_rig(load_rig_config(path), sim_speed=math.inf)
+    loop = rig_loop(rig)
+    loop.run_revolutions(1)
+    assert rig.servo.last_targets == (140, 150) and rig.servo.clamped_count == 0
