@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import termios
+import time
 from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Annotated, Literal, NoReturn
@@ -19,6 +20,7 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+from serial.serialposix import Serial as PosixSerial
 
 from hardware.interfaces import DriverFault, JointLimits, ServoBus, Targets
 
@@ -27,6 +29,7 @@ log = logging.getLogger(__name__)
 # What a vanished device raises: pyserial's own error, the OS's, and termios' (tcdrain on a
 # closed pseudo-terminal raises termios.error, which is not an OSError).
 PORT_ERRORS = (serial.SerialException, OSError, termios.error)
+DRAIN_POLL_S = 0.001  # a 6-byte packet takes 6 ms to leave at 9600 baud
 
 
 @dataclass(frozen=True)
@@ -98,7 +101,8 @@ class SerialServoConfig(BaseModel):
     channels: tuple[Annotated[int, Field(ge=0)], Annotated[int, Field(ge=0)]] = (0, 1)
     lower_notches: tuple[Notch, Notch] = JointLimits().lower_notches
     upper_notches: tuple[Notch, Notch] = JointLimits().upper_notches
-    # A write or a query blocks a tick at most this long.
+    # A write or a query blocks a tick at most this long (on rfc2217://, pyserial's network
+    # timeouts bound a write instead: a few seconds).
     write_timeout_s: float = Field(0.2, gt=0, le=1.0)
     read_timeout_s: float = Field(0.2, gt=0, le=1.0)
     # What an e-stop does: "hold" keeps driving the last target; "release" stops the pulses
@@ -145,26 +149,41 @@ class SerialLink:
     def open(self) -> None:
         """(Re-)open the port; a missing device raises DriverFault rather than SerialException."""
         self.close()
+        # pyserial's RFC 2217 client refuses a write timeout: its socket's own bounds a write.
+        remote = self.config.port.startswith("rfc2217://")
         try:
             self._port = serial.serial_for_url(
                 self.config.port,
                 baudrate=self.config.baud,
                 timeout=self.config.read_timeout_s,
-                write_timeout=self.config.write_timeout_s,
+                write_timeout=None if remote else self.config.write_timeout_s,
             )
         except (*PORT_ERRORS, ValueError) as exc:
             raise DriverFault(f"cannot open servo port {self.config.port}: {exc}") from exc
 
     def write(self, packet: bytes) -> None:
-        """Send the whole packet or fault; after a fault the port stays closed until `open`."""
+        """Send the whole packet and wait until it has left, or fault; after a fault the port
+        stays closed until `open`."""
         port = self._require_open()
         try:
             written = port.write(packet)
-            port.flush()
+            self._drain(port)
         except PORT_ERRORS as exc:
             self._fail(f"write failed: {exc}")
         if written is not None and written != len(packet):
             self._fail(f"short write: {written} of {len(packet)} bytes")
+
+    def _drain(self, port: serial.SerialBase) -> None:
+        """What `flush` does on a device, within the write timeout: flush's tcdrain has no
+        timeout, and a USB adapter that stops taking bytes would hold it, and the tick, for
+        ever. (loop:// and rfc2217:// have no device buffer to wait for.)"""
+        if not isinstance(port, PosixSerial):
+            return
+        deadline = time.monotonic() + self.config.write_timeout_s
+        while port.out_waiting:
+            if time.monotonic() > deadline:
+                self._fail(f"the device took no bytes for {self.config.write_timeout_s} s")
+            time.sleep(DRAIN_POLL_S)
 
     def query(self, request: bytes, reply_size: int) -> bytes:
         """Send a request and read exactly `reply_size` bytes, dropping any stale input first."""

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import pytest
 from pydantic import ValidationError
+from serial.serialposix import Serial as PosixSerial
 
 from hardware.interfaces import DriverFault
 from hardware.servo import Maestro, MaestroConfig, MiniSSC, MiniSSCConfig
+from tests.hardware.rfc2217_server import RFC2217Server
 from tests.hardware.servo_emulator import Move, ServoEmulator
+from tests.waiting import wait_until
 
 FULL_RANGE = {"lower_notches": (0, 0), "upper_notches": (254, 254)}
 GET_ERRORS = "a1 "  # what a Maestro is asked first at every open
@@ -137,6 +140,35 @@ def test_unplugged_port_faults_and_reconnect_recovers(emulator: ServoEmulator) -
     bus.close()
     assert emulator.wait_for_bytes(6) == bytes.fromhex("ff 00 8c ff 01 6e")
     assert emulator.moves == [Move("minissc", 0, 140), Move("minissc", 1, 110)]
+
+
+def test_a_device_that_stops_taking_bytes_is_a_fault_within_the_write_timeout(
+    emulator: ServoEmulator, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A wedged USB adapter keeps its bytes: flush's tcdrain would wait for them for ever."""
+    bus = MiniSSC(MiniSSCConfig(port=str(emulator.link_path), write_timeout_s=0.05))
+    bus.write((127, 127))
+    monkeypatch.setattr(PosixSerial, "out_waiting", property(lambda _port: 6))
+    with pytest.raises(DriverFault, match=r"the device took no bytes for 0\.05 s"):
+        bus.write((130, 130))
+    monkeypatch.undo()
+    bus.reconnect()
+    bus.write((140, 110))
+    bus.close()
+    assert emulator.wait_for_bytes(18)[-6:] == bytes.fromhex("ff 00 8c ff 01 6e")
+
+
+def test_a_port_shared_over_rfc2217_opens_and_carries_the_commands() -> None:
+    """pyserial's RFC 2217 client refuses a write timeout: such a port could never open."""
+    server = RFC2217Server()
+    try:
+        bus = MiniSSC(MiniSSCConfig(port=server.url, allow_port_url=True))
+        bus.write((140, 110))
+        bus.close()
+        wait_until(lambda: bytes(server.received), lambda got: len(got) >= 6, "the packet")
+        assert bytes(server.received) == bytes.fromhex("ff 00 8c ff 01 6e")
+    finally:
+        server.close()
 
 
 def test_a_silent_port_is_no_maestro_a_fault_at_open_not_after_every_command(
