@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import anyio
 from fastapi import APIRouter
 
 from app.api.deps import RigDep
@@ -10,6 +11,7 @@ from app.api.schemas import RigOut
 from app.api.security import VIEWER_MAY_CALL
 
 router = APIRouter(prefix="/rig", tags=["rig"])
+ESTOP_THREADS = anyio.CapacityLimiter(4)  # e-stops at once; each takes a moment
 
 
 @router.get("")
@@ -20,9 +22,13 @@ async def read_rig(rig: RigDep) -> RigOut:
 
 
 @router.post("/estop", openapi_extra=VIEWER_MAY_CALL)
-def estop(rig: RigDep) -> RigOut:
-    """Hold the arm where it is; a viewer may press it too: a stop is always safe."""
-    rig.estop()
+async def estop(rig: RigDep) -> RigOut:
+    """Hold the arm where it is; a viewer may press it too: a stop is always safe.
+
+    On worker threads of its own: requests that keep the shared ones busy (a viewer's
+    downloads, say) never hold an e-stop up, and the servo write it may wait out never holds
+    up the event loop."""
+    await anyio.to_thread.run_sync(rig.estop, limiter=ESTOP_THREADS)
     return RigOut.of(rig.status())
 
 

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import threading
+
+import anyio
 import pytest
 from fastapi.testclient import TestClient
 
 from app.service.rig_service import RigService
 from hardware.interfaces import DriverFault
 from tests.api.utils import wait_for_mode, wait_for_revolutions, wait_for_run
+from tests.waiting import PATIENCE_S
 
 LONG_PLAN = {"schedule": "plan", "plan": "a1*5000"}
 
@@ -94,3 +98,24 @@ def test_reset_outside_estop_leaves_the_drivers_alone(
 
     monkeypatch.setattr(rig.rig.servo, "reconnect", must_not_reconnect)
     assert client.post("/api/rig/reset").json()["mode"] == "idle"
+
+
+def test_an_estop_answers_while_every_shared_worker_thread_is_busy(client: TestClient) -> None:
+    """A viewer's downloads can hold every worker thread the routes share; not the e-stop's."""
+    client.post("/api/runs/exploration", json=LONG_PLAN)
+    limiter = client.portal.call(anyio.to_thread.current_default_thread_limiter)
+    tokens, borrower = limiter.total_tokens, object()
+    client.portal.call(lambda: setattr(limiter, "total_tokens", 1))
+    client.portal.call(limiter.acquire_on_behalf_of_nowait, borrower)
+    answered: list[int] = []
+    pressed = threading.Thread(
+        target=lambda: answered.append(client.post("/api/rig/estop").status_code), daemon=True
+    )
+    try:
+        pressed.start()
+        pressed.join(PATIENCE_S)
+        assert answered == [200] and client.app.state.rig.status().mode == "estop"
+    finally:
+        client.portal.call(limiter.release_on_behalf_of, borrower)
+        client.portal.call(lambda: setattr(limiter, "total_tokens", tokens))
+        pressed.join()
