@@ -5,7 +5,8 @@ from __future__ import annotations
 from alembic import context
 
 from app.config import Settings
-from app.storage.db import make_engine
+from app.storage.db import make_migration_engine
+from app.storage.migrate import check_foreign_keys
 from app.storage.models import Base
 
 config = context.config
@@ -19,19 +20,28 @@ def run_migrations_offline() -> None:
 
 
 def _migrate(connection) -> None:
-    context.configure(connection=connection, target_metadata=Base.metadata, render_as_batch=True)
+    """Every revision in one transaction, committed only if no row is left without its parent
+    (the migration engine makes SQLite's DDL transactional, which Alembic does not assume)."""
+    context.configure(
+        connection=connection,
+        target_metadata=Base.metadata,
+        render_as_batch=True,
+        transactional_ddl=True,
+    )
     with context.begin_transaction():
         context.run_migrations()
+        check_foreign_keys(connection)
 
 
 def run_migrations_online() -> None:
-    """On the caller's connection (which may hold the migration lock), else on a new one."""
+    """On the caller's connection (which may hold the migration lock, and must come from
+    make_migration_engine), else on a new one."""
     connection = config.attributes.get("connection")
     if connection is not None:
         _migrate(connection)
         connection.commit()
         return
-    engine = make_engine(db_url)
+    engine = make_migration_engine(db_url)
     with engine.connect() as connection:
         _migrate(connection)
     engine.dispose()

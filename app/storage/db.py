@@ -1,12 +1,13 @@
 """Engines and sessions: SQLite in WAL mode with a busy timeout, or any other SQLAlchemy URL; the
-recording path's own engine; the database's clock; which write errors are worth retrying."""
+recording path's own engine; the migrations' engine; the database's clock; which write errors are
+worth retrying."""
 
 from __future__ import annotations
 
 from datetime import UTC, datetime
 from pathlib import Path
 
-from sqlalchemy import Engine, create_engine, event, func, select
+from sqlalchemy import Connection, Engine, create_engine, event, func, select
 from sqlalchemy.engine import make_url
 from sqlalchemy.exc import (
     DataError,
@@ -56,6 +57,28 @@ def make_recording_engine(db_url: str) -> Engine:
     """The engine of the recorder and the lease heartbeat, apart from the requests' engine, so
     that no request (a fit holding its session, a burst of reads) can take their connections."""
     return make_engine(db_url, pool_size=RECORDING_POOL_SIZE, max_overflow=0)
+
+
+def _sqlite_migration_pragmas(dbapi_connection, _record) -> None:
+    # Outside any transaction, where SQLite heeds it: a table rebuild drops the table the others
+    # reference. Then the driver's own transaction handling off, which never begins one for DDL.
+    dbapi_connection.execute("PRAGMA foreign_keys=OFF")
+    dbapi_connection.isolation_level = None
+
+
+def _sqlite_begin(connection: Connection) -> None:
+    connection.exec_driver_sql("BEGIN")
+
+
+def make_migration_engine(db_url: str) -> Engine:
+    """An engine for Alembic: on SQLite, foreign keys are not enforced (the caller checks them
+    before committing) and each transaction is a real BEGIN, so that DDL is transactional too
+    and a failed upgrade is rolled back whole."""
+    engine = make_engine(db_url)
+    if engine.dialect.name == "sqlite":
+        event.listen(engine, "connect", _sqlite_migration_pragmas)
+        event.listen(engine, "begin", _sqlite_begin)
+    return engine
 
 
 def make_session_factory(engine: Engine) -> sessionmaker:

@@ -2,8 +2,12 @@
 
 Of several servers starting together on one database exactly one migrates, and the others wait,
 then find it at head: on PostgreSQL the upgrade holds an advisory lock, and on an SQLite file an
-exclusive lock on a file beside it (SQLite's DDL is not transactional under Alembic, so two
-upgrades at once would race on the version table).
+exclusive lock on a file beside it (two upgrades at once would each read the version table before
+either wrote it).
+
+The whole upgrade is one transaction, on SQLite too: one revision that fails leaves the database at
+the revision it started from, not half-way through it. On SQLite foreign keys are not enforced
+while it runs (its table rebuilds drop tables others reference) and are checked before it commits.
 """
 
 from __future__ import annotations
@@ -15,14 +19,20 @@ from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
-from sqlalchemy import func, make_url, select
+from sqlalchemy import Connection, func, make_url, select
 
 import migrations
-from app.storage.db import make_engine
+from app.storage.db import make_migration_engine
 
 MIGRATIONS_DIR = Path(migrations.__file__).parent
 # pg_advisory_lock's key for "migrating Gyre's schema" (any constant shared by all servers).
 MIGRATION_LOCK_KEY = 0x67797265
+# The violations an error names; it says how many there are in all.
+VIOLATIONS_NAMED = 5
+
+
+class ForeignKeyViolation(RuntimeError):
+    """The upgrade would leave rows whose parent row is missing; it is rolled back."""
 
 
 def alembic_config(db_url: str, rig_name: str = "sim") -> Config:
@@ -52,9 +62,25 @@ def sqlite_file_lock(db_url: str) -> Iterator[None]:
             fcntl.flock(lock_file, fcntl.LOCK_UN)
 
 
+def check_foreign_keys(connection: Connection) -> None:
+    """Raise ForeignKeyViolation if an SQLite database has a row whose parent row is missing
+    (SQLite did not enforce them during the upgrade); on other databases they always were."""
+    if connection.dialect.name != "sqlite":
+        return
+    violations = connection.exec_driver_sql("PRAGMA foreign_key_check").all()
+    if violations:
+        named = "; ".join(
+            f"{table} row {rowid} refers to a missing {parent} row"
+            for table, rowid, parent, _ in violations[:VIOLATIONS_NAMED]
+        )
+        raise ForeignKeyViolation(
+            f"the database was not upgraded: {len(violations)} rows refer to missing rows ({named})"
+        )
+
+
 def upgrade(db_url: str, rig_name: str = "sim") -> None:
     config = alembic_config(db_url, rig_name)
-    engine = make_engine(db_url)
+    engine = make_migration_engine(db_url)
     try:
         with sqlite_file_lock(db_url), engine.connect() as connection:
             postgres = connection.dialect.name == "postgresql"
