@@ -44,6 +44,7 @@ from app.storage.records import (
     POSITIONS,
     Count,
     FrameRecord,
+    LargeCount,
     RunRecord,
     TransitionRecord,
 )
@@ -160,7 +161,7 @@ class FileEntry(BaseModel):
     model_config = ConfigDict(strict=True, extra="forbid")
 
     path: Annotated[str, AfterValidator(_file_name)]
-    rows: Count
+    rows: LargeCount
     sha256: str = Field(pattern=SHA256)
 
 
@@ -184,7 +185,7 @@ class VideoEntry(BaseModel):
     dropped_frames: Count
     width_px: Side | None
     height_px: Side | None
-    bytes: Count
+    bytes: LargeCount
 
 
 class Files(BaseModel):

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     Boolean,
     DateTime,
     Float,
@@ -113,7 +114,7 @@ class VideoRow(Base):
     dropped_frames: Mapped[int] = mapped_column(default=0)
     width_px: Mapped[int | None]
     height_px: Mapped[int | None]
-    bytes: Mapped[int] = mapped_column(default=0)
+    bytes: Mapped[int] = mapped_column(BigInteger, default=0)  # a long run's passes 2 GiB
     reason: Mapped[str | None] = mapped_column(String(200))
 
 

@@ -27,6 +27,8 @@ from app.vision.features import FEATURE_NAMES
 # Ids stay within the databases' int64 (beyond it a driver raises OverflowError instead of
 # finding nothing) and within what the UI's JavaScript numbers hold exactly (2⁵³ − 1).
 MAX_ID = 2**53 - 1
+# The largest value of an integer column on PostgreSQL (32-bit): beyond it an insert fails.
+MAX_INTEGER = 2**31 - 1
 ActionName = Literal["a0", "a1"]
 RunKind = Literal["exploration", "evaluation", "control"]
 RunStatus = Literal["running", "completed", "aborted", "failed"]
@@ -48,7 +50,10 @@ def _finite_json(value: Any) -> Any:
 
 
 FiniteJson = Annotated[dict[str, Any], AfterValidator(_finite_json)]
-Count = Annotated[int, Field(ge=0, le=MAX_ID)]
+# A count or an index that is stored in an integer column: 2³¹ − 1 frames of 90 ms are six years.
+Count = Annotated[int, Field(ge=0, le=MAX_INTEGER)]
+# A count of a BIGINT column (a video's bytes) or of none (a file's rows).
+LargeCount = Annotated[int, Field(ge=0, le=MAX_ID)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 # A measurement: a finite number, or None when it was not measured.
 Measured = Finite | None
