@@ -21,7 +21,8 @@ def run_migrations_offline() -> None:
 
 def _migrate(connection) -> None:
     """Every revision in one transaction, committed only if no row is left without its parent
-    (the migration engine makes SQLite's DDL transactional, which Alembic does not assume)."""
+    (the migration engine makes SQLite's DDL transactional, which Alembic does not assume).
+    A database already at its revision is not checked: the check reads every row."""
     context.configure(
         connection=connection,
         target_metadata=Base.metadata,
@@ -29,8 +30,10 @@ def _migrate(connection) -> None:
         transactional_ddl=True,
     )
     with context.begin_transaction():
+        before = context.get_context().get_current_heads()
         context.run_migrations()
-        check_foreign_keys(connection)
+        if context.get_context().get_current_heads() != before:
+            check_foreign_keys(connection)
 
 
 def run_migrations_online() -> None:
