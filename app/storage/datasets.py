@@ -37,7 +37,15 @@ from sqlalchemy.orm import Session
 from sqlalchemy.types import TypeEngine
 
 from app.storage import transition_blocks
-from app.storage.models import Base, FrameRow, ImportedDataset, Run, TransitionRow, VideoRow
+from app.storage.models import (
+    Base,
+    FrameRow,
+    ImportedDataset,
+    Run,
+    TransitionRow,
+    VideoRow,
+    as_utc,
+)
 from app.storage.provenance import code_version
 from app.storage.records import (
     MAX_ID,
@@ -65,6 +73,7 @@ UNITS = {
     "cost": "servo notches per revolution (C(a1) = 5, C(a0) = 0)",
     "index": "revolution (transitions) or frame (frames) number within the run",
     "video_pts": "frame (frames): its place in the run's video, in loop periods (files.videos)",
+    "started_at, ended_at": "ISO 8601 in UTC (a time without an offset is UTC)",
 }
 RUN_FIELDS = (
     "id",
@@ -556,7 +565,7 @@ def _run_record(run: Run) -> dict[str, Any]:
     record["provenance"] = redact_json(record["provenance"])
     record["reason"] = None if record["reason"] is None else redact(record["reason"])
     for field in ("started_at", "ended_at"):
-        record[field] = None if record[field] is None else record[field].isoformat()
+        record[field] = None if record[field] is None else as_utc(record[field]).isoformat()
     return record
 
 

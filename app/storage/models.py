@@ -34,6 +34,12 @@ def utc_now() -> datetime:
     return datetime.now(UTC)
 
 
+def as_utc(value: datetime) -> datetime:
+    """The instant in UTC: every time stored is UTC (SQLite hands it back naive, and keeps no
+    offset given to it, so a time with another offset must be converted before it is stored)."""
+    return value.astimezone(UTC) if value.tzinfo is not None else value.replace(tzinfo=UTC)
+
+
 RIG_NAME_LENGTH = 64
 DEFAULT_RIG = "sim"  # the simulated rig's name, as in a rig file without `name`
 

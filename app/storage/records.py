@@ -21,7 +21,7 @@ from pydantic import (
 )
 from typing_extensions import TypedDict
 
-from app.storage.models import RIG_NAME_LENGTH
+from app.storage.models import RIG_NAME_LENGTH, as_utc
 from app.vision.features import FEATURE_NAMES
 
 # Ids stay within the databases' int64 (beyond it a driver raises OverflowError instead of
@@ -54,8 +54,10 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 Measured = Finite | None
 FeatureVector = Annotated[list[Measured], Field(max_length=len(FEATURE_NAMES))]
 Notch = Annotated[int, Field(ge=0, le=254)]
-# Datetimes arrive as ISO 8601 text in a manifest: the one field lax about its input type.
-Timestamp = Annotated[datetime, Strict(False)]
+# Datetimes arrive as ISO 8601 text in a manifest: the one field lax about its input type. Any
+# offset is converted to UTC (SQLite would keep the wall-clock time and drop the offset); a time
+# without one is UTC, as every dataset exported from SQLite has written it.
+Timestamp = Annotated[datetime, Strict(False), AfterValidator(as_utc)]
 
 
 # A stored row: a bool is not a number and a string is not a number either.

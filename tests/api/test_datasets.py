@@ -9,7 +9,7 @@ import math
 import os
 import sqlite3
 import zipfile
-from datetime import timedelta
+from datetime import datetime, timedelta
 from pathlib import Path
 
 import numpy as np
@@ -231,6 +231,29 @@ def test_a_row_the_api_could_not_answer_with_is_refused_naming_file_row_and_fiel
     assert f"{table}.parquet: row 3: {named}" in line, line
     assert client.get("/api/runs").status_code == 200
     assert client.get("/api/runs").json()["total"] == 2
+
+
+@pytest.mark.parametrize(
+    ("written", "instant"),
+    [
+        (("2026-06-01T12:00:00+05:00", "2026-06-01T13:30:00+05:00"), "2026-06-01T07:00:00Z"),
+        (("2026-06-01T08:00:00+01:00", "2026-06-01T09:30:00+01:00"), "2026-06-01T07:00:00Z"),
+        # Without an offset, as Gyre exported from SQLite before: UTC.
+        (("2026-06-01T07:00:00", "2026-06-01T08:30:00"), "2026-06-01T07:00:00Z"),
+    ],
+)
+def test_a_run_time_with_an_offset_imports_as_the_same_instant(
+    client: TestClient, exported, written, instant
+) -> None:
+    _, directory = exported
+    edit_manifest(directory, set_run_field("started_at", written[0]))
+    edit_manifest(directory, set_run_field("ended_at", written[1]))
+    result = import_into(client.app.state.settings.db_url, directory)
+    assert result.exit_code == 0, result.output
+    run = client.get("/api/runs/3").json()  # the exported runs are 1 and 2
+    assert datetime.fromisoformat(run["started_at"]) == datetime.fromisoformat(instant)
+    ended = datetime.fromisoformat(run["ended_at"]) - datetime.fromisoformat(run["started_at"])
+    assert ended == timedelta(minutes=90)
 
 
 def test_a_path_outside_the_dataset_is_refused_alike_whether_or_not_a_file_is_there(
