@@ -65,14 +65,18 @@ def seal_runs(db: Database, run_ids: Iterable[int]) -> None:
 
 def seal(db: Database, run_id: int, first: int, last: int) -> None:
     """Write the blocks of the run's rows with indices in [first_of(first), last] from the rows,
-    replacing those blocks."""
+    replacing those blocks. Only the blocks that hold rows are visited, so that the work is the
+    rows' however far apart their indices lie (one mistyped index of an imported dataset)."""
     d = len(db.scalar(select(Run.feature_names).where(Run.id == run_id)))
-    for start in range(first_of(first), last + 1, BLOCK_TRANSITIONS):
-        db.execute(
-            delete(TransitionBlock).where(
-                TransitionBlock.run_id == run_id, TransitionBlock.first_index == start
-            )
+    start = first_of(first)
+    db.execute(
+        delete(TransitionBlock).where(
+            TransitionBlock.run_id == run_id, TransitionBlock.first_index.between(start, last)
         )
+    )
+    in_range = (TransitionRow.run_id == run_id, TransitionRow.index.between(start, last))
+    block_of = (TransitionRow.index - TransitionRow.index % BLOCK_TRANSITIONS).label("block")
+    for block in db.scalars(select(block_of).where(*in_range).distinct().order_by(block_of)).all():
         rows = db.execute(
             select(
                 TransitionRow.index,
@@ -84,12 +88,11 @@ def seal(db: Database, run_id: int, first: int, last: int) -> None:
             )
             .where(
                 TransitionRow.run_id == run_id,
-                TransitionRow.index.between(start, min(last, start + BLOCK_TRANSITIONS - 1)),
+                TransitionRow.index.between(block, min(last, block + BLOCK_TRANSITIONS - 1)),
             )
             .order_by(TransitionRow.index)
         ).all()
-        if rows:
-            db.execute(insert(TransitionBlock), _encoded(run_id, rows, d))
+        db.execute(insert(TransitionBlock), _encoded(run_id, rows, d))
 
 
 def _encoded(run_id: int, rows: Sequence[Row], d: int) -> dict[str, Any]:
@@ -123,8 +126,10 @@ def read_run(session: Session, run_id: int, positions: list[int], last: int | No
         select(func.count())
         .where(
             TransitionRow.run_id == TransitionBlock.run_id,
+            # (the block's last index in one sum: first_index + BLOCK_TRANSITIONS overflows a
+            # PostgreSQL integer for the last block it holds)
             TransitionRow.index.between(
-                TransitionBlock.first_index, TransitionBlock.first_index + BLOCK_TRANSITIONS - 1
+                TransitionBlock.first_index, TransitionBlock.first_index + (BLOCK_TRANSITIONS - 1)
             ),
         )
         .scalar_subquery()

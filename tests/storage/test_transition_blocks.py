@@ -5,13 +5,16 @@ GYRE_TEST_POSTGRES_URL is set."""
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
 from alembic import command
-from sqlalchemy import delete, func, inspect, select
+from sqlalchemy import delete, event, func, inspect, select
 
 from app.storage import transition_blocks
 from app.storage.datasets import export_dataset, import_dataset
@@ -24,6 +27,7 @@ from app.storage.recorder import RevolutionRows, RunEnded, import_spill
 from app.storage.run_deletion import delete_run
 from app.storage.spill import Spill
 from app.vision.features import FEATURE_NAMES
+from tests.api.dataset_edits import read_rows, rewrite_table
 from tests.storage.postgres import postgres_url
 
 BLOCK = 8  # small blocks, so that a few dozen revolutions span several
@@ -205,6 +209,44 @@ def test_an_imported_dataset_is_sealed(factory, tmp_path):
     np.testing.assert_array_equal(original.start, imported.start)
     np.testing.assert_array_equal(original.features, imported.features)
     assert imported.run.tolist() == [new_id] * 19
+
+
+@contextmanager
+def statement_budget(factory, most: int) -> Iterator[None]:
+    """Fail the statement after the `most`-th: work per block up to an index far away would
+    otherwise go on for ages rather than fail."""
+    engine, count = factory.kw["bind"], itertools.count(1)
+
+    def spend(*_) -> None:
+        if next(count) > most:
+            raise AssertionError(f"more than {most} statements")
+
+    event.listen(engine, "before_cursor_execute", spend)
+    try:
+        yield
+    finally:
+        event.remove(engine, "before_cursor_execute", spend)
+
+
+FAR = 2**31 - 1  # the largest index a PostgreSQL integer column holds
+
+
+def test_a_dataset_with_one_index_mistyped_far_away_seals_only_the_blocks_that_hold_rows(
+    factory, tmp_path
+):
+    """An import writes in one transaction, holding the database's write lock: its blocks cost
+    what its rows do, not a block's work for every block up to its largest index."""
+    run_id = record(factory, range(19))
+    with factory() as session:
+        export_dataset(session, [run_id], tmp_path / "dataset")
+    rows = read_rows(tmp_path / "dataset", "transitions")
+    rows[-1]["index"] = FAR
+    rewrite_table(tmp_path / "dataset", "transitions", rows)
+    with statement_budget(factory, 50), factory.begin() as session:
+        new_id = import_dataset(session, tmp_path / "dataset", tmp_path / "videos")[run_id]
+    assert blocks(factory, new_id) == [(0, 8), (8, 8), (16, 2), (FAR - FAR % BLOCK, 1)]
+    assert read(factory, [new_id]).index.tolist() == [*range(18), FAR]
+    assert_same(read(factory, [new_id]), read_from_rows(factory, [new_id]))
 
 
 def test_migration_0011_seals_what_was_stored_and_downgrades_to_the_rows(url, monkeypatch):
