@@ -53,6 +53,7 @@ from app.storage.records import (
     Count,
     FrameRecord,
     RunRecord,
+    Stored,
     TransitionRecord,
 )
 from app.storage.video import VideoError, probe_video
@@ -188,9 +189,9 @@ class VideoEntry(BaseModel):
     status: Literal["complete", "failed", "interrupted"]
     codec: str = Field(max_length=32)
     frame_period_s: Annotated[float, Field(gt=0, le=60, allow_inf_nan=False)]
-    lead_in_frames: Count
-    frames: Count
-    dropped_frames: Count
+    lead_in_frames: Stored
+    frames: Stored
+    dropped_frames: Stored
     width_px: Side | None
     height_px: Side | None
     bytes: Count

@@ -49,6 +49,11 @@ def _finite_json(value: Any) -> Any:
 
 FiniteJson = Annotated[dict[str, Any], AfterValidator(_finite_json)]
 Count = Annotated[int, Field(ge=0, le=MAX_ID)]
+# What an Integer column stores on every database (PostgreSQL's integer is 32-bit): a run's
+# counts and a row's indices, which a dataset brings, stay within it, so that an import refuses a
+# larger one naming its field instead of failing at the insert (2³¹ revolutions are 49 years).
+MAX_STORED_INT = 2**31 - 1
+Stored = Annotated[int, Field(ge=0, le=MAX_STORED_INT)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 # A measurement: a finite number, or None when it was not measured.
 Measured = Finite | None
@@ -80,8 +85,8 @@ class RunRecord(_Record):
     alpha: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None
     started_at: Timestamp
     ended_at: Timestamp | None
-    revolutions_done: Count
-    revolutions_planned: Count | None
+    revolutions_done: Stored
+    revolutions_planned: Stored | None
     reason: str | None = Field(max_length=200)
     feature_names: list[FeatureColumn] = Field(max_length=len(FEATURE_NAMES))
     provenance: FiniteJson | None
@@ -103,7 +108,7 @@ class TransitionRecord(TypedDict):
     __pydantic_config__ = ROW_CONFIG  # type: ignore[misc]
 
     run_id: int
-    index: Count
+    index: Stored
     action: ActionName
     cost: Annotated[float, Field(ge=0, allow_inf_nan=False)]
     start_h_bar: Measured
@@ -120,8 +125,8 @@ class FrameRecord(TypedDict):
     __pydantic_config__ = ROW_CONFIG  # type: ignore[misc]
 
     run_id: int
-    index: Count
-    revolution: Count
+    index: Stored
+    revolution: Stored
     t: Finite
     h: Measured
     ball_x: Measured
@@ -132,7 +137,7 @@ class FrameRecord(TypedDict):
     target_1: Notch
     target_2: Notch
     # Its place in the run's video (pts in loop periods); a dataset of format 1 has none.
-    video_pts: NotRequired[Count | None]
+    video_pts: NotRequired[Stored | None]
 
 
 POSITIONS = (("ball_x", "ball_y"), ("patch_x", "patch_y"))

@@ -188,6 +188,7 @@ def set_run_field(field: str, value):
         ("feature_names", ["h_bar", "h_bar"], "runs.0"),
         ("revolutions_done", math.inf, "runs.0.revolutions_done"),
         ("revolutions_done", 2**63, "runs.0.revolutions_done"),
+        ("revolutions_done", 2**31, "runs.0.revolutions_done"),  # past PostgreSQL's integer
         ("alpha", math.nan, "runs.0.alpha"),
         ("params", {"plan": math.inf}, "runs.0.params"),
         ("reason", "x" * 201, "runs.0.reason"),
@@ -214,6 +215,8 @@ def test_a_run_the_api_could_not_answer_with_is_refused_naming_its_field(
         ("transitions", "features", [math.inf, 0.0, 0.0, 0.0, 0.0, 0.0], "features.0"),
         ("transitions", "features", [1.0], "features"),
         ("transitions", "index", 2, "index"),  # row 3 repeats row 2's index
+        ("transitions", "index", 2**53 - 1, "index"),  # past PostgreSQL's integer
+        ("frames", "revolution", 2**31, "revolution"),
         ("transitions", "run_id", 99, "run_id"),
         ("frames", "t", -math.inf, "t"),
         ("frames", "target_1", 300, "target_1"),

@@ -17,7 +17,7 @@ from alembic import command
 from sqlalchemy import delete, event, func, inspect, select
 
 from app.storage import transition_blocks
-from app.storage.datasets import export_dataset, import_dataset
+from app.storage.datasets import DatasetError, export_dataset, import_dataset
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import alembic_config, upgrade
 from app.storage.models import Run, TransitionBlock, TransitionRow, utc_now
@@ -247,6 +247,23 @@ def test_a_dataset_with_one_index_mistyped_far_away_seals_only_the_blocks_that_h
     assert blocks(factory, new_id) == [(0, 8), (8, 8), (16, 2), (FAR - FAR % BLOCK, 1)]
     assert read(factory, [new_id]).index.tolist() == [*range(18), FAR]
     assert_same(read(factory, [new_id]), read_from_rows(factory, [new_id]))
+
+
+def test_an_index_past_what_every_database_stores_is_refused_naming_it(factory, tmp_path):
+    """2⁵³ − 1 fits SQLite's integer, not PostgreSQL's: refused alike on both, before a row is
+    written, rather than a database error at the insert."""
+    run_id = record(factory, range(19))
+    with factory() as session:
+        export_dataset(session, [run_id], tmp_path / "dataset")
+    rows = read_rows(tmp_path / "dataset", "transitions")
+    rows[-1]["index"] = 2**53 - 1
+    rewrite_table(tmp_path / "dataset", "transitions", rows)
+    with factory.begin() as session, pytest.raises(DatasetError) as refused:
+        import_dataset(session, tmp_path / "dataset", tmp_path / "videos")
+    assert "transitions.parquet: row 18: index: " in str(refused.value)
+    assert "less than or equal to 2147483647" in str(refused.value)
+    with factory() as session:
+        assert session.scalars(select(Run.id)).all() == [run_id]
 
 
 def test_migration_0011_seals_what_was_stored_and_downgrades_to_the_rows(url, monkeypatch):
