@@ -9,23 +9,13 @@ from typing import Annotated
 
 import typer
 
-from app.config import Settings
+from app.commands.database import Database, DbOption, VideoDirOption, database, session_factory
 from app.storage.datasets import DatasetError, export_dataset, import_dataset
-from app.storage.db import make_engine, make_session_factory
 from app.storage.mcap_export import export_mcap
-from app.storage.migrate import upgrade
 from app.storage.prune import prune_frames
 from app.storage.recorder import import_spill
 from app.storage.spill import SpillError, is_spill_file, mark_imported
 from app.storage.video_files import remove_files
-
-DbOption = Annotated[
-    str | None, typer.Option("--db", help="SQLAlchemy database URL [GYRE_DB_URL].")
-]
-VideoDirOption = Annotated[
-    Path | None,
-    typer.Option(help="Where the runs' videos are; default DATA_DIR/videos [GYRE_VIDEO_DIR]."),
-]
 
 
 class ExportFormat(StrEnum):
@@ -52,13 +42,13 @@ def export(
         run_ids = [int(part) for part in runs.split(",") if part.strip()]
     except ValueError:
         raise typer.BadParameter(f"expected run ids like 1,2, got {runs!r}") from None
-    videos = video_dir_of(video_dir)
+    source = database(db, video_dir)
     if format is ExportFormat.MCAP:
-        _export_mcap(run_ids, out, db, videos)
+        _export_mcap(run_ids, out, source)
         return
-    with session_factory(db).begin() as session:
+    with session_factory(source).begin() as session:
         try:
-            manifest = export_dataset(session, run_ids, out, videos)
+            manifest = export_dataset(session, run_ids, out, source.video_dir)
         except DatasetError as error:
             typer.echo(f"export failed: {error}", err=True)
             raise typer.Exit(1) from None
@@ -70,15 +60,15 @@ def export(
     )
 
 
-def _export_mcap(run_ids: list[int], out: Path, db: str | None, video_dir: Path) -> None:
+def _export_mcap(run_ids: list[int], out: Path, source: Database) -> None:
     if len(run_ids) != 1:
         raise typer.BadParameter("an MCAP file holds one run: give one id", param_hint="--runs")
     if out.exists() or out.is_symlink():
         typer.echo(f"export failed: {out} exists; give a new file", err=True)
         raise typer.Exit(1)
-    with session_factory(db)() as session:
+    with session_factory(source)() as session:
         try:
-            written = export_mcap(session, run_ids[0], out, video_dir)
+            written = export_mcap(session, run_ids[0], out, source.video_dir)
         except LookupError as error:
             typer.echo(f"export failed: {error.args[0]}", err=True)
             raise typer.Exit(1) from None
@@ -96,8 +86,9 @@ def import_(
 ) -> None:
     """Load a dataset into a Gyre database, with new run ids, its videos and its provenance
     kept; or the records a server spilled (`…spill.jsonl`), into the runs they belong to."""
+    target = database(db, video_dir)
     if is_spill_file(directory):
-        with session_factory(db).begin() as session:
+        with session_factory(target).begin() as session:
             try:
                 written, there = import_spill(session, directory)
             except SpillError as error:
@@ -109,9 +100,9 @@ def import_(
             f"stored); the file is now {done.name}"
         )
         return
-    with session_factory(db).begin() as session:
+    with session_factory(target).begin() as session:
         try:
-            new_ids = import_dataset(session, directory, video_dir_of(video_dir))
+            new_ids = import_dataset(session, directory, target.video_dir)
         except DatasetError as error:
             typer.echo(f"import failed, nothing imported: {error}", err=True)
             raise typer.Exit(1) from None
@@ -129,20 +120,11 @@ def prune(
     video_dir: VideoDirOption = None,
 ) -> None:
     """Delete old runs' frames and videos; their transitions, and so every fit, stay."""
-    with session_factory(db).begin() as session:
-        pruned = prune_frames(session, frames_older_than, video_dir_of(video_dir))
+    target = database(db, video_dir)
+    with session_factory(target).begin() as session:
+        pruned = prune_frames(session, frames_older_than, target.video_dir)
     files, freed = remove_files(pruned.videos)
     typer.echo(
         f"deleted {pruned.frames} frames and {files} videos ({freed / 1e6:.1f} MB) of "
         f"{pruned.runs} runs; their transitions are kept"
     )
-
-
-def video_dir_of(given: Path | None) -> Path:
-    return given.expanduser().resolve() if given is not None else Settings().video_dir
-
-
-def session_factory(db: str | None):
-    url = db or Settings().db_url
-    upgrade(url)
-    return make_session_factory(make_engine(url))

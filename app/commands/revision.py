@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from app.commands.datasets import DbOption, VideoDirOption, session_factory, video_dir_of
+from app.commands.database import DbOption, VideoDirOption, database, session_factory
 from app.service.errors import Conflict, NotFound
 from app.service.revision import revise_run
 from app.vision.thresholds import VisionThresholds
@@ -49,9 +49,10 @@ def revision(
         "min_blob_px": min_blob_px,
     }
     change = {name: value for name, value in given.items() if value is not None}
-    with session_factory(db)() as session:
+    source = database(db, video_dir)
+    with session_factory(source)() as session:
         try:
-            derived = revise_run(session, run, change, video_dir_of(video_dir))
+            derived = revise_run(session, run, change, source.video_dir)
         except (NotFound, Conflict) as error:
             typer.echo(f"revision failed: {error}", err=True)
             raise typer.Exit(1) from None

@@ -1,0 +1,82 @@
+"""`gyre export`, `import`, `prune` and `revision` on the database `--db` names: its videos where
+the server keeps them for it, and bad input refused in one line."""
+
+from __future__ import annotations
+
+import json
+from datetime import timedelta
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from app.cli import cli
+from app.storage.db import make_engine, make_session_factory
+from app.storage.migrate import upgrade
+from app.storage.models import Run, VideoRow, utc_now
+
+VIDEO_NAME = "sim/run-1.mp4"
+
+
+@pytest.fixture
+def lab(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A data directory whose default database is `default/gyre.db`, and no video directory
+    forced: each database's videos are the server's for it (`videos` beside its file)."""
+    monkeypatch.setenv("GYRE_DATA_DIR", str(tmp_path / "default"))
+    monkeypatch.delenv("GYRE_DB_URL", raising=False)
+    monkeypatch.delenv("GYRE_VIDEO_DIR", raising=False)
+    return tmp_path
+
+
+def database_with_a_video(directory: Path, content: bytes, days_ago: float = 40) -> str:
+    """An SQLite database in `directory` with one ended run whose video (`content`, not
+    probed by these commands) lies in `directory`/videos as a server there records it."""
+    url = f"sqlite:///{directory / 'gyre.db'}"
+    upgrade(url)
+    with make_session_factory(make_engine(url)).begin() as session:
+        ended = utc_now() - timedelta(days=days_ago)
+        run = Run(
+            kind="exploration",
+            status="completed",
+            schedule="plan",
+            params={},
+            started_at=ended - timedelta(hours=1),
+            ended_at=ended,
+            provenance={},
+        )
+        session.add(run)
+        session.flush()
+        session.add(
+            VideoRow(run_id=run.id, path=VIDEO_NAME, status="complete", codec="h264", **SIZES)
+        )
+    video = directory / "videos" / VIDEO_NAME
+    video.parent.mkdir(parents=True)
+    video.write_bytes(content)
+    return url
+
+
+SIZES = {"frame_period_s": 0.09, "frames": 16, "width_px": 160, "height_px": 120, "bytes": 8}
+
+
+def gyre(*args: str):
+    return CliRunner().invoke(cli, list(args))
+
+
+def test_prune_of_another_database_removes_only_that_databases_videos(lab: Path) -> None:
+    database_with_a_video(lab / "default", b"default!")
+    other = database_with_a_video(lab / "other", b"other!!!")
+    result = gyre("prune", "--frames-older-than", "30", "--db", other)
+    assert result.exit_code == 0, result.output
+    assert "1 videos" in result.output
+    assert not (lab / "other" / "videos" / VIDEO_NAME).exists()
+    assert (lab / "default" / "videos" / VIDEO_NAME).read_bytes() == b"default!"
+
+
+def test_export_of_another_database_carries_that_databases_video(lab: Path) -> None:
+    database_with_a_video(lab / "default", b"default!")
+    other = database_with_a_video(lab / "other", b"other!!!")
+    out = lab / "dataset"
+    result = gyre("export", "--runs", "1", "--out", str(out), "--db", other)
+    assert result.exit_code == 0, result.output
+    (entry,) = json.loads((out / "manifest.json").read_text())["files"]["videos"]
+    assert (out / entry["path"]).read_bytes() == b"other!!!"
