@@ -32,8 +32,8 @@ from pydantic import (
     ValidationError,
     model_validator,
 )
-from sqlalchemy import JSON, Boolean, Float, Integer, String, insert, select
-from sqlalchemy.orm import Session
+from sqlalchemy import JSON, Boolean, Float, Integer, String, event, insert, select
+from sqlalchemy.orm import Session, SessionTransaction
 from sqlalchemy.types import TypeEngine
 
 from app.storage import transition_blocks
@@ -318,7 +318,7 @@ def import_dataset(session: Session, directory: Path, video_dir: Path) -> dict[i
     Everything is read and checked (the schemas of app.storage.records, the files inside the
     directory, their digests) before the first row is written. The dataset's id is computed
     from its content, whatever its manifest claims, so the same content imports once. A video
-    copied before a refusal is removed again.
+    copied is removed again if the import is refused or its transaction does not commit.
     """
     manifest = read_manifest(directory)
     for number, record in enumerate(manifest.runs):
@@ -365,7 +365,7 @@ def import_dataset(session: Session, directory: Path, video_dir: Path) -> dict[i
         if rows:
             session.execute(insert(TABLES[name][0]), rows)
     transition_blocks.seal_runs(session, new_ids.values())
-    names = _copy_videos(sources, video_dir, f"{IMPORTED_VIDEOS}/{dataset_id[:16]}")
+    names = _copy_videos(session, sources, video_dir, f"{IMPORTED_VIDEOS}/{dataset_id[:16]}")
     for video in videos:
         row = video.model_dump(include=set(VIDEO_FIELDS))
         session.add(VideoRow(run_id=new_ids[video.run_id], path=names[video.path], **row))
@@ -391,9 +391,13 @@ def _video_file(directory: Path, number: int, video: VideoEntry) -> Path:
     return path
 
 
-def _copy_videos(sources: dict[str, Path], video_dir: Path, folder: str) -> dict[str, str]:
+def _copy_videos(
+    session: Session, sources: dict[str, Path], video_dir: Path, folder: str
+) -> dict[str, str]:
     """Copy the dataset's videos into `video_dir`/`folder`, new files only; {dataset's name:
-    the name a video row gives}. Nothing stays copied if one fails."""
+    the name a video row gives}. Nothing stays copied if one fails, nor unless the session's
+    transaction commits (a failed commit, a database error, Ctrl-C): else every later import
+    of the dataset would find its files there."""
     names, made = {}, []
     try:
         (video_dir / folder).mkdir(parents=True, exist_ok=True)
@@ -403,13 +407,39 @@ def _copy_videos(sources: dict[str, Path], video_dir: Path, folder: str) -> dict
                 made.append(target)
                 shutil.copyfileobj(reading, writing)
             names[name] = f"{folder}/{name}"
-    except OSError as error:
-        for path in made:
-            path.unlink(missing_ok=True)
+    except BaseException as error:
+        _remove(made)
+        if not isinstance(error, OSError):
+            raise
         raise DatasetError(
             f"cannot copy the videos into {video_dir / folder}: {error.strerror or error}"
         ) from None
+    _remove_unless_committed(session, made)
     return names
+
+
+def _remove_unless_committed(session: Session, paths: list[Path]) -> None:
+    """Remove the files again when the session's transaction ends without committing (rolled
+    back, or the session closed); never once it committed. (SQLAlchemy cannot drop a listener
+    while it runs: these stay, settled, until the session goes.)"""
+    state = {"committed": False, "settled": False}
+
+    def on_commit(_session: Session) -> None:
+        state["committed"] = True
+
+    def on_end(_session: Session, transaction: SessionTransaction) -> None:
+        if transaction.parent is None and not state["settled"]:  # not a savepoint's end
+            state["settled"] = True
+            if not state["committed"]:
+                _remove(paths)
+
+    event.listen(session, "after_commit", on_commit, once=True)
+    event.listen(session, "after_transaction_end", on_end)
+
+
+def _remove(paths: list[Path]) -> None:
+    for path in paths:
+        path.unlink(missing_ok=True)
 
 
 def _check_rows_belong(file: str, rows: list[dict[str, Any]], runs: dict[int, RunRecord]) -> None:
