@@ -6,14 +6,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NoReturn
 
 import typer
+from sqlalchemy import make_url
 from sqlalchemy.orm import sessionmaker
 
 from app.commands.serve import serve_settings
 from app.storage.db import make_engine, make_session_factory
-from app.storage.migrate import upgrade
+from app.storage.migrate import has_schema, upgrade
 
 DbOption = Annotated[
     str | None, typer.Option("--db", help="SQLAlchemy database URL [GYRE_DB_URL].")
@@ -42,7 +43,21 @@ def database(db: str | None, video_dir: Path | None = None) -> Database:
     return Database(settings.db_url, settings.video_dir)
 
 
-def session_factory(database: Database) -> sessionmaker:
-    """Sessions on the database, migrated to head first."""
+def session_factory(database: Database, *, create: bool = False) -> sessionmaker:
+    """Sessions on the database, migrated to head first; one not there yet (a new SQLite file,
+    no tables) is made only if `create`, else refused: a mistyped --db makes no database."""
+    if not create and not has_schema(database.url):
+        refuse(f"no Gyre database at {shown(database.url)}; give --db the URL of an existing one")
     upgrade(database.url)
     return make_session_factory(make_engine(database.url))
+
+
+def shown(url: str) -> str:
+    """The URL as a message may show it: without its password."""
+    return make_url(url).render_as_string(hide_password=True)
+
+
+def refuse(message: str) -> NoReturn:
+    """End the command with one line on stderr, exit code 1, as its other refusals do."""
+    typer.echo(f"gyre: {message}", err=True)
+    raise typer.Exit(1)

@@ -100,7 +100,7 @@ def import_(
             f"stored); the file is now {done.name}"
         )
         return
-    with session_factory(target).begin() as session:
+    with session_factory(target, create=True).begin() as session:  # a dataset may make one
         try:
             new_ids = import_dataset(session, directory, target.video_dir)
         except DatasetError as error:

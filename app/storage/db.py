@@ -81,3 +81,11 @@ def is_transient(error: BaseException) -> bool:
     if isinstance(error, DBAPIError) and error.connection_invalidated:
         return True
     return isinstance(error, SQLAlchemyError) and not isinstance(error, REJECTED)
+
+
+def cause(error: BaseException) -> str:
+    """The first line of the driver's message for a database error (not the SQL and its
+    parameters), or of the error itself."""
+    reason = error.orig if isinstance(error, DBAPIError) and error.orig is not None else error
+    lines = str(reason).strip().splitlines()
+    return lines[0] if lines else type(reason).__name__

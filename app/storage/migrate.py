@@ -15,7 +15,7 @@ from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
-from sqlalchemy import func, make_url, select
+from sqlalchemy import func, inspect, make_url, select
 
 import migrations
 from app.storage.db import make_engine
@@ -50,6 +50,21 @@ def sqlite_file_lock(db_url: str) -> Iterator[None]:
             yield
         finally:
             fcntl.flock(lock_file, fcntl.LOCK_UN)
+
+
+def has_schema(db_url: str) -> bool:
+    """Whether the database holds Gyre's tables (an Alembic version), found without creating
+    anything: an SQLite file that is not there is not made."""
+    url = make_url(db_url)
+    in_file = url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:")
+    if in_file and not Path(url.database).is_file():
+        return False
+    engine = make_engine(db_url)
+    try:
+        with engine.connect() as connection:
+            return inspect(connection).has_table("alembic_version")
+    finally:
+        engine.dispose()
 
 
 def upgrade(db_url: str, rig_name: str = "sim") -> None:

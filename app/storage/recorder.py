@@ -14,12 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from sqlalchemy import case, exists, insert, select, update
-from sqlalchemy.exc import DBAPIError
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.control.events import RevolutionEvent
 from app.storage import transition_blocks
-from app.storage.db import REJECTED, is_transient
+from app.storage.db import REJECTED, cause, is_transient
 from app.storage.models import FrameRow, Run, TransitionRow, VideoRow, utc_now
 from app.storage.spill import Spill, SpillError, read_spill
 from app.storage.video_recorder import VideoEnded
@@ -38,14 +37,15 @@ class RevolutionRows:
     frames: tuple[dict[str, Any], ...]
     transition: dict[str, Any]
 
-    def write(self, session: Session) -> None:
+    def write(self, session: Session) -> bool:
+        """Whether the run is stored (else its rows are rejected: a foreign key)."""
         session.execute(insert(FrameRow), [{"run_id": self.run_id, **f} for f in self.frames])
         session.execute(
             insert(TransitionRow).values(run_id=self.run_id, index=self.index, **self.transition)
         )
         transition_blocks.after_insert(session, self.run_id, self.index)
         done = self.index + 1  # never lowered: a re-imported revolution may be an earlier one
-        session.execute(
+        counted = session.execute(
             update(Run)
             .where(Run.id == self.run_id)
             .values(
@@ -54,6 +54,7 @@ class RevolutionRows:
                 )
             )
         )
+        return bool(counted.rowcount)
 
     def landed(self, session: Session) -> bool:
         """Already committed: an attempt whose commit went through before its connection was
@@ -124,8 +125,8 @@ class RevolutionRecord:
         }
         return RevolutionRows(self.run_id, event.index, frames, transition)
 
-    def write(self, session: Session) -> None:
-        self.rows().write(session)
+    def write(self, session: Session) -> bool:
+        return self.rows().write(session)
 
     def landed(self, session: Session) -> bool:
         return self.rows().landed(session)
@@ -143,14 +144,18 @@ class RunEnded:
     reason: str | None
     ended_at: datetime
 
-    def write(self, session: Session) -> None:
+    def write(self, session: Session) -> bool:
+        """Whether the run is stored (else nothing is written)."""
         reason = None if self.reason is None else self.reason[:REASON_LENGTH]  # never rejected
-        session.execute(
+        ended = session.execute(
             update(Run)
             .where(Run.id == self.run_id)
             .values(status=self.status, reason=reason, ended_at=self.ended_at)
         )
+        if not ended.rowcount:
+            return False
         transition_blocks.seal_tail(session, self.run_id)
+        return True
 
     def landed(self, _session: Session) -> bool:
         return False  # writing it again is harmless
@@ -166,10 +171,12 @@ class SettleRecord:
     run_id: int
     h_bars: tuple[float | None, ...]
 
-    def write(self, session: Session) -> None:
-        session.execute(
+    def write(self, session: Session) -> bool:
+        """Whether the run is stored."""
+        settled = session.execute(
             update(Run).where(Run.id == self.run_id).values(settle_h_bars=list(self.h_bars))
         )
+        return bool(settled.rowcount)
 
     def landed(self, _session: Session) -> bool:
         return False  # writing it again is harmless
@@ -224,8 +231,10 @@ class RecorderLimits:
 class Recorder:
     """Writes records in arrival order on its own thread; `put` never blocks the caller.
 
-    A record is never dropped. A transient error is retried until the record is written, so
-    that every committed revolution is followed by the next one and a run's end always lands.
+    A record is never dropped, but for one that finds its run no longer stored (a video that
+    ended after its run was deleted: logged). A transient error is retried until the record is
+    written, so that every committed revolution is followed by the next one and a run's end
+    always lands.
     A record the database rejects (an integrity or data error), and whatever is still queued
     when `close` gives up, goes to the spill file, from which `gyre import` loads it again.
     `on_fault` hears "cannot record: ..." (from the caller of `put` or the writer thread) when
@@ -310,15 +319,20 @@ class Recorder:
         while True:
             try:
                 with self._session_factory.begin() as session:
-                    if failing_since is None or not record.landed(session):
-                        record.write(session)
+                    again = failing_since is not None and record.landed(session)
+                    if not again and not record.write(session):
+                        log.warning(
+                            "%s of run %d not recorded: the run is no longer stored",
+                            type(record).__name__,
+                            record.run_id,
+                        )
             except Exception as error:
                 self.failures += 1
                 if not is_transient(error):  # retrying cannot help
                     log.exception("the database rejected %s", type(record).__name__)
-                    self._keep(record, _cause(error))
+                    self._keep(record, cause(error))
                     self._report(
-                        f"{type(record).__name__} rejected: {_cause(error)}; kept in "
+                        f"{type(record).__name__} rejected: {cause(error)}; kept in "
                         f"{self.spill.path}"
                     )
                     return True
@@ -327,7 +341,7 @@ class Recorder:
                 if now - failing_since >= self.limits.give_up_s and self.fault is None:
                     log.error("recorder: %s", error)
                     failing_s = now - failing_since
-                    self._report(f"{_cause(error)} (writes failing for {failing_s:.0f} s)")
+                    self._report(f"{cause(error)} (writes failing for {failing_s:.0f} s)")
                 if self._abandon.wait(delay_s):
                     return False
                 delay_s = min(2.0 * delay_s, self.limits.max_retry_s)
@@ -343,19 +357,11 @@ class Recorder:
             log.exception("could not spill %r: %s", why, record.to_json())
 
 
-def _cause(error: BaseException) -> str:
-    """The first line of the driver's message for a database error (not the SQL and its
-    parameters), or of the error itself."""
-    cause = error.orig if isinstance(error, DBAPIError) and error.orig is not None else error
-    lines = str(cause).strip().splitlines()
-    return lines[0] if lines else type(cause).__name__
-
-
 def import_spill(session: Session, path: Path) -> tuple[int, int]:
     """Write a spill file's records, in order, in the caller's transaction: (written, already
     there). A revolution already stored (its commit went through although its connection was
-    lost) is skipped. SpillError if a line is not a record or the database rejects one (naming
-    it): then nothing is written."""
+    lost) is skipped. SpillError if a line is not a record, the database rejects one, or its run
+    (or the run's video) is not stored here (naming it): then nothing is written."""
     records = read_spill(path, record_from_json)
     there = 0
     written_blocks: set[tuple[int, int]] = set()
@@ -363,13 +369,17 @@ def import_spill(session: Session, path: Path) -> tuple[int, int]:
         if record.landed(session):
             there += 1
             continue
+        what = f"{path}: record {number} ({type(record).__name__} of run {record.run_id})"
         try:
-            record.write(session)
+            stored = record.write(session)
         except REJECTED as error:
+            raise SpillError(f"{what} rejected: {cause(error)}") from None
+        if not stored:
+            missing = "its video" if isinstance(record, VideoEnded) else f"run {record.run_id}"
             raise SpillError(
-                f"{path}: record {number} ({type(record).__name__} of run {record.run_id}) "
-                f"rejected: {_cause(error)}"
-            ) from None
+                f"{what}: {missing} is not in this database; is it the one the server "
+                "spilled from (--db)?"
+            )
         if isinstance(record, RevolutionRows):
             written_blocks.add((record.run_id, transition_blocks.first_of(record.index)))
     for run_id, first in sorted(written_blocks):  # a revolution may land in a sealed block

@@ -47,11 +47,15 @@ class VideoEnded(Encoded):
     """A run's video is closed: what it holds. A record for the recorder, which writes it in
     order after the run's revolutions."""
 
-    def write(self, session: Session) -> None:
+    def write(self, session: Session) -> bool:
+        """Whether the run's video row is stored."""
         reason = None if self.reason is None else self.reason[:REASON_LENGTH]
         values = asdict(self) | {"reason": reason}
         del values["run_id"]
-        session.execute(update(VideoRow).where(VideoRow.run_id == self.run_id).values(**values))
+        ended = session.execute(
+            update(VideoRow).where(VideoRow.run_id == self.run_id).values(**values)
+        )
+        return bool(ended.rowcount)
 
     def landed(self, _session: Session) -> bool:
         return False  # writing it again is harmless

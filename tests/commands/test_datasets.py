@@ -1,5 +1,6 @@
 """`gyre export`, `import`, `prune` and `revision` on the database `--db` names: its videos where
-the server keeps them for it, and bad input refused in one line."""
+the server keeps them for it, no database made by a mistyped URL, and bad input refused in one
+line."""
 
 from __future__ import annotations
 
@@ -14,6 +15,10 @@ from app.cli import cli
 from app.storage.db import make_engine, make_session_factory
 from app.storage.migrate import upgrade
 from app.storage.models import Run, VideoRow, utc_now
+from app.storage.recorder import RunEnded, SettleRecord
+from app.storage.spill import Spill
+from app.storage.video_recorder import VideoEnded
+from tests.api.test_datasets import one_line_refusal
 
 VIDEO_NAME = "sim/run-1.mp4"
 
@@ -80,3 +85,53 @@ def test_export_of_another_database_carries_that_databases_video(lab: Path) -> N
     assert result.exit_code == 0, result.output
     (entry,) = json.loads((out / "manifest.json").read_text())["files"]["videos"]
     assert (out / entry["path"]).read_bytes() == b"other!!!"
+
+
+def spill_of(path: Path, record) -> Path:
+    Spill(path).keep(record.to_json(), "the database rejected it")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("record", "missing"),
+    [
+        (RunEnded(1, "completed", None, utc_now()), "run 1"),
+        (SettleRecord(1, (12.0, None)), "run 1"),
+        (VideoEnded(1, "complete", 0, 8, 0, 160, 120, 4096), "its video"),
+    ],
+)
+def test_a_spill_file_for_runs_not_in_the_database_is_refused_and_kept(
+    lab: Path, record, missing: str
+) -> None:
+    """A run's end, its settle holds or its video's end found no row to go to: not "imported"."""
+    url = f"sqlite:///{lab / 'other' / 'gyre.db'}"
+    upgrade(url)  # an existing database without that run
+    spill = spill_of(lab / "gyre.db-sim.spill.jsonl", record)
+    kept = spill.read_bytes()
+    result = gyre("import", str(spill), "--db", url)
+    assert result.exit_code == 1, result.output
+    assert f"record 1 ({type(record).__name__} of run 1)" in result.output
+    assert f"{missing} is not in this database" in result.output
+    assert spill.read_bytes() == kept and list(lab.glob("*.imported-*")) == []
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["import", "SPILL"],
+        ["export", "--runs", "1", "--out", "OUT"],
+        ["export", "--format", "mcap", "--runs", "1", "--out", "OUT.mcap"],
+        ["prune", "--frames-older-than", "1"],
+        ["revision", "1"],
+    ],
+)
+def test_a_database_not_there_is_refused_not_made(lab: Path, command: list[str]) -> None:
+    spill = spill_of(lab / "gyre.db-sim.spill.jsonl", SettleRecord(1, (12.0,)))
+    args = [str(spill) if a == "SPILL" else a.replace("OUT", str(lab / "out")) for a in command]
+    mistyped = lab / "lab" / "gyer.db"
+    result = gyre(*args, "--db", f"sqlite:///{mistyped}")
+    assert one_line_refusal(result) == (
+        f"gyre: no Gyre database at sqlite:///{mistyped}; give --db the URL of an existing one"
+    )
+    assert not mistyped.exists() and not mistyped.parent.exists()
+    assert spill.exists() and not list(lab.glob("out*"))
