@@ -12,6 +12,7 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 from sqlalchemy import make_url
 
 from app.shipped import ui_dir
+from app.storage.db import DatabaseUrlError, database_url
 from app.storage.video_encoder import Scheduling
 
 WILDCARD_HOSTS = frozenset({"", "0.0.0.0", "::"})
@@ -206,6 +207,16 @@ class Settings(BaseSettings):
         if value is not None and not value.get_secret_value().strip():
             raise ValueError("a token cannot be empty")
         return value
+
+    @field_validator("db_url")
+    @classmethod
+    def _a_database_url(cls, url: str) -> str:
+        if url:
+            try:
+                database_url(url)
+            except DatabaseUrlError as error:
+                raise ValueError(f"--db / GYRE_DB_URL: {error}") from None
+        return url
 
     @field_validator("data_dir", "video_dir")
     @classmethod

@@ -9,11 +9,13 @@ from pathlib import Path
 from typing import Annotated, NoReturn
 
 import typer
+from alembic.util import CommandError
 from sqlalchemy import make_url
+from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import sessionmaker
 
 from app.commands.serve import serve_settings
-from app.storage.db import make_engine, make_session_factory
+from app.storage.db import DatabaseUrlError, cause, make_engine, make_session_factory
 from app.storage.migrate import has_schema, upgrade
 
 DbOption = Annotated[
@@ -45,11 +47,19 @@ def database(db: str | None, video_dir: Path | None = None) -> Database:
 
 def session_factory(database: Database, *, create: bool = False) -> sessionmaker:
     """Sessions on the database, migrated to head first; one not there yet (a new SQLite file,
-    no tables) is made only if `create`, else refused: a mistyped --db makes no database."""
-    if not create and not has_schema(database.url):
-        refuse(f"no Gyre database at {shown(database.url)}; give --db the URL of an existing one")
-    upgrade(database.url)
-    return make_session_factory(make_engine(database.url))
+    no tables) is made only if `create`, else refused: a mistyped --db makes no database. A
+    database that cannot be opened (no driver, not a database, not reachable) is refused in one
+    line."""
+    where = shown(database.url)
+    try:
+        if not create and not has_schema(database.url):
+            refuse(f"no Gyre database at {where}; give --db the URL of an existing one")
+        upgrade(database.url)
+        return make_session_factory(make_engine(database.url))
+    except DatabaseUrlError as error:
+        refuse(f"--db {where}: {error}")
+    except (SQLAlchemyError, CommandError) as error:
+        refuse(f"cannot open the database at {where}: {cause(error)}")
 
 
 def shown(url: str) -> str:

@@ -10,10 +10,12 @@ from typing import Annotated
 import typer
 
 from app.commands.database import Database, DbOption, VideoDirOption, database, session_factory
+from app.commands.options import parse_ids
 from app.storage.datasets import DatasetError, export_dataset, import_dataset
-from app.storage.mcap_export import export_mcap
-from app.storage.prune import prune_frames
+from app.storage.mcap_export import McapTimeError, export_mcap
+from app.storage.prune import MAX_AGE_DAYS, prune_frames
 from app.storage.recorder import import_spill
+from app.storage.records import MAX_ID
 from app.storage.spill import SpillError, is_spill_file, mark_imported
 from app.storage.video_files import remove_files
 
@@ -38,10 +40,7 @@ def export(
 ) -> None:
     """Write runs as a dataset (transitions.parquet, frames.parquet, their videos and
     manifest.json), or one run as an MCAP file (docs/foxglove.md)."""
-    try:
-        run_ids = [int(part) for part in runs.split(",") if part.strip()]
-    except ValueError:
-        raise typer.BadParameter(f"expected run ids like 1,2, got {runs!r}") from None
+    run_ids = parse_ids(runs, "--runs", MAX_ID)
     source = database(db, video_dir)
     if format is ExportFormat.MCAP:
         _export_mcap(run_ids, out, source)
@@ -69,7 +68,10 @@ def _export_mcap(run_ids: list[int], out: Path, source: Database) -> None:
     with session_factory(source)() as session:
         try:
             written = export_mcap(session, run_ids[0], out, source.video_dir)
-        except LookupError as error:
+        except BaseException as error:
+            out.unlink(missing_ok=True)  # a part of a file would make the retry refuse: "exists"
+            if not isinstance(error, LookupError | McapTimeError):
+                raise
             typer.echo(f"export failed: {error.args[0]}", err=True)
             raise typer.Exit(1) from None
     counts = ", ".join(f"{n} {topic}" for topic, n in written.messages.items())
@@ -113,7 +115,9 @@ def prune(
     frames_older_than: Annotated[
         float,
         typer.Option(
-            min=0.0, help="Drop the frames and videos of runs that ended this many days ago."
+            min=0.0,
+            max=MAX_AGE_DAYS,
+            help="Drop the frames and videos of runs that ended this many days ago.",
         ),
     ],
     db: DbOption = None,

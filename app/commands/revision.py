@@ -10,6 +10,7 @@ import typer
 from app.commands.database import DbOption, VideoDirOption, database, session_factory
 from app.service.errors import Conflict, NotFound
 from app.service.revision import revise_run
+from app.storage.records import MAX_ID
 from app.vision.thresholds import VisionThresholds
 
 
@@ -30,7 +31,9 @@ def _threshold(name: str, what: str) -> Any:
 
 
 def revision(
-    run: Annotated[int, typer.Argument(min=1, help="The run whose video to see again.")],
+    run: Annotated[
+        int, typer.Argument(min=1, max=MAX_ID, help="The run whose video to see again.")
+    ],
     min_brightness: _threshold("min_brightness", "Bright: max(R, G) at least this") = None,
     ball_margin: _threshold("ball_margin", "Ball: G − R at least this") = None,
     max_ball_blue: _threshold("max_ball_blue", "Ball: B at most this") = None,

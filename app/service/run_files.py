@@ -9,7 +9,7 @@ from pathlib import Path
 
 from sqlalchemy.orm import Session
 
-from app.service.errors import NotFound
+from app.service.errors import Conflict, NotFound
 from app.storage.models import Run
 from app.storage.video_files import VideoUnavailable, run_video
 from app.storage.video_layout import MEDIA_TYPE as MEDIA_TYPE  # the video's, for the routes
@@ -33,14 +33,19 @@ def video_file(session: Session, run_id: int, video_dir: Path) -> Path:
 
 def mcap_file(session: Session, run_id: int, video_dir: Path) -> Path:
     """The run as a new MCAP file in a scratch folder of its own (`discard` it once sent);
-    NotFound for no such run. Nothing is left behind when the export fails."""
+    NotFound for no such run, Conflict for one whose times MCAP cannot hold. Nothing is left
+    behind when the export fails."""
     _stored_run(session, run_id)
     scratch = Path(tempfile.mkdtemp(prefix="gyre-mcap-"))
     path = scratch / f"run_{run_id}.mcap"
-    from app.storage.mcap_export import export_mcap  # PyAV, Foxglove: see app.service's docstring
+    # PyAV, Foxglove: see app.service's docstring
+    from app.storage.mcap_export import McapTimeError, export_mcap
 
     try:
         export_mcap(session, run_id, path, video_dir)
+    except McapTimeError as error:
+        discard(path)
+        raise Conflict(str(error)) from None
     except BaseException:
         discard(path)
         raise

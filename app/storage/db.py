@@ -7,11 +7,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from sqlalchemy import Engine, create_engine, event, func, select
-from sqlalchemy.engine import make_url
+from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import (
+    ArgumentError,
     DataError,
     DBAPIError,
     IntegrityError,
+    NoSuchModuleError,
     NotSupportedError,
     ProgrammingError,
     SQLAlchemyError,
@@ -25,6 +27,8 @@ RECORDING_POOL_SIZE = 2
 # Errors that say the database refused this very statement (a constraint, a value, the SQL):
 # retrying the same record cannot help.
 REJECTED = (IntegrityError, DataError, ProgrammingError, NotSupportedError)
+# What to name instead of a backend whose default driver is missing: Gyre's PostgreSQL driver.
+DRIVER_HINTS = {"postgresql": "; name the one Gyre uses: postgresql+psycopg2://…"}
 
 
 def _sqlite_pragmas(dbapi_connection, _record) -> None:
@@ -37,10 +41,36 @@ def _sqlite_pragmas(dbapi_connection, _record) -> None:
     cursor.close()
 
 
+class DatabaseUrlError(ValueError):
+    """A URL this installation cannot open a database by; the message says why."""
+
+
+def database_url(db_url: str) -> URL:
+    """`db_url` parsed; DatabaseUrlError if it is not an SQLAlchemy URL."""
+    try:
+        return make_url(db_url)
+    except ArgumentError:
+        raise DatabaseUrlError(
+            "not an SQLAlchemy database URL (sqlite:///PATH, "
+            "postgresql+psycopg2://USER:PASSWORD@HOST/DATABASE)"
+        ) from None
+
+
 def make_engine(db_url: str, **pool: int) -> Engine:
     """An engine for `db_url` (`pool`: pool_size, max_overflow, …); for an SQLite file, its
-    directory is created first."""
-    url = make_url(db_url)
+    directory is created first. DatabaseUrlError for a URL that is none, names no database
+    SQLAlchemy knows, or a driver that is not installed."""
+    url = database_url(db_url)
+    try:
+        url.get_dialect().import_dbapi()
+    except NoSuchModuleError:
+        raise DatabaseUrlError(f"{url.drivername}:// is no database SQLAlchemy knows") from None
+    except ImportError as missing:
+        hint = DRIVER_HINTS.get(url.get_backend_name(), "")
+        raise DatabaseUrlError(
+            f"{url.drivername}:// needs the Python module {missing.name!r}, which is not "
+            f"installed{hint}"
+        ) from None
     if url.get_backend_name() != "sqlite":
         return create_engine(url, pool_pre_ping=True, **pool)
     if url.database and url.database != ":memory:":

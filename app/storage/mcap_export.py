@@ -104,8 +104,9 @@ class McapExport:
 
 def export_mcap(session: Session, run_id: int, out: Path, video_dir: Path) -> McapExport:
     """Write run `run_id` as a new MCAP file `out` (never over another), its messages in time
-    order. LookupError for no such run; the camera's channel is left out when the run's video
-    is not here (`video_dir`)."""
+    order. LookupError for no such run, McapTimeError for one whose times MCAP cannot hold
+    (before the file is made); the camera's channel is left out when the run's video is not
+    here (`video_dir`)."""
     run = session.get(Run, run_id)
     if run is None:
         raise LookupError(f"run {run_id} not found")
@@ -216,13 +217,31 @@ def _jpeg(image: np.ndarray, time_ns: int) -> CompressedImage:
     )
 
 
+class McapTimeError(ValueError):
+    """A run whose messages' times an MCAP file cannot hold; the message names the run's times."""
+
+
+# An MCAP log time is nanoseconds since 1970 (unsigned 64 bits), a Foxglove timestamp's seconds
+# an unsigned 32-bit number: messages from 1970 to early 2106.
+LAST_NS = 2**32 * 10**9 - 1
+
+
 class _Clock:
-    """Camera time (s) of a run's frames → the MCAP's nanoseconds since the epoch."""
+    """Camera time (s) of a run's frames → the MCAP's nanoseconds since the epoch; McapTimeError
+    for a run whose frames fall outside the times MCAP holds."""
 
     def __init__(self, run: Run, frames: list[FrameRow]) -> None:
         started = run.started_at.timestamp()
         self.t0_s = frames[0].t if frames else 0.0
         self._start_ns = round(started * 1e9)
+        if frames:
+            times_s = [frame.t for frame in frames]
+            if self.ns(min(times_s)) < 0 or self.ns(max(times_s)) > LAST_NS:
+                raise McapTimeError(
+                    f"run {run.id} cannot be written as MCAP, which holds times from 1970 to "
+                    f"2106: it started_at {run.started_at.isoformat()} and its frames' t run "
+                    f"from {min(times_s)} to {max(times_s)} s"
+                )
 
     def ns(self, t_s: float) -> int:
         return self._start_ns + round((t_s - self.t0_s) * 1e9)

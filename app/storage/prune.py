@@ -14,6 +14,9 @@ from sqlalchemy.orm import Session
 from app.storage.models import FrameRow, Run, utc_now
 from app.storage.video_files import forget_videos
 
+# A century, older than any run; a far larger age (10⁶ days) has no date to cut off at.
+MAX_AGE_DAYS = 36_525
+
 
 @dataclass(frozen=True)
 class Pruned:
@@ -28,8 +31,8 @@ class Pruned:
 def prune_frames(session: Session, older_than_days: float, video_dir: Path) -> Pruned:
     """Delete the frames and the videos of runs that ended more than `older_than_days` ago; a
     running run is never touched. The caller commits, then removes `Pruned.videos`."""
-    if older_than_days < 0:
-        raise ValueError(f"older_than_days must be >= 0, got {older_than_days}")
+    if not 0 <= older_than_days <= MAX_AGE_DAYS:
+        raise ValueError(f"older_than_days must be from 0 to {MAX_AGE_DAYS}, got {older_than_days}")
     cutoff = utc_now() - timedelta(days=older_than_days)
     old_runs = select(Run.id).where(Run.status != "running", Run.ended_at < cutoff)
     run_ids = list(session.scalars(old_runs))

@@ -319,7 +319,8 @@ export interface paths {
         /**
          * Download Mcap
          * @description The run as an MCAP file for Foxglove (docs/foxglove.md): camera, detections, H, H̄,
-         *     actions, servo targets and provenance on one timeline.
+         *     actions, servo targets and provenance on one timeline. 409 for a run whose times MCAP cannot
+         *     hold (before 1970, after 2106).
          */
         get: operations["download_mcap_api_runs__run_id__mcap_get"];
         put?: never;
@@ -3192,6 +3193,15 @@ export interface operations {
             };
             /** @description no such id */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the rig's state does not allow it (a run is on, e-stop, drivers still lost) */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };

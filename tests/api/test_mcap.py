@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
-from datetime import datetime
+from datetime import UTC, datetime
 from pathlib import Path
 
 import cv2
@@ -14,9 +14,12 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from mcap.reader import make_reader
+from sqlalchemy import update
 from typer.testing import CliRunner
 
 from app.cli import cli
+from app.storage.models import FrameRow, Run
+from tests.api.test_datasets import one_line_refusal
 from tests.api.utils import explore
 from tests.video_frames import all_items, finished_video
 
@@ -149,3 +152,30 @@ def test_gyre_export_format_mcap_writes_one_run_to_a_new_file(
     )
     assert missing.exit_code == 1 and "run 99 not found" in missing.output
     assert client.get("/api/runs/99/mcap").status_code == 404
+
+
+def set_1960_start(session, run_id: int) -> None:
+    session.get(Run, run_id).started_at = datetime(1960, 5, 1, tzinfo=UTC)
+
+
+def set_far_frame_time(session, run_id: int) -> None:
+    session.execute(
+        update(FrameRow).where(FrameRow.run_id == run_id, FrameRow.index == 3), {"t": 1e12}
+    )
+
+
+@pytest.mark.parametrize("edit", [set_1960_start, set_far_frame_time])
+def test_a_run_whose_times_mcap_cannot_hold_is_refused_and_leaves_no_file(
+    client: TestClient, tmp_path: Path, edit
+) -> None:
+    run_id = explore(client, "a1*2")["id"]
+    with client.app.state.session_factory.begin() as session:
+        edit(session, run_id)
+    out = tmp_path / "run.mcap"
+    args = ["export", "--format", "mcap", "--runs", str(run_id), "--out", str(out)]
+    result = CliRunner().invoke(cli, [*args, "--db", client.app.state.settings.db_url])
+    refusal = one_line_refusal(result)
+    assert f"run {run_id} cannot be written as MCAP" in refusal and "1970 to 2106" in refusal
+    assert not out.exists()
+    response = client.get(f"/api/runs/{run_id}/mcap")
+    assert response.status_code == 409 and "1970 to 2106" in response.json()["detail"]

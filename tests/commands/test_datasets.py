@@ -5,6 +5,7 @@ line."""
 from __future__ import annotations
 
 import json
+import sys
 from datetime import timedelta
 from pathlib import Path
 
@@ -135,3 +136,59 @@ def test_a_database_not_there_is_refused_not_made(lab: Path, command: list[str])
     )
     assert not mistyped.exists() and not mistyped.parent.exists()
     assert spill.exists() and not list(lab.glob("out*"))
+
+
+def usage_error(result) -> str:
+    """Click's refusal of an option: exit code 2, a message, no traceback."""
+    assert result.exit_code == 2, (result.output, result.exception)
+    assert isinstance(result.exception, SystemExit) and "Traceback" not in result.output
+    return " ".join(result.output.split())
+
+
+@pytest.mark.parametrize("days", ["inf", "1e6", "nan", "-1"])
+def test_prune_refuses_an_age_out_of_range_and_deletes_nothing(lab: Path, days: str) -> None:
+    url = database_with_a_video(lab / "other", b"other!!!")
+    refusal = usage_error(gyre("prune", "--frames-older-than", days, "--db", url))
+    assert "--frames-older-than" in refusal
+    assert (lab / "other" / "videos" / VIDEO_NAME).exists()
+
+
+@pytest.mark.parametrize("runs", ["99999999999999999999", "0", ",", ""])
+@pytest.mark.parametrize("format", ["parquet", "mcap"])
+def test_export_refuses_run_ids_no_database_holds(lab: Path, runs: str, format: str) -> None:
+    url = database_with_a_video(lab / "other", b"other!!!")
+    out = lab / "out"
+    result = gyre("export", "--runs", runs, "--format", format, "--out", str(out), "--db", url)
+    assert "--runs" in usage_error(result) and not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("url", "problem"),
+    [
+        ("sqlite:///NOT_A_DATABASE", "cannot open the database at sqlite:///"),
+        ("foo://lab/gyre", "--db foo://lab/gyre: foo:// is no database SQLAlchemy knows"),
+        (
+            "postgresql://gyre:s3cret@127.0.0.1/gyre",
+            "--db postgresql://gyre:***@127.0.0.1/gyre: postgresql:// needs the Python module "
+            "'psycopg', which is not installed; name the one Gyre uses: postgresql+psycopg2://",
+        ),
+    ],
+)
+@pytest.mark.parametrize("command", [["prune", "--frames-older-than", "1"], ["import", "DIR"]])
+def test_a_database_that_cannot_be_opened_is_one_line(
+    lab: Path, monkeypatch: pytest.MonkeyPatch, url: str, problem: str, command: list[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "psycopg", None)  # not installed, wherever this runs
+    not_a_database = lab / "notes.txt"
+    not_a_database.write_text("not a database\n" * 100)
+    url = url.replace("NOT_A_DATABASE", str(not_a_database))
+    args = [str(lab) if a == "DIR" else a for a in command]
+    refusal = one_line_refusal(gyre(*args, "--db", url))
+    assert refusal.startswith(f"gyre: {problem}"), refusal
+    assert "s3cret" not in refusal
+    assert not_a_database.read_text() == "not a database\n" * 100
+
+
+def test_a_database_url_that_is_none_is_refused_naming_the_option(lab: Path) -> None:
+    refusal = usage_error(gyre("prune", "--frames-older-than", "1", "--db", "nonsense"))
+    assert "--db / GYRE_DB_URL: not an SQLAlchemy database URL" in refusal

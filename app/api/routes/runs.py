@@ -141,12 +141,13 @@ def read_video(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> Fi
     response_class=FileResponse,
     responses={
         200: {"content": {"application/octet-stream": {}}, "description": "the run as MCAP"},
-        **errors(404),
+        **errors(404, 409),
     },
 )
 def download_mcap(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> FileResponse:
     """The run as an MCAP file for Foxglove (docs/foxglove.md): camera, detections, H, H̄,
-    actions, servo targets and provenance on one timeline."""
+    actions, servo targets and provenance on one timeline. 409 for a run whose times MCAP cannot
+    hold (before 1970, after 2106)."""
     path = run_files.mcap_file(session, run_id, settings.video_dir)
     return FileResponse(
         path,
