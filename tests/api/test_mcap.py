@@ -18,6 +18,7 @@ from sqlalchemy import update
 from typer.testing import CliRunner
 
 from app.cli import cli
+from app.storage import mcap_export
 from app.storage.models import FrameRow, Run
 from tests.api.test_datasets import one_line_refusal
 from tests.api.utils import explore
@@ -179,3 +180,23 @@ def test_a_run_whose_times_mcap_cannot_hold_is_refused_and_leaves_no_file(
     assert not out.exists()
     response = client.get(f"/api/runs/{run_id}/mcap")
     assert response.status_code == 409 and "1970 to 2106" in response.json()["detail"]
+
+
+def test_an_export_that_fails_midway_leaves_no_part_of_a_file_and_the_retry_writes_it(
+    client: TestClient, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run_id = explore(client, "a1*2")["id"]
+    out = tmp_path / "run.mcap"
+    args = ["export", "--format", "mcap", "--runs", str(run_id), "--out", str(out)]
+    args += ["--db", client.app.state.settings.db_url]
+
+    def disk_full(*_args) -> None:
+        raise OSError(28, "No space left on device")
+
+    with monkeypatch.context() as patched:
+        patched.setattr(mcap_export, "_marks", disk_full)  # after the file is made
+        failed = CliRunner().invoke(cli, args)
+    assert isinstance(failed.exception, OSError) and not out.exists()
+    again = CliRunner().invoke(cli, args)
+    assert again.exit_code == 0, again.output
+    assert read_mcap(out)["topics"]["/vision/h"]["count"] == 16
