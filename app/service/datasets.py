@@ -1,9 +1,10 @@
 """A dataset to download: runs exported as `gyre import` reads them (app.storage.datasets),
-zipped in memory."""
+zipped into a scratch file that the caller sends and then removes (`discard`): a dataset holds
+up to 100 runs' videos, more than a server should keep in memory for one request."""
 
 from __future__ import annotations
 
-import io
+import shutil
 import tempfile
 import zipfile
 from collections.abc import Sequence
@@ -17,19 +18,29 @@ from app.service.errors import NotFound
 ZIP_FOLDER = "gyre-dataset"
 
 
-def dataset_zip(session: Session, run_ids: Sequence[int], video_dir: Path) -> bytes:
+def dataset_zip(session: Session, run_ids: Sequence[int], video_dir: Path) -> Path:
     """The runs' transitions.parquet, frames.parquet, their videos found in `video_dir` and
-    manifest.json as a zip file; NotFound naming the runs that are not stored."""
+    manifest.json as a new zip file in a scratch folder of its own (`discard` it once sent);
+    NotFound naming the runs that are not stored. Nothing is left behind when it fails."""
     from app.storage.datasets import RunsNotFound, export_dataset  # see app.service's docstring
 
-    with tempfile.TemporaryDirectory() as scratch:
-        directory = Path(scratch) / "dataset"
-        try:
-            export_dataset(session, sorted(set(run_ids)), directory, video_dir)
-        except RunsNotFound as error:
-            raise NotFound(str(error)) from None
-        archive = io.BytesIO()
-        with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zipped:
-            for path in sorted(directory.iterdir()):
-                zipped.write(path, f"{ZIP_FOLDER}/{path.name}")
-    return archive.getvalue()
+    scratch = Path(tempfile.mkdtemp(prefix="gyre-dataset-"))
+    directory, path = scratch / "dataset", scratch / "dataset.zip"
+    try:
+        export_dataset(session, sorted(set(run_ids)), directory, video_dir)
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zipped:
+            for file in sorted(directory.iterdir()):
+                zipped.write(file, f"{ZIP_FOLDER}/{file.name}")
+        shutil.rmtree(directory)  # the zip holds it now
+    except RunsNotFound as error:
+        discard(path)
+        raise NotFound(str(error)) from None
+    except BaseException:
+        discard(path)
+        raise
+    return path
+
+
+def discard(path: Path) -> None:
+    """Remove a zip file made by `dataset_zip`, with its scratch folder."""
+    shutil.rmtree(path.parent, ignore_errors=True)

@@ -550,7 +550,7 @@ export interface paths {
         /**
          * Download Dataset
          * @description The runs as `gyre import` reads them: transitions.parquet, frames.parquet, the videos of
-         *     the runs that have one, manifest.json.
+         *     the runs that have one, manifest.json; sent from a file, which is removed once sent.
          */
         get: operations["download_dataset_api_datasets_get"];
         put?: never;

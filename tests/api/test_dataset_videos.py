@@ -5,7 +5,10 @@ dataset as the tables' are, and a format-1 dataset (before videos) still imports
 from __future__ import annotations
 
 import hashlib
+import io
 import shutil
+import tempfile
+import zipfile
 from pathlib import Path
 
 import pyarrow as pa
@@ -144,3 +147,27 @@ def test_a_format_1_dataset_from_before_videos_still_imports(with_videos, tmp_pa
         assert session.scalars(select(VideoRow)).all() == []
     table = pq.read_table(directory / "frames.parquet")
     assert "video_pts" not in table.schema.names and isinstance(table, pa.Table)
+
+
+def test_the_api_sends_the_dataset_with_its_videos_from_a_file_it_then_removes(
+    client: TestClient, with_videos, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run_ids, exported = with_videos
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    response = client.get("/api/datasets", params={"run_ids": ",".join(map(str, run_ids))})
+    assert response.status_code == 200, response.text
+    assert response.headers["content-type"] == "application/zip"
+    assert 'filename="runs_1_2_3.zip"' in response.headers["content-disposition"]
+    with zipfile.ZipFile(io.BytesIO(response.content)) as archive:
+        archive.extractall(tmp_path / "downloaded")
+    downloaded = tmp_path / "downloaded" / "gyre-dataset"
+    for video in read_manifest(exported)["files"]["videos"]:
+        assert (downloaded / video["path"]).read_bytes() == (exported / video["path"]).read_bytes()
+    result, _, videos = import_into(tmp_path, downloaded)
+    assert result.exit_code == 0, result.output
+    assert len(list(videos.rglob("*.mp4"))) == 2  # the re-visioned run shares its source's
+    assert list(scratch.iterdir()) == []
+    assert client.get("/api/datasets?run_ids=999").status_code == 404
+    assert list(scratch.iterdir()) == []

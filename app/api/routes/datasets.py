@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Query
+from fastapi.responses import FileResponse
+from starlette.background import BackgroundTask
 
 from app.api.deps import SessionDep, SettingsDep
 from app.api.errors import errors
 from app.api.schemas import MAX_ID
-from app.service.datasets import dataset_zip
+from app.service import datasets
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 MAX_DATASET_RUNS = 100
@@ -35,7 +37,7 @@ RUN_IDS = f"^{RUN_ID}(,{RUN_ID}){{0,{MAX_DATASET_RUNS - 1}}}$"
 
 @router.get(
     "",
-    response_class=Response,
+    response_class=FileResponse,
     responses={
         200: {"content": {"application/zip": {}}, "description": "the dataset as a zip file"},
         **errors(404),  # a run is not found
@@ -50,13 +52,14 @@ def download_dataset(
             pattern=RUN_IDS, description=f"run ids, comma-separated (at most {MAX_DATASET_RUNS})"
         ),
     ],
-) -> Response:
+) -> FileResponse:
     """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, the videos of
-    the runs that have one, manifest.json."""
+    the runs that have one, manifest.json; sent from a file, which is removed once sent."""
     ids = sorted({int(part) for part in run_ids.split(",")})
-    name = "runs_" + "_".join(map(str, ids[:10])) + ".zip"
-    return Response(
-        dataset_zip(session, ids, settings.video_dir),
+    path = datasets.dataset_zip(session, ids, settings.video_dir)
+    return FileResponse(
+        path,
         media_type="application/zip",
-        headers={"Content-Disposition": f'attachment; filename="{name}"'},
+        filename="runs_" + "_".join(map(str, ids[:10])) + ".zip",
+        background=BackgroundTask(datasets.discard, path),
     )
