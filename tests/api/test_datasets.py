@@ -28,6 +28,7 @@ from app.storage.db import make_engine, make_session_factory
 from app.storage.models import Run, utc_now
 from tests.api.dataset_edits import edit_manifest, read_rows, rewrite_table
 from tests.api.utils import explore
+from tests.video_frames import finished_video
 
 
 @pytest.fixture
@@ -137,6 +138,7 @@ def test_the_api_downloads_a_dataset_that_gyre_imports(client: TestClient, tmp_p
 @pytest.mark.video
 def test_prune_drops_old_runs_frames_and_keeps_their_transitions(client: TestClient) -> None:
     old, recent = (explore(client, "a1*4")["id"] for _ in range(2))
+    finished_video(client, old)  # an encoder behind on a busy machine has not made its file yet
     factory = client.app.state.session_factory
     with factory.begin() as session:
         session.get(Run, old).ended_at = utc_now() - timedelta(days=40)
