@@ -7,9 +7,10 @@ from typing import Annotated, Any
 
 import typer
 
-from app.commands.datasets import DbOption, VideoDirOption, session_factory, video_dir_of
+from app.commands.database import DbOption, VideoDirOption, database, session_factory
 from app.service.errors import Conflict, NotFound
 from app.service.revision import revise_run
+from app.storage.records import MAX_ID
 from app.vision.thresholds import VisionThresholds
 
 
@@ -30,7 +31,9 @@ def _threshold(name: str, what: str) -> Any:
 
 
 def revision(
-    run: Annotated[int, typer.Argument(min=1, help="The run whose video to see again.")],
+    run: Annotated[
+        int, typer.Argument(min=1, max=MAX_ID, help="The run whose video to see again.")
+    ],
     min_brightness: _threshold("min_brightness", "Bright: max(R, G) at least this") = None,
     ball_margin: _threshold("ball_margin", "Ball: G − R at least this") = None,
     max_ball_blue: _threshold("max_ball_blue", "Ball: B at most this") = None,
@@ -49,9 +52,10 @@ def revision(
         "min_blob_px": min_blob_px,
     }
     change = {name: value for name, value in given.items() if value is not None}
-    with session_factory(db)() as session:
+    source = database(db, video_dir)
+    with session_factory(source)() as session:
         try:
-            derived = revise_run(session, run, change, video_dir_of(video_dir))
+            derived = revise_run(session, run, change, source.video_dir)
         except (NotFound, Conflict) as error:
             typer.echo(f"revision failed: {error}", err=True)
             raise typer.Exit(1) from None

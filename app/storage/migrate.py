@@ -19,10 +19,10 @@ from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
-from sqlalchemy import Connection, func, make_url, select
+from sqlalchemy import Connection, func, inspect, make_url, select
 
 import migrations
-from app.storage.db import make_migration_engine
+from app.storage.db import make_engine, make_migration_engine
 
 MIGRATIONS_DIR = Path(migrations.__file__).parent
 # pg_advisory_lock's key for "migrating Gyre's schema" (any constant shared by all servers).
@@ -76,6 +76,21 @@ def check_foreign_keys(connection: Connection) -> None:
         raise ForeignKeyViolation(
             f"the database was not upgraded: {len(violations)} rows refer to missing rows ({named})"
         )
+
+
+def has_schema(db_url: str) -> bool:
+    """Whether the database holds Gyre's tables (an Alembic version), found without creating
+    anything: an SQLite file that is not there is not made."""
+    url = make_url(db_url)
+    in_file = url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:")
+    if in_file and not Path(url.database).is_file():
+        return False
+    engine = make_engine(db_url)
+    try:
+        with engine.connect() as connection:
+            return inspect(connection).has_table("alembic_version")
+    finally:
+        engine.dispose()
 
 
 def upgrade(db_url: str, rig_name: str = "sim") -> None:
