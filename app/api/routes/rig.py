@@ -23,11 +23,10 @@ async def read_rig(rig: RigDep) -> RigOut:
 
 @router.post("/estop", openapi_extra=VIEWER_MAY_CALL)
 async def estop(rig: RigDep) -> RigOut:
-    """Hold the arm where it is; a viewer may press it too: a stop is always safe.
-
-    On worker threads of its own: requests that keep the shared ones busy (a viewer's
-    downloads, say) never hold an e-stop up, and the servo write it may wait out never holds
-    up the event loop."""
+    """Hold the arm where it is; a viewer may press it too: a stop is always safe."""
+    # On worker threads of its own: requests that keep the shared ones busy (a viewer's
+    # downloads, say) never hold an e-stop up, and the servo write it may wait out never holds
+    # up the event loop.
     await anyio.to_thread.run_sync(rig.estop, limiter=ESTOP_THREADS)
     return RigOut.of(rig.status())
 
