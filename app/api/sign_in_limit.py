@@ -28,26 +28,27 @@ class SignInLimit:
         self._failures: OrderedDict[str, deque[float]] = OrderedDict()
         self._lock = threading.Lock()
 
-    def retry_after_s(self, client: str) -> int | None:
-        """Seconds until this client may try again, or None when it may now."""
+    def admit(self, client: str) -> int | None:
+        """Count a sign-in as a wrong token before its token is checked (`succeeded` takes it
+        back), so that sign-ins at once cannot all pass before the first is counted; None if it
+        may go on, else the seconds until this client may try again."""
         now = self._clock()
         with self._lock:
-            failures = self._failures.get(client)
-            if failures is None:
-                return None
+            failures = self._failures.pop(client, deque())
             while failures and failures[0] <= now - self.window_s:
                 failures.popleft()
-            if not failures:
-                del self._failures[client]
-                return None
-            if len(failures) < self.max_failures:
-                return None
-            return max(1, math.ceil(failures[0] + self.window_s - now))
-
-    def failed(self, client: str) -> None:
-        with self._lock:
-            failures = self._failures.pop(client, deque())
-            failures.append(self._clock())
+            if len(failures) >= self.max_failures:
+                self._failures[client] = failures
+                return max(1, math.ceil(failures[0] + self.window_s - now))
+            failures.append(now)
             self._failures[client] = failures
             while len(self._failures) > MAX_CLIENTS:
                 self._failures.popitem(last=False)
+            return None
+
+    def succeeded(self, client: str) -> None:
+        """The admitted sign-in's token was right: it was no wrong token."""
+        with self._lock:
+            failures = self._failures.get(client)
+            if failures:
+                failures.pop()

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import itertools
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
+from app.api.routes import session as session_routes
 from app.api.security import SESSION_COOKIE, SessionStore
 from app.api.sign_in_limit import SignInLimit
 from app.config import Settings
@@ -61,16 +64,45 @@ def test_wrong_tokens_at_sign_in_are_429_past_the_limit(settings: Settings) -> N
 def test_a_client_may_sign_in_again_once_its_wrong_tokens_are_a_minute_old() -> None:
     clock = ManualClock()
     limit = SignInLimit(2, clock=clock)
-    limit.failed("10.0.0.7")
-    assert limit.retry_after_s("10.0.0.7") is None
+    assert limit.admit("10.0.0.7") is None
     clock.advance(20.0)
-    limit.failed("10.0.0.7")
-    assert limit.retry_after_s("10.0.0.7") == 40  # until the first is a minute old
-    assert limit.retry_after_s("10.0.0.8") is None  # per client
+    assert limit.admit("10.0.0.7") is None
+    assert limit.admit("10.0.0.7") == 40  # until the first is a minute old
+    assert limit.admit("10.0.0.8") is None  # per client
     clock.advance(39.5)
-    assert limit.retry_after_s("10.0.0.7") == 1  # the first wrong token is 59.5 s old
+    assert limit.admit("10.0.0.7") == 1  # the first wrong token is 59.5 s old
     clock.advance(0.5)
-    assert limit.retry_after_s("10.0.0.7") is None
+    assert limit.admit("10.0.0.7") is None
+
+
+def test_a_right_token_is_no_wrong_one() -> None:
+    limit = SignInLimit(1, clock=ManualClock())
+    for _ in range(3):
+        assert limit.admit("10.0.0.7") is None
+        limit.succeeded("10.0.0.7")
+
+
+def test_wrong_tokens_sent_at_once_get_no_more_tries_than_the_limit(
+    settings: Settings, monkeypatch
+) -> None:
+    """Each sign-in was checked against the limit before any was counted: twenty at once all
+    had their token compared."""
+    compare = session_routes.authenticate
+
+    def slow_compare(*args):
+        time.sleep(0.2)  # the others arrive meanwhile
+        return compare(*args)
+
+    monkeypatch.setattr(session_routes, "authenticate", slow_compare)
+    app = create_app(settings.model_copy(update={"sign_in_failures_per_minute": 3}))
+    with TestClient(app) as browser, ThreadPoolExecutor(20) as pool:
+        answers = list(
+            pool.map(
+                lambda _: browser.post("/api/session", json={"token": "a guess"}).status_code,
+                range(20),
+            )
+        )
+    assert sorted(answers) == [401] * 3 + [429] * 17
 
 
 def test_an_unpaired_surrogate_in_the_token_is_422_naming_it(client: TestClient) -> None:

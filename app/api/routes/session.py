@@ -41,7 +41,7 @@ def sign_in(body: SessionIn, request: Request, response: Response) -> SessionOut
     """Open a session: sets `gyre_session` (HttpOnly) and `gyre_csrf` (readable by the page)."""
     limit: SignInLimit = request.app.state.sign_in_limit
     client = request.client.host if request.client is not None else ""
-    retry_after = limit.retry_after_s(client)
+    retry_after = limit.admit(client)
     if retry_after is not None:
         raise HTTPException(
             429,
@@ -49,11 +49,8 @@ def sign_in(body: SessionIn, request: Request, response: Response) -> SessionOut
             f"(GYRE_SIGN_IN_FAILURES_PER_MINUTE); try again in {retry_after} s",
             headers={"Retry-After": str(retry_after)},
         )
-    try:
-        caller = authenticate(request, body.token, None)
-    except HTTPException:
-        limit.failed(client)
-        raise
+    caller = authenticate(request, body.token, None)  # a wrong token stays counted
+    limit.succeeded(client)
     session = request.app.state.sessions.open(caller.role)
     secure = request.url.scheme == "https"
     max_age = math.ceil(request.app.state.sessions.lifetime_s)  # the server ends it then too
