@@ -3,13 +3,12 @@
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 from sqlalchemy.orm import Session
 
 from app.service.errors import Conflict, NotFound
+from app.service.scratch import scratch_file
 from app.storage.models import Run
 from app.storage.video_files import VideoUnavailable, run_video
 from app.storage.video_layout import MEDIA_TYPE as MEDIA_TYPE  # the video's, for the routes
@@ -32,26 +31,16 @@ def video_file(session: Session, run_id: int, video_dir: Path) -> Path:
 
 
 def mcap_file(session: Session, run_id: int, video_dir: Path) -> Path:
-    """The run as a new MCAP file in a scratch folder of its own (`discard` it once sent);
+    """The run as a new MCAP file in a scratch folder of its own (`scratch.discard` it once sent);
     NotFound for no such run, Conflict for one whose times MCAP cannot hold. Nothing is left
     behind when the export fails."""
     _stored_run(session, run_id)
-    scratch = Path(tempfile.mkdtemp(prefix="gyre-mcap-"))
-    path = scratch / f"run_{run_id}.mcap"
     # PyAV, Foxglove: see app.service's docstring
     from app.storage.mcap_export import McapTimeError, export_mcap
 
-    try:
-        export_mcap(session, run_id, path, video_dir)
-    except McapTimeError as error:
-        discard(path)
-        raise Conflict(str(error)) from None
-    except BaseException:
-        discard(path)
-        raise
+    with scratch_file("gyre-mcap-", f"run_{run_id}.mcap") as path:
+        try:
+            export_mcap(session, run_id, path, video_dir)
+        except McapTimeError as error:
+            raise Conflict(str(error)) from None
     return path
-
-
-def discard(path: Path) -> None:
-    """Remove an MCAP file made by `mcap_file`, with its scratch folder."""
-    shutil.rmtree(path.parent, ignore_errors=True)

@@ -11,7 +11,7 @@ from starlette.background import BackgroundTask
 from app.api.deps import SessionDep, SettingsDep
 from app.api.errors import errors
 from app.api.schemas import MAX_ID
-from app.service import datasets
+from app.service import datasets, scratch
 
 router = APIRouter(prefix="/datasets", tags=["datasets"])
 MAX_DATASET_RUNS = 100
@@ -61,5 +61,5 @@ def download_dataset(
         path,
         media_type="application/zip",
         filename="runs_" + "_".join(map(str, ids[:10])) + ".zip",
-        background=BackgroundTask(datasets.discard, path),
+        background=BackgroundTask(scratch.discard, path),
     )

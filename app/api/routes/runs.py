@@ -21,7 +21,7 @@ from app.api.schemas import (
     RunOut,
     TransitionOut,
 )
-from app.service import catalog, revision, run_files, runs
+from app.service import catalog, revision, run_files, runs, scratch
 from app.service.errors import Invalid
 
 router = APIRouter(prefix="/runs", tags=["runs"])
@@ -153,5 +153,5 @@ def download_mcap(run_id: IdPath, session: SessionDep, settings: SettingsDep) ->
         path,
         media_type="application/octet-stream",
         filename=path.name,
-        background=BackgroundTask(run_files.discard, path),
+        background=BackgroundTask(scratch.discard, path),
     )
