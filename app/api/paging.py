@@ -49,3 +49,11 @@ def paging(default: int, maximum: int) -> Any:
         return PageParams(limit, offset)
 
     return Annotated[PageParams, Depends(page_params)]
+
+
+def rig_filter(description: str) -> Any:
+    """A list's `rig` query parameter: a name up to 64 characters without NUL, which PostgreSQL
+    cannot compare (an error, where a name no rig has finds nothing)."""
+    return Annotated[
+        str | None, Query(max_length=64, pattern=r"^[^\x00]*$", description=description)
+    ]

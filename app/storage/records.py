@@ -36,12 +36,23 @@ RunStatus = Literal["running", "completed", "aborted", "failed"]
 FeatureColumn = Literal[FEATURE_NAMES]
 
 
+def _no_nul(text: str) -> str:
+    """Text without NUL, which PostgreSQL stores in no text or JSON column."""
+    if "\x00" in text:
+        raise ValueError("contains a NUL character")
+    return text
+
+
 def _finite_json(value: Any) -> Any:
-    """A JSON value whose every number is finite: the API's JSON cannot carry NaN or ∞."""
+    """A JSON value whose every number is finite (the API's JSON cannot carry NaN or ∞) and
+    whose every string is NUL-free."""
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError(f"{value} is not a finite number")
-    if isinstance(value, dict):
-        for item in value.values():
+    if isinstance(value, str):
+        _no_nul(value)
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            _no_nul(key)
             _finite_json(item)
     elif isinstance(value, list):
         for item in value:
@@ -50,6 +61,7 @@ def _finite_json(value: Any) -> Any:
 
 
 FiniteJson = Annotated[dict[str, Any], AfterValidator(_finite_json)]
+Text = Annotated[str, AfterValidator(_no_nul)]
 # A count or an index that is stored in an integer column: 2³¹ − 1 frames of 90 ms are six years.
 Count = Annotated[int, Field(ge=0, le=MAX_INTEGER)]
 # A count of a BIGINT column (a video's bytes) or of none (a file's rows).
@@ -77,17 +89,17 @@ class RunRecord(_Record):
     """A run's columns as a dataset carries them (`id` is its id where it was recorded)."""
 
     id: Annotated[int, Field(ge=1, le=MAX_ID)]
-    rig: str = Field(min_length=1, max_length=RIG_NAME_LENGTH)
+    rig: Text = Field(min_length=1, max_length=RIG_NAME_LENGTH)
     kind: RunKind
     status: RunStatus
-    schedule: str | None = Field(max_length=16)
+    schedule: Text | None = Field(max_length=16)
     params: FiniteJson
     alpha: Annotated[float, Field(ge=0, allow_inf_nan=False)] | None
     started_at: Timestamp
     ended_at: Timestamp | None
     revolutions_done: Count
     revolutions_planned: Count | None
-    reason: str | None = Field(max_length=200)
+    reason: Text | None = Field(max_length=200)
     feature_names: list[FeatureColumn] = Field(max_length=len(FEATURE_NAMES))
     provenance: FiniteJson | None
 

@@ -195,6 +195,10 @@ def set_run_field(field: str, value):
         ("alpha", math.nan, "runs.0.alpha"),
         ("params", {"plan": math.inf}, "runs.0.params"),
         ("reason", "x" * 201, "runs.0.reason"),
+        ("rig", "sim\x00", "runs.0.rig"),  # PostgreSQL keeps no NUL, in text or JSON
+        ("reason", "a\x00b", "runs.0.reason"),
+        ("params", {"plan": "a1\x00"}, "runs.0.params"),
+        ("provenance", {"a\x00": 1}, "runs.0.provenance"),
         ("status", "running", "runs.0.status"),
         ("started_at", "yesterday", "runs.0.started_at"),
     ],

@@ -9,7 +9,7 @@ from fastapi import APIRouter, HTTPException, Query
 
 from app.api.deps import FitsDep, IdPath, SessionDep, unprocessable
 from app.api.errors import ErrorOut, errors
-from app.api.paging import Page, paging
+from app.api.paging import Page, paging, rig_filter
 from app.api.schemas import (
     FitJobOut,
     ModelIn,
@@ -116,9 +116,7 @@ async def read_fit_job(job_id: IdPath, fits: FitsDep) -> FitJobOut:
 def list_models(
     session: SessionDep,
     paged: ModelsPaging,
-    rig: Annotated[
-        str | None, Query(max_length=64, description="only models fitted on this rig's runs")
-    ] = None,
+    rig: rig_filter("only models fitted on this rig's runs") = None,
 ) -> Page[ModelOut]:
     """Newest first (`rig`: those fitted on runs of that rig, among others)."""
     total, models = catalog.models(session, rig, **paged.window)

@@ -3,15 +3,15 @@ video; export one as MCAP; see one again with other vision thresholds; delete th
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Literal
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter
 from fastapi.responses import FileResponse, StreamingResponse
 from starlette.background import BackgroundTask
 
 from app.api.deps import IdPath, RigDep, SessionDep, SessionFactoryDep, SettingsDep, unprocessable
 from app.api.errors import errors
-from app.api.paging import Page, paging
+from app.api.paging import Page, paging, rig_filter
 from app.api.schemas import (
     ControlIn,
     EvaluationIn,
@@ -65,7 +65,7 @@ def revise_run(
 def list_runs(
     session: SessionDep,
     paged: RunsPaging,
-    rig: Annotated[str | None, Query(max_length=64, description="only this rig's runs")] = None,
+    rig: rig_filter("only this rig's runs") = None,
 ) -> Page[RunOut]:
     """Every rig's runs in this database, newest first (`rig`: one rig's)."""
     total, stored = catalog.runs(session, rig, **paged.window)

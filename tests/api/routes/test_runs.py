@@ -139,3 +139,10 @@ def test_unknown_runs_are_404(client: TestClient) -> None:
     for path in ("/api/runs/7", "/api/runs/7/transitions", "/api/runs/7/frames"):
         response = client.get(path)
         assert response.status_code == 404 and "run 7" in response.json()["detail"]
+
+
+def test_a_rig_filter_with_nul_is_422_naming_it(client: TestClient) -> None:
+    """PostgreSQL cannot compare text with NUL: the list was a 500 there."""
+    for path in ("/api/runs", "/api/models"):
+        answer = client.get(path, params={"rig": "sim\x00"})
+        assert answer.status_code == 422 and error_fields(answer) == ["rig"]
