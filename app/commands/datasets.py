@@ -11,6 +11,7 @@ import typer
 
 from app.commands.database import Database, DbOption, VideoDirOption, database, session_factory
 from app.commands.options import parse_ids
+from app.service.scratch import removed_on_failure
 from app.storage.datasets import DatasetError, export_dataset, import_dataset
 from app.storage.mcap_export import McapTimeError, export_mcap
 from app.storage.prune import MAX_AGE_DAYS, prune_frames
@@ -65,13 +66,10 @@ def _export_mcap(run_ids: list[int], out: Path, source: Database) -> None:
     if out.exists() or out.is_symlink():
         typer.echo(f"export failed: {out} exists; give a new file", err=True)
         raise typer.Exit(1)
-    with session_factory(source)() as session:
+    with session_factory(source)() as session, removed_on_failure(out):
         try:
             written = export_mcap(session, run_ids[0], out, source.video_dir)
-        except BaseException as error:
-            out.unlink(missing_ok=True)  # a part of a file would make the retry refuse: "exists"
-            if not isinstance(error, LookupError | McapTimeError):
-                raise
+        except (LookupError, McapTimeError) as error:
             typer.echo(f"export failed: {error.args[0]}", err=True)
             raise typer.Exit(1) from None
     counts = ", ".join(f"{n} {topic}" for topic, n in written.messages.items())

@@ -1,4 +1,4 @@
-"""Files made to be sent once: each in a scratch folder of its own, which goes with it."""
+"""Files for a user: in a scratch folder that goes with the file, or removed if making fails."""
 
 from __future__ import annotations
 
@@ -18,6 +18,16 @@ def scratch_file(prefix: str, name: str) -> Iterator[Path]:
         yield path
     except BaseException:
         discard(path)
+        raise
+
+
+@contextmanager
+def removed_on_failure(path: Path) -> Iterator[Path]:
+    """`path`, removed if the block fails: a part of a file would make the retry refuse."""
+    try:
+        yield path
+    except BaseException:
+        path.unlink(missing_ok=True)
         raise
 
 
