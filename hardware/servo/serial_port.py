@@ -157,6 +157,9 @@ class SerialLink:
                 baudrate=self.config.baud,
                 timeout=self.config.read_timeout_s,
                 write_timeout=None if remote else self.config.write_timeout_s,
+                # flock: a second process on the port (`gyre jog` beside the server) would
+                # interleave its packets with this one's, driving the arm from both.
+                exclusive=True,
             )
         except (*PORT_ERRORS, ValueError) as exc:
             raise DriverFault(f"cannot open servo port {self.config.port}: {exc}") from exc

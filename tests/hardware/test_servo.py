@@ -142,6 +142,19 @@ def test_unplugged_port_faults_and_reconnect_recovers(emulator: ServoEmulator) -
     assert emulator.moves == [Move("minissc", 0, 140), Move("minissc", 1, 110)]
 
 
+def test_a_port_in_use_is_refused_until_its_holder_lets_it_go(emulator: ServoEmulator) -> None:
+    """Two processes on one port would interleave their packets and both drive the arm."""
+    holder = MiniSSC(MiniSSCConfig(port=str(emulator.link_path)))
+    with pytest.raises(DriverFault, match=r"cannot open servo port .*exclusively lock"):
+        MiniSSC(MiniSSCConfig(port=str(emulator.link_path)))
+    second = MiniSSC(MiniSSCConfig(port=str(emulator.link_path)), connect=False)
+    holder.close()
+    second.reconnect()
+    second.write((140, 110))
+    second.close()
+    assert emulator.wait_for_bytes(6) == bytes.fromhex("ff 00 8c ff 01 6e")
+
+
 def test_a_device_that_stops_taking_bytes_is_a_fault_within_the_write_timeout(
     emulator: ServoEmulator, monkeypatch: pytest.MonkeyPatch
 ) -> None:
