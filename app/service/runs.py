@@ -98,7 +98,8 @@ def control_policy_id(rig: RigService, policy_id: int | None) -> int:
 def delete_run(session: Session, run_id: int, video_dir: Path) -> None:
     """Delete a run that is not running, with its transitions, frames and video; the models
     fitted on it stay, their `run_ids` naming it (app.storage.run_deletion). NotFound, or
-    Conflict while it runs. The video file goes once the rows are gone."""
+    Conflict while it runs or its video is being written. The video file goes once the rows are
+    gone."""
     try:
         files = run_deletion.delete_run(session, run_id, video_dir)
     except run_deletion.RunNotFound as error:

@@ -11,7 +11,7 @@ from pathlib import Path
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
-from app.storage.models import FrameRow, Run, utc_now
+from app.storage.models import FrameRow, Run, VideoRow, utc_now
 from app.storage.video_files import forget_videos
 
 # A century, older than any run; a far larger age (10⁶ days) has no date to cut off at.
@@ -30,11 +30,15 @@ class Pruned:
 
 def prune_frames(session: Session, older_than_days: float, video_dir: Path) -> Pruned:
     """Delete the frames and the videos of runs that ended more than `older_than_days` ago; a
-    running run is never touched. The caller commits, then removes `Pruned.videos`."""
+    running run, or one whose video is still being written, is never touched (the encoder would
+    make its file after its row is gone). The caller commits, then removes `Pruned.videos`."""
     if not 0 <= older_than_days <= MAX_AGE_DAYS:
         raise ValueError(f"older_than_days must be from 0 to {MAX_AGE_DAYS}, got {older_than_days}")
     cutoff = utc_now() - timedelta(days=older_than_days)
-    old_runs = select(Run.id).where(Run.status != "running", Run.ended_at < cutoff)
+    being_written = select(VideoRow.run_id).where(VideoRow.status == "recording")
+    old_runs = select(Run.id).where(
+        Run.status != "running", Run.ended_at < cutoff, Run.id.not_in(being_written)
+    )
     run_ids = list(session.scalars(old_runs))
     if not run_ids:
         return Pruned(0, 0, [])

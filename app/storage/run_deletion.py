@@ -17,7 +17,14 @@ from pathlib import Path
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
-from app.storage.models import FrameRow, ImportedDataset, Run, TransitionBlock, TransitionRow
+from app.storage.models import (
+    FrameRow,
+    ImportedDataset,
+    Run,
+    TransitionBlock,
+    TransitionRow,
+    VideoRow,
+)
 from app.storage.video_files import forget_videos
 
 
@@ -26,7 +33,8 @@ class RunNotFound(LookupError):
 
 
 class RunStillRunning(RuntimeError):
-    """The run is recording (on this rig or another server's): stop it first."""
+    """The run is recording (on this rig or another server's), or its video is still being
+    written: deleted then, the encoder would make its file after the row that names it is gone."""
 
 
 def delete_run(session: Session, run_id: int, video_dir: Path) -> list[Path]:
@@ -37,6 +45,9 @@ def delete_run(session: Session, run_id: int, video_dir: Path) -> list[Path]:
         raise RunNotFound(f"run {run_id} not found")
     if run.status == "running":
         raise RunStillRunning(f"run {run_id} is running; stop it before deleting it")
+    video = session.get(VideoRow, run_id)
+    if video is not None and video.status == "recording":
+        raise RunStillRunning(f"run {run_id}'s video is still being written; try again soon")
     session.execute(delete(TransitionBlock).where(TransitionBlock.run_id == run_id))
     session.execute(delete(TransitionRow).where(TransitionRow.run_id == run_id))
     session.execute(delete(FrameRow).where(FrameRow.run_id == run_id))

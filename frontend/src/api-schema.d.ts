@@ -243,6 +243,7 @@ export interface paths {
          * Remove Run
          * @description Delete a run that is not running, with its transitions, frames and video (operator
          *     only); the models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion).
+         *     409 while it runs or its video is still being written.
          */
         delete: operations["remove_run_api_runs__run_id__delete"];
         options?: never;

@@ -80,7 +80,8 @@ def read_run(run_id: IdPath, session: SessionDep) -> RunOut:
 @router.delete("/{run_id:id}", status_code=204, responses=errors(404, 409))
 def remove_run(run_id: IdPath, session: SessionDep, settings: SettingsDep) -> None:
     """Delete a run that is not running, with its transitions, frames and video (operator
-    only); the models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion)."""
+    only); the models fitted on it stay, their `run_ids` naming it (app.storage.run_deletion).
+    409 while it runs or its video is still being written."""
     runs.delete_run(session, run_id, settings.video_dir)
 
 

@@ -4,6 +4,7 @@ behind, none with GYRE_VIDEO=off, and gone with its run (or its frames, pruned).
 
 from __future__ import annotations
 
+import threading
 from datetime import timedelta
 from pathlib import Path
 
@@ -14,11 +15,13 @@ from typer.testing import CliRunner
 from app.cli import cli
 from app.config import Settings
 from app.main import create_app
+from app.storage import video_recorder
 from app.storage.models import Run, VideoRow, utc_now
 from app.vision.detect import detect
 from app.vision.thresholds import VisionThresholds
 from tests.api.utils import explore, operator_client
 from tests.video_frames import H_LOSS_PX, all_items, downloaded_frames, finished_video, is_tie
+from tests.waiting import PATIENCE_S
 
 pytestmark = pytest.mark.video  # the test's servers keep their videos
 
@@ -140,6 +143,34 @@ def test_prune_removes_old_runs_videos_and_keeps_recent_ones(client: TestClient)
     assert not old_path.exists() and recent_path.is_file()
     assert client.get(f"/api/runs/{old}").json()["video"] is None
     assert client.get(f"/api/runs/{recent}").json()["video"]["status"] == "complete"
+
+
+def test_a_run_whose_video_is_still_being_written_keeps_it_until_it_is(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Deleted or pruned then, its file would be made after the row naming it was gone."""
+    encoder_free = threading.Event()
+    send = video_recorder._Encoder.send
+
+    def behind(encoder, item, images=()) -> None:  # an encoder on a machine kept busy
+        encoder_free.wait(PATIENCE_S)
+        send(encoder, item, images)
+
+    monkeypatch.setattr(video_recorder._Encoder, "send", behind)
+    run_id = explore(client, "a1*2")["id"]
+    path = video_file(client, run_id)
+    with client.app.state.session_factory.begin() as session:
+        session.get(Run, run_id).ended_at = utc_now() - timedelta(days=40)
+    refused = client.delete(f"/api/runs/{run_id}")
+    assert refused.status_code == 409 and "still being written" in refused.json()["detail"]
+    url = client.app.state.settings.db_url
+    pruned = CliRunner().invoke(cli, ["prune", "--frames-older-than", "30", "--db", url])
+    assert pruned.exit_code == 0 and "0 runs" in pruned.output, pruned.output
+    assert client.get(f"/api/runs/{run_id}/frames").json()["total"] == 16
+    encoder_free.set()
+    finished_video(client, run_id)
+    assert client.delete(f"/api/runs/{run_id}").status_code == 204
+    assert not path.exists()
 
 
 # The README's bound on the video's growth: 7 kB a frame of the simulated 160 × 120 camera, 280 MB
