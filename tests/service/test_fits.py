@@ -87,12 +87,20 @@ def start_running(client: TestClient, body: dict) -> dict:
 def test_no_request_holds_a_pooled_connection_while_its_fit_waits(
     client: TestClient, run_id: int, tmp_path: Path
 ) -> None:
+    """One fit waits for the held worker, two behind it in the queue (its bound: two)."""
     engine = client.app.state.session_factory.kw["bind"]
     fits = 3
     bodies = [{"run_ids": [run_id], **FIT, "alpha": float(i)} for i in range(fits)]
     with ThreadPoolExecutor(fits) as requests:
         with worker_held(client, tmp_path):
-            answers = [requests.submit(client.post, "/api/models", json=b) for b in bodies]
+            answers = [requests.submit(client.post, "/api/models", json=bodies[0])]
+            # Until the first has left the queue, a third fit would find it full (429).
+            wait_until(
+                getter(client, "/api/models/jobs/1"),
+                lambda job: job.get("stage") == "reading transitions",
+                what="the first fit to leave the queue",
+            )
+            answers += [requests.submit(client.post, "/api/models", json=b) for b in bodies[1:]]
             wait_until(lambda: job_exists(client, fits), what=f"{fits} fits to be taken")
             assert engine.pool.checkedout() == 0
         models = [answer.result(timeout=120) for answer in answers]
