@@ -25,6 +25,7 @@ from app.storage.provenance import code_version
 from app.storage.recorder import Recorder, RecorderLimits, RevolutionRecord, RunEnded
 from app.storage.rig_settings import store_thresholds
 from app.storage.spill import Spill, spill_path
+from app.storage.video_files import BEING_WRITTEN
 from app.storage.video_layout import CODEC_LABEL, SUFFIX
 from app.storage.video_recorder import VideoRecorder
 from app.vision.thresholds import VisionThresholds
@@ -240,7 +241,7 @@ class RigService:
         return VideoRow(
             run_id=run_id,
             path=f"{self.rig_name}/run-{run_id}-{secrets.token_hex(4)}{SUFFIX}",
-            status="recording",
+            status=BEING_WRITTEN,
             codec=CODEC_LABEL,
             frame_period_s=self.loop.clock.period_s,
         )

@@ -112,7 +112,8 @@ class VideoRow(Base):
 
     run_id: Mapped[int] = mapped_column(ForeignKey("runs.id"), primary_key=True)
     path: Mapped[str] = mapped_column(String(255), index=True)  # in the video directory
-    status: Mapped[str] = mapped_column(String(16))  # recording, complete, empty, failed
+    # recording (video_files.BEING_WRITTEN), complete, empty, failed or interrupted
+    status: Mapped[str] = mapped_column(String(16))
     codec: Mapped[str] = mapped_column(String(32))
     frame_period_s: Mapped[float]
     lead_in_frames: Mapped[int] = mapped_column(default=0)

@@ -11,8 +11,8 @@ from pathlib import Path
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
-from app.storage.models import FrameRow, Run, VideoRow, utc_now
-from app.storage.video_files import forget_videos
+from app.storage.models import FrameRow, Run, utc_now
+from app.storage.video_files import forget_videos, videos_being_written
 
 # A century, older than any run; a far larger age (10⁶ days) has no date to cut off at.
 MAX_AGE_DAYS = 36_525
@@ -35,9 +35,8 @@ def prune_frames(session: Session, older_than_days: float, video_dir: Path) -> P
     if not 0 <= older_than_days <= MAX_AGE_DAYS:
         raise ValueError(f"older_than_days must be from 0 to {MAX_AGE_DAYS}, got {older_than_days}")
     cutoff = utc_now() - timedelta(days=older_than_days)
-    being_written = select(VideoRow.run_id).where(VideoRow.status == "recording")
     old_runs = select(Run.id).where(
-        Run.status != "running", Run.ended_at < cutoff, Run.id.not_in(being_written)
+        Run.status != "running", Run.ended_at < cutoff, Run.id.not_in(videos_being_written())
     )
     run_ids = list(session.scalars(old_runs))
     if not run_ids:

@@ -21,6 +21,7 @@ from app.storage import transition_blocks
 from app.storage.db import REJECTED, cause, is_transient
 from app.storage.models import FrameRow, Run, TransitionRow, VideoRow, utc_now
 from app.storage.spill import Spill, SpillError, read_spill
+from app.storage.video_files import BEING_WRITTEN
 from app.storage.video_recorder import VideoEnded
 from app.vision.features import FEATURE_NAMES, RevolutionFeatures
 
@@ -410,7 +411,7 @@ def end_interrupted_runs(session: Session, rig: str) -> int:
     session.execute(
         update(VideoRow)
         .where(
-            VideoRow.status == "recording",
+            VideoRow.status == BEING_WRITTEN,
             VideoRow.run_id.in_(select(Run.id).where(Run.rig == rig)),
         )
         .values(status="interrupted", reason="the server stopped while writing it")

@@ -25,7 +25,7 @@ from app.storage.models import (
     TransitionRow,
     VideoRow,
 )
-from app.storage.video_files import forget_videos
+from app.storage.video_files import BEING_WRITTEN, forget_videos
 
 
 class RunNotFound(LookupError):
@@ -46,7 +46,7 @@ def delete_run(session: Session, run_id: int, video_dir: Path) -> list[Path]:
     if run.status == "running":
         raise RunStillRunning(f"run {run_id} is running; stop it before deleting it")
     video = session.get(VideoRow, run_id)
-    if video is not None and video.status == "recording":
+    if video is not None and video.status == BEING_WRITTEN:
         raise RunStillRunning(f"run {run_id}'s video is still being written; try again soon")
     session.execute(delete(TransitionBlock).where(TransitionBlock.run_id == run_id))
     session.execute(delete(TransitionRow).where(TransitionRow.run_id == run_id))

@@ -11,19 +11,27 @@ import logging
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from sqlalchemy import delete, select
+from sqlalchemy import Select, delete, select
 from sqlalchemy.orm import Session
 
 from app.storage.models import VideoRow
 from app.storage.video_layout import video_path
 
 log = logging.getLogger(__name__)
+# A video row's status while the encoder may still make or write its file: a run with one is
+# neither deleted nor pruned (the file would be made after the row naming it was gone).
+BEING_WRITTEN = "recording"
 # A video that ended so has no images to show.
 NO_IMAGES = ("empty",)
 
 
 class VideoUnavailable(LookupError):
     """The run has no video to read here; the message says why."""
+
+
+def videos_being_written() -> Select[tuple[int]]:
+    """The ids of the runs whose video is still being written."""
+    return select(VideoRow.run_id).where(VideoRow.status == BEING_WRITTEN)
 
 
 def run_video(session: Session, run_id: int, root: Path) -> tuple[VideoRow, Path]:
@@ -37,7 +45,7 @@ def run_video(session: Session, run_id: int, root: Path) -> tuple[VideoRow, Path
         )
     if video.status in NO_IMAGES:
         raise VideoUnavailable(f"run {run_id}'s video holds no frame")
-    if video.status == "recording":
+    if video.status == BEING_WRITTEN:
         raise VideoUnavailable(f"run {run_id}'s video is still being written; try again soon")
     try:
         path = video_path(root, video.path)
