@@ -2,7 +2,7 @@
 with each run's video recorded and without.
 
     .venv/bin/python benchmarks/service_timing.py [--duration 60] [--clients 50] [--mjpeg 10]
-        [--pollers 5] [--poll-hz 20] [--video on|off|both] [--rounds 3] [--repeat 1]
+        [--pollers 5] [--poll-hz 20] [--video on|off|both] [--rounds 12] [--repeat 1]
         [--warm-up 20] [--sim-speed 1]
 
 The server runs in this process (the sim rig at `--sim-speed`, 1: real time, recording a random
@@ -14,9 +14,10 @@ RSS growth and the latency of GET /api/rig, against the targets of issue 12. `--
 default) measures a fresh server with video (GYRE_VIDEO on, as shipped) and one without, one
 after the other, and records the two tick errors side by side (`service_timing_video`, or
 `service_timing_video_xSPEED` at another sim speed): issue 24's "tick error unchanged with video
-on". It runs `--rounds` (3) pairs in the order on, off, off, on, on, off, and records each side's
-mean p99 and overruns and every run's: their spread is the noise the two sides are compared
-within. Run it on a quiet machine: the minutes are compared with each other.
+on". It runs `--rounds` (12) pairs in the order on, off, off, on, on, off, and records each
+side's runs in that order: a round's rise is its on − off, and the README judges the median
+round's rise by its distribution-free interval (`doc_numbers/benchmarks.py`), which the host's
+spells of noise in a few rounds do not move. Run it on a quiet machine all the same.
 """
 
 from __future__ import annotations
@@ -304,9 +305,9 @@ def main() -> None:
     parser.add_argument(
         "--rounds",
         type=int,
-        default=3,
+        default=12,
         help="with --video both: pairs of servers, on then off, then off then on (ABBA: a drift "
-        "of the machine's state falls on both alike)",
+        "of the machine's state falls on both alike); six are the fewest the README can judge",
     )
     parser.add_argument(
         "--repeat",
@@ -349,8 +350,8 @@ def record_in_a_row(runs: list[dict]) -> None:
 
 
 def record_comparison(args: argparse.Namespace, on: list[dict], off: list[dict]) -> None:
-    """The tick error with video on and off: the mean of each side's p99, the largest max, each
-    run's p99 (their spread is the noise), overruns per run."""
+    """The tick error with video on and off: each side's mean p99 and largest max, and each run's
+    p99 and overruns, in round order (round i: on_runs[i] against off_runs[i])."""
     comparison: dict = {"sim_speed": args.sim_speed, "duration_s": args.duration}
     for side, runs in (("on", on), ("off", off)):
         comparison |= {

@@ -9,6 +9,9 @@ import statistics
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+from scipy import stats
+
 from doc_numbers.registry import exists, renderer
 
 Row = tuple[str, str, str, Callable[[dict], tuple[str, bool]]]
@@ -96,39 +99,56 @@ def _fit_load(r: dict) -> tuple[str, bool]:
 
 
 # Issue 24: the video leaves the loop's tick error "unchanged within noise", and drops no frame.
-# The noise is two standard errors of the difference of the two sides' means, from the spread of
-# each side's runs. Unchanged: the rise, noise added (about a 95 % upper bound), stays within
-# VIDEO_TICK_ERROR_MS; so noisy runs cannot pass for unchanged ones. Overruns: no rise beyond
-# the noise.
+# The benchmark runs rounds of two servers back to back, one with video and one without (on, off,
+# then off, on: ABBA), and a round's rise is its on − off. This machine's noise comes in spells of
+# the host's that last a minute or two and hit whichever side runs then (p99 from 0.33 ms to
+# 1.8 ms), and each spell widens a mean's standard error until no comparison passes or fails on
+# evidence; so the rise is judged by its median over the rounds and that median's
+# distribution-free 95 % interval (the sign test's), which spells in a few rounds do not move.
+# Unchanged: the interval's top stays within VIDEO_TICK_ERROR_MS, so a noisy run cannot pass for
+# an unchanged one; overruns: the interval of their rise reaches down to 0. Six rounds are the
+# fewest that give an interval; twelve leave out each end's two most extreme rounds.
 VIDEO_TICK_ERROR_MS = 0.2
 
 
 VIDEO_TARGET = (
-    f"tick error p99's rise with video + its noise (2 SE) ≤ {VIDEO_TICK_ERROR_MS} ms, overruns "
-    "no higher than without beyond the noise, 0 frames dropped"
+    f"the median round's tick error p99 rise with video, top of its 95 % interval, ≤ "
+    f"{VIDEO_TICK_ERROR_MS} ms; overruns' rise not above 0 beyond its interval; 0 frames dropped"
 )
 
 
-def noise(on: list[float], off: list[float]) -> float:
-    """Two standard errors of mean(on) − mean(off), from each side's sample variance."""
-    return 2 * math.sqrt(statistics.variance(on) / len(on) + statistics.variance(off) / len(off))
+def median_rise(on: list[float], off: list[float]) -> tuple[float, float, float]:
+    """The median of the rounds' rises on − off and its 95 % sign-test interval (NaN bounds
+    where there are too few rounds for one)."""
+    rises = np.subtract(on, off)
+    interval = stats.quantile_test(rises, q=0, p=0.5).confidence_interval(0.95)
+    return float(np.median(rises)), float(interval.low), float(interval.high)
+
+
+def _rise(rise: float, low: float, high: float, unit: str, digits: int) -> str:
+    interval = (
+        "too few rounds for an interval"
+        if math.isnan(low)
+        else f"[{low:+.{digits}f}, {high:+.{digits}f}]"
+    )
+    return f"a rise of {rise:+.{digits}f}{unit} {interval}"
 
 
 def video_ticks(r: dict) -> tuple[str, bool]:
     on_runs, off_runs = r["tick_error_p99_ms_video_on_runs"], r["tick_error_p99_ms_video_off_runs"]
-    on, off = statistics.fmean(on_runs), statistics.fmean(off_runs)
-    within = noise(on_runs, off_runs)
+    rise, low, high = median_rise(on_runs, off_runs)
     overruns = r["overruns_video_on_runs"], r["overruns_video_off_runs"]
-    rise = statistics.fmean(overruns[0]) - statistics.fmean(overruns[1])
+    overrun_rise, overrun_low, overrun_high = median_rise(*overruns)
     text = (
-        f"tick error p99 {on:.2f} ms with video, {off:.2f} ms without (means of "
-        f"{len(on_runs)} runs each; max {r['tick_error_max_ms_video_on']:.1f} and "
-        f"{r['tick_error_max_ms_video_off']:.1f}): {on - off:+.2f} ms against a noise of "
-        f"±{within:.2f}; overruns {statistics.fmean(overruns[0]):.0f} and "
-        f"{statistics.fmean(overruns[1]):.0f} per run ({rise:+.0f} against ±"
-        f"{noise(*overruns):.0f}); {r['video_dropped_frames']} frames dropped by the encoder"
+        f"{len(on_runs)} rounds: tick error p99 {statistics.median(on_runs):.2f} ms with video, "
+        f"{statistics.median(off_runs):.2f} ms without (medians; max "
+        f"{r['tick_error_max_ms_video_on']:.1f} and {r['tick_error_max_ms_video_off']:.1f}), "
+        f"{_rise(rise, low, high, ' ms', 3)}; overruns {statistics.median(overruns[0]):.0f} and "
+        f"{statistics.median(overruns[1]):.0f} per run, "
+        f"{_rise(overrun_rise, overrun_low, overrun_high, '', 0)}; "
+        f"{r['video_dropped_frames']} frames dropped by the encoder"
     )
-    met = on - off + within <= VIDEO_TICK_ERROR_MS and rise <= noise(*overruns)
+    met = high <= VIDEO_TICK_ERROR_MS and overrun_low <= 0
     return text, met and r["video_dropped_frames"] == 0
 
 
@@ -204,8 +224,8 @@ ROWS: list[Row] = [
         _service,
     ),
     (
-        "each run's video on and off, the loop at real time under the same viewers, 60 s each "
-        "(on, off, off, on, on, off)",
+        "each run's video on and off, the loop at real time under the same viewers, rounds of 60 s "
+        "(on, off, off, on, on, off, …)",
         VIDEO_TARGET,
         "service_timing_video",
         video_ticks,

@@ -151,7 +151,8 @@ def test_a_richer_state_is_judged_by_its_paired_ci(tmp_path, gain, words):
     )
 
 
-def video_comparison(on: list[float], off: list[float], overruns=([0, 0, 0], [0, 0, 0])) -> dict:
+def video_comparison(on: list[float], off: list[float], overruns=None) -> dict:
+    overruns = overruns or ([5] * len(on), [5] * len(off))
     return {
         "tick_error_p99_ms_video_on_runs": on,
         "tick_error_p99_ms_video_off_runs": off,
@@ -163,14 +164,24 @@ def video_comparison(on: list[float], off: list[float], overruns=([0, 0, 0], [0,
     }
 
 
+QUIET = [0.33, 0.32, 0.34, 0.33, 0.35, 0.32, 0.33, 0.34, 0.32, 0.33, 0.34, 0.33]
+SPELLS = {2: 1.8, 3: 1.05, 7: 0.97, 8: 1.72}  # a minute of the host's noise: either side's run
+
+
+def with_spells(runs: list[float], at: dict[int, float]) -> list[float]:
+    return [at.get(i, p99) for i, p99 in enumerate(runs)]
+
+
 @pytest.mark.parametrize(
     "on, off, overruns, met",
     [
-        ([0.35, 0.40, 0.30], [0.38, 0.33, 0.36], ([0, 0, 0], [0, 0, 0]), True),  # alike, quiet
-        ([0.55, 0.60, 0.58], [0.35, 0.40, 0.37], ([0, 0, 0], [0, 0, 0]), False),  # a clear rise
-        ([2.27, 1.22, 0.99], [0.72, 1.16, 0.55], ([0, 0, 0], [0, 0, 0]), False),  # noisy
-        ([0.46, 0.59, 0.52], [0.39, 0.47, 0.53], ([46, 48, 60], [31, 35, 43]), False),  # overruns
+        (QUIET, QUIET[::-1], None, True),  # alike
+        ([p + 0.3 for p in QUIET], QUIET, None, False),  # a clear rise
+        (with_spells(QUIET, {3: 1.05, 7: 0.97}), with_spells(QUIET, {2: 1.8, 8: 1.72}), None, True),
+        (with_spells(QUIET, SPELLS), QUIET, None, False),  # the spells all on one side
+        (QUIET[:3], QUIET[:3][::-1], None, False),  # too few rounds to tell
+        (QUIET, QUIET, ([12] * 12, [6] * 12), False),  # overruns
     ],
 )
-def test_video_on_passes_for_unchanged_only_where_its_runs_bound_the_rise(on, off, overruns, met):
+def test_video_on_passes_for_unchanged_only_where_its_rounds_bound_the_rise(on, off, overruns, met):
     assert video_ticks(video_comparison(on, off, overruns))[1] is met
