@@ -1,4 +1,5 @@
-"""`gyre tune`: trials on seeds the study does not report, resumable, the best as a grid table."""
+"""`gyre tune`: trials on seeds the study does not report, resumable, the best as a grid table;
+the shipped sample-efficiency grid runs with them, and its committed tasks are of that grid."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import pytest
 
 from app.experiments import tuning
 from app.experiments.learner_settings import UNTUNED
+from app.experiments.study import tasks_of
 from app.experiments.study_grid import load_grid
 from app.experiments.tuning import TuningError, search_of, settings_toml, tune
 
@@ -178,3 +180,16 @@ def test_the_sample_efficiency_grid_runs_every_learner_with_its_committed_tuning
         assert shipped.model_dump() == pytest.approx(
             shipped.model_copy(update=table).model_dump(), rel=1e-5
         )
+
+
+STUDIED = Path("docs/sample_efficiency")
+
+
+def test_the_committed_sample_efficiency_tasks_belong_to_the_shipped_grid():
+    """The study's committed cache resumes from a clone: it was written for the grid as shipped
+    (an edited grid would refuse it), and each of its files is one of that grid's tasks."""
+    grid = load_grid(SHIPPED)
+    assert json.loads((STUDIED / "grid.json").read_text()) == grid.model_dump(mode="json")
+    keys = {task.key for task in tasks_of(grid)}
+    committed = {path.stem for path in (STUDIED / "tasks").glob("*.json")}
+    assert committed and committed <= keys
