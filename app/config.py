@@ -13,7 +13,7 @@ from sqlalchemy import make_url
 
 from app.shipped import ui_dir
 from app.storage.db import DatabaseUrlError, database_url
-from app.storage.video_encoder import Scheduling
+from app.storage.video_encoder import DEFAULT_PRESET, Preset, Scheduling
 
 WILDCARD_HOSTS = frozenset({"", "0.0.0.0", "::"})
 # A browser session ends this long after sign-in (a working day): a browser left signed in does
@@ -91,6 +91,12 @@ class Settings(BaseSettings):
         description="how the video encoder shares a busy machine: idle, only on CPU time nothing "
         "else wants (SCHED_IDLE: the loop's ticks first; on cores kept busy the video drops "
         "revolutions), or nice, at niceness 10 (it keeps a share; the ticks' timing pays)",
+    )
+    video_preset: Preset = Field(
+        DEFAULT_PRESET,
+        description="x264's speed against bytes: ultrafast takes about a third of veryfast's "
+        "CPU time a frame for 2.6 times its bytes (benchmarks/video_codecs.py), for a machine "
+        "whose cores the loop and the video share at many times real time",
     )
     sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")
     # Simulated rig only; None keeps the rig's one default (app.rig.config.RigConfig).

@@ -3,7 +3,7 @@ with each run's video recorded and without.
 
     .venv/bin/python benchmarks/service_timing.py [--duration 60] [--clients 50] [--mjpeg 10]
         [--pollers 5] [--poll-hz 20] [--video on|off|both] [--rounds 12] [--repeat 1]
-        [--warm-up 20] [--sim-speed 1]
+        [--warm-up 20] [--sim-speed 1] [--video-preset veryfast]
 
 The server runs in this process (the sim rig at `--sim-speed`, 1: real time, recording a random
 exploration); the clients run in another: WebSocket clients of /api/live, MJPEG clients of
@@ -13,11 +13,12 @@ period: the loop's divided by the sim speed), overruns, JPEG encodings per frame
 RSS growth and the latency of GET /api/rig, against the targets of issue 12. `--video both` (the
 default) measures a fresh server with video (GYRE_VIDEO on, as shipped) and one without, one
 after the other, and records the two tick errors side by side (`service_timing_video`, or
-`service_timing_video_xSPEED` at another sim speed): issue 24's "tick error unchanged with video
-on". It runs `--rounds` (12) pairs in the order on, off, off, on, on, off, and records each
-side's runs in that order: a round's rise is its on − off, and the README judges the median
-round's rise by its distribution-free interval (`doc_numbers/benchmarks.py`), which the host's
-spells of noise in a few rounds do not move. Run it on a quiet machine all the same.
+`service_timing_video_xSPEED` at another sim speed, `…_PRESET` with another `--video-preset`):
+issue 24's "tick error unchanged with video on". It runs `--rounds` (12) pairs in the order
+on, off, off, on, on, off, and records each side's runs in that order: a round's rise is its
+on − off, and the README judges the median round's rise by its distribution-free interval
+(`doc_numbers/benchmarks.py`), which the host's spells of noise in a few rounds do not move.
+Run it on a quiet machine all the same.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import threading
 import time
 import urllib.parse
 from pathlib import Path
+from typing import get_args
 
 import httpx
 import numpy as np
@@ -45,6 +47,7 @@ from app.commands.serve import uvicorn_options
 from app.config import Settings
 from app.main import create_app
 from app.service.rig_service import RigService
+from app.storage.video_encoder import DEFAULT_PRESET, Preset
 
 TARGET_P99_MS = 1.0
 TARGET_RSS_GROWTH_MB = 20.0
@@ -186,6 +189,7 @@ def measure(args: argparse.Namespace, video: bool, port: int) -> dict:
         frontend_dir=directory / "none",
         token=TOKEN,
         video=video,
+        video_preset=args.video_preset,
     )
     app, server, url = serve_in_thread(settings)
     rig: RigService = app.state.rig
@@ -301,6 +305,12 @@ def main() -> None:
     parser.add_argument(
         "--video", choices=["on", "off", "both"], default="both", help="record runs' video"
     )
+    parser.add_argument(
+        "--video-preset",
+        choices=get_args(Preset),
+        default=DEFAULT_PRESET,
+        help="x264's preset for the runs' video (GYRE_VIDEO_PRESET; default: the setting's)",
+    )
     parser.add_argument("--sim-speed", type=float, default=1.0, help="1: real time")
     parser.add_argument(
         "--rounds",
@@ -352,7 +362,11 @@ def record_in_a_row(runs: list[dict]) -> None:
 def record_comparison(args: argparse.Namespace, on: list[dict], off: list[dict]) -> None:
     """The tick error with video on and off: each side's mean p99 and largest max, and each run's
     p99 and overruns, in round order (round i: on_runs[i] against off_runs[i])."""
-    comparison: dict = {"sim_speed": args.sim_speed, "duration_s": args.duration}
+    comparison: dict = {
+        "sim_speed": args.sim_speed,
+        "duration_s": args.duration,
+        "video_preset": args.video_preset,
+    }
     for side, runs in (("on", on), ("off", off)):
         comparison |= {
             f"tick_error_p99_ms_video_{side}": statistics.fmean(
@@ -372,6 +386,8 @@ def record_comparison(args: argparse.Namespace, on: list[dict], off: list[dict])
         + " ms"
     )
     suffix = "" if args.sim_speed == 1.0 else f"_x{args.sim_speed:g}"
+    if args.video_preset != DEFAULT_PRESET:
+        suffix += f"_{args.video_preset}"
     record(f"service_timing_video{suffix}", comparison)
 
 

@@ -5,17 +5,20 @@ For each: the encoding's CPU time per frame (on this thread), the bytes per hour
 frame every 90 ms), and what the vision sees in the decoded frames against the originals: frames
 whose `ok` flips, the largest H error over frames that are no tie (tests/video_frames.py: no ball
 or patch in two halves of one size), and the ties. PyAV also at 640 × 480 (the frames enlarged),
-a USB camera's resolution. OpenCV's wheel has no H.264 encoder (`avc1` does not open); it is
-measured with `mp4v` (MPEG-4 Part 2), which it has.
+a USB camera's resolution; and PyAV at x264's faster presets (GYRE_VIDEO_PRESET), whose cost
+and bytes are what a machine short of CPU time for the video trades. OpenCV's wheel has no
+H.264 encoder (`avc1` does not open); it is measured with `mp4v` (MPEG-4 Part 2), which it has.
 Run: .venv/bin/python benchmarks/video_codecs.py [--revolutions 100]
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -26,6 +29,7 @@ from app.control.programs import ScheduleProgram
 from app.control.schedules import random_schedule
 from app.rig.simulate import sim_session
 from app.storage.video import VideoWriter, read_video
+from app.storage.video_encoder import DEFAULT_PRESET, Preset
 from app.vision.detect import detect
 from app.vision.thresholds import VisionThresholds
 
@@ -35,6 +39,7 @@ from tests.video_frames import is_tie
 PERIOD_S = 0.09
 FRAMES_PER_HOUR = 3600 / PERIOD_S
 THRESHOLDS = VisionThresholds()
+FASTER_PRESETS: tuple[Preset, ...] = ("ultrafast", "superfast")
 
 
 def filmed(revolutions: int) -> list[np.ndarray]:
@@ -44,8 +49,10 @@ def filmed(revolutions: int) -> list[np.ndarray]:
     return [image for revolution in played for image in revolution.images]
 
 
-def pyav(images: list[np.ndarray], path: Path) -> tuple[float, list[np.ndarray]]:
-    writer = VideoWriter(path, PERIOD_S)
+def pyav(
+    images: list[np.ndarray], path: Path, preset: Preset = DEFAULT_PRESET
+) -> tuple[float, list[np.ndarray]]:
+    writer = VideoWriter(path, PERIOD_S, preset)
     started = time.process_time()
     for pts, image in enumerate(images):
         writer.write(image, pts)
@@ -100,18 +107,35 @@ def main() -> dict:
         ("opencv_mp4v", opencv, images),
         ("pyav_h264_444_640x480", pyav, large),
     ):
-        path = directory / f"{name}.mp4"
-        cost_s, decoded = encode(frames, path)
-        result = {
-            "encode_ms_per_frame": 1000 * cost_s,
-            "mb_per_rig_hour": path.stat().st_size / len(frames) * FRAMES_PER_HOUR / 1e6,
-        }
-        if frames is images:
-            result |= seen_again(images, decoded)
-        figures[name] = result
-        shown = ", ".join(f"{key} {value:.3g}" for key, value in result.items())
-        print(f"{name}: {shown}")
+        seen = images if frames is images else None
+        figures[name] = measured(encode, frames, directory / f"{name}.mp4", seen)
+        show(name, figures[name])
+    figures["presets"] = {DEFAULT_PRESET: figures["pyav_h264_444"]}
+    for preset in FASTER_PRESETS:
+        encode = functools.partial(pyav, preset=preset)
+        path = directory / f"pyav_h264_444_{preset}.mp4"
+        figures["presets"][preset] = measured(encode, images, path, images)
+        show(f"pyav_h264_444, preset {preset}", figures["presets"][preset])
     return figures
+
+
+def measured(
+    encode: Callable[[list[np.ndarray], Path], tuple[float, list[np.ndarray]]],
+    frames: list[np.ndarray],
+    path: Path,
+    originals: list[np.ndarray] | None,
+) -> dict:
+    """One encoder's cost and bytes; with the originals, what the vision sees again."""
+    cost_s, decoded = encode(frames, path)
+    result = {
+        "encode_ms_per_frame": 1000 * cost_s,
+        "mb_per_rig_hour": path.stat().st_size / len(frames) * FRAMES_PER_HOUR / 1e6,
+    }
+    return result if originals is None else result | seen_again(originals, decoded)
+
+
+def show(name: str, result: dict) -> None:
+    print(f"{name}: " + ", ".join(f"{key} {value:.3g}" for key, value in result.items()))
 
 
 if __name__ == "__main__":

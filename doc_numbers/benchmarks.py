@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from app.storage.video_encoder import DEFAULT_PRESET
 from doc_numbers.registry import exists, renderer
 
 Row = tuple[str, str, str, Callable[[dict], tuple[str, bool]]]
@@ -238,6 +239,12 @@ ROWS: list[Row] = [
         video_ticks,
     ),
     (
+        "the same with x264's fastest preset (`--video-preset ultrafast`, `GYRE_VIDEO_PRESET`)",
+        VIDEO_TARGET,
+        "service_timing_video_x20_ultrafast",
+        video_ticks,
+    ),
+    (
         "video of a run, 160 × 120, H.264 4:4:4 (PyAV), the camera's frames decoded again",
         "≤ 5 ms per frame; H within 0.5 px, no detection flips (ties left out)",
         "video_codecs",
@@ -276,11 +283,30 @@ def speed_table(path: Path) -> str:
     lines.append(
         f"Measured by `make bench` and its scripts on {' and '.join(days)} (UTC; each figure's "
         f"time is in `benchmarks/results.json`) on {next(iter(results.values()))['cpus']} "
-        f"CPUs, 1-minute load average {loads[0]:g}–{loads[-1]:g} while they ran."
+        f"CPUs, 1-minute load average {loads[0]:g}–{loads[-1]:g} while they ran"
+        f"{_steal(results)}."
         if results
         else "Not measured yet: run `make bench`."
     )
     return "\n".join(lines)
+
+
+def _steal(results: dict[str, dict]) -> str:
+    """The host's steal of CPU time, where the benchmarks recorded it (those before did not)."""
+    stolen = {n: r["cpu_steal_percent"] for n, r in results.items() if "cpu_steal_percent" in r}
+    if not stolen:
+        return ""
+    worst = max(stolen, key=stolen.get)
+    if len(stolen) == 1:
+        return (
+            f"; while {worst} ran the host took {stolen[worst]:g} % of the CPU time for other VMs "
+            "(steal; the others were measured before it was recorded)"
+        )
+    low = min(stolen.values())
+    return (
+        f"; the host took {low:g}–{stolen[worst]:g} % of the CPU time for other VMs (steal, "
+        f"recorded in {len(stolen)} of them; most in {worst})"
+    )
 
 
 @renderer("bench.db_growth")
@@ -302,6 +328,18 @@ def video_growth(path: Path) -> str:
         f"{r['video_kb_per_frame']:.1f} kB a frame of the simulated 160 × 120 camera, "
         f"{r['video_mb_per_rig_hour']:.0f} MB per hour of rig time; at 640 × 480 "
         f"{large['mb_per_rig_hour']:.0f} MB per hour"
+    )
+
+
+@renderer("bench.video_presets")
+def video_presets(path: Path) -> str:
+    """What x264's presets cost and keep on the simulated camera (video_codecs)."""
+    presets = load(path)["video_codecs"]["presets"]
+    return "; ".join(
+        f"{name}{' (the default)' if name == DEFAULT_PRESET else ''} "
+        f"{r['encode_ms_per_frame']:.2f} ms a frame and {r['mb_per_rig_hour']:.0f} MB per hour, "
+        f"H off by ≤ {r['max_h_error_px']:.2f} px, {r['ok_flips']} detections flip"
+        for name, r in sorted(presets.items(), key=lambda item: item[1]["encode_ms_per_frame"])
     )
 
 

@@ -65,7 +65,11 @@ class RigService:
         if settings.video:
             backlog_bytes = int(settings.video_max_backlog_mb * 2**20)
             self.video = VideoRecorder(
-                settings.video_dir, self.recorder.put, backlog_bytes, settings.video_encoder
+                settings.video_dir,
+                self.recorder.put,
+                backlog_bytes,
+                settings.video_encoder,
+                settings.video_preset,
             )
             self.loop.keep_images = True
         self._last_revolution: RevolutionEvent | None = None  # a lead-in for the next run's video

@@ -4,7 +4,7 @@ timeline (its `pts` counted in loop periods), so that a frame's row finds its im
 Why PyAV's libx264 and not OpenCV's VideoWriter (`benchmarks/video_codecs.py` measures both on
 the simulated camera's frames; when this was written, on a loaded 2-core machine): OpenCV's wheel
 has no H.264 encoder (`avc1` does not open), only MPEG-4 Part 2 (`mp4v`) in 4:2:0, which no
-browser plays and which moves a frame's H by up to 1.4 px once decoded; it is cheap (0.12 ms a
+browser plays and which moves a frame's H by more than a pixel once decoded; it is cheap (0.12 ms a
 frame, 20 MB an hour). libx264 in 4:4:4 (colour at full resolution: the vision classifies pixels
 by R − G, and 4:2:0 halves colour's resolution) with `tune=psnr` (no psycho-visual shaping of
 edges) at CRF 14 keeps every frame's `ok` and its H within 0.2 px, for 1.3 ms a frame and about
@@ -26,13 +26,16 @@ import av
 import av.error
 import numpy as np
 
+from app.storage.video_encoder import DEFAULT_PRESET, Preset
+
 log = logging.getLogger(__name__)
 av.logging.set_level(av.logging.ERROR)  # x264's statistics at every close are not news
 
 CODEC = "libx264"
 # No B-frames: every frame is shown at the time it is stored, which a fragmented MP4 (no edit
 # list) needs for a browser to show frame k at k periods; they would save 9 %.
-CODEC_OPTIONS = {"crf": "14", "preset": "veryfast", "tune": "psnr", "bf": "0"}
+# The preset (x264's speed against bytes) is the writer's: Settings.video_preset.
+CODEC_OPTIONS = {"crf": "14", "tune": "psnr", "bf": "0"}
 PIXEL_FORMAT = "yuv444p"
 # Fragmented MP4, a fragment per key frame: a file cut short (the server killed mid-run) is
 # readable up to its last fragment, and a browser plays it as it is.
@@ -62,9 +65,10 @@ class VideoWriter:
     benchmark, never the loop.
     """
 
-    def __init__(self, path: Path, frame_period_s: float) -> None:
+    def __init__(self, path: Path, frame_period_s: float, preset: Preset = DEFAULT_PRESET) -> None:
         self.path = path
         self.frame_period_s = frame_period_s
+        self.preset = preset
         self.frames = 0
         self._last_pts = -1
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -75,7 +79,8 @@ class VideoWriter:
     def _open(self, width_px: int, height_px: int) -> av.VideoStream:
         self._container = av.open(self._file, "w", format="mp4", options=CONTAINER_OPTIONS)
         rate = Fraction(1 / self.frame_period_s).limit_denominator(1000)
-        stream = self._container.add_stream(CODEC, rate=rate, options=CODEC_OPTIONS)
+        options = CODEC_OPTIONS | {"preset": self.preset}
+        stream = self._container.add_stream(CODEC, rate=rate, options=options)
         stream.width, stream.height, stream.pix_fmt = width_px, height_px, PIXEL_FORMAT
         stream.time_base = TIME_BASE
         stream.codec_context.time_base = TIME_BASE

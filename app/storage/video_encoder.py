@@ -36,6 +36,11 @@ log = logging.getLogger(__name__)
 # other task wants (Linux's SCHED_IDLE; elsewhere the niceness below), or "nice", at that niceness.
 Scheduling = Literal["idle", "nice"]
 ENCODER_NICE = 10
+# x264's trade of CPU time per frame for bytes (Settings.video_preset), fastest first; on the
+# simulated camera (benchmarks/video_codecs.py) ultrafast costs about a third of veryfast's time
+# for 2.6 times its bytes, and the vision sees the same in each.
+Preset = Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium"]
+DEFAULT_PRESET: Preset = "veryfast"
 
 
 @dataclass(frozen=True)
@@ -110,8 +115,9 @@ class Encoded:
 class _RunVideo:
     """One run's file as the encoder keeps it: opened at its first frame."""
 
-    def __init__(self, root: Path, item: Open) -> None:
+    def __init__(self, root: Path, item: Open, preset: Preset) -> None:
         self.root, self.name, self.frame_period_s = root, item.name, item.frame_period_s
+        self.preset = preset
         self.writer: VideoWriter | None = None
         self.dropped = 0
         self.reason: str | None = None
@@ -125,7 +131,8 @@ class _RunVideo:
             return
         try:
             if self.writer is None:
-                self.writer = VideoWriter(video_path(self.root, self.name), self.frame_period_s)
+                path = video_path(self.root, self.name)
+                self.writer = VideoWriter(path, self.frame_period_s, self.preset)
             for pts, image in images:
                 self.writer.write(image, pts)
         except VideoError as error:
@@ -161,7 +168,13 @@ class _RunVideo:
         )
 
 
-def encode(root: Path, inbox: Connection, outbox: Connection, scheduling: Scheduling) -> None:
+def encode(
+    root: Path,
+    inbox: Connection,
+    outbox: Connection,
+    scheduling: Scheduling,
+    preset: Preset = DEFAULT_PRESET,
+) -> None:
     """The process: encode what the server sends until it says stop or is gone (its end of the
     pipe closed, killed say), then close every video it still holds, keeping what they have."""
     if scheduling == "idle":
@@ -175,7 +188,7 @@ def encode(root: Path, inbox: Connection, outbox: Connection, scheduling: Schedu
     with contextlib.suppress(EOFError, OSError):
         while (item := inbox.recv()) is not None:
             if isinstance(item, Open):
-                videos[item.run_id] = _RunVideo(root, item)
+                videos[item.run_id] = _RunVideo(root, item, preset)
             elif isinstance(item, Frames):
                 images = item.images(inbox.recv_bytes())
                 if (video := videos.get(item.run_id)) is not None:

@@ -28,7 +28,17 @@ from sqlalchemy import update
 from sqlalchemy.orm import Session
 
 from app.storage.models import VideoRow
-from app.storage.video_encoder import Dropped, Encoded, End, Frames, Open, Scheduling, encode
+from app.storage.video_encoder import (
+    DEFAULT_PRESET,
+    Dropped,
+    Encoded,
+    End,
+    Frames,
+    Open,
+    Preset,
+    Scheduling,
+    encode,
+)
 
 log = logging.getLogger(__name__)
 REASON_LENGTH = VideoRow.__table__.c.reason.type.length
@@ -71,6 +81,7 @@ class _Encoder:
         self,
         root: Path,
         scheduling: Scheduling,
+        preset: Preset,
         on_encoded: Callable[[Encoded], None],
         on_exit: Callable[[str], None],
     ) -> None:
@@ -78,7 +89,7 @@ class _Encoder:
         self._outbox, their_outbox = _CONTEXT.Pipe(duplex=False)
         self.process = _CONTEXT.Process(
             target=encode,
-            args=(root, their_inbox, their_outbox, scheduling),
+            args=(root, their_inbox, their_outbox, scheduling, preset),
             name="gyre-video-encoder",
             daemon=True,
         )
@@ -139,7 +150,8 @@ class VideoRecorder:
     """Hands runs' frames to an encoder process; `open`, `put` and `end` never block.
 
     `on_ended` hears each run's `VideoEnded` once its file is closed (on a thread of this
-    recorder's); `scheduling`: how the encoder shares a busy machine (`video_encoder`).
+    recorder's); `scheduling`: how the encoder shares a busy machine, `preset`: x264's speed
+    against bytes (`video_encoder`).
     """
 
     def __init__(
@@ -148,9 +160,10 @@ class VideoRecorder:
         on_ended: Callable[[VideoEnded], None],
         max_backlog_bytes: int,
         scheduling: Scheduling = "idle",
+        preset: Preset = DEFAULT_PRESET,
     ) -> None:
         self.root = root
-        self.scheduling = scheduling
+        self.scheduling, self.preset = scheduling, preset
         self._on_ended = on_ended
         self.max_backlog_bytes = max_backlog_bytes
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
@@ -245,7 +258,9 @@ class VideoRecorder:
             elif item.run_id not in self._encoding:
                 return
         if self._encoder is None or not self._encoder.running:
-            self._encoder = _Encoder(self.root, self.scheduling, self._ended, self._encoder_exited)
+            self._encoder = _Encoder(
+                self.root, self.scheduling, self.preset, self._ended, self._encoder_exited
+            )
         try:
             self._encoder.send(item, images)
         except OSError:

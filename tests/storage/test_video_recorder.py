@@ -228,3 +228,37 @@ def test_as_shipped_the_encoder_runs_only_on_time_nothing_else_wants(
     wait_until(lambda: os.getpriority(os.PRIO_PROCESS, pid), lambda n: n == 10, "niceness 10")
     assert os.sched_getscheduler(pid) == os.SCHED_OTHER
     niced.close()
+
+
+def x264_options(path: Path) -> str:
+    """The settings x264 encoded a video with, as it writes them into the stream."""
+    data = path.read_bytes()
+    start = data.index(b"options: ")
+    return data[start : data.index(b"\0", start)].decode()
+
+
+@pytest.mark.parametrize(
+    ("preset", "search"), [("veryfast", "me=hex subme=2"), ("ultrafast", "me=dia subme=0")]
+)
+def test_the_preset_set_is_the_one_the_encoder_process_encodes_with(
+    tmp_path: Path, images, monkeypatch, preset: str, search: str
+) -> None:
+    if preset != "veryfast":
+        monkeypatch.setenv("GYRE_VIDEO_PRESET", preset)
+    settings = Settings()
+    assert settings.video_preset == preset
+    ends = Ends()
+    recorder = VideoRecorder(tmp_path, ends, 2**30, "nice", settings.video_preset)
+    recorder.start()
+    recorder.open(1, "sim/run-1.mp4", PERIOD_S)
+    recorder.put(1, [(k, images[k]) for k in range(8)])
+    recorder.end(1, 0)
+    recorder.close()
+    assert [ended.status for ended in ends.ended] == ["complete"]
+    assert search in x264_options(tmp_path / "sim/run-1.mp4")
+
+
+def test_a_preset_x264_lacks_is_refused_naming_the_setting(monkeypatch) -> None:
+    monkeypatch.setenv("GYRE_VIDEO_PRESET", "ludicrous")
+    with pytest.raises(ValueError, match="video_preset"):
+        Settings()
