@@ -1,93 +1,67 @@
-"""The sample-efficiency study's numbers (docs/sample_efficiency.md), from the summary.md it
-wrote: its per-seed cells were not committed, so its means and CIs are taken as the summary
-gives them and cannot be recomputed here. The learners' tuning for its rerun is read from the
-committed searches (`tuning/LEARNER.json`)."""
+"""The sample-efficiency study's numbers (docs/sample_efficiency.md), from its committed tasks
+(`tasks/`, one JSON file per finished task) and the cells `gyre study --finished-only` computed
+from them (`cells.csv`, `oracle.csv`): a learner's curve is reported once every seed of it is
+done. The learners' tuning is read from the committed searches (`tuning/LEARNER.json`)."""
 
 from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 from typing import Any
 
-from app.experiments.study_curves_report import REVOLUTION_S
+import numpy as np
+import pyarrow.csv
+
+from app.experiments.study import OracleTask, StudyStore, finished_tasks, tasks_of
+from app.experiments.study_curves_report import (
+    REVOLUTION_S,
+    curves,
+    experience_to_within,
+)
+from app.experiments.study_grid import Grid
+from app.experiments.study_report import TOLERANCE, mean_ci, relative_regrets
 from doc_numbers.registry import exists, floats, renderer
+from doc_numbers.study import FEATURE_WORDS, ci
 
-LEARNERS = {
-    ("model_based", "h_bar"): "model-based, H̄ (the paper's)",
-    ("model_based", "h_bar+phase"): "model-based, H̄ + phase",
-    ("model_based", "h_bar+prev_action"): "model-based, H̄ + previous action (product grounding)",
-    ("ppo", "h_bar+h_std"): "PPO (Stable-Baselines3), (H̄, h_std)",
-    ("q_learning", "h_bar"): "tabular differential Q-learning, H̄ (k-means, N_s = 10)",
-    ("tile_q", "h_bar+h_std"): "tile-coded differential Q-learning, (H̄, h_std)",
+LEARNER_WORDS = {
+    "model_based": "model-based",
+    "fitted_q": "fitted Q iteration",
+    "q_learning": "tabular differential Q-learning",
+    "tile_q": "tile-coded differential Q-learning",
+    "ppo": "PPO (Stable-Baselines3)",
 }
-# A learner as the summary's second table names it: "model_based (h_bar, kmeans, N_s=10)".
-LABEL = re.compile(r"^(\w+) \(([^,)]+)")
-CELL = re.compile(r"^(?P<mean>-?[\d.]+)(?: \[(?P<low>-?[\d.]+), (?P<high>-?[\d.]+)\])?$")
+# Whose data a batch learner (model-based, fitted Q) learns from; the on-line learners explore
+# ε-greedily (PPO: by its stochastic policy) as they learn.
+DATA_WORDS = {
+    "probing": "the probing schedule's data",
+    "random": "random actions' data",
+    "epsilon_greedy": "the tabular Q-learner's ε-greedy experience",
+}
+BATCH_LEARNERS = ("model_based", "fitted_q")
 
 
-def _table(text: str) -> list[dict[str, str]]:
-    """The first Markdown table of `text` as dicts of its header's names."""
-    lines = [line for line in text.splitlines() if line.startswith("| ")]
-    header, *rows = ([cell.strip() for cell in line.strip("|").split(" | ")] for line in lines)
-    return [dict(zip(header, row, strict=True)) for row in rows if len(row) == len(header)]
+def _read(path: Path) -> list[dict[str, Any]]:
+    return pyarrow.csv.read_csv(exists(path)).to_pylist()
 
 
-def summary_rows(path: Path) -> list[dict[str, str]]:
-    """The summary's main table (each learner's cells by snapshot and α)."""
-    text = exists(path).read_text()
-    return _table(text[: text.index("## Experience to come within")])
-
-
-def within_rows(path: Path) -> list[dict[str, str]]:
-    """The summary's table of experience to within 3 % (its second table)."""
-    text = exists(path).read_text()
-    return _table(text[text.index("## Experience to come within") :])
-
-
-def _cell(text: str) -> str:
-    """A summary cell "m [l, h]" to two decimals."""
-    match = CELL.match(text)
-    if match is None:
-        return text
-    values = [float(v) for v in match.groups() if v is not None]
-    return f"{values[0]:.2f}" + (f" [{values[1]:.2f}, {values[2]:.2f}]" if len(values) == 3 else "")
-
-
-@renderer("sample_efficiency.table")
-def table(path: Path, alpha: str, snapshots: str) -> str:
-    """Per learner at α: revolutions to within 3 %, robot time, and R̄ at some snapshots."""
-    at = floats(alpha)[0]
-    shown = [int(s) for s in floats(snapshots)]
-    rows = [r for r in summary_rows(path) if float(r["α"]) == at]
-    within = {(r["learner"], r["α"]): r for r in within_rows(path)}
-    lines = [
-        "| learner | revolutions to within 3 % | robot time | "
-        + " | ".join(f"R̄ at {s:,} [95 % CI]" for s in shown)
-        + " |",
-        "|---|---|---|" + "---|" * len(shown),
-    ]
-    for key, name in LEARNERS.items():
-        cells = {int(r["budget"]): r["R̄"] for r in rows if (r["learner"], r["features"]) == key}
-        if not cells:
-            continue
-        reached = next(
-            w["revolutions to within 3%"]
-            for (learner, a), w in within.items()
-            if float(a) == at and LABEL.match(learner).groups() == key
-        )
-        robot = _robot_time(reached)
-        values = [_cell(cells[s]) if s in cells else "—" for s in shown]
-        reached = reached if reached.startswith("not") else f"**{reached}**"
-        lines.append(f"| {name} | {reached} | {robot} | " + " | ".join(values) + " |")
-    return "\n".join(lines)
-
-
-def _robot_time(revolutions: str) -> str:
-    if revolutions.startswith("not"):
-        return "—"
-    return robot_time(int(revolutions.replace(",", "")))
+def learner_label(key: tuple) -> str:
+    """A curve (learner, features, grounding, N_s, exploration) in words."""
+    learner, features, grounding, n_states, exploration = key
+    words = " + ".join(FEATURE_WORDS[f] for f in features.split("+"))
+    if learner in ("model_based", "q_learning"):
+        words += f" ({grounding}, N_s = {n_states})"
+    label = f"{LEARNER_WORDS[learner]}, {words}"
+    if learner in BATCH_LEARNERS:
+        label += f", on {DATA_WORDS[exploration]}"
+    paper = (learner, features, grounding, n_states, exploration) == (
+        "model_based",
+        "h_bar",
+        "kmeans",
+        10,
+        "probing",
+    )
+    return label + " (the paper's)" * paper
 
 
 def robot_time(revolutions: int) -> str:
@@ -103,22 +77,87 @@ def robot_time_of(path: Path, revolutions: str) -> str:
     return f"{n:,} revolutions ({robot_time(n)} of robot time at {REVOLUTION_S} s per revolution)"
 
 
+@renderer("sample_efficiency.progress")
+def progress(directory: Path) -> str:
+    """How much of the study directory's grid is done: tasks, their CPU time, and the learners
+    whose every seed is done (those the tables report)."""
+    grid = Grid.model_validate(json.loads(exists(directory / "grid.json").read_text()))
+    store = StudyStore(directory)
+    tasks = tasks_of(grid)
+    done = [task for task in tasks if store.done(task)]
+    cpu_s = sum(row["cpu_seconds"] for task in done for row in store.rows(task))
+    configs = {task.config for task in tasks if not isinstance(task, OracleTask)}
+    reported = {t.config for t in finished_tasks(tasks, store) if not isinstance(t, OracleTask)}
+    return (
+        f"{len(done)} of its {len(tasks)} tasks are done ({cpu_s / 3600:.1f} CPU-hours), and "
+        f"{len(reported)} of its {len(configs)} learner configurations have every seed"
+    )
+
+
 @renderer("sample_efficiency.best")
 def best(path: Path, alpha: str) -> str:
-    """The best fixed threshold's R̄ at α: the mean over the learner cells of R̄ + regret."""
+    """The best fixed threshold's R̄ at α, the mean over seeds (oracle.csv)."""
     at = floats(alpha)[0]
-    rows = [r for r in summary_rows(path) if float(r["α"]) == at and r["learner"] == "model_based"]
-    row = rows[0]
-    mean = lambda text: float(CELL.match(text)["mean"])  # noqa: E731
-    return f"{mean(row['R̄']) + mean(row['regret']):.2f}"
+    by_seed: dict[int, float] = {}
+    for row in _read(path):
+        r_bar = row["h_bar"] - at * row["c_bar"]
+        by_seed[row["seed"]] = max(by_seed.get(row["seed"], -math.inf), r_bar)
+    return f"{np.mean(list(by_seed.values())):.2f}"
 
 
-TUNED_WORDS = {
-    "fitted_q": "fitted Q iteration",
-    "q_learning": "tabular differential Q-learning",
-    "tile_q": "tile-coded differential Q-learning",
-    "ppo": "PPO (Stable-Baselines3)",
-}
+@renderer("sample_efficiency.curves")
+def curve_table(path: Path, alpha: str, snapshots: str) -> str:
+    """Per learner at α: the experience it needs to come within 3 % on the mean relative regret
+    over seeds, R̄ at some snapshots with its 95 % CI, and at its most experience the median
+    relative regret and the seeds within 3 % (outcomes can be bimodal: a mean hides them)."""
+    at = floats(alpha)[0]
+    shown = [int(s) for s in floats(snapshots)]
+    lines = [
+        f"| learner | seeds | revolutions to within {TOLERANCE:.0%} | robot time | "
+        + " | ".join(f"R̄ at {s:,} [95 % CI]" for s in shown)
+        + f" | at the most experience: median regret, seeds within {TOLERANCE:.0%} |",
+        "|---|---|---|---|" + "---|" * len(shown) + "---|",
+    ]
+    for key, points in sorted(curves(_read(path), at).items(), key=_order):
+        reached = experience_to_within(points)
+        most = max(points)
+        regrets = relative_regrets(points[most])
+        when = f"not within {most:,}" if reached is None else f"**{reached:,}**"
+        robot = "—" if reached is None else robot_time(reached)
+        values = [
+            ci(mean_ci([c["r_bar"] for c in sorted(points[s], key=lambda c: c["seed"])]))
+            if s in points
+            else "—"
+            for s in shown
+        ]
+        lines.append(
+            f"| {learner_label(key)} | {len(regrets)} | {when} | {robot} | "
+            + " | ".join(values)
+            + f" | {_percent(np.median(regrets))}, {np.sum(regrets <= TOLERANCE)} of "
+            f"{len(regrets)} |"
+        )
+    if len(lines) == 2:
+        return "No learner has every seed done yet."
+    return "\n".join(lines)
+
+
+def _percent(share: float) -> str:
+    """A signed percentage to one decimal, never "-0.0%"."""
+    text = f"{share:+.1%}"
+    return text if float(text.rstrip("%")) != 0 else "0.0%"
+
+
+def _order(item: tuple[tuple, dict]) -> tuple:
+    learner, features, _, _, exploration = item[0]
+    return (
+        list(LEARNER_WORDS).index(learner),
+        features.count("+"),
+        features,
+        list(DATA_WORDS).index(exploration) if exploration in DATA_WORDS else 0,
+    )
+
+
+TUNED_WORDS = {name: LEARNER_WORDS[name] for name in ("fitted_q", "q_learning", "tile_q", "ppo")}
 
 
 @renderer("sample_efficiency.tuning")

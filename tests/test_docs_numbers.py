@@ -8,6 +8,7 @@ difference, on a missing artifact and on a block no renderer knows.
 import itertools
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -50,9 +51,7 @@ def copy_of_the_docs(tmp_path: Path) -> Path:
         source, target = ROOT / block.artifact, tmp_path / block.artifact
         target.parent.mkdir(parents=True, exist_ok=True)
         if source.is_dir():
-            target.mkdir(exist_ok=True)
-            for item in source.iterdir():
-                (target / item.name).write_bytes(item.read_bytes())
+            shutil.copytree(source, target, dirs_exist_ok=True)
         elif not target.exists():
             target.write_bytes(source.read_bytes())
     return tmp_path

@@ -147,11 +147,17 @@ class StudyOutError(ValueError):
 
 
 class StudyStore:
-    """Finished tasks as one JSON file each in DIR/tasks, written atomically."""
+    """Finished tasks as one JSON file each in DIR/tasks, written atomically; `for_grid` opens
+    it to run a grid, the constructor only to read (a report of committed tasks)."""
 
-    def __init__(self, out: Path, grid: Grid) -> None:
+    def __init__(self, out: Path) -> None:
         self.directory = out / "tasks"
-        self.directory.mkdir(parents=True, exist_ok=True)
+
+    @classmethod
+    def for_grid(cls, out: Path, grid: Grid) -> StudyStore:
+        """The store of `out` for `grid`, made if new; StudyOutError if it holds another's."""
+        store = cls(out)
+        store.directory.mkdir(parents=True, exist_ok=True)
         manifest = out / "grid.json"
         document = grid.model_dump(mode="json")
         if manifest.exists() and json.loads(manifest.read_text()) != document:
@@ -159,6 +165,7 @@ class StudyStore:
                 f"{out} holds a study of another grid; use another --out or remove it"
             )
         manifest.write_text(json.dumps(document, indent=2))
+        return store
 
     def done(self, task: Task) -> bool:
         return (self.directory / f"{task.key}.json").exists()
@@ -213,7 +220,7 @@ def run_study(
     learner beats every threshold). finished_only: run nothing, and return the rows of the
     configurations whose every seed is done (the report of a study stopped early).
     """
-    store = StudyStore(out, grid)
+    store = StudyStore.for_grid(out, grid)
     tasks = tasks_of(grid)
     if finished_only:
         tasks = finished_tasks(tasks, store)
@@ -234,7 +241,7 @@ def run_study(
 def oracle_of(grid: Grid, out: Path) -> list[dict[str, Any]]:
     """The fixed thresholds' H̄ and C̄ on each seed's evaluation rig that the cells in `out`
     were compared with (those finished)."""
-    store = StudyStore(out, grid)
+    store = StudyStore.for_grid(out, grid)
     tasks = [t for t in tasks_of(grid) if isinstance(t, OracleTask) and store.done(t)]
     return [row for task in tasks for row in store.rows(task)]
 

@@ -4,17 +4,20 @@ the shipped sample-efficiency grid runs with them, and its committed tasks are o
 from __future__ import annotations
 
 import json
+import math
+import shutil
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
+import pyarrow.csv
 import pytest
 
 from app.experiments import tuning
 from app.experiments.learner_settings import UNTUNED
-from app.experiments.study import tasks_of
+from app.experiments.study import run_study, tasks_of
 from app.experiments.study_grid import load_grid
 from app.experiments.tuning import TuningError, search_of, settings_toml, tune
 
@@ -193,3 +196,20 @@ def test_the_committed_sample_efficiency_tasks_belong_to_the_shipped_grid():
     keys = {task.key for task in tasks_of(grid)}
     committed = {path.stem for path in (STUDIED / "tasks").glob("*.json")}
     assert committed and committed <= keys
+
+
+def test_the_committed_sample_efficiency_cells_are_what_its_committed_tasks_give(tmp_path: Path):
+    """cells.csv, which the docs' numbers are generated from, is what the study reports of the
+    committed tasks (`gyre study --finished-only`): neither was edited apart from the other."""
+    shutil.copytree(STUDIED / "tasks", tmp_path / "tasks")
+    rows = run_study(load_grid(SHIPPED), tmp_path, finished_only=True)
+    committed = pyarrow.csv.read_csv(STUDIED / "cells.csv").to_pylist()
+    assert len(committed) == len(rows) > 0
+    for row, stored in zip(rows, committed, strict=True):
+        assert row.keys() == stored.keys()
+        for column, value in row.items():
+            if isinstance(value, float):  # NaN is stored as an empty field
+                read = math.nan if stored[column] is None else stored[column]
+                assert read == pytest.approx(value, nan_ok=True), column
+            else:
+                assert stored[column] == value, column
