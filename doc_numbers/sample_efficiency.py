@@ -22,7 +22,7 @@ from app.experiments.study_curves_report import (
 from app.experiments.study_grid import Grid
 from app.experiments.study_report import TOLERANCE, mean_ci, relative_regrets
 from doc_numbers.registry import exists, floats, renderer
-from doc_numbers.study import FEATURE_WORDS, ci
+from doc_numbers.study import FEATURE_WORDS, ci, verdict
 
 LEARNER_WORDS = {
     "model_based": "model-based",
@@ -139,6 +139,46 @@ def curve_table(path: Path, alpha: str, snapshots: str) -> str:
     if len(lines) == 2:
         return "No learner has every seed done yet."
     return "\n".join(lines)
+
+
+@renderer("sample_efficiency.same_data")
+def same_data(path: Path, snapshots: str) -> str:
+    """The model-based learner on H̄ against fitted Q iteration on the same revolutions: the
+    mean over seeds of R̄(model-based) − R̄(fitted Q), paired by seed (the same data and the same
+    evaluation rig), with its 95 % CI and who it favours, at each snapshot both reached."""
+    rows = _read(path)
+    shown = [int(s) for s in floats(snapshots)]
+    lines = [
+        "| data | α | " + " | ".join(f"at {s:,}" for s in shown) + " |",
+        "|---|---|" + "---|" * len(shown),
+    ]
+    for exploration in DATA_WORDS:
+        for alpha in sorted({row["alpha"] for row in rows}):
+            lines_of = curves(rows, alpha)
+            model = lines_of.get(("model_based", "h_bar", "kmeans", 10, exploration))
+            fitted = lines_of.get(("fitted_q", "h_bar", "kmeans", 10, exploration))
+            if model is None or fitted is None:
+                continue
+            cells = [
+                _won(_paired(model[s], fitted[s])) if s in model and s in fitted else "—"
+                for s in shown
+            ]
+            lines.append(f"| {DATA_WORDS[exploration]} | {alpha:g} | " + " | ".join(cells) + " |")
+    if len(lines) == 2:
+        return "No pair of batch learners has every seed done on the same data yet."
+    return "\n".join(lines)
+
+
+def _won(difference: tuple[float, float, float]) -> str:
+    """A paired difference with its CI and who it favours (a tie where the CI holds 0)."""
+    winner = {"better": "model-based", "worse": "fitted Q", "tie": "tie"}[verdict(difference)]
+    return f"{ci(difference)} ({winner})"
+
+
+def _paired(one: list[dict], other: list[dict]) -> tuple[float, float, float]:
+    """The mean over common seeds of one's R̄ − the other's, with its CI."""
+    theirs = {cell["seed"]: cell["r_bar"] for cell in other}
+    return mean_ci([c["r_bar"] - theirs[c["seed"]] for c in sorted(one, key=lambda c: c["seed"])])
 
 
 def _percent(share: float) -> str:
