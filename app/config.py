@@ -94,8 +94,8 @@ class Settings(BaseSettings):
     )
     video_preset: Preset = Field(
         DEFAULT_PRESET,
-        description="x264's speed against bytes: ultrafast takes about a third of veryfast's "
-        "CPU time a frame for 2.6 times its bytes (benchmarks/video_codecs.py), for a machine "
+        description="x264's speed against bytes: ultrafast takes less than half of veryfast's "
+        "CPU time a frame for over twice its bytes (benchmarks/video_codecs.py), for a machine "
         "whose cores the loop and the video share at many times real time",
     )
     sim_speed: float = Field(1.0, gt=0, description="simulated rig only; 1 = real time")

@@ -241,7 +241,7 @@ def run_study(
 def oracle_of(grid: Grid, out: Path) -> list[dict[str, Any]]:
     """The fixed thresholds' H̄ and C̄ on each seed's evaluation rig that the cells in `out`
     were compared with (those finished)."""
-    store = StudyStore.for_grid(out, grid)
+    store = StudyStore(out)
     tasks = [t for t in tasks_of(grid) if isinstance(t, OracleTask) and store.done(t)]
     return [row for task in tasks for row in store.rows(task)]
 

@@ -37,8 +37,8 @@ log = logging.getLogger(__name__)
 Scheduling = Literal["idle", "nice"]
 ENCODER_NICE = 10
 # x264's trade of CPU time per frame for bytes (Settings.video_preset), fastest first; on the
-# simulated camera (benchmarks/video_codecs.py) ultrafast costs about a third of veryfast's time
-# for 2.6 times its bytes, and the vision sees the same in each.
+# simulated camera (benchmarks/video_codecs.py) ultrafast costs less than half of veryfast's time
+# for over twice its bytes, and the vision sees the same in each.
 Preset = Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium"]
 DEFAULT_PRESET: Preset = "veryfast"
 
