@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow.csv
 
 from app.experiments.study import OracleTask, StudyStore, finished_tasks, tasks_of
 from app.experiments.study_curves_report import (
@@ -22,7 +21,7 @@ from app.experiments.study_curves_report import (
 from app.experiments.study_grid import Grid
 from app.experiments.study_report import TOLERANCE, mean_ci, relative_regrets
 from doc_numbers.registry import exists, floats, renderer
-from doc_numbers.study import FEATURE_WORDS, ci, verdict
+from doc_numbers.study import FEATURE_WORDS, ci, read_rows, verdict
 
 LEARNER_WORDS = {
     "model_based": "model-based",
@@ -39,10 +38,8 @@ DATA_WORDS = {
     "epsilon_greedy": "the tabular Q-learner's ε-greedy experience",
 }
 BATCH_LEARNERS = ("model_based", "fitted_q")
-
-
-def _read(path: Path) -> list[dict[str, Any]]:
-    return pyarrow.csv.read_csv(exists(path)).to_pylist()
+# The paper's learner as a curve (learner, features, grounding, N_s, exploration).
+PAPER_LINE = ("model_based", "h_bar", "kmeans", 10, "probing")
 
 
 def learner_label(key: tuple) -> str:
@@ -54,14 +51,7 @@ def learner_label(key: tuple) -> str:
     label = f"{LEARNER_WORDS[learner]}, {words}"
     if learner in BATCH_LEARNERS:
         label += f", on {DATA_WORDS[exploration]}"
-    paper = (learner, features, grounding, n_states, exploration) == (
-        "model_based",
-        "h_bar",
-        "kmeans",
-        10,
-        "probing",
-    )
-    return label + " (the paper's)" * paper
+    return label + " (the paper's)" * (key == PAPER_LINE)
 
 
 def robot_time(revolutions: int) -> str:
@@ -99,7 +89,7 @@ def best(path: Path, alpha: str) -> str:
     """The best fixed threshold's R̄ at α, the mean over seeds (oracle.csv)."""
     at = floats(alpha)[0]
     by_seed: dict[int, float] = {}
-    for row in _read(path):
+    for row in read_rows(path):
         r_bar = row["h_bar"] - at * row["c_bar"]
         by_seed[row["seed"]] = max(by_seed.get(row["seed"], -math.inf), r_bar)
     return f"{np.mean(list(by_seed.values())):.2f}"
@@ -118,7 +108,7 @@ def curve_table(path: Path, alpha: str, snapshots: str) -> str:
         + f" | at the most experience: median regret, seeds within {TOLERANCE:.0%} |",
         "|---|---|---|---|" + "---|" * len(shown) + "---|",
     ]
-    for key, points in sorted(curves(_read(path), at).items(), key=_order):
+    for key, points in sorted(curves(read_rows(path), at).items(), key=_order):
         reached = experience_to_within(points)
         most = max(points)
         regrets = relative_regrets(points[most])
@@ -146,17 +136,17 @@ def same_data(path: Path, snapshots: str) -> str:
     """The model-based learner on H̄ against fitted Q iteration on the same revolutions: the
     mean over seeds of R̄(model-based) − R̄(fitted Q), paired by seed (the same data and the same
     evaluation rig), with its 95 % CI and who it favours, at each snapshot both reached."""
-    rows = _read(path)
+    rows = read_rows(path)
     shown = [int(s) for s in floats(snapshots)]
     lines = [
         "| data | α | " + " | ".join(f"at {s:,}" for s in shown) + " |",
         "|---|---|" + "---|" * len(shown),
     ]
+    by_alpha = {alpha: curves(rows, alpha) for alpha in sorted({row["alpha"] for row in rows})}
     for exploration in DATA_WORDS:
-        for alpha in sorted({row["alpha"] for row in rows}):
-            lines_of = curves(rows, alpha)
-            model = lines_of.get(("model_based", "h_bar", "kmeans", 10, exploration))
-            fitted = lines_of.get(("fitted_q", "h_bar", "kmeans", 10, exploration))
+        for alpha, lines_of in by_alpha.items():
+            model = lines_of.get((*PAPER_LINE[:4], exploration))
+            fitted = lines_of.get(("fitted_q", *PAPER_LINE[1:4], exploration))
             if model is None or fitted is None:
                 continue
             cells = [

@@ -47,8 +47,8 @@ class Study:
     """The cells of a study directory by configuration, α and seed."""
 
     def __init__(self, directory: Path) -> None:
-        self.rows = _read(directory / "cells.csv")
-        self.oracle = _read(directory / "oracle.csv")
+        self.rows = read_rows(directory / "cells.csv")
+        self.oracle = read_rows(directory / "oracle.csv")
         self.cells: dict[Key, dict[float, dict[int, dict[str, Any]]]] = {}
         for row in self.rows:
             key = tuple(row[c] for c in CONFIG)
@@ -88,7 +88,8 @@ class Study:
         return ten[0] if ten else found[0] if len(found) == 1 else None
 
 
-def _read(path: Path) -> list[dict[str, Any]]:
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """A committed CSV artifact's rows (cells.csv, oracle.csv) as dicts."""
     return pyarrow.csv.read_csv(exists(path)).to_pylist()
 
 

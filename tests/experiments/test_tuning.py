@@ -163,7 +163,8 @@ def test_a_search_cut_short_keeps_what_it_found(grid, tmp_path, monkeypatch):
     assert [t["number"] for t in kept["trials"]] == [0] and kept["untuned"] is None
 
 
-SHIPPED = Path("examples/study-sample-efficiency.toml")
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "examples/study-sample-efficiency.toml"
 TUNED = Path("docs/sample_efficiency/tuning")
 
 
@@ -185,7 +186,7 @@ def test_the_sample_efficiency_grid_runs_every_learner_with_its_committed_tuning
         )
 
 
-STUDIED = Path("docs/sample_efficiency")
+STUDIED = ROOT / "docs/sample_efficiency"
 
 
 def test_the_committed_sample_efficiency_tasks_belong_to_the_shipped_grid():
