@@ -133,35 +133,57 @@ def curve_table(path: Path, alpha: str, snapshots: str) -> str:
 
 @renderer("sample_efficiency.same_data")
 def same_data(path: Path, snapshots: str) -> str:
-    """The model-based learner on H̄ against fitted Q iteration on the same revolutions: the
-    mean over seeds of R̄(model-based) − R̄(fitted Q), paired by seed (the same data and the same
-    evaluation rig), with its 95 % CI and who it favours, at each snapshot both reached."""
+    """The model-based learner on H̄ against the learner that has exactly its revolutions: fitted
+    Q iteration on the probing schedule's and random actions' data, the tabular Q-learner on its
+    own ε-greedy experience. The mean over seeds of R̄(model-based) − R̄(the other), paired by
+    seed (the same data and the same evaluation rig), with its 95 % CI and who it favours, at
+    each snapshot both reached."""
     rows = read_rows(path)
     shown = [int(s) for s in floats(snapshots)]
     lines = [
-        "| data | α | " + " | ".join(f"at {s:,}" for s in shown) + " |",
-        "|---|---|" + "---|" * len(shown),
+        "| data | against | α | " + " | ".join(f"at {s:,}" for s in shown) + " |",
+        "|---|---|---|" + "---|" * len(shown),
     ]
     by_alpha = {alpha: curves(rows, alpha) for alpha in sorted({row["alpha"] for row in rows})}
-    for exploration in DATA_WORDS:
+    for exploration, rival in SAME_DATA_RIVALS.items():
         for alpha, lines_of in by_alpha.items():
             model = lines_of.get((*PAPER_LINE[:4], exploration))
-            fitted = lines_of.get(("fitted_q", *PAPER_LINE[1:4], exploration))
-            if model is None or fitted is None:
+            other = _line_of(lines_of, rival, exploration)
+            if model is None or other is None:
                 continue
             cells = [
-                _won(_paired(model[s], fitted[s])) if s in model and s in fitted else "—"
+                _won(_paired(model[s], other[s]), rival) if s in model and s in other else "—"
                 for s in shown
             ]
-            lines.append(f"| {DATA_WORDS[exploration]} | {alpha:g} | " + " | ".join(cells) + " |")
+            lines.append(
+                f"| {DATA_WORDS[exploration]} | {LEARNER_WORDS[rival]} | {alpha:g} | "
+                + " | ".join(cells)
+                + " |"
+            )
     if len(lines) == 2:
-        return "No pair of batch learners has every seed done on the same data yet."
+        return "No learner has every seed done on the model-based learner's data yet."
     return "\n".join(lines)
 
 
-def _won(difference: tuple[float, float, float]) -> str:
+# Who learns from exactly the model-based learner's revolutions of each data: fitted Q from the
+# batch data, the tabular Q-learner from its own run (the same seed, α and settings).
+SAME_DATA_RIVALS = {"probing": "fitted_q", "random": "fitted_q", "epsilon_greedy": "q_learning"}
+
+
+def _line_of(lines_of: dict[tuple, dict], learner: str, exploration: str) -> dict | None:
+    """The rival's curve on H̄ with the paper's grounding: on `exploration`'s data if it is a
+    batch learner, else its own (an on-line learner's cells name the grid's exploration)."""
+    for (name, *grounded, data), line in lines_of.items():
+        same = learner not in BATCH_LEARNERS or data == exploration
+        if name == learner and tuple(grounded) == PAPER_LINE[1:4] and same:
+            return line
+    return None
+
+
+def _won(difference: tuple[float, float, float], rival: str) -> str:
     """A paired difference with its CI and who it favours (a tie where the CI holds 0)."""
-    winner = {"better": "model-based", "worse": "fitted Q", "tie": "tie"}[verdict(difference)]
+    short = {"fitted_q": "fitted Q", "q_learning": "Q-learning"}[rival]
+    winner = {"better": "model-based", "worse": short, "tie": "tie"}[verdict(difference)]
     return f"{ci(difference)} ({winner})"
 
 
