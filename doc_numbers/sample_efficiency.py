@@ -84,6 +84,26 @@ def progress(directory: Path) -> str:
     )
 
 
+@renderer("sample_efficiency.pending")
+def pending(directory: Path) -> str:
+    """The grid's sweeps not every seed of which is done yet, by name, in the order they run."""
+    grid = Grid.model_validate(json.loads(exists(directory / "grid.json").read_text()))
+    tasks = tasks_of(grid)
+    reported = {
+        t.config
+        for t in finished_tasks(tasks, StudyStore(directory))
+        if not isinstance(t, OracleTask)
+    }
+    names = [
+        sweep.name
+        for sweep in grid.sweeps
+        if not set(grid.model_copy(update={"sweeps": [sweep]}).configs()) <= reported
+    ]
+    if not names:
+        return "none: every sweep has every seed done"
+    return "; ".join(names)
+
+
 @renderer("sample_efficiency.best")
 def best(path: Path, alpha: str) -> str:
     """The best fixed threshold's R̄ at α, the mean over seeds (oracle.csv)."""
