@@ -106,8 +106,9 @@ class Settings(BaseSettings):
         20,
         ge=0,
         le=99,
-        description="SCHED_FIFO priority of the control-loop thread at real time (Linux; 0: the "
-        "normal scheduler); refused without CAP_SYS_NICE, the loop runs at normal priority",
+        description="SCHED_FIFO priority of the control-loop thread while its ticks are at least "
+        "2 ms apart (Linux; 0: the normal scheduler); refused without CAP_SYS_NICE, the loop runs "
+        "at normal priority",
     )
     record_max_backlog: int = Field(
         500, ge=1, description="records waiting to be written before the rig e-stops"

@@ -31,11 +31,6 @@ class Clock(ABC):
         """Start counting deadlines afresh from now (after a pause such as an e-stop)."""
 
     @property
-    def at_real_time(self) -> bool:
-        """Whether ticks keep wall-clock deadlines a period or more apart (a robot's pace)."""
-        return True
-
-    @property
     def wall_period_s(self) -> float:
         """Wall-clock seconds between ticks when on time (0: as fast as the CPU allows)."""
         return self.period_s
@@ -116,10 +111,6 @@ class SimulatedClock(Clock):
     def reset(self) -> None:
         if self._deadlines is not None:
             self._deadlines = _Deadlines(self.period_s / self.speed)
-
-    @property
-    def at_real_time(self) -> bool:
-        return self.speed <= 1
 
     @property
     def wall_period_s(self) -> float:

@@ -37,6 +37,10 @@ WATCHDOG_FLOOR_S = 2.0
 # How long an e-stop or a reset waits for a servo write in flight: longer than any write a rig
 # file allows (`write_timeout_s` ≤ 1 s), so only a write that hangs is not waited out.
 COMMAND_WAIT_S = 2.0
+# The shortest wall-clock period at which the loop's thread takes SCHED_FIFO: five times a tick of
+# the simulated rig here (≈ 0.4 ms of physics, rendering and vision), so a real-time loop leaves
+# its core at least four fifths idle; real time (90 ms) and --sim-speed 20 (4.5 ms) are above it.
+MIN_FIFO_PERIOD_S = 0.002
 
 
 class LoopConflict(RuntimeError):
@@ -269,13 +273,15 @@ class ControlLoop:
         watchdog beside it.
 
         Meanwhile the interpreter's switch interval is short (app.control.switch_interval). A
-        simulator faster than real time is not made real-time: it would hold a core at that
-        priority.
+        clock whose ticks come less than MIN_FIFO_PERIOD_S apart (a simulator run as fast as it
+        goes, or nearly) is not made real-time: with no sleep between its ticks it would hold a
+        core at that priority. A simulator sped up within that bound is, so that what else the
+        server runs (its video encoder, a fit) waits for it as at real time.
         """
         switch_interval.hold()
         self._holds_switch_interval = True
         self._stop_thread.clear()
-        self._fifo_priority = fifo_priority if self.clock.at_real_time else 0
+        self._fifo_priority = fifo_priority if self.clock.wall_period_s >= MIN_FIFO_PERIOD_S else 0
         self._thread = self._start_thread()
         self._watchdog = threading.Thread(
             target=self._watch, name="control-loop-watchdog", daemon=True
