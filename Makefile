@@ -86,8 +86,6 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/service_timing.py --video both
 	$(BIN)/python benchmarks/service_timing.py --video both --sim-speed 20 --clients 0 --mjpeg 0 \
 		--pollers 1 --poll-hz 1
-	$(BIN)/python benchmarks/service_timing.py --video both --sim-speed 20 --clients 0 --mjpeg 0 \
-		--pollers 1 --poll-hz 1 --video-preset ultrafast
 	$(BIN)/python benchmarks/db_growth.py
 	$(BIN)/python benchmarks/video_codecs.py
 	$(BIN)/python benchmarks/fit_scale.py

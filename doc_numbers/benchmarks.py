@@ -239,12 +239,6 @@ ROWS: list[Row] = [
         video_ticks,
     ),
     (
-        "the same with x264's fastest preset (`--video-preset ultrafast`, `GYRE_VIDEO_PRESET`)",
-        VIDEO_TARGET,
-        "service_timing_video_x20_ultrafast",
-        video_ticks,
-    ),
-    (
         "video of a run, 160 × 120, H.264 4:4:4 (PyAV), the camera's frames decoded again",
         "≤ 5 ms per frame; H within 0.5 px, no detection flips (ties left out)",
         "video_codecs",
