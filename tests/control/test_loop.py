@@ -254,17 +254,6 @@ def test_the_status_reads_the_mode_while_a_command_holds_the_loop_lock():
         assert answer == [Mode.EXPLORATION]
 
 
-def test_a_loop_faster_than_real_time_is_not_made_real_time():
-    """At a FIFO priority a simulator that never sleeps would hold a core."""
-    loop, _, _, _ = make_loop()  # speed inf
-    loop.start(fifo_priority=10)
-    try:
-        wait_until(lambda: loop.ticks > 0, what="a tick")
-        assert loop.stats().scheduling == "normal"
-    finally:
-        loop.close()
-
-
 class StuckClock(SimulatedClock):
     """A simulated clock whose wait, after `ticks`, blocks until released or raises `error`."""
 

@@ -23,7 +23,7 @@ def test_status_shows_mode_stats_and_detection(client: TestClient) -> None:
     assert rig["rig"] == "sim" and rig["sim_speed"] == 200.0
     assert set(rig["stats"]["section_p99_ms"]) == {"read", "detect", "decide", "command"}
     assert rig["stats"]["ticks"] >= 0 and rig["stats"]["recorder_failures"] == 0
-    assert rig["stats"]["scheduling"] == "normal"  # 200× real time: never made real-time
+    assert rig["stats"]["scheduling"] == "normal"  # 200×: ticks 0.45 ms apart, too close
     assert rig["faults"] == [] and rig["estop_reason"] is None
 
 
