@@ -12,13 +12,13 @@ from typing import Any
 
 import numpy as np
 
-from app.experiments.study import OracleTask, StudyStore, finished_tasks, tasks_of
+from app.experiments.study import OracleTask, StudyStore, Task, finished_tasks, tasks_of
 from app.experiments.study_curves_report import (
     REVOLUTION_S,
     curves,
     experience_to_within,
 )
-from app.experiments.study_grid import Grid
+from app.experiments.study_grid import Config, Grid
 from app.experiments.study_report import TOLERANCE, mean_ci, relative_regrets
 from doc_numbers.registry import exists, floats, renderer
 from doc_numbers.study import FEATURE_WORDS, ci, read_rows, verdict
@@ -71,13 +71,11 @@ def robot_time_of(path: Path, revolutions: str) -> str:
 def progress(directory: Path) -> str:
     """How much of the study directory's grid is done: tasks, their CPU time, and the learners
     whose every seed is done (those the tables report)."""
-    grid = Grid.model_validate(json.loads(exists(directory / "grid.json").read_text()))
-    store = StudyStore(directory)
-    tasks = tasks_of(grid)
+    _, tasks, store = _study(directory)
     done = [task for task in tasks if store.done(task)]
     cpu_s = sum(row["cpu_seconds"] for task in done for row in store.rows(task))
     configs = {task.config for task in tasks if not isinstance(task, OracleTask)}
-    reported = {t.config for t in finished_tasks(tasks, store) if not isinstance(t, OracleTask)}
+    reported = _reported(tasks, store)
     return (
         f"{len(done)} of its {len(tasks)} tasks are done ({cpu_s / 3600:.1f} CPU-hours), and "
         f"{len(reported)} of its {len(configs)} learner configurations have every seed"
@@ -87,13 +85,8 @@ def progress(directory: Path) -> str:
 @renderer("sample_efficiency.pending")
 def pending(directory: Path) -> str:
     """The grid's sweeps not every seed of which is done yet, by name, in the order they run."""
-    grid = Grid.model_validate(json.loads(exists(directory / "grid.json").read_text()))
-    tasks = tasks_of(grid)
-    reported = {
-        t.config
-        for t in finished_tasks(tasks, StudyStore(directory))
-        if not isinstance(t, OracleTask)
-    }
+    grid, tasks, store = _study(directory)
+    reported = _reported(tasks, store)
     names = [
         sweep.name
         for sweep in grid.sweeps
@@ -102,6 +95,17 @@ def pending(directory: Path) -> str:
     if not names:
         return "none: every sweep has every seed done"
     return "; ".join(names)
+
+
+def _study(directory: Path) -> tuple[Grid, list[Task], StudyStore]:
+    """A committed study's grid, its tasks and the store of those finished."""
+    grid = Grid.model_validate(json.loads(exists(directory / "grid.json").read_text()))
+    return grid, tasks_of(grid), StudyStore(directory)
+
+
+def _reported(tasks: list[Task], store: StudyStore) -> set[Config]:
+    """The learner configurations whose every seed is done (those the tables report)."""
+    return {t.config for t in finished_tasks(tasks, store) if not isinstance(t, OracleTask)}
 
 
 @renderer("sample_efficiency.best")
@@ -151,6 +155,11 @@ def curve_table(path: Path, alpha: str, snapshots: str) -> str:
     return "\n".join(lines)
 
 
+# Who learns from exactly the model-based learner's revolutions of each data: fitted Q from the
+# batch data, the tabular Q-learner from its own run (the same seed, α and settings).
+SAME_DATA_RIVALS = {"probing": "fitted_q", "random": "fitted_q", "epsilon_greedy": "q_learning"}
+
+
 @renderer("sample_efficiency.same_data")
 def same_data(path: Path, snapshots: str) -> str:
     """The model-based learner on H̄ against the learner that has exactly its revolutions: fitted
@@ -183,11 +192,6 @@ def same_data(path: Path, snapshots: str) -> str:
     if len(lines) == 2:
         return "No learner has every seed done on the model-based learner's data yet."
     return "\n".join(lines)
-
-
-# Who learns from exactly the model-based learner's revolutions of each data: fitted Q from the
-# batch data, the tabular Q-learner from its own run (the same seed, α and settings).
-SAME_DATA_RIVALS = {"probing": "fitted_q", "random": "fitted_q", "epsilon_greedy": "q_learning"}
 
 
 def _line_of(lines_of: dict[tuple, dict], learner: str, exploration: str) -> dict | None:

@@ -165,7 +165,7 @@ def test_a_search_cut_short_keeps_what_it_found(grid, tmp_path, monkeypatch):
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "examples/study-sample-efficiency.toml"
-TUNED = Path("docs/sample_efficiency/tuning")
+TUNED = ROOT / "docs/sample_efficiency/tuning"
 
 
 def test_the_sample_efficiency_grid_runs_every_learner_with_its_committed_tuning():
