@@ -155,6 +155,36 @@ def curve_table(path: Path, alpha: str, snapshots: str) -> str:
     return "\n".join(lines)
 
 
+@renderer("sample_efficiency.needs")
+def needs(path: Path, learner: str, data: str = "") -> str:
+    """One learner's answer in words at each α: the experience from which it is within 3 % on the
+    mean over seeds, and at its most experience the seeds within and the median regret. `data`
+    names a batch learner's data; an on-line learner has one curve."""
+    rows = read_rows(path)
+    answers, outcomes = [], []
+    for alpha in sorted({row["alpha"] for row in rows}):
+        found = [
+            points
+            for (name, *_, exploration), points in curves(rows, alpha).items()
+            if name == learner and (not data or exploration == data)
+        ]
+        if len(found) != 1:
+            raise ValueError(f"{len(found)} curves of {learner} {data} at alpha {alpha:g}")
+        points = found[0]
+        reached, most = experience_to_within(points), max(points)
+        regrets = relative_regrets(points[most])
+        answers.append(
+            f"not within {most:,} revolutions at α = {alpha:g}"
+            if reached is None
+            else f"from {reached:,} revolutions ({robot_time(reached)}) at α = {alpha:g}"
+        )
+        outcomes.append(
+            f"{np.sum(regrets <= TOLERANCE)} of {len(regrets)} seeds within with {most:,} at "
+            f"α = {alpha:g} (median regret {_percent(np.median(regrets))})"
+        )
+    return f"within {TOLERANCE:.0%} {' and '.join(answers)}; " + ", ".join(outcomes)
+
+
 # Who learns from exactly the model-based learner's revolutions of each data: fitted Q from the
 # batch data, the tabular Q-learner from its own run (the same seed, α and settings).
 SAME_DATA_RIVALS = {"probing": "fitted_q", "random": "fitted_q", "epsilon_greedy": "q_learning"}
