@@ -82,21 +82,6 @@ def progress(directory: Path) -> str:
     )
 
 
-@renderer("sample_efficiency.pending")
-def pending(directory: Path) -> str:
-    """The grid's sweeps not every seed of which is done yet, by name, in the order they run."""
-    grid, tasks, store = _study(directory)
-    reported = _reported(tasks, store)
-    names = [
-        sweep.name
-        for sweep in grid.sweeps
-        if not set(grid.model_copy(update={"sweeps": [sweep]}).configs()) <= reported
-    ]
-    if not names:
-        return "none: every sweep has every seed done"
-    return "; ".join(names)
-
-
 def _study(directory: Path) -> tuple[Grid, list[Task], StudyStore]:
     """A committed study's grid, its tasks and the store of those finished."""
     grid = Grid.model_validate(json.loads(exists(directory / "grid.json").read_text()))
@@ -183,6 +168,25 @@ def needs(path: Path, learner: str, data: str = "") -> str:
             f"α = {alpha:g} (median regret {_percent(np.median(regrets))})"
         )
     return f"within {TOLERANCE:.0%} {' and '.join(answers)}; " + ", ".join(outcomes)
+
+
+@renderer("sample_efficiency.beats")
+def beats(path: Path) -> str:
+    """The learners that beat the best fixed threshold at their most experience, per α: those
+    whose regret (its R̄ − theirs, paired by seed) has a 95 % CI below 0."""
+    rows = read_rows(path)
+    sentences = []
+    for alpha in sorted({row["alpha"] for row in rows}):
+        winners = []
+        for key, points in sorted(curves(rows, alpha).items(), key=_order):
+            most = max(points)
+            cells = sorted(points[most], key=lambda c: c["seed"])
+            regret = mean_ci([c["best_r_bar"] - c["r_bar"] for c in cells])
+            if regret[2] < 0:
+                winners.append(f"{learner_label(key)} with {most:,} (regret {ci(regret, 3)} px)")
+        names = "; ".join(winners) if winners else "no learner"
+        sentences.append(f"at α = {alpha:g}, {names}")
+    return ". ".join(s[0].upper() + s[1:] for s in sentences)
 
 
 # Who learns from exactly the model-based learner's revolutions of each data: fitted Q from the
