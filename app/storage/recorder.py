@@ -256,6 +256,8 @@ class Recorder:
         self.limits = limits or RecorderLimits()
         self.spill = spill
         self._queue: queue.Queue = queue.Queue()
+        self._unwritten = 0  # queued or being written: the queue forgets a record once taken
+        self._unwritten_lock = threading.Lock()
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._abandon = threading.Event()
         self.failures = 0
@@ -266,7 +268,7 @@ class Recorder:
         self._thread.start()
 
     def put(self, record: Record) -> None:
-        backlog = self._queue.qsize()
+        backlog = self.backlog
         if isinstance(record, RevolutionRecord) and backlog >= self.limits.max_backlog:
             self.refused += 1
             log.error(
@@ -276,6 +278,8 @@ class Recorder:
                 f"{backlog} records waiting to be written (bound {self.limits.max_backlog})"
             )
             return
+        with self._unwritten_lock:
+            self._unwritten += 1
         self._queue.put_nowait(record)
         if backlog + 1 >= self.limits.max_backlog:
             self._report(
@@ -284,7 +288,9 @@ class Recorder:
 
     @property
     def backlog(self) -> int:
-        return self._queue.qsize()
+        """Records put and not yet written (or spilled), the one in the writer's hands included:
+        at 0, every record put so far is in the database or the spill file."""
+        return self._unwritten
 
     def close(self, timeout_s: float = 10.0) -> None:
         """Write everything queued so far, then stop; after `timeout_s`, spill what is left."""
@@ -304,6 +310,8 @@ class Recorder:
             if self._abandon.is_set() or not self._write(record):
                 unwritten += 1
                 self._keep(record, "the server stopped before the database took it")
+            with self._unwritten_lock:
+                self._unwritten -= 1
         if unwritten:
             log.error(
                 "recorder stopped with %d records unwritten, kept in %s (`gyre import` loads "
@@ -347,7 +355,7 @@ class Recorder:
                     return False
                 delay_s = min(2.0 * delay_s, self.limits.max_retry_s)
             else:
-                if self._queue.qsize() < self.limits.max_backlog:
+                if self.backlog <= self.limits.max_backlog:
                     self.fault = None
                 return True
 

@@ -135,6 +135,25 @@ def test_writes_failing_past_the_give_up_time_report_cannot_record_then_land(
         assert session.get(Run, 1).status == "failed"
 
 
+def test_the_backlog_counts_the_record_being_written_so_at_zero_it_is_stored(database) -> None:
+    """What a status poll or a test waits on: a run's end the writer holds, retrying a lock, is
+    still backlog; once the backlog reads 0 the run reads ended."""
+    path, factory = database
+    faults: list[str] = []
+    recorder = recorder_of(factory, path, faults, RecorderLimits(give_up_s=30.0))
+    recorder.start()
+    lock = WriteLock(path)
+    recorder.put(RunEnded(1, "aborted", "stopped", utc_now()))
+    wait_until(lambda: recorder.failures >= 1, what="the writer holding the run end on the lock")
+    assert recorder.backlog == 1
+    lock.release()
+    wait_until(lambda: recorder.backlog == 0, what="the run end to land")
+    with factory() as session:
+        assert session.get(Run, 1).status == "aborted"
+    recorder.close()
+    assert faults == []
+
+
 def test_the_backlog_bound_reports_at_once_refuses_revolutions_and_keeps_run_ends(
     database, revolutions
 ) -> None:
