@@ -85,7 +85,7 @@ bench: $(STAMP)
 		--repeat 3
 	$(BIN)/python benchmarks/service_timing.py --video both
 	$(BIN)/python benchmarks/service_timing.py --video both --sim-speed 20 --clients 0 --mjpeg 0 \
-		--pollers 1 --poll-hz 1
+		--pollers 1 --poll-hz 1 --duration 20 --rounds 24
 	$(BIN)/python benchmarks/db_growth.py
 	$(BIN)/python benchmarks/video_codecs.py
 	$(BIN)/python benchmarks/fit_scale.py

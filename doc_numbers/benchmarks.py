@@ -108,7 +108,9 @@ def _fit_load(r: dict) -> tuple[str, bool]:
 # distribution-free 95 % interval (the sign test's), which spells in a few rounds do not move.
 # Unchanged: the interval's top stays within VIDEO_TICK_ERROR_MS, so a noisy run cannot pass for
 # an unchanged one; overruns: the interval of their rise reaches down to 0. Six rounds are the
-# fewest that give an interval; twelve leave out each end's two most extreme rounds.
+# fewest that give an interval; twelve leave out each end's two most extreme rounds, twenty-four
+# each end's six. Where a run is shorter than a spell (20 s at 20×), a spell mostly covers both
+# sides of a round, and cancels in its rise.
 VIDEO_TICK_ERROR_MS = 0.2
 
 
@@ -232,8 +234,9 @@ ROWS: list[Row] = [
         video_ticks,
     ),
     (
-        "the same at `--sim-speed 20`, no viewers (`service_timing.py --sim-speed 20 --clients 0 "
-        "--mjpeg 0 --pollers 1 --poll-hz 1`)",
+        "the same at `--sim-speed 20`, no viewers, rounds of 20 s, shorter than the host's spells "
+        "(`service_timing.py --sim-speed 20 --clients 0 --mjpeg 0 --pollers 1 --poll-hz 1 "
+        "--duration 20 --rounds 24`)",
         VIDEO_TARGET,
         "service_timing_video_x20",
         video_ticks,

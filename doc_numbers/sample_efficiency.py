@@ -71,7 +71,7 @@ def robot_time_of(path: Path, revolutions: str) -> str:
 def progress(directory: Path) -> str:
     """How much of the study directory's grid is done: tasks, their CPU time, and the learners
     whose every seed is done (those the tables report)."""
-    _, tasks, store = _study(directory)
+    tasks, store = _study(directory)
     done = [task for task in tasks if store.done(task)]
     cpu_s = sum(row["cpu_seconds"] for task in done for row in store.rows(task))
     configs = {task.config for task in tasks if not isinstance(task, OracleTask)}
@@ -82,10 +82,10 @@ def progress(directory: Path) -> str:
     )
 
 
-def _study(directory: Path) -> tuple[Grid, list[Task], StudyStore]:
-    """A committed study's grid, its tasks and the store of those finished."""
+def _study(directory: Path) -> tuple[list[Task], StudyStore]:
+    """A committed study's tasks and the store of those finished."""
     grid = Grid.model_validate(json.loads(exists(directory / "grid.json").read_text()))
-    return grid, tasks_of(grid), StudyStore(directory)
+    return tasks_of(grid), StudyStore(directory)
 
 
 def _reported(tasks: list[Task], store: StudyStore) -> set[Config]:
@@ -181,7 +181,7 @@ def beats(path: Path) -> str:
         for key, points in sorted(curves(rows, alpha).items(), key=_order):
             most = max(points)
             cells = sorted(points[most], key=lambda c: c["seed"])
-            regret = mean_ci([c["best_r_bar"] - c["r_bar"] for c in cells])
+            regret = mean_ci([c["regret"] for c in cells])
             if regret[2] < 0:
                 winners.append(f"{learner_label(key)} with {most:,} (regret {ci(regret, 3)} px)")
         names = "; ".join(winners) if winners else "no learner"
