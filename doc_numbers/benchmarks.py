@@ -109,8 +109,7 @@ def _fit_load(r: dict) -> tuple[str, bool]:
 # Unchanged: the interval's top stays within VIDEO_TICK_ERROR_MS, so a noisy run cannot pass for
 # an unchanged one; overruns: the interval of their rise reaches down to 0. Six rounds are the
 # fewest that give an interval; twelve leave out each end's two most extreme rounds, twenty-four
-# each end's six. Where a run is shorter than a spell (20 s at 20×), a spell mostly covers both
-# sides of a round, and cancels in its rise.
+# each end's six. At 20× the rounds are 20 s, so that 24 of them take the time 12 of 60 s took.
 VIDEO_TICK_ERROR_MS = 0.2
 
 
@@ -234,7 +233,7 @@ ROWS: list[Row] = [
         video_ticks,
     ),
     (
-        "the same at `--sim-speed 20`, no viewers, rounds of 20 s, shorter than the host's spells "
+        "the same at `--sim-speed 20`, no viewers, rounds of 20 s "
         "(`service_timing.py --sim-speed 20 --clients 0 --mjpeg 0 --pollers 1 --poll-hz 1 "
         "--duration 20 --rounds 24`)",
         VIDEO_TARGET,

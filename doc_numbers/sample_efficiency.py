@@ -147,7 +147,7 @@ def needs(path: Path, learner: str, data: str = "") -> str:
     names a batch learner's data; an on-line learner has one curve."""
     rows = read_rows(path)
     answers, outcomes = [], []
-    for alpha in sorted({row["alpha"] for row in rows}):
+    for alpha in _alphas(rows):
         found = [
             points
             for (name, *_, exploration), points in curves(rows, alpha).items()
@@ -176,7 +176,7 @@ def beats(path: Path) -> str:
     whose regret (its R̄ − theirs, paired by seed) has a 95 % CI below 0."""
     rows = read_rows(path)
     sentences = []
-    for alpha in sorted({row["alpha"] for row in rows}):
+    for alpha in _alphas(rows):
         winners = []
         for key, points in sorted(curves(rows, alpha).items(), key=_order):
             most = max(points)
@@ -207,7 +207,7 @@ def same_data(path: Path, snapshots: str) -> str:
         "| data | against | α | " + " | ".join(f"at {s:,}" for s in shown) + " |",
         "|---|---|---|" + "---|" * len(shown),
     ]
-    by_alpha = {alpha: curves(rows, alpha) for alpha in sorted({row["alpha"] for row in rows})}
+    by_alpha = {alpha: curves(rows, alpha) for alpha in _alphas(rows)}
     for exploration, rival in SAME_DATA_RIVALS.items():
         for alpha, lines_of in by_alpha.items():
             model = lines_of.get((*PAPER_LINE[:4], exploration))
@@ -249,6 +249,10 @@ def _paired(one: list[dict], other: list[dict]) -> tuple[float, float, float]:
     """The mean over common seeds of one's R̄ − the other's, with its CI."""
     theirs = {cell["seed"]: cell["r_bar"] for cell in other}
     return mean_ci([c["r_bar"] - theirs[c["seed"]] for c in sorted(one, key=lambda c: c["seed"])])
+
+
+def _alphas(rows: list[dict]) -> list[float]:
+    return sorted({row["alpha"] for row in rows})
 
 
 def _percent(share: float) -> str:

@@ -256,8 +256,6 @@ class Recorder:
         self.limits = limits or RecorderLimits()
         self.spill = spill
         self._queue: queue.Queue = queue.Queue()
-        self._unwritten = 0  # queued or being written: the queue forgets a record once taken
-        self._unwritten_lock = threading.Lock()
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._abandon = threading.Event()
         self.failures = 0
@@ -278,8 +276,6 @@ class Recorder:
                 f"{backlog} records waiting to be written (bound {self.limits.max_backlog})"
             )
             return
-        with self._unwritten_lock:
-            self._unwritten += 1
         self._queue.put_nowait(record)
         if backlog + 1 >= self.limits.max_backlog:
             self._report(
@@ -289,8 +285,9 @@ class Recorder:
     @property
     def backlog(self) -> int:
         """Records put and not yet written (or spilled), the one in the writer's hands included:
-        at 0, every record put so far is in the database or the spill file."""
-        return self._unwritten
+        at 0, every record put so far is in the database or the spill file (the queue's own
+        count of items not yet marked done, so the writer marks each after writing it)."""
+        return self._queue.unfinished_tasks
 
     def close(self, timeout_s: float = 10.0) -> None:
         """Write everything queued so far, then stop; after `timeout_s`, spill what is left."""
@@ -310,8 +307,8 @@ class Recorder:
             if self._abandon.is_set() or not self._write(record):
                 unwritten += 1
                 self._keep(record, "the server stopped before the database took it")
-            with self._unwritten_lock:
-                self._unwritten -= 1
+            self._queue.task_done()
+        self._queue.task_done()  # the stop sentinel's
         if unwritten:
             log.error(
                 "recorder stopped with %d records unwritten, kept in %s (`gyre import` loads "
