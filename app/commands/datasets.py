@@ -1,5 +1,5 @@
 """`gyre export`, `gyre import` and `gyre prune`: runs as a dataset (Parquet tables, videos and a
-JSON manifest) or as MCAP, and a lab database kept small."""
+JSON manifest), as MCAP or as a LeRobot dataset, and a lab database kept small."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from app.commands.database import Database, DbOption, VideoDirOption, database, 
 from app.commands.options import parse_ids
 from app.service.scratch import removed_on_failure
 from app.storage.datasets import DatasetError, export_dataset, import_dataset
+from app.storage.lerobot_export import export_lerobot
 from app.storage.mcap_export import McapTimeError, export_mcap
 from app.storage.prune import MAX_AGE_DAYS, prune_frames
 from app.storage.recorder import import_spill
@@ -24,6 +25,7 @@ from app.storage.video_files import remove_files
 class ExportFormat(StrEnum):
     PARQUET = "parquet"
     MCAP = "mcap"
+    LEROBOT = "lerobot"
 
 
 def export(
@@ -34,17 +36,23 @@ def export(
     ],
     format: Annotated[
         ExportFormat,
-        typer.Option(help="parquet: a dataset for `gyre import`; mcap: one run for Foxglove."),
+        typer.Option(
+            help="parquet: a dataset for `gyre import`; mcap: one run for Foxglove; lerobot: "
+            "the runs as a LeRobot dataset (docs/lerobot.md)."
+        ),
     ] = ExportFormat.PARQUET,
     db: DbOption = None,
     video_dir: VideoDirOption = None,
 ) -> None:
     """Write runs as a dataset (transitions.parquet, frames.parquet, their videos and
-    manifest.json), or one run as an MCAP file (docs/foxglove.md)."""
+    manifest.json), one run as an MCAP file (docs/foxglove.md), or runs as a LeRobot dataset."""
     run_ids = parse_ids(runs, "--runs", MAX_ID)
     source = database(db, video_dir)
     if format is ExportFormat.MCAP:
         _export_mcap(run_ids, out, source)
+        return
+    if format is ExportFormat.LEROBOT:
+        _export_lerobot(run_ids, out, source)
         return
     with session_factory(source).begin() as session:
         try:
@@ -74,6 +82,19 @@ def _export_mcap(run_ids: list[int], out: Path, source: Database) -> None:
             raise typer.Exit(1) from None
     counts = ", ".join(f"{n} {topic}" for topic, n in written.messages.items())
     typer.echo(f"run {run_ids[0]} ({counts}) → {out}")
+
+
+def _export_lerobot(run_ids: list[int], out: Path, source: Database) -> None:
+    with session_factory(source)() as session:
+        try:
+            written = export_lerobot(session, run_ids, out, source.video_dir)
+        except DatasetError as error:
+            typer.echo(f"export failed: {error}", err=True)
+            raise typer.Exit(1) from None
+    typer.echo(
+        f"{written.episodes} episodes ({written.frames} frames, tasks: "
+        f"{'; '.join(written.tasks)}) → {out}"
+    )
 
 
 def import_(

@@ -245,7 +245,7 @@ def export_dataset(
         raise RunsNotFound(f"runs {missing} not found")
     records = [_run_record(run) for run in runs]
     checked = [_checked(RunRecord, record, f"run {record['id']}") for record in records]
-    _make_empty_directory(out)
+    make_empty_directory(out)
     files = {}
     for name, (row_type, schema) in TABLES.items():
         statement = (
@@ -258,7 +258,7 @@ def export_dataset(
             for row in session.scalars(statement)
         ]
         path = out / f"{name}.parquet"
-        with _create(path) as handle:
+        with create_file(path) as handle:
             pq.write_table(pa.Table.from_pylist(rows, schema=schema), handle)
         files[name] = {"path": path.name, "rows": len(rows), "sha256": _sha256(path)}
     files["videos"] = [] if video_dir is None else _export_videos(session, runs, out, video_dir)
@@ -274,7 +274,7 @@ def export_dataset(
     }
     tables = {name: files[name]["sha256"] for name in TABLES}
     manifest["dataset_id"] = _dataset_id(checked, tables, files["videos"])
-    with _create(out / MANIFEST) as handle:
+    with create_file(out / MANIFEST) as handle:
         handle.write(json.dumps(manifest, indent=2).encode())
     return manifest
 
@@ -291,7 +291,7 @@ def _export_videos(
             continue
         if video.path not in copied:
             target = out / f"video-run-{run.id}{SUFFIX}"
-            with source.open("rb") as reading, _create(target) as writing:
+            with source.open("rb") as reading, create_file(target) as writing:
                 shutil.copyfileobj(reading, writing)
             copied[video.path] = {"path": target.name, "sha256": _sha256(target)}
         row = {field: getattr(video, field) for field in VIDEO_FIELDS}
@@ -299,7 +299,7 @@ def _export_videos(
     return entries
 
 
-def _make_empty_directory(out: Path) -> None:
+def make_empty_directory(out: Path) -> None:
     """`out` made, or found empty: a link, a file or a directory with files in it is refused."""
     try:
         if out.is_symlink():
@@ -313,7 +313,7 @@ def _make_empty_directory(out: Path) -> None:
         raise DatasetError(f"cannot write into {out}: {error.strerror or error}") from None
 
 
-def _create(path: Path) -> BinaryIO:
+def create_file(path: Path) -> BinaryIO:
     """A new file: never one that exists, nor what a link there points to."""
     try:
         return path.open("xb")

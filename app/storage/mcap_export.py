@@ -14,7 +14,6 @@ first frame; a revolution's messages are at its last frame.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,7 +35,7 @@ from sqlalchemy.orm import Session
 
 from app.storage.models import FrameRow, Run, TransitionRow
 from app.storage.provenance import code_version
-from app.storage.video import read_video
+from app.storage.video import ImagesAtPts, read_video
 from app.storage.video_files import VideoUnavailable, run_video
 from hardware.secrets import redact, redact_json
 
@@ -129,7 +128,7 @@ def export_mcap(session: Session, run_id: int, out: Path, video_dir: Path) -> Mc
         }
         camera = CompressedImageChannel(CAMERA_TOPIC, context=context)
         annotations = ImageAnnotationsChannel(ANNOTATIONS_TOPIC, context=context)
-        images = _Images(session, run_id, video_dir)
+        images = _images(session, run_id, video_dir)
         for number, frame in enumerate(frames):
             time_ns = clock.ns(frame.t)
             if (image := images.at(frame.video_pts)) is not None:
@@ -187,25 +186,13 @@ def _log_revolution(
     )
 
 
-class _Images:
-    """The run's video read along with its frame rows (both in order): the image at a pts."""
-
-    def __init__(self, session: Session, run_id: int, video_dir: Path) -> None:
-        try:
-            video, path = run_video(session, run_id, video_dir)
-        except VideoUnavailable:
-            self._frames: Iterator[tuple[int, np.ndarray]] = iter(())
-        else:
-            self._frames = read_video(path, video.frame_period_s)
-        self._next = next(self._frames, None)
-
-    def at(self, pts: int | None) -> np.ndarray | None:
-        """The image at `pts` (None: not in the video); frames before it are passed over."""
-        if pts is None:
-            return None
-        while self._next is not None and self._next[0] < pts:
-            self._next = next(self._frames, None)
-        return self._next[1] if self._next is not None and self._next[0] == pts else None
+def _images(session: Session, run_id: int, video_dir: Path) -> ImagesAtPts:
+    """The run's video's images by pts; none when the video is not here."""
+    try:
+        video, path = run_video(session, run_id, video_dir)
+    except VideoUnavailable:
+        return ImagesAtPts(iter(()))
+    return ImagesAtPts(read_video(path, video.frame_period_s))
 
 
 def _jpeg(image: np.ndarray, time_ns: int) -> CompressedImage:

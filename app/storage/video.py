@@ -150,6 +150,23 @@ def read_video(path: Path, frame_period_s: float) -> Iterator[tuple[int, np.ndar
             )
 
 
+class ImagesAtPts:
+    """A video's frames (`read_video`) read along with rows that name them by pts, both in
+    order: the image at each row's pts."""
+
+    def __init__(self, frames: Iterator[tuple[int, np.ndarray]]) -> None:
+        self._frames = frames
+        self._next = next(self._frames, None)
+
+    def at(self, pts: int | None) -> np.ndarray | None:
+        """The image at `pts` (None: not in the video); frames before it are passed over."""
+        if pts is None:
+            return None
+        while self._next is not None and self._next[0] < pts:
+            self._next = next(self._frames, None)
+        return self._next[1] if self._next is not None and self._next[0] == pts else None
+
+
 def probe_video(path: Path) -> None:
     """VideoError unless the file is an MP4 holding an H.264 video stream (as Gyre writes)."""
     with av.open(str(path), format="mp4") as container:

@@ -1,0 +1,380 @@
+"""Runs as a LeRobot dataset (the layout LeRobot's `LeRobotDataset` reads, codebase v3.0), for
+the robot-learning tools that read one: each run an episode, each frame row a frame with its
+camera image, what the camera measured as the state and the servo targets as the action.
+
+    meta/info.json                            fps, features, path templates, totals
+    meta/stats.json                           each feature's min, max, mean, std and count
+    meta/tasks.parquet                        the tasks (a run's kind and schedule) by text
+    meta/episodes/chunk-000/file-000.parquet  per episode: its length, where its rows and video are
+    data/chunk-CCC/file-FFF.parquet           an episode's frames, one file per episode
+    videos/observation.images.camera/chunk-CCC/file-FFF.mp4   its video, one file per episode
+
+Where it parts from what LeRobot's own recorder writes, and why:
+- `fps` is the loop's rate, 1 / frame period: 11.11 for the paper's 90 ms, where LeRobot's
+  recorder writes an integer. A reader's 1 / fps is then the period the frames were taken at.
+- A frame's `timestamp` is its place in the episode, frame_index · period, which LeRobot matches
+  against the video; the camera's own clock is `observation.camera_time_s`.
+- The video is Gyre's own H.264 in 4:4:4 (`app.storage.video`: the vision classifies pixels by
+  colour), re-encoded so that frame k is at k periods; LeRobot's default is AV1 in 4:2:0.
+- No per-episode statistics: only the dataset's, in meta/stats.json.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from app.storage.datasets import DatasetError, RunsNotFound, create_file, make_empty_directory
+from app.storage.models import FrameRow, Run, VideoRow
+from app.storage.video import ImagesAtPts, VideoWriter, read_video
+from app.storage.video_files import VideoUnavailable, run_video
+
+CODEBASE_VERSION = "v3.0"
+ROBOT_TYPE = "gyre_ball_swing"
+CAMERA = "observation.images.camera"
+CHUNKS_SIZE = 1000  # files per chunk directory, as LeRobot's
+DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+EPISODES_PATH = "meta/episodes/chunk-000/file-000.parquet"
+TASKS_PATH = "meta/tasks.parquet"
+STATE_NAMES = ["h_px", "ball_x_px", "ball_y_px", "patch_x_px", "patch_y_px"]
+ACTION_NAMES = ["target_1_notches", "target_2_notches"]
+# The frame columns besides the image: LeRobot's feature description of each, and its Arrow type
+# (a feature of shape [1] is a plain column, a longer one a fixed-size list).
+COLUMNS: dict[str, tuple[dict[str, Any], pa.DataType]] = {
+    "observation.state": (
+        {"dtype": "float32", "shape": [len(STATE_NAMES)], "names": STATE_NAMES},
+        pa.list_(pa.float32(), len(STATE_NAMES)),
+    ),
+    "observation.detected": (
+        {"dtype": "bool", "shape": [1], "names": None},
+        pa.bool_(),
+    ),
+    "observation.camera_time_s": (
+        {"dtype": "float64", "shape": [1], "names": None},
+        pa.float64(),
+    ),
+    "action": (
+        {"dtype": "float32", "shape": [len(ACTION_NAMES)], "names": ACTION_NAMES},
+        pa.list_(pa.float32(), len(ACTION_NAMES)),
+    ),
+    "revolution": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
+    "timestamp": ({"dtype": "float32", "shape": [1], "names": None}, pa.float32()),
+    "frame_index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
+    "episode_index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
+    "index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
+    "task_index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
+}
+FRAME_SCHEMA = pa.schema([(name, arrow) for name, (_, arrow) in COLUMNS.items()])
+# pandas' own description of a table indexed by its `task` column (the metadata pandas writes
+# and reads back as the index): LeRobot reads tasks.parquet with pandas and looks tasks up by it.
+TASKS_PANDAS_METADATA = {
+    "index_columns": ["task"],
+    "column_indexes": [],
+    "columns": [
+        {
+            "name": "task_index",
+            "field_name": "task_index",
+            "pandas_type": "int64",
+            "numpy_type": "int64",
+            "metadata": None,
+        },
+        {
+            "name": "task",
+            "field_name": "task",
+            "pandas_type": "unicode",
+            "numpy_type": "object",
+            "metadata": None,
+        },
+    ],
+}
+
+
+@dataclass(frozen=True)
+class LeRobotExport:
+    """What was written."""
+
+    episodes: int
+    frames: int
+    tasks: list[str]
+
+
+@dataclass(frozen=True)
+class _Episode:
+    run: Run
+    frames: list[FrameRow]
+    video: VideoRow
+    video_file: Path
+    task: str
+
+
+def export_lerobot(
+    session: Session, run_ids: Sequence[int], out: Path, video_dir: Path
+) -> LeRobotExport:
+    """Write the runs, in id order, as a LeRobot dataset into `out`, a new or empty directory.
+
+    DatasetError (RunsNotFound for unknown ids) before anything is written for a run with no
+    frame, without its complete video here, or of another frame period or camera size than the
+    first; while writing, for a frame its video file lacks. If writing fails, what was written
+    goes."""
+    runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
+    missing = sorted(set(run_ids) - {run.id for run in runs})
+    if missing:
+        raise RunsNotFound(f"runs {missing} not found")
+    episodes = [_episode(session, run, video_dir) for run in runs]
+    period_s, width, height = _common_camera(episodes)
+    tasks = sorted({episode.task for episode in episodes})
+    make_empty_directory(out)
+    with _emptied_on_failure(out):
+        stats = _Stats()
+        first_index = 0
+        entries = []
+        for number, episode in enumerate(episodes):
+            rows = _frame_rows(episode, number, first_index, period_s, tasks.index(episode.task))
+            _write_table(out / _path(DATA_PATH, number), pa.Table.from_pylist(rows, FRAME_SCHEMA))
+            stats.add_rows(rows)
+            _write_video(episode, out / _path(VIDEO_PATH, number), period_s, stats)
+            entries.append(_entry(episode, number, first_index, period_s))
+            first_index += len(episode.frames)
+        _write_table(out / EPISODES_PATH, pa.Table.from_pylist(entries))
+        _write_tasks(out / TASKS_PATH, tasks)
+        _write_json(out / "meta/stats.json", stats.result())
+        info = _info(len(episodes), first_index, len(tasks), period_s, width, height)
+        _write_json(out / "meta/info.json", info)
+    return LeRobotExport(len(episodes), first_index, tasks)
+
+
+def _episode(session: Session, run: Run, video_dir: Path) -> _Episode:
+    frames = list(
+        session.scalars(select(FrameRow).where(FrameRow.run_id == run.id).order_by(FrameRow.index))
+    )
+    if not frames:
+        raise DatasetError(f"run {run.id} has no frames (pruned?): an episode needs them")
+    try:
+        video, path = run_video(session, run.id, video_dir)
+    except VideoUnavailable as error:
+        raise DatasetError(f"{error}; a LeRobot episode needs every frame's image") from None
+    without = sum(frame.video_pts is None for frame in frames)
+    if video.status != "complete" or without:
+        raise DatasetError(
+            f"run {run.id}'s video is {video.status}, without the images of {without} of its "
+            f"{len(frames)} frames; a LeRobot episode needs every frame's image"
+        )
+    task = run.kind if run.schedule is None else f"{run.kind}: {run.schedule}"
+    return _Episode(run, frames, video, path, task)
+
+
+def _common_camera(episodes: list[_Episode]) -> tuple[float, int, int]:
+    """The frame period and image size all the episodes share (LeRobot's are the dataset's)."""
+    cameras = {(e.video.frame_period_s, e.video.width_px, e.video.height_px) for e in episodes}
+    if len(cameras) != 1:
+        shown = {
+            e.run.id: (e.video.frame_period_s, e.video.width_px, e.video.height_px)
+            for e in episodes
+        }
+        raise DatasetError(
+            f"the runs' frame periods (s) and image sizes differ, {shown}; a LeRobot dataset "
+            "has one: export them apart"
+        )
+    period_s, width, height = cameras.pop()
+    return period_s, int(width), int(height)
+
+
+def _frame_rows(
+    episode: _Episode, number: int, first_index: int, period_s: float, task_index: int
+) -> list[dict[str, Any]]:
+    def number_or_nan(value: float | None) -> float:
+        return np.nan if value is None else value
+
+    return [
+        {
+            "observation.state": [
+                number_or_nan(v)
+                for v in (frame.h, frame.ball_x, frame.ball_y, frame.patch_x, frame.patch_y)
+            ],
+            "observation.detected": frame.ok,
+            "observation.camera_time_s": frame.t,
+            "action": [frame.target_1, frame.target_2],
+            "revolution": frame.revolution,
+            "timestamp": k * period_s,
+            "frame_index": k,
+            "episode_index": number,
+            "index": first_index + k,
+            "task_index": task_index,
+        }
+        for k, frame in enumerate(episode.frames)
+    ]
+
+
+def _write_video(episode: _Episode, path: Path, period_s: float, stats: _Stats) -> None:
+    """The episode's images, frame k at k periods, taken from its run's video by pts."""
+    images = ImagesAtPts(read_video(episode.video_file, episode.video.frame_period_s))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = VideoWriter(path, period_s)
+    try:
+        for k, frame in enumerate(episode.frames):
+            image = images.at(frame.video_pts)
+            if image is None:
+                raise DatasetError(
+                    f"run {episode.run.id}'s video lacks the image of frame {frame.index} "
+                    f"(pts {frame.video_pts}); a LeRobot episode needs every frame's image"
+                )
+            writer.write(image, k)
+            stats.add_image(image)
+    except BaseException:
+        writer.abandon()
+        raise
+    writer.close()
+
+
+def _entry(episode: _Episode, number: int, first_index: int, period_s: float) -> dict[str, Any]:
+    """The episode's row of meta/episodes: where its frames and its video are."""
+    chunk, file = divmod(number, CHUNKS_SIZE)
+    length = len(episode.frames)
+    return {
+        "episode_index": number,
+        "tasks": [episode.task],
+        "length": length,
+        "data/chunk_index": chunk,
+        "data/file_index": file,
+        "dataset_from_index": first_index,
+        "dataset_to_index": first_index + length,
+        f"videos/{CAMERA}/chunk_index": chunk,
+        f"videos/{CAMERA}/file_index": file,
+        f"videos/{CAMERA}/from_timestamp": 0.0,
+        f"videos/{CAMERA}/to_timestamp": length * period_s,
+        "meta/episodes/chunk_index": 0,
+        "meta/episodes/file_index": 0,
+        "gyre/run_id": episode.run.id,
+        "gyre/rig": episode.run.rig,
+    }
+
+
+def _info(
+    episodes: int, frames: int, tasks: int, period_s: float, width: int, height: int
+) -> dict[str, Any]:
+    fps = 1 / period_s
+    camera = {
+        "dtype": "video",
+        "shape": [height, width, 3],
+        "names": ["height", "width", "channels"],
+        "info": {
+            "video.height": height,
+            "video.width": width,
+            "video.codec": "h264",
+            "video.pix_fmt": "yuv444p",
+            "video.is_depth_map": False,
+            "video.fps": fps,
+            "video.channels": 3,
+            "has_audio": False,
+        },
+    }
+    return {
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": ROBOT_TYPE,
+        "total_episodes": episodes,
+        "total_frames": frames,
+        "total_tasks": tasks,
+        "chunks_size": CHUNKS_SIZE,
+        "fps": fps,
+        "splits": {"train": f"0:{episodes}"},
+        "data_path": DATA_PATH,
+        "video_path": VIDEO_PATH,
+        "features": {CAMERA: camera} | {name: spec for name, (spec, _) in COLUMNS.items()},
+    }
+
+
+class _Stats:
+    """Each feature's min, max, mean, std and count over the dataset's frames (NaN, a value not
+    seen, left out); the image's per channel, RGB scaled to [0, 1], shaped (3, 1, 1) as
+    LeRobot's."""
+
+    def __init__(self) -> None:
+        self._columns: dict[str, list[np.ndarray]] = {name: [] for name in COLUMNS}
+        self._images = 0
+        self._pixels = 0
+        self._sum = np.zeros(3)
+        self._squares = np.zeros(3)
+        self._min = np.full(3, np.inf)
+        self._max = np.full(3, -np.inf)
+
+    def add_rows(self, rows: list[dict[str, Any]]) -> None:
+        for name, values in self._columns.items():
+            column = np.array([row[name] for row in rows], dtype=float)
+            values.append(column.reshape(len(rows), -1))
+
+    def add_image(self, bgr: np.ndarray) -> None:
+        rgb = bgr[..., ::-1].reshape(-1, 3) / 255.0
+        self._images += 1
+        self._pixels += len(rgb)
+        self._sum += rgb.sum(axis=0)
+        self._squares += (rgb**2).sum(axis=0)
+        self._min = np.minimum(self._min, rgb.min(axis=0))
+        self._max = np.maximum(self._max, rgb.max(axis=0))
+
+    def result(self) -> dict[str, dict[str, list[Any]]]:
+        stats = {name: _column_stats(np.vstack(parts)) for name, parts in self._columns.items()}
+        mean = self._sum / self._pixels
+        std = np.sqrt(np.maximum(self._squares / self._pixels - mean**2, 0.0))
+        channels = {"min": self._min, "max": self._max, "mean": mean, "std": std}
+        stats[CAMERA] = {key: v.reshape(3, 1, 1).tolist() for key, v in channels.items()}
+        stats[CAMERA]["count"] = [self._images]
+        return stats
+
+
+def _column_stats(values: np.ndarray) -> dict[str, list[Any]]:
+    """Per dimension over the values seen (not NaN); None where none was."""
+    seen = [column[~np.isnan(column)] for column in values.T]
+    return {
+        name: [None if not len(v) else float(reduce(v)) for v in seen]
+        for name, reduce in (("min", np.min), ("max", np.max), ("mean", np.mean), ("std", np.std))
+    } | {"count": [len(v) for v in seen]}
+
+
+def _path(template: str, number: int) -> str:
+    chunk, file = divmod(number, CHUNKS_SIZE)
+    return template.format(video_key=CAMERA, chunk_index=chunk, file_index=file)
+
+
+def _write_table(path: Path, table: pa.Table) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with create_file(path) as handle:
+        pq.write_table(table, handle)
+
+
+def _write_tasks(path: Path, tasks: list[str]) -> None:
+    table = pa.table({"task_index": list(range(len(tasks))), "task": tasks})
+    metadata = {b"pandas": json.dumps(TASKS_PANDAS_METADATA).encode()}
+    _write_table(path, table.replace_schema_metadata(metadata))
+
+
+def _write_json(path: Path, value: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with create_file(path) as handle:
+        handle.write(json.dumps(value, indent=2).encode())
+
+
+@contextmanager
+def _emptied_on_failure(out: Path) -> Iterator[None]:
+    """`out` (found empty) emptied again if the block fails: a part of a dataset would read as
+    the whole."""
+    try:
+        yield
+    except BaseException:
+        for child in out.iterdir():
+            if child.is_dir() and not child.is_symlink():
+                shutil.rmtree(child, ignore_errors=True)
+            else:
+                child.unlink(missing_ok=True)
+        raise

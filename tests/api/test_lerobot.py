@@ -1,0 +1,153 @@
+"""Runs exported as a LeRobot dataset (`gyre export --format lerobot`) and read back as LeRobot's
+description of its v3.0 layout says a reader finds them: info.json's path templates lead to each
+episode's rows and video, the rows' indices and timestamps line up with the video's frames, the
+tasks are found by their index, and the statistics are the rows'."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import av
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+from fastapi.testclient import TestClient
+from typer.testing import CliRunner
+
+from app.cli import cli
+from app.storage import lerobot_export
+from app.vision.detect import detect
+from app.vision.thresholds import VisionThresholds
+from tests.api.utils import explore
+from tests.video_frames import H_LOSS_PX, all_items, finished_video, is_tie
+
+pytestmark = pytest.mark.video  # the test's servers keep their videos
+
+CAMERA = "observation.images.camera"
+# LeRobot's own check that a frame's timestamp is where the video has it (tolerance_s).
+TOLERANCE_S = 1e-4
+DEFAULT_FEATURES = ("timestamp", "frame_index", "episode_index", "index", "task_index")
+
+
+def export(client: TestClient, run_ids: list[int], out: Path):
+    url = client.app.state.settings.db_url
+    runs = ",".join(map(str, run_ids))
+    args = ["export", "--format", "lerobot", "--runs", runs, "--out", str(out), "--db", url]
+    return CliRunner().invoke(cli, args)
+
+
+def decoded(path: Path) -> list[tuple[float, np.ndarray]]:
+    """The video's frames as (time in s, BGR image)."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        return [
+            (float(frame.pts * stream.time_base), frame.to_ndarray(format="bgr24"))
+            for frame in container.decode(stream)
+        ]
+
+
+def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
+    client: TestClient, tmp_path: Path
+) -> None:
+    runs = [finished_video(client, explore(client, plan)["id"]) for plan in ("a1*6", "a1*3,a0*3")]
+    out = tmp_path / "lerobot"
+    result = export(client, [run["id"] for run in runs], out)
+    assert result.exit_code == 0, result.output
+    info = json.loads((out / "meta/info.json").read_text())
+    rows_of = {run["id"]: all_items(client, f"/api/runs/{run['id']}/frames") for run in runs}
+    assert info["codebase_version"] == "v3.0"
+    assert (info["total_episodes"], info["total_frames"], info["total_tasks"]) == (
+        2,
+        sum(map(len, rows_of.values())),
+        1,
+    )
+    assert info["fps"] == pytest.approx(1 / 0.09) and info["splits"] == {"train": "0:2"}
+    for name in DEFAULT_FEATURES:
+        assert info["features"][name]["shape"] == [1], name
+    camera = info["features"][CAMERA]
+    assert (camera["dtype"], camera["shape"]) == ("video", [120, 160, 3])
+    tasks = pd.read_parquet(out / "meta/tasks.parquet")  # as LeRobot reads it: by its index
+    episodes = pq.read_table(out / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    assert [episode["gyre/run_id"] for episode in episodes] == [run["id"] for run in runs]
+    thresholds = VisionThresholds.model_validate(runs[0]["provenance"]["thresholds"])
+    for number, (episode, run) in enumerate(zip(episodes, runs, strict=True)):
+        rows = rows_of[run["id"]]
+        where = {
+            "chunk_index": episode["data/chunk_index"],
+            "file_index": episode["data/file_index"],
+        }
+        table = pq.read_table(out / info["data_path"].format(**where))
+        assert table.schema.field("observation.state").type == pa.list_(pa.float32(), 5)
+        frames = table.to_pylist()
+        assert episode["episode_index"] == number and episode["length"] == len(rows)
+        assert [f["index"] for f in frames] == list(
+            range(episode["dataset_from_index"], episode["dataset_to_index"])
+        )
+        assert [f["frame_index"] for f in frames] == list(range(len(rows)))
+        assert {f["episode_index"] for f in frames} == {number}
+        assert all(
+            abs(f["timestamp"] - k / info["fps"]) <= TOLERANCE_S for k, f in enumerate(frames)
+        )
+        assert {tasks.iloc[f["task_index"]].name for f in frames} == set(episode["tasks"])
+        for frame, row in zip(frames, rows, strict=True):
+            h = frame["observation.state"][0]
+            assert math.isnan(h) if row["h"] is None else h == pytest.approx(row["h"], abs=1e-4)
+            assert frame["action"] == row["targets"] and frame["observation.detected"] == row["ok"]
+            assert frame["observation.camera_time_s"] == row["t"]
+        video = out / info["video_path"].format(
+            video_key=CAMERA,
+            chunk_index=episode[f"videos/{CAMERA}/chunk_index"],
+            file_index=episode[f"videos/{CAMERA}/file_index"],
+        )
+        images = decoded(video)
+        assert len(images) == len(rows)
+        start = episode[f"videos/{CAMERA}/from_timestamp"]
+        for (time_s, image), frame, row in zip(images, frames, rows, strict=True):
+            assert abs(time_s - (start + frame["timestamp"])) <= TOLERANCE_S
+            seen = detect(image, thresholds)  # the image is the one the loop saw at that frame
+            if not is_tie(image, thresholds):
+                assert seen.ok == row["ok"], row
+                if seen.ok:
+                    assert abs(seen.h_px - row["h"]) <= H_LOSS_PX, row
+    stats = json.loads((out / "meta/stats.json").read_text())
+    every_h = [row["h"] for rows in rows_of.values() for row in rows if row["h"] is not None]
+    assert stats["observation.state"]["mean"][0] == pytest.approx(np.mean(every_h), abs=1e-4)
+    assert stats["observation.state"]["count"][0] == len(every_h)
+    assert stats["index"]["max"] == [info["total_frames"] - 1]
+    assert np.array(stats[CAMERA]["mean"]).shape == (3, 1, 1)
+    assert 0 <= np.min(stats[CAMERA]["min"]) <= np.max(stats[CAMERA]["max"]) <= 1
+
+
+def test_a_run_without_its_video_is_refused_naming_it_and_a_failed_export_leaves_nothing(
+    client: TestClient, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = finished_video(client, explore(client, "a1*2")["id"])
+    other = finished_video(client, explore(client, "a1*2")["id"])
+    out = tmp_path / "lerobot"
+    missing = export(client, [run["id"], 999], out)
+    assert missing.exit_code == 1 and "runs [999] not found" in missing.output
+    assert not out.exists()
+
+    def broken(*_: object) -> None:
+        raise lerobot_export.DatasetError("the disk is full")
+
+    with monkeypatch.context() as patch:  # writing the first video fails
+        patch.setattr(lerobot_export._Stats, "add_image", broken)
+        failed = export(client, [run["id"], other["id"]], out)
+    assert failed.exit_code == 1 and "the disk is full" in failed.output
+    assert list(out.iterdir()) == []
+    assert export(client, [run["id"], other["id"]], out).exit_code == 0
+    again = export(client, [run["id"]], out)
+    assert again.exit_code == 1 and "is not empty" in again.output
+
+    video_dir = client.app.state.settings.video_dir
+    for file in video_dir.rglob("*.mp4"):
+        file.unlink()
+    gone = export(client, [run["id"]], tmp_path / "without")
+    assert gone.exit_code == 1, gone.output
+    assert f"run {run['id']}'s video" in gone.output and "every frame's image" in gone.output
+    assert not (tmp_path / "without").exists()
