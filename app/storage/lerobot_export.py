@@ -13,7 +13,8 @@ Where it parts from what LeRobot's own recorder writes, and why:
 - `fps` is the loop's rate, 1 / frame period: 11.11 for the paper's 90 ms, where LeRobot's
   recorder writes an integer. A reader's 1 / fps is then the period the frames were taken at.
 - A frame's `timestamp` is its place in the episode, frame_index · period, which LeRobot matches
-  against the video; the camera's own clock is `observation.camera_time_s`.
+  against the video; the camera's own clock is `observation.camera_time_s`. It is float64, not
+  float32: a run may be hours long.
 - The video is Gyre's own H.264 in 4:4:4 (`app.storage.video`: the vision classifies pixels by
   colour), re-encoded so that frame k is at k periods; LeRobot's default is AV1 in 4:2:0.
 - No per-episode statistics: only the dataset's, in meta/stats.json.
@@ -70,7 +71,9 @@ COLUMNS: dict[str, tuple[dict[str, Any], pa.DataType]] = {
         pa.list_(pa.float32(), len(ACTION_NAMES)),
     ),
     "revolution": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
-    "timestamp": ({"dtype": "float32", "shape": [1], "names": None}, pa.float32()),
+    # float64: a float32 second (LeRobot's recorder's) is coarser than LeRobot's 1e-4 s tolerance
+    # after about half an hour, and a run may be hours long.
+    "timestamp": ({"dtype": "float64", "shape": [1], "names": None}, pa.float64()),
     "frame_index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
     "episode_index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
     "index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),

@@ -82,6 +82,7 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
         }
         table = pq.read_table(out / info["data_path"].format(**where))
         assert table.schema.field("observation.state").type == pa.list_(pa.float32(), 5)
+        assert table.schema.field("timestamp").type == pa.float64()
         frames = table.to_pylist()
         assert episode["episode_index"] == number and episode["length"] == len(rows)
         assert [f["index"] for f in frames] == list(
