@@ -87,6 +87,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/service_timing.py --video both --sim-speed 20 --clients 0 --mjpeg 0 \
 		--pollers 1 --poll-hz 1 --duration 20 --rounds 24
 	$(BIN)/python benchmarks/db_growth.py
+	$(BIN)/python benchmarks/export_speed.py
 	$(BIN)/python benchmarks/video_codecs.py
 	$(BIN)/python benchmarks/fit_scale.py
 	if [ -n "$$GYRE_BENCH_POSTGRES_URL" ]; then \

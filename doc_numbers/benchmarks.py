@@ -314,6 +314,18 @@ def db_growth(path: Path) -> str:
     )
 
 
+@renderer("bench.export_speed")
+def export_speed(path: Path) -> str:
+    """What exporting the paper's exploration costs in each format (export_speed)."""
+    r = load(path)["export_speed"]
+    names = {"lerobot": "as LeRobot", "mcap": "as MCAP", "parquet": "as Gyre's dataset"}
+    return f"{r['frames']:,} frames: " + ", ".join(
+        f"{names[name]} {r[name]['wall_s']:.1f} s ({r[name]['ms_per_frame']:.2f} ms a frame, "
+        f"{r[name]['mb']:.0f} MB)"
+        for name in names
+    )
+
+
 @renderer("bench.video_growth")
 def video_growth(path: Path) -> str:
     """The video's bytes per frame and per hour (db_growth), and at a USB camera's 640 × 480

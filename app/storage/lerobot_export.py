@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -301,16 +302,16 @@ def _info(
 class _Stats:
     """Each feature's min, max, mean, std and count over the dataset's frames (NaN, a value not
     seen, left out); the image's per channel, RGB scaled to [0, 1], shaped (3, 1, 1) as
-    LeRobot's."""
+    LeRobot's. The image's are OpenCV's per-image reductions, combined: numpy's over the pixels
+    cost 2 ms a frame, more than the frame's encoding."""
 
     def __init__(self) -> None:
         self._columns: dict[str, list[np.ndarray]] = {name: [] for name in COLUMNS}
         self._images = 0
-        self._pixels = 0
-        self._sum = np.zeros(3)
-        self._squares = np.zeros(3)
-        self._min = np.full(3, np.inf)
-        self._max = np.full(3, -np.inf)
+        self._sum = np.zeros(3)  # of the images' means, BGR, in [0, 255]
+        self._squares = np.zeros(3)  # of their mean squares
+        self._min = np.full(3, 255.0)
+        self._max = np.zeros(3)
 
     def add_rows(self, rows: list[dict[str, Any]]) -> None:
         for name, values in self._columns.items():
@@ -318,20 +319,23 @@ class _Stats:
             values.append(column.reshape(len(rows), -1))
 
     def add_image(self, bgr: np.ndarray) -> None:
-        rgb = bgr[..., ::-1].reshape(-1, 3) / 255.0
+        mean, std = (v.ravel() for v in cv2.meanStdDev(bgr))
         self._images += 1
-        self._pixels += len(rgb)
-        self._sum += rgb.sum(axis=0)
-        self._squares += (rgb**2).sum(axis=0)
-        self._min = np.minimum(self._min, rgb.min(axis=0))
-        self._max = np.maximum(self._max, rgb.max(axis=0))
+        self._sum += mean
+        self._squares += std**2 + mean**2
+        for channel, plane in enumerate(cv2.split(bgr)):
+            low, high, _, _ = cv2.minMaxLoc(plane)
+            self._min[channel] = min(self._min[channel], low)
+            self._max[channel] = max(self._max[channel], high)
 
     def result(self) -> dict[str, dict[str, list[Any]]]:
         stats = {name: _column_stats(np.vstack(parts)) for name, parts in self._columns.items()}
-        mean = self._sum / self._pixels
-        std = np.sqrt(np.maximum(self._squares / self._pixels - mean**2, 0.0))
+        mean = self._sum / self._images
+        std = np.sqrt(np.maximum(self._squares / self._images - mean**2, 0.0))
         channels = {"min": self._min, "max": self._max, "mean": mean, "std": std}
-        stats[CAMERA] = {key: v.reshape(3, 1, 1).tolist() for key, v in channels.items()}
+        stats[CAMERA] = {  # BGR → RGB, [0, 255] → [0, 1]
+            key: (v[::-1] / 255).reshape(3, 1, 1).tolist() for key, v in channels.items()
+        }
         stats[CAMERA]["count"] = [self._images]
         return stats
 

@@ -74,6 +74,7 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
     episodes = pq.read_table(out / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
     assert [episode["gyre/run_id"] for episode in episodes] == [run["id"] for run in runs]
     thresholds = VisionThresholds.model_validate(runs[0]["provenance"]["thresholds"])
+    pixels = []  # every frame's image, RGB in [0, 1]
     for number, (episode, run) in enumerate(zip(episodes, runs, strict=True)):
         rows = rows_of[run["id"]]
         where = {
@@ -106,6 +107,7 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
         )
         images = decoded(video)
         assert len(images) == len(rows)
+        pixels += [image[..., ::-1].reshape(-1, 3) / 255 for _, image in images]
         start = episode[f"videos/{CAMERA}/from_timestamp"]
         for (time_s, image), frame, row in zip(images, frames, rows, strict=True):
             assert abs(time_s - (start + frame["timestamp"])) <= TOLERANCE_S
@@ -119,8 +121,13 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
     assert stats["observation.state"]["mean"][0] == pytest.approx(np.mean(every_h), abs=1e-4)
     assert stats["observation.state"]["count"][0] == len(every_h)
     assert stats["index"]["max"] == [info["total_frames"] - 1]
-    assert np.array(stats[CAMERA]["mean"]).shape == (3, 1, 1)
-    assert 0 <= np.min(stats[CAMERA]["min"]) <= np.max(stats[CAMERA]["max"]) <= 1
+    every_pixel = np.vstack(pixels)  # the images' statistics, within the codec's loss
+    camera = {key: np.array(value) for key, value in stats[CAMERA].items()}
+    assert camera["mean"].shape == (3, 1, 1) and camera["count"] == [info["total_frames"]]
+    assert camera["mean"].ravel() == pytest.approx(every_pixel.mean(axis=0), abs=0.005)
+    assert camera["std"].ravel() == pytest.approx(every_pixel.std(axis=0), abs=0.005)
+    assert camera["min"].ravel() == pytest.approx(every_pixel.min(axis=0), abs=0.05)
+    assert camera["max"].ravel() == pytest.approx(every_pixel.max(axis=0), abs=0.05)
 
 
 def test_a_run_without_its_video_is_refused_naming_it_and_a_failed_export_leaves_nothing(
