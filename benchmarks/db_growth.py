@@ -43,11 +43,11 @@ def finished_video(client: TestClient, run_id: int) -> dict:
         time.sleep(0.2)
 
 
-def main() -> dict[str, float]:
-    directory = Path(tempfile.mkdtemp(prefix="gyre-growth-"))
-    path = directory / "gyre.db"
+def recording_server(directory: Path) -> tuple[Settings, TestClient]:
+    """The server's settings on a fresh SQLite file in `directory` (its videos beside it), and a
+    client of it signed in, to enter."""
     settings = Settings(
-        db_url=f"sqlite:///{path}",
+        db_url=f"sqlite:///{directory / 'gyre.db'}",
         sim_speed=SIM_SPEED,
         video_dir=directory / "videos",
         token=TOKEN,
@@ -55,7 +55,14 @@ def main() -> dict[str, float]:
         fit_warm_up=False,
     )
     headers = {"Authorization": f"Bearer {TOKEN}"}
-    with TestClient(create_app(settings), base_url="http://127.0.0.1", headers=headers) as client:
+    return settings, TestClient(create_app(settings), base_url="http://127.0.0.1", headers=headers)
+
+
+def main() -> dict[str, float]:
+    directory = Path(tempfile.mkdtemp(prefix="gyre-growth-"))
+    path = directory / "gyre.db"
+    _, server = recording_server(directory)
+    with server as client:
         empty = database_bytes(path)
         body = {"schedule": "random", "revolutions": REVOLUTIONS, "p_a1": 0.5}
         run_id = client.post("/api/runs/exploration", json=body).json()["id"]

@@ -14,13 +14,11 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from db_growth import SIM_SPEED, TOKEN, finished_video  # sibling scripts, run from benchmarks/
-from fastapi.testclient import TestClient
+from db_growth import finished_video, recording_server  # sibling scripts, run from benchmarks/
 from results import record
 from sqlalchemy.orm import Session
 
 from app.config import Settings
-from app.main import create_app
 from app.storage.datasets import export_dataset
 from app.storage.db import make_engine, make_session_factory
 from app.storage.lerobot_export import export_lerobot
@@ -36,16 +34,8 @@ FORMATS: dict[str, Export] = {
 
 def recorded_run(directory: Path) -> tuple[Settings, int, int]:
     """A fresh database holding the paper's exploration and its video; (settings, run, frames)."""
-    settings = Settings(
-        db_url=f"sqlite:///{directory / 'gyre.db'}",
-        sim_speed=SIM_SPEED,
-        video_dir=directory / "videos",
-        token=TOKEN,
-        frontend_dir=directory / "none",
-        fit_warm_up=False,
-    )
-    headers = {"Authorization": f"Bearer {TOKEN}"}
-    with TestClient(create_app(settings), base_url="http://127.0.0.1", headers=headers) as client:
+    settings, server = recording_server(directory)
+    with server as client:
         body = {"schedule": "paper", "runs": 2}
         run_id = client.post("/api/runs/exploration", json=body).json()["id"]
         video = finished_video(client, run_id)
