@@ -7,7 +7,7 @@ camera image, what the camera measured as the state and the servo targets as the
     meta/tasks.parquet                        the tasks (a run's kind and schedule) by text
     meta/episodes/chunk-000/file-000.parquet  per episode: its length, where its rows and video are
     data/chunk-CCC/file-FFF.parquet           an episode's frames, one file per episode
-    videos/observation.images.camera/chunk-CCC/file-FFF.mp4   its video, one file per episode
+    videos/observation.images.camera/chunk-CCC/file-FFF.mp4   the runs' videos, as recorded
 
 Where it parts from what LeRobot's own recorder writes, and why:
 - `fps` is the loop's rate, 1 / frame period: 11.11 for the paper's 90 ms, where LeRobot's
@@ -15,8 +15,10 @@ Where it parts from what LeRobot's own recorder writes, and why:
 - A frame's `timestamp` is its place in the episode, frame_index · period, which LeRobot matches
   against the video; the camera's own clock is `observation.camera_time_s`. It is float64, not
   float32: a run may be hours long.
-- The video is Gyre's own H.264 in 4:4:4 (`app.storage.video`: the vision classifies pixels by
-  colour), re-encoded so that frame k is at k periods; LeRobot's default is AV1 in 4:2:0.
+- The video is Gyre's own file, copied as recorded: H.264 in 4:4:4 (`app.storage.video`: the
+  vision classifies pixels by colour), where LeRobot's default is AV1 in 4:2:0. An episode is the
+  stretch of it from its first frame (`from_timestamp`), after the revolutions that led to its
+  first transition; a second encoding would move some frames' H by a pixel.
 - No per-episode statistics: only the dataset's, in meta/stats.json.
 """
 
@@ -39,7 +41,7 @@ from sqlalchemy.orm import Session
 
 from app.storage.datasets import DatasetError, RunsNotFound, create_file, make_empty_directory
 from app.storage.models import FrameRow, Run, VideoRow
-from app.storage.video import ImagesAtPts, VideoWriter, read_video
+from app.storage.video import ImagesAtPts, VideoError, read_video
 from app.storage.video_files import VideoUnavailable, run_video
 
 CODEBASE_VERSION = "v3.0"
@@ -130,8 +132,8 @@ def export_lerobot(
 
     DatasetError (RunsNotFound for unknown ids) before anything is written for a run with no
     frame, without its complete video here, or of another frame period or camera size than the
-    first; while writing, for a frame its video file lacks. If writing fails, what was written
-    goes."""
+    first; while writing, for a video file that cannot be read or lacks a frame's image. If
+    writing fails, what was written goes."""
     runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
     missing = sorted(set(run_ids) - {run.id for run in runs})
     if missing:
@@ -144,12 +146,17 @@ def export_lerobot(
         stats = _Stats()
         first_index = 0
         entries = []
+        video_files: dict[str, int] = {}  # a run's video file → its number here
         for number, episode in enumerate(episodes):
             rows = _frame_rows(episode, number, first_index, period_s, tasks.index(episode.task))
             _write_table(out / _path(DATA_PATH, number), pa.Table.from_pylist(rows, FRAME_SCHEMA))
             stats.add_rows(rows)
-            _write_video(episode, out / _path(VIDEO_PATH, number), period_s, stats)
-            entries.append(_entry(episode, number, first_index, period_s))
+            _add_images(episode, stats)
+            if episode.video.path not in video_files:
+                video_files[episode.video.path] = len(video_files)
+                _copy(episode.video_file, out / _path(VIDEO_PATH, video_files[episode.video.path]))
+            video_file = video_files[episode.video.path]
+            entries.append(_entry(episode, number, first_index, video_file, period_s))
             first_index += len(episode.frames)
         _write_table(out / EPISODES_PATH, pa.Table.from_pylist(entries))
         _write_tasks(out / TASKS_PATH, tasks)
@@ -174,6 +181,12 @@ def _episode(session: Session, run: Run, video_dir: Path) -> _Episode:
         raise DatasetError(
             f"run {run.id}'s video is {video.status}, without the images of {without} of its "
             f"{len(frames)} frames; a LeRobot episode needs every frame's image"
+        )
+    first = frames[0].video_pts
+    if [frame.video_pts for frame in frames] != list(range(first, first + len(frames))):
+        raise DatasetError(
+            f"run {run.id}'s frames are not one after another in its video; a LeRobot episode "
+            "is a stretch of its video"
         )
     task = run.kind if run.schedule is None else f"{run.kind}: {run.schedule}"
     return _Episode(run, frames, video, path, task)
@@ -221,31 +234,38 @@ def _frame_rows(
     ]
 
 
-def _write_video(episode: _Episode, path: Path, period_s: float, stats: _Stats) -> None:
-    """The episode's images, frame k at k periods, taken from its run's video by pts."""
-    images = ImagesAtPts(read_video(episode.video_file, episode.video.frame_period_s))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    writer = VideoWriter(path, period_s)
+def _add_images(episode: _Episode, stats: _Stats) -> None:
+    """The episode's images, each at its frame's pts in the run's video, into the statistics."""
     try:
-        for k, frame in enumerate(episode.frames):
+        images = ImagesAtPts(read_video(episode.video_file, episode.video.frame_period_s))
+        for frame in episode.frames:
             image = images.at(frame.video_pts)
             if image is None:
                 raise DatasetError(
                     f"run {episode.run.id}'s video lacks the image of frame {frame.index} "
                     f"(pts {frame.video_pts}); a LeRobot episode needs every frame's image"
                 )
-            writer.write(image, k)
             stats.add_image(image)
-    except BaseException:
-        writer.abandon()
-        raise
-    writer.close()
+    except VideoError as error:
+        raise DatasetError(f"run {episode.run.id}'s video cannot be read: {error}") from None
 
 
-def _entry(episode: _Episode, number: int, first_index: int, period_s: float) -> dict[str, Any]:
-    """The episode's row of meta/episodes: where its frames and its video are."""
+def _copy(source: Path, target: Path) -> None:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with source.open("rb") as reading, create_file(target) as writing:
+        shutil.copyfileobj(reading, writing)
+
+
+def _entry(
+    episode: _Episode, number: int, first_index: int, video_file: int, period_s: float
+) -> dict[str, Any]:
+    """The episode's row of meta/episodes: where its frames are, and its stretch of its video
+    (file number `video_file`): from its first frame's pts, after the revolutions that led to
+    its first transition."""
     chunk, file = divmod(number, CHUNKS_SIZE)
+    video_chunk, video_file_index = divmod(video_file, CHUNKS_SIZE)
     length = len(episode.frames)
+    start_s = episode.frames[0].video_pts * episode.video.frame_period_s
     return {
         "episode_index": number,
         "tasks": [episode.task],
@@ -254,10 +274,10 @@ def _entry(episode: _Episode, number: int, first_index: int, period_s: float) ->
         "data/file_index": file,
         "dataset_from_index": first_index,
         "dataset_to_index": first_index + length,
-        f"videos/{CAMERA}/chunk_index": chunk,
-        f"videos/{CAMERA}/file_index": file,
-        f"videos/{CAMERA}/from_timestamp": 0.0,
-        f"videos/{CAMERA}/to_timestamp": length * period_s,
+        f"videos/{CAMERA}/chunk_index": video_chunk,
+        f"videos/{CAMERA}/file_index": video_file_index,
+        f"videos/{CAMERA}/from_timestamp": start_s,
+        f"videos/{CAMERA}/to_timestamp": start_s + length * period_s,
         "meta/episodes/chunk_index": 0,
         "meta/episodes/file_index": 0,
         "gyre/run_id": episode.run.id,

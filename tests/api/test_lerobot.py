@@ -20,10 +20,8 @@ from typer.testing import CliRunner
 
 from app.cli import cli
 from app.storage import lerobot_export
-from app.vision.detect import detect
-from app.vision.thresholds import VisionThresholds
 from tests.api.utils import explore
-from tests.video_frames import H_LOSS_PX, all_items, finished_video, is_tie
+from tests.video_frames import all_items, downloaded_frames, finished_video
 
 pytestmark = pytest.mark.video  # the test's servers keep their videos
 
@@ -73,7 +71,6 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
     tasks = pd.read_parquet(out / "meta/tasks.parquet")  # as LeRobot reads it: by its index
     episodes = pq.read_table(out / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
     assert [episode["gyre/run_id"] for episode in episodes] == [run["id"] for run in runs]
-    thresholds = VisionThresholds.model_validate(runs[0]["provenance"]["thresholds"])
     pixels = []  # every frame's image, RGB in [0, 1]
     for number, (episode, run) in enumerate(zip(episodes, runs, strict=True)):
         rows = rows_of[run["id"]]
@@ -106,28 +103,29 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
             file_index=episode[f"videos/{CAMERA}/file_index"],
         )
         images = decoded(video)
-        assert len(images) == len(rows)
-        pixels += [image[..., ::-1].reshape(-1, 3) / 255 for _, image in images]
         start = episode[f"videos/{CAMERA}/from_timestamp"]
-        for (time_s, image), frame, row in zip(images, frames, rows, strict=True):
-            assert abs(time_s - (start + frame["timestamp"])) <= TOLERANCE_S
-            seen = detect(image, thresholds)  # the image is the one the loop saw at that frame
-            if not is_tie(image, thresholds):
-                assert seen.ok == row["ok"], row
-                if seen.ok:
-                    assert abs(seen.h_px - row["h"]) <= H_LOSS_PX, row
+        assert episode[f"videos/{CAMERA}/to_timestamp"] == pytest.approx(
+            start + len(rows) / info["fps"]
+        )
+        recorded = downloaded_frames(client, run["id"], tmp_path)  # Gyre's own, by pts
+        for frame, row in zip(frames, rows, strict=True):  # the image LeRobot asks for is…
+            wanted = start + frame["timestamp"]
+            time_s, image = min(images, key=lambda item: abs(item[0] - wanted))
+            assert abs(time_s - wanted) <= TOLERANCE_S
+            assert np.array_equal(image, recorded[row["video_pts"]]), row  # …the frame's own
+            pixels.append(image[..., ::-1].reshape(-1, 3) / 255)
     stats = json.loads((out / "meta/stats.json").read_text())
     every_h = [row["h"] for rows in rows_of.values() for row in rows if row["h"] is not None]
     assert stats["observation.state"]["mean"][0] == pytest.approx(np.mean(every_h), abs=1e-4)
     assert stats["observation.state"]["count"][0] == len(every_h)
     assert stats["index"]["max"] == [info["total_frames"] - 1]
-    every_pixel = np.vstack(pixels)  # the images' statistics, within the codec's loss
+    every_pixel = np.vstack(pixels)
     camera = {key: np.array(value) for key, value in stats[CAMERA].items()}
     assert camera["mean"].shape == (3, 1, 1) and camera["count"] == [info["total_frames"]]
-    assert camera["mean"].ravel() == pytest.approx(every_pixel.mean(axis=0), abs=0.005)
-    assert camera["std"].ravel() == pytest.approx(every_pixel.std(axis=0), abs=0.005)
-    assert camera["min"].ravel() == pytest.approx(every_pixel.min(axis=0), abs=0.05)
-    assert camera["max"].ravel() == pytest.approx(every_pixel.max(axis=0), abs=0.05)
+    assert camera["mean"].ravel() == pytest.approx(every_pixel.mean(axis=0), abs=1e-6)
+    assert camera["std"].ravel() == pytest.approx(every_pixel.std(axis=0), abs=1e-6)
+    assert camera["min"].ravel() == pytest.approx(every_pixel.min(axis=0), abs=1e-6)
+    assert camera["max"].ravel() == pytest.approx(every_pixel.max(axis=0), abs=1e-6)
 
 
 def test_a_run_without_its_video_is_refused_naming_it_and_a_failed_export_leaves_nothing(
@@ -153,6 +151,11 @@ def test_a_run_without_its_video_is_refused_naming_it_and_a_failed_export_leaves
     assert again.exit_code == 1 and "is not empty" in again.output
 
     video_dir = client.app.state.settings.video_dir
+    for file in video_dir.rglob("*.mp4"):
+        file.write_bytes(file.read_bytes()[:2000])  # cut short: only its header is left
+    cut = export(client, [run["id"]], tmp_path / "cut")
+    assert cut.exit_code == 1, cut.output
+    assert f"run {run['id']}'s video" in cut.output and not any((tmp_path / "cut").iterdir())
     for file in video_dir.rglob("*.mp4"):
         file.unlink()
     gone = export(client, [run["id"]], tmp_path / "without")
