@@ -550,8 +550,9 @@ export interface paths {
         };
         /**
          * Download Dataset
-         * @description The runs as `gyre import` reads them: transitions.parquet, frames.parquet, the videos of
-         *     the runs that have one, manifest.json; sent from a file, which is removed once sent.
+         * @description The runs as `gyre import` reads them (transitions.parquet, frames.parquet, the videos of
+         *     the runs that have one, manifest.json), or in LeRobot's layout; sent from a file, which is
+         *     removed once sent.
          */
         get: operations["download_dataset_api_datasets_get"];
         put?: never;
@@ -4323,6 +4324,8 @@ export interface operations {
             query: {
                 /** @description run ids, comma-separated (at most 100) */
                 run_ids: string;
+                /** @description gyre: as `gyre import` reads it; lerobot: LeRobot's v3.0 layout, each run with its whole video (docs/lerobot.md) */
+                layout?: "gyre" | "lerobot";
             };
             header?: {
                 /** @description the session's CSRF token: required on state changes authorised by the session cookie */
@@ -4371,6 +4374,15 @@ export interface operations {
             };
             /** @description no such id */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description the rig's state does not allow it (a run is on, e-stop, drivers still lost) */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };

@@ -9,6 +9,7 @@
 import createClient from "openapi-fetch";
 import type { paths } from "./api-schema";
 import type {
+  DatasetLayout,
   EvaluationRequest,
   ExperimentRequest,
   ExplorationRequest,
@@ -306,8 +307,9 @@ export const urls = {
   video: (id: number) => `/api/runs/${id}/video`,
   /** The run as an MCAP file for Foxglove (docs/foxglove.md). */
   mcap: (id: number) => `/api/runs/${id}/mcap`,
-  /** The runs as a dataset (a zip of Parquet tables and a manifest), for `gyre import`. */
-  dataset: (ids: number[]) => `/api/datasets?run_ids=${ids.join(",")}`,
+  /** The runs as a dataset, zipped: Parquet tables and a manifest for `gyre import`, or LeRobot's layout. */
+  dataset: (ids: number[], layout: DatasetLayout = "gyre") =>
+    `/api/datasets?run_ids=${ids.join(",")}${layout === "gyre" ? "" : `&layout=${layout}`}`,
   camera: () => `/api/camera.jpg?t=${Date.now()}`,
   mask: () => `/api/vision/mask.png?t=${Date.now()}`,
 };

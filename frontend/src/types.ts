@@ -30,6 +30,8 @@ export type VisionThresholds = Get<"/api/vision/thresholds">;
 export type FitJob = Get<"/api/models/jobs/{job_id}">;
 export type Regions = Get<"/api/models/{model_id}/regions">;
 export type RegionsQuery = paths["/api/models/{model_id}/regions"]["get"]["parameters"]["query"];
+/** How GET /api/datasets lays the runs out: for `gyre import`, or as a LeRobot dataset (docs/lerobot.md). */
+export type DatasetLayout = NonNullable<paths["/api/datasets"]["get"]["parameters"]["query"]["layout"]>;
 export type FeatureColumn = RegionsQuery["y"];
 export type Experiment = Get<"/api/experiments/{experiment_id}">;
 export type ExperimentSummary = Get<"/api/experiments">["items"][number];

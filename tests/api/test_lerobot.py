@@ -1,12 +1,15 @@
-"""Runs exported as a LeRobot dataset (`gyre export --format lerobot`) and read back as LeRobot's
-description of its v3.0 layout says a reader finds them: info.json's path templates lead to each
-episode's rows and video, the rows' indices and timestamps line up with the video's frames, the
-tasks are found by their index, and the statistics are the rows'."""
+"""Runs exported as a LeRobot dataset (`gyre export --format lerobot`, GET /api/datasets with
+layout=lerobot) and read back as LeRobot's description of its v3.0 layout says a reader finds
+them: info.json's path templates lead to each episode's rows and video, the rows' indices and
+timestamps line up with the video's frames, the tasks are found by their index, and the
+statistics are the rows'."""
 
 from __future__ import annotations
 
 import json
 import math
+import zipfile
+from io import BytesIO
 from pathlib import Path
 
 import av
@@ -162,3 +165,22 @@ def test_a_run_without_its_video_is_refused_naming_it_and_a_failed_export_leaves
     assert gone.exit_code == 1, gone.output
     assert f"run {run['id']}'s video" in gone.output and "every frame's image" in gone.output
     assert not (tmp_path / "without").exists()
+
+
+def test_the_api_sends_runs_in_lerobots_layout_zipped_and_refuses_a_run_without_its_video(
+    client: TestClient,
+) -> None:
+    run = finished_video(client, explore(client, "a1*2")["id"])
+    response = client.get("/api/datasets", params={"run_ids": run["id"], "layout": "lerobot"})
+    assert response.status_code == 200, response.text
+    with zipfile.ZipFile(BytesIO(response.content)) as dataset:
+        info = json.loads(dataset.read("gyre-lerobot/meta/info.json"))
+    assert (info["total_episodes"], info["total_frames"]) == (1, 16)
+    wrong = client.get("/api/datasets", params={"run_ids": run["id"], "layout": "rosbag"})
+    assert wrong.status_code == 422 and "layout" in wrong.text
+    for file in client.app.state.settings.video_dir.rglob("*.mp4"):
+        file.unlink()
+    refused = client.get("/api/datasets", params={"run_ids": run["id"], "layout": "lerobot"})
+    assert refused.status_code == 409, refused.text
+    assert f"run {run['id']}'s video" in refused.json()["detail"]
+    assert client.get("/api/datasets", params={"run_ids": run["id"]}).status_code == 200

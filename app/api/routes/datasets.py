@@ -1,4 +1,5 @@
-"""Datasets: a download of runs as Parquet tables, their videos and a JSON manifest, zipped."""
+"""Datasets: a download of runs as Parquet tables, their videos and a JSON manifest, or in
+LeRobot's layout, zipped."""
 
 from __future__ import annotations
 
@@ -40,7 +41,7 @@ RUN_IDS = f"^{RUN_ID}(,{RUN_ID}){{0,{MAX_DATASET_RUNS - 1}}}$"
     response_class=FileResponse,
     responses={
         200: {"content": {"application/zip": {}}, "description": "the dataset as a zip file"},
-        **errors(404),  # a run is not found
+        **errors(404, 409),  # a run is not found; a run LeRobot's layout cannot hold
     },
 )
 def download_dataset(
@@ -52,14 +53,23 @@ def download_dataset(
             pattern=RUN_IDS, description=f"run ids, comma-separated (at most {MAX_DATASET_RUNS})"
         ),
     ],
+    layout: Annotated[
+        datasets.DatasetLayout,
+        Query(
+            description="gyre: as `gyre import` reads it; lerobot: LeRobot's v3.0 layout, each "
+            "run with its whole video (docs/lerobot.md)"
+        ),
+    ] = "gyre",
 ) -> FileResponse:
-    """The runs as `gyre import` reads them: transitions.parquet, frames.parquet, the videos of
-    the runs that have one, manifest.json; sent from a file, which is removed once sent."""
+    """The runs as `gyre import` reads them (transitions.parquet, frames.parquet, the videos of
+    the runs that have one, manifest.json), or in LeRobot's layout; sent from a file, which is
+    removed once sent."""
     ids = sorted({int(part) for part in run_ids.split(",")})
-    path = datasets.dataset_zip(session, ids, settings.video_dir)
+    path = datasets.dataset_zip(session, ids, settings.video_dir, layout)
+    prefix = "lerobot_runs_" if layout == "lerobot" else "runs_"
     return FileResponse(
         path,
         media_type="application/zip",
-        filename="runs_" + "_".join(map(str, ids[:10])) + ".zip",
+        filename=prefix + "_".join(map(str, ids[:10])) + ".zip",
         background=BackgroundTask(scratch.discard, path),
     )

@@ -40,6 +40,7 @@ export const dataView: View = (root, ctx) => {
   const picker = runPicker(ctx, "runs-table", { onChange: () => void plotSelected(), csv: true });
   const refresh = h("button", { testid: "refresh-runs" }, "Refresh");
   const download = datasetDownload(ctx, picker.selected, picker.element);
+  const lerobot = datasetDownload(ctx, picker.selected, picker.element, "lerobot");
   const runs = new Map<number, Run>();
   let models: Model[] = [];
   let loaded: RunTransitions[] = [];
@@ -50,7 +51,7 @@ export const dataView: View = (root, ctx) => {
     h(
       "section",
       { class: "panel" },
-      h("div", { class: "panel-head" }, h("h2", {}, "Runs"), download, refresh),
+      h("div", { class: "panel-head" }, h("h2", {}, "Runs"), download, lerobot, refresh),
       picker.element,
       h("div", { class: "row" }, field("model states", modelSelect), field("seed", seedSelect)),
     ),
