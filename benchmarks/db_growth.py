@@ -26,6 +26,7 @@ REVOLUTION_S = 0.72
 FRAMES_PER_HOUR = 3600 / 0.09
 SIM_SPEED = 20.0
 TOKEN = "db-growth-benchmark"
+DATABASE_FILE = "gyre.db"
 
 
 def database_bytes(path: Path) -> int:
@@ -47,7 +48,7 @@ def recording_server(directory: Path) -> tuple[Settings, TestClient]:
     """The server's settings on a fresh SQLite file in `directory` (its videos beside it), and a
     client of it signed in, to enter."""
     settings = Settings(
-        db_url=f"sqlite:///{directory / 'gyre.db'}",
+        db_url=f"sqlite:///{directory / DATABASE_FILE}",
         sim_speed=SIM_SPEED,
         video_dir=directory / "videos",
         token=TOKEN,
@@ -60,7 +61,7 @@ def recording_server(directory: Path) -> tuple[Settings, TestClient]:
 
 def main() -> dict[str, float]:
     directory = Path(tempfile.mkdtemp(prefix="gyre-growth-"))
-    path = directory / "gyre.db"
+    path = directory / DATABASE_FILE
     _, server = recording_server(directory)
     with server as client:
         empty = database_bytes(path)

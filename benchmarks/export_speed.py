@@ -1,9 +1,9 @@
 """What exporting one run costs, in each of `gyre export`'s formats: the paper's exploration
 (two runs of its probing schedule, 530 revolutions, 4240 frames) recorded with its video through
 the server (simulated rig at 20 times real time, so that the encoder keeps up on two cores), then
-written as Gyre's dataset (its video copied), as MCAP (every frame as JPEG) and as a LeRobot
-dataset (every frame decoded and encoded again), each timed on its own: wall and CPU time of this
-process, and the bytes written.
+written as Gyre's dataset (its video copied), as MCAP (every frame decoded and written as JPEG)
+and as a LeRobot dataset (every frame decoded for the statistics, the video copied), each timed
+on its own: wall and CPU time of this process, and the bytes written.
 Run: .venv/bin/python benchmarks/export_speed.py
 """
 

@@ -9,8 +9,8 @@ Needs LeRobot's dataset code and PyTorch in the environment that runs it, not Gy
 It prints what LeRobot finds: the episodes, the samples, the fps, one sample's features and
 shapes, the tasks and the state's statistics. `--pyav` decodes the video with PyAV in place of
 LeRobot's decoder (torchcodec, or torchvision's reader), for a machine where neither loads; it
-checks each frame's time against the requested timestamp within LeRobot's tolerance as LeRobot's
-decoders do.
+checks each frame's time against the requested timestamp within LeRobot's tolerance, in float32
+as LeRobot's decoders compare them.
 """
 
 from __future__ import annotations
@@ -18,13 +18,14 @@ from __future__ import annotations
 import argparse
 import importlib
 from pathlib import Path
+from types import ModuleType
 
 import av
 import numpy as np
 import torch
 
 
-def lerobot_dataset_module():
+def lerobot_dataset_module() -> ModuleType:
     """LeRobot's module that defines LeRobotDataset, from whichever package is installed."""
     for name in ("lerobot.datasets.lerobot_dataset", "ledataset.datasets.lerobot_dataset"):
         try:
@@ -45,9 +46,9 @@ def decode_with_pyav(
             (float(frame.pts * stream.time_base), frame.to_ndarray(format="rgb24"))
             for frame in container.decode(stream)
         ]
-    times = np.array([time_s for time_s, _ in frames])
+    times = np.array([time_s for time_s, _ in frames], dtype=np.float32)
     chosen = []
-    for wanted in timestamps:
+    for wanted in np.array(timestamps, dtype=np.float32):
         nearest = int(np.argmin(np.abs(times - wanted)))
         assert abs(times[nearest] - wanted) <= tolerance_s, (video_path, wanted, times[nearest])
         chosen.append(torch.from_numpy(frames[nearest][1]).permute(2, 0, 1).float() / 255)
@@ -62,7 +63,7 @@ def main() -> None:
     module = lerobot_dataset_module()
     if args.pyav:
         module.decode_video_frames = decode_with_pyav
-    dataset = module.LeRobotDataset("gyre/export", root=args.root, video_backend="pyav")
+    dataset = module.LeRobotDataset("gyre/export", root=args.root)
     print(dataset)
     print(f"{dataset.num_episodes} episodes, {len(dataset)} samples at {dataset.fps:.3f} fps")
     sample = dataset[len(dataset) - 1]

@@ -28,9 +28,9 @@ def dataset_zip(
     for `gyre`, transitions.parquet, frames.parquet, their videos found in `video_dir` and
     manifest.json; for `lerobot`, LeRobot's layout. NotFound naming the runs that are not
     stored; Conflict, saying why, for a run LeRobot's layout cannot hold (one without its whole
-    video here). Nothing is left behind when it fails."""
-    from app.storage.datasets import DatasetError, RunsNotFound, export_dataset  # app.service
-    from app.storage.lerobot_export import export_lerobot
+    video here, say). Nothing is left behind when it fails."""
+    from app.storage.datasets import RunsNotFound, export_dataset  # see app.service's docstring
+    from app.storage.lerobot_export import EpisodeRefused, export_lerobot
 
     export = export_dataset if layout == "gyre" else export_lerobot
     with scratch_file("gyre-dataset-", "dataset.zip") as path:
@@ -39,7 +39,7 @@ def dataset_zip(
             export(session, sorted(set(run_ids)), directory, video_dir)
         except RunsNotFound as error:
             raise NotFound(str(error)) from None
-        except DatasetError as error:
+        except EpisodeRefused as error:
             raise Conflict(str(error)) from None
         with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zipped:
             for file in sorted(p for p in directory.rglob("*") if p.is_file()):

@@ -291,8 +291,7 @@ def _export_videos(
             continue
         if video.path not in copied:
             target = out / f"video-run-{run.id}{SUFFIX}"
-            with source.open("rb") as reading, create_file(target) as writing:
-                shutil.copyfileobj(reading, writing)
+            copy_file(source, target)
             copied[video.path] = {"path": target.name, "sha256": _sha256(target)}
         row = {field: getattr(video, field) for field in VIDEO_FIELDS}
         entries.append({"run_id": run.id, **copied[video.path], **row})
@@ -311,6 +310,12 @@ def make_empty_directory(out: Path) -> None:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise DatasetError(f"cannot write into {out}: {error.strerror or error}") from None
+
+
+def copy_file(source: Path, target: Path) -> None:
+    """`source` copied to a new file `target` (create_file's)."""
+    with source.open("rb") as reading, create_file(target) as writing:
+        shutil.copyfileobj(reading, writing)
 
 
 def create_file(path: Path) -> BinaryIO:

@@ -12,13 +12,17 @@ camera image, what the camera measured as the state and the servo targets as the
 Where it parts from what LeRobot's own recorder writes, and why:
 - `fps` is the loop's rate, 1 / frame period: 11.11 for the paper's 90 ms, where LeRobot's
   recorder writes an integer. A reader's 1 / fps is then the period the frames were taken at.
-- A frame's `timestamp` is its place in the episode, frame_index · period, which LeRobot matches
-  against the video; the camera's own clock is `observation.camera_time_s`. It is float64, not
-  float32: a run may be hours long.
+- A frame's `timestamp` is its time in its run's video, which begins with the revolutions that
+  led to the run's first transition: an episode's first timestamp is that lead-in (1.44 s after
+  two settle holds), and `from_timestamp` is 0. LeRobot's recorder starts each episode at 0 and
+  offsets it by `from_timestamp`; its reader adds the two in float32, which past 2¹⁰ s misses a
+  frame by more than its 10⁻⁴ s tolerance, and a run may be hours long. The camera's own clock
+  is `camera_time_s`.
 - The video is Gyre's own file, copied as recorded: H.264 in 4:4:4 (`app.storage.video`: the
-  vision classifies pixels by colour), where LeRobot's default is AV1 in 4:2:0. An episode is the
-  stretch of it from its first frame (`from_timestamp`), after the revolutions that led to its
-  first transition; a second encoding would move some frames' H by a pixel.
+  vision classifies pixels by colour), where LeRobot's default is AV1 in 4:2:0; a second
+  encoding would move some frames' H by a pixel.
+- `detected` and `camera_time_s` are not `observation.*`: LeRobot feeds every observation to a
+  policy. H and the centroids are NaN in `observation.state` where not seen (`detected` false).
 - No per-episode statistics: only the dataset's, in meta/stats.json.
 """
 
@@ -27,7 +31,7 @@ from __future__ import annotations
 import json
 import shutil
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import closing, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +43,13 @@ import pyarrow.parquet as pq
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.storage.datasets import DatasetError, RunsNotFound, create_file, make_empty_directory
+from app.storage.datasets import (
+    DatasetError,
+    RunsNotFound,
+    copy_file,
+    create_file,
+    make_empty_directory,
+)
 from app.storage.models import FrameRow, Run, VideoRow
 from app.storage.video import ImagesAtPts, VideoError, read_video
 from app.storage.video_files import VideoUnavailable, run_video
@@ -48,6 +58,10 @@ CODEBASE_VERSION = "v3.0"
 ROBOT_TYPE = "gyre_ball_swing"
 CAMERA = "observation.images.camera"
 CHUNKS_SIZE = 1000  # files per chunk directory, as LeRobot's
+# The file sizes LeRobot's own writer aims at (its tools read them); ours are a file per episode
+# and the runs' videos as they are.
+DATA_FILES_SIZE_MB = 100
+VIDEO_FILES_SIZE_MB = 200
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
 EPISODES_PATH = "meta/episodes/chunk-000/file-000.parquet"
@@ -61,22 +75,14 @@ COLUMNS: dict[str, tuple[dict[str, Any], pa.DataType]] = {
         {"dtype": "float32", "shape": [len(STATE_NAMES)], "names": STATE_NAMES},
         pa.list_(pa.float32(), len(STATE_NAMES)),
     ),
-    "observation.detected": (
-        {"dtype": "bool", "shape": [1], "names": None},
-        pa.bool_(),
-    ),
-    "observation.camera_time_s": (
-        {"dtype": "float64", "shape": [1], "names": None},
-        pa.float64(),
-    ),
+    "detected": ({"dtype": "bool", "shape": [1], "names": None}, pa.bool_()),
+    "camera_time_s": ({"dtype": "float64", "shape": [1], "names": None}, pa.float64()),
     "action": (
         {"dtype": "float32", "shape": [len(ACTION_NAMES)], "names": ACTION_NAMES},
         pa.list_(pa.float32(), len(ACTION_NAMES)),
     ),
     "revolution": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
-    # float64: a float32 second (LeRobot's recorder's) is coarser than LeRobot's 1e-4 s tolerance
-    # after about half an hour, and a run may be hours long.
-    "timestamp": ({"dtype": "float64", "shape": [1], "names": None}, pa.float64()),
+    "timestamp": ({"dtype": "float32", "shape": [1], "names": None}, pa.float32()),
     "frame_index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
     "episode_index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
     "index": ({"dtype": "int64", "shape": [1], "names": None}, pa.int64()),
@@ -107,6 +113,11 @@ TASKS_PANDAS_METADATA = {
 }
 
 
+class EpisodeRefused(DatasetError):
+    """A run LeRobot's layout cannot hold (no frames, not its whole video here, another camera):
+    the message names it and says why."""
+
+
 @dataclass(frozen=True)
 class LeRobotExport:
     """What was written."""
@@ -124,45 +135,49 @@ class _Episode:
     video_file: Path
     task: str
 
+    @property
+    def start_pts(self) -> int:
+        return self.frames[0].video_pts
+
 
 def export_lerobot(
     session: Session, run_ids: Sequence[int], out: Path, video_dir: Path
 ) -> LeRobotExport:
     """Write the runs, in id order, as a LeRobot dataset into `out`, a new or empty directory.
 
-    DatasetError (RunsNotFound for unknown ids) before anything is written for a run with no
-    frame, without its complete video here, or of another frame period or camera size than the
-    first; while writing, for a video file that cannot be read or lacks a frame's image. If
-    writing fails, what was written goes."""
+    RunsNotFound for unknown ids; EpisodeRefused before anything is written for a run with no
+    frame, without its whole video here, or of another frame period or camera than the first,
+    and while writing for a video that cannot be read or lacks a frame's image; DatasetError for
+    a file that cannot be written. If writing fails, what was written goes."""
     runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
     missing = sorted(set(run_ids) - {run.id for run in runs})
     if missing:
         raise RunsNotFound(f"runs {missing} not found")
     episodes = [_episode(session, run, video_dir) for run in runs]
-    period_s, width, height = _common_camera(episodes)
+    camera = _common_camera(episodes)
     tasks = sorted({episode.task for episode in episodes})
     make_empty_directory(out)
     with _emptied_on_failure(out):
         stats = _Stats()
         first_index = 0
         entries = []
-        video_files: dict[str, int] = {}  # a run's video file → its number here
+        video_numbers: dict[str, int] = {}  # a run's video file → its number in the dataset
         for number, episode in enumerate(episodes):
-            rows = _frame_rows(episode, number, first_index, period_s, tasks.index(episode.task))
+            rows = _frame_rows(episode, number, first_index, tasks.index(episode.task))
             _write_table(out / _path(DATA_PATH, number), pa.Table.from_pylist(rows, FRAME_SCHEMA))
             stats.add_rows(rows)
             _add_images(episode, stats)
-            if episode.video.path not in video_files:
-                video_files[episode.video.path] = len(video_files)
-                _copy(episode.video_file, out / _path(VIDEO_PATH, video_files[episode.video.path]))
-            video_file = video_files[episode.video.path]
-            entries.append(_entry(episode, number, first_index, video_file, period_s))
+            if episode.video.path not in video_numbers:
+                video_numbers[episode.video.path] = len(video_numbers)
+                target = out / _path(VIDEO_PATH, video_numbers[episode.video.path])
+                target.parent.mkdir(parents=True, exist_ok=True)
+                copy_file(episode.video_file, target)
+            entries.append(_entry(episode, number, first_index, video_numbers[episode.video.path]))
             first_index += len(episode.frames)
         _write_table(out / EPISODES_PATH, pa.Table.from_pylist(entries))
         _write_tasks(out / TASKS_PATH, tasks)
         _write_json(out / "meta/stats.json", stats.result())
-        info = _info(len(episodes), first_index, len(tasks), period_s, width, height)
-        _write_json(out / "meta/info.json", info)
+        _write_json(out / "meta/info.json", _info(len(episodes), first_index, len(tasks), camera))
     return LeRobotExport(len(episodes), first_index, tasks)
 
 
@@ -171,60 +186,68 @@ def _episode(session: Session, run: Run, video_dir: Path) -> _Episode:
         session.scalars(select(FrameRow).where(FrameRow.run_id == run.id).order_by(FrameRow.index))
     )
     if not frames:
-        raise DatasetError(f"run {run.id} has no frames (pruned?): an episode needs them")
+        raise EpisodeRefused(f"run {run.id} has no frames (pruned?): an episode needs them")
     try:
         video, path = run_video(session, run.id, video_dir)
     except VideoUnavailable as error:
-        raise DatasetError(f"{error}; a LeRobot episode needs every frame's image") from None
-    without = sum(frame.video_pts is None for frame in frames)
-    if video.status != "complete" or without:
-        raise DatasetError(
-            f"run {run.id}'s video is {video.status}, without the images of {without} of its "
-            f"{len(frames)} frames; a LeRobot episode needs every frame's image"
+        raise EpisodeRefused(f"{error}; a LeRobot episode needs every frame's image") from None
+    if video.status != "complete" or video.dropped_frames:
+        raise EpisodeRefused(
+            f"run {run.id}'s video is {video.status} with {video.dropped_frames} frames dropped; "
+            "a LeRobot episode needs the whole video"
         )
     first = frames[0].video_pts
-    if [frame.video_pts for frame in frames] != list(range(first, first + len(frames))):
-        raise DatasetError(
+    if first is None or [f.video_pts for f in frames] != list(range(first, first + len(frames))):
+        raise EpisodeRefused(
             f"run {run.id}'s frames are not one after another in its video; a LeRobot episode "
-            "is a stretch of its video"
+            "needs them so"
         )
     task = run.kind if run.schedule is None else f"{run.kind}: {run.schedule}"
     return _Episode(run, frames, video, path, task)
 
 
-def _common_camera(episodes: list[_Episode]) -> tuple[float, int, int]:
-    """The frame period and image size all the episodes share (LeRobot's are the dataset's)."""
-    cameras = {(e.video.frame_period_s, e.video.width_px, e.video.height_px) for e in episodes}
-    if len(cameras) != 1:
-        shown = {
-            e.run.id: (e.video.frame_period_s, e.video.width_px, e.video.height_px)
-            for e in episodes
-        }
-        raise DatasetError(
-            f"the runs' frame periods (s) and image sizes differ, {shown}; a LeRobot dataset "
-            "has one: export them apart"
+@dataclass(frozen=True)
+class _Camera:
+    period_s: float
+    width_px: int
+    height_px: int
+    codec: str  # as VideoRow.codec: "h264 yuv444p"
+
+
+def _common_camera(episodes: list[_Episode]) -> _Camera:
+    """The frame period, image size and codec all the episodes share (a LeRobot dataset has one
+    of each)."""
+    cameras = {
+        e.run.id: _Camera(
+            e.video.frame_period_s, e.video.width_px, e.video.height_px, e.video.codec
         )
-    period_s, width, height = cameras.pop()
-    return period_s, int(width), int(height)
+        for e in episodes
+    }
+    if len(set(cameras.values())) != 1:
+        raise EpisodeRefused(
+            f"the runs' cameras differ, {cameras}; a LeRobot dataset has one: export them apart"
+        )
+    return next(iter(cameras.values()))
 
 
 def _frame_rows(
-    episode: _Episode, number: int, first_index: int, period_s: float, task_index: int
+    episode: _Episode, number: int, first_index: int, task_index: int
 ) -> list[dict[str, Any]]:
     def number_or_nan(value: float | None) -> float:
         return np.nan if value is None else value
 
+    period_s = episode.video.frame_period_s
     return [
         {
             "observation.state": [
                 number_or_nan(v)
                 for v in (frame.h, frame.ball_x, frame.ball_y, frame.patch_x, frame.patch_y)
             ],
-            "observation.detected": frame.ok,
-            "observation.camera_time_s": frame.t,
+            "detected": frame.ok,
+            "camera_time_s": frame.t,
             "action": [frame.target_1, frame.target_2],
             "revolution": frame.revolution,
-            "timestamp": k * period_s,
+            "timestamp": frame.video_pts * period_s,
             "frame_index": k,
             "episode_index": number,
             "index": first_index + k,
@@ -236,36 +259,28 @@ def _frame_rows(
 
 def _add_images(episode: _Episode, stats: _Stats) -> None:
     """The episode's images, each at its frame's pts in the run's video, into the statistics."""
+    frames = read_video(episode.video_file, episode.video.frame_period_s)
     try:
-        images = ImagesAtPts(read_video(episode.video_file, episode.video.frame_period_s))
-        for frame in episode.frames:
-            image = images.at(frame.video_pts)
-            if image is None:
-                raise DatasetError(
-                    f"run {episode.run.id}'s video lacks the image of frame {frame.index} "
-                    f"(pts {frame.video_pts}); a LeRobot episode needs every frame's image"
-                )
-            stats.add_image(image)
+        with closing(frames):
+            images = ImagesAtPts(frames)
+            for frame in episode.frames:
+                image = images.at(frame.video_pts)
+                if image is None:
+                    raise EpisodeRefused(
+                        f"run {episode.run.id}'s video lacks the image of frame {frame.index} "
+                        f"(pts {frame.video_pts}); a LeRobot episode needs every frame's image"
+                    )
+                stats.add_image(image)
     except VideoError as error:
-        raise DatasetError(f"run {episode.run.id}'s video cannot be read: {error}") from None
+        raise EpisodeRefused(f"run {episode.run.id}'s video cannot be read: {error}") from None
 
 
-def _copy(source: Path, target: Path) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with source.open("rb") as reading, create_file(target) as writing:
-        shutil.copyfileobj(reading, writing)
-
-
-def _entry(
-    episode: _Episode, number: int, first_index: int, video_file: int, period_s: float
-) -> dict[str, Any]:
-    """The episode's row of meta/episodes: where its frames are, and its stretch of its video
-    (file number `video_file`): from its first frame's pts, after the revolutions that led to
-    its first transition."""
+def _entry(episode: _Episode, number: int, first_index: int, video_number: int) -> dict[str, Any]:
+    """The episode's row of meta/episodes: where its frames are, and its stretch of video file
+    `video_number` (its timestamps are the video's own, so it starts at 0)."""
     chunk, file = divmod(number, CHUNKS_SIZE)
-    video_chunk, video_file_index = divmod(video_file, CHUNKS_SIZE)
+    video_chunk, video_file = divmod(video_number, CHUNKS_SIZE)
     length = len(episode.frames)
-    start_s = episode.frames[0].video_pts * episode.video.frame_period_s
     return {
         "episode_index": number,
         "tasks": [episode.task],
@@ -275,9 +290,10 @@ def _entry(
         "dataset_from_index": first_index,
         "dataset_to_index": first_index + length,
         f"videos/{CAMERA}/chunk_index": video_chunk,
-        f"videos/{CAMERA}/file_index": video_file_index,
-        f"videos/{CAMERA}/from_timestamp": start_s,
-        f"videos/{CAMERA}/to_timestamp": start_s + length * period_s,
+        f"videos/{CAMERA}/file_index": video_file,
+        f"videos/{CAMERA}/from_timestamp": 0.0,
+        f"videos/{CAMERA}/to_timestamp": (episode.start_pts + length)
+        * episode.video.frame_period_s,
         "meta/episodes/chunk_index": 0,
         "meta/episodes/file_index": 0,
         "gyre/run_id": episode.run.id,
@@ -285,19 +301,18 @@ def _entry(
     }
 
 
-def _info(
-    episodes: int, frames: int, tasks: int, period_s: float, width: int, height: int
-) -> dict[str, Any]:
-    fps = 1 / period_s
-    camera = {
+def _info(episodes: int, frames: int, tasks: int, camera: _Camera) -> dict[str, Any]:
+    fps = 1 / camera.period_s
+    codec, _, pixel_format = camera.codec.partition(" ")
+    video = {
         "dtype": "video",
-        "shape": [height, width, 3],
+        "shape": [camera.height_px, camera.width_px, 3],
         "names": ["height", "width", "channels"],
         "info": {
-            "video.height": height,
-            "video.width": width,
-            "video.codec": "h264",
-            "video.pix_fmt": "yuv444p",
+            "video.height": camera.height_px,
+            "video.width": camera.width_px,
+            "video.codec": codec,
+            "video.pix_fmt": pixel_format,
             "video.is_depth_map": False,
             "video.fps": fps,
             "video.channels": 3,
@@ -311,11 +326,13 @@ def _info(
         "total_frames": frames,
         "total_tasks": tasks,
         "chunks_size": CHUNKS_SIZE,
+        "data_files_size_in_mb": DATA_FILES_SIZE_MB,
+        "video_files_size_in_mb": VIDEO_FILES_SIZE_MB,
         "fps": fps,
         "splits": {"train": f"0:{episodes}"},
         "data_path": DATA_PATH,
         "video_path": VIDEO_PATH,
-        "features": {CAMERA: camera} | {name: spec for name, (spec, _) in COLUMNS.items()},
+        "features": {CAMERA: video} | {name: spec for name, (spec, _) in COLUMNS.items()},
     }
 
 
@@ -349,7 +366,9 @@ class _Stats:
             self._max[channel] = max(self._max[channel], high)
 
     def result(self) -> dict[str, dict[str, list[Any]]]:
-        stats = {name: _column_stats(np.vstack(parts)) for name, parts in self._columns.items()}
+        stats = {
+            name: _column_stats(name, np.vstack(parts)) for name, parts in self._columns.items()
+        }
         mean = self._sum / self._images
         std = np.sqrt(np.maximum(self._squares / self._images - mean**2, 0.0))
         channels = {"min": self._min, "max": self._max, "mean": mean, "std": std}
@@ -360,13 +379,17 @@ class _Stats:
         return stats
 
 
-def _column_stats(values: np.ndarray) -> dict[str, list[Any]]:
-    """Per dimension over the values seen (not NaN); None where none was."""
+def _column_stats(name: str, values: np.ndarray) -> dict[str, list[Any]]:
+    """Per dimension over the values seen (not NaN), the count the frames' (LeRobot's shape);
+    EpisodeRefused for a dimension no frame saw, which no statistic can describe."""
     seen = [column[~np.isnan(column)] for column in values.T]
+    names = COLUMNS[name][0]["names"] or [name]
+    if unseen := [names[i] for i, v in enumerate(seen) if not len(v)]:
+        raise EpisodeRefused(f"no frame of these runs saw {', '.join(unseen)}: nothing to learn")
     return {
-        name: [None if not len(v) else float(reduce(v)) for v in seen]
-        for name, reduce in (("min", np.min), ("max", np.max), ("mean", np.mean), ("std", np.std))
-    } | {"count": [len(v) for v in seen]}
+        key: [float(reduce(v)) for v in seen]
+        for key, reduce in (("min", np.min), ("max", np.max), ("mean", np.mean), ("std", np.std))
+    } | {"count": [len(values)]}
 
 
 def _path(template: str, number: int) -> str:
@@ -394,14 +417,16 @@ def _write_json(path: Path, value: dict[str, Any]) -> None:
 
 @contextmanager
 def _emptied_on_failure(out: Path) -> Iterator[None]:
-    """`out` (found empty) emptied again if the block fails: a part of a dataset would read as
-    the whole."""
+    """`out` (found empty) emptied again if the block fails, since a part of a dataset would read
+    as the whole; a file that cannot be written a DatasetError saying so."""
     try:
         yield
-    except BaseException:
+    except BaseException as error:
         for child in out.iterdir():
             if child.is_dir() and not child.is_symlink():
                 shutil.rmtree(child, ignore_errors=True)
             else:
                 child.unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            raise DatasetError(f"cannot write into {out}: {error.strerror or error}") from None
         raise

@@ -4381,7 +4381,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorOut"];
                 };
             };
-            /** @description the rig's state does not allow it (a run is on, e-stop, drivers still lost) */
+            /** @description a run LeRobot's layout cannot hold; it is named */
             409: {
                 headers: {
                     [name: string]: unknown;

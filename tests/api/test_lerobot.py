@@ -6,6 +6,7 @@ statistics are the rows'."""
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import zipfile
@@ -23,7 +24,7 @@ from typer.testing import CliRunner
 
 from app.cli import cli
 from app.storage import lerobot_export
-from tests.api.utils import explore
+from tests.api.utils import explore, wait_for_run
 from tests.video_frames import all_items, downloaded_frames, finished_video
 
 pytestmark = pytest.mark.video  # the test's servers keep their videos
@@ -51,29 +52,42 @@ def decoded(path: Path) -> list[tuple[float, np.ndarray]]:
         ]
 
 
+def lerobot_time(seconds: float) -> np.float32:
+    """A time as LeRobot's reader compares them: a torch float32 tensor's value."""
+    return np.float32(seconds)
+
+
 def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
     client: TestClient, tmp_path: Path
 ) -> None:
     runs = [finished_video(client, explore(client, plan)["id"]) for plan in ("a1*6", "a1*3,a0*3")]
+    revision = client.post(f"/api/runs/{runs[0]['id']}/revision", json={"thresholds": {}})
+    assert revision.status_code == 201, revision.text
+    runs.append(wait_for_run(client, revision.json()["id"]))  # it shares the first one's video
     out = tmp_path / "lerobot"
     result = export(client, [run["id"] for run in runs], out)
     assert result.exit_code == 0, result.output
     info = json.loads((out / "meta/info.json").read_text())
     rows_of = {run["id"]: all_items(client, f"/api/runs/{run['id']}/frames") for run in runs}
+    every_row = [row for rows in rows_of.values() for row in rows]
     assert info["codebase_version"] == "v3.0"
     assert (info["total_episodes"], info["total_frames"], info["total_tasks"]) == (
-        2,
-        sum(map(len, rows_of.values())),
+        3,
+        len(every_row),
         1,
     )
-    assert info["fps"] == pytest.approx(1 / 0.09) and info["splits"] == {"train": "0:2"}
+    assert info["fps"] == pytest.approx(1 / 0.09) and info["splits"] == {"train": "0:3"}
     for name in DEFAULT_FEATURES:
         assert info["features"][name]["shape"] == [1], name
     camera = info["features"][CAMERA]
     assert (camera["dtype"], camera["shape"]) == ("video", [120, 160, 3])
+    assert (camera["info"]["video.codec"], camera["info"]["video.pix_fmt"]) == ("h264", "yuv444p")
     tasks = pd.read_parquet(out / "meta/tasks.parquet")  # as LeRobot reads it: by its index
     episodes = pq.read_table(out / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
     assert [episode["gyre/run_id"] for episode in episodes] == [run["id"] for run in runs]
+    video_files = [episode[f"videos/{CAMERA}/file_index"] for episode in episodes]
+    assert video_files == [0, 1, 0]  # the revision's images are its source's: one file
+    assert len(list((out / "videos").rglob("*.mp4"))) == 2
     pixels = []  # every frame's image, RGB in [0, 1]
     for number, (episode, run) in enumerate(zip(episodes, runs, strict=True)):
         rows = rows_of[run["id"]]
@@ -83,7 +97,6 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
         }
         table = pq.read_table(out / info["data_path"].format(**where))
         assert table.schema.field("observation.state").type == pa.list_(pa.float32(), 5)
-        assert table.schema.field("timestamp").type == pa.float64()
         frames = table.to_pylist()
         assert episode["episode_index"] == number and episode["length"] == len(rows)
         assert [f["index"] for f in frames] == list(
@@ -91,15 +104,12 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
         )
         assert [f["frame_index"] for f in frames] == list(range(len(rows)))
         assert {f["episode_index"] for f in frames} == {number}
-        assert all(
-            abs(f["timestamp"] - k / info["fps"]) <= TOLERANCE_S for k, f in enumerate(frames)
-        )
         assert {tasks.iloc[f["task_index"]].name for f in frames} == set(episode["tasks"])
         for frame, row in zip(frames, rows, strict=True):
             h = frame["observation.state"][0]
             assert math.isnan(h) if row["h"] is None else h == pytest.approx(row["h"], abs=1e-4)
-            assert frame["action"] == row["targets"] and frame["observation.detected"] == row["ok"]
-            assert frame["observation.camera_time_s"] == row["t"]
+            assert frame["action"] == row["targets"] and frame["detected"] == row["ok"]
+            assert frame["camera_time_s"] == row["t"] and frame["revolution"] == row["revolution"]
         video = out / info["video_path"].format(
             video_key=CAMERA,
             chunk_index=episode[f"videos/{CAMERA}/chunk_index"],
@@ -108,23 +118,34 @@ def test_runs_export_as_episodes_that_a_lerobot_reader_finds_frame_for_frame(
         images = decoded(video)
         start = episode[f"videos/{CAMERA}/from_timestamp"]
         assert episode[f"videos/{CAMERA}/to_timestamp"] == pytest.approx(
-            start + len(rows) / info["fps"]
+            frames[-1]["timestamp"] + 1 / info["fps"], abs=TOLERANCE_S
         )
         recorded = downloaded_frames(client, run["id"], tmp_path)  # Gyre's own, by pts
         for frame, row in zip(frames, rows, strict=True):  # the image LeRobot asks for is…
-            wanted = start + frame["timestamp"]
+            wanted = lerobot_time(start + frame["timestamp"])
             time_s, image = min(images, key=lambda item: abs(item[0] - wanted))
-            assert abs(time_s - wanted) <= TOLERANCE_S
+            assert abs(lerobot_time(time_s) - wanted) <= TOLERANCE_S
             assert np.array_equal(image, recorded[row["video_pts"]]), row  # …the frame's own
             pixels.append(image[..., ::-1].reshape(-1, 3) / 255)
     stats = json.loads((out / "meta/stats.json").read_text())
-    every_h = [row["h"] for rows in rows_of.values() for row in rows if row["h"] is not None]
-    assert stats["observation.state"]["mean"][0] == pytest.approx(np.mean(every_h), abs=1e-4)
-    assert stats["observation.state"]["count"][0] == len(every_h)
+    state = np.array(
+        [
+            [
+                np.nan if v is None else v
+                for v in (r["h"], *(r["ball"] or (None, None)), *(r["patch"] or (None, None)))
+            ]
+            for r in every_row
+        ]
+    )
+    assert stats["observation.state"]["mean"] == pytest.approx(np.nanmean(state, axis=0), abs=1e-3)
+    assert stats["observation.state"]["min"] == pytest.approx(np.nanmin(state, axis=0), abs=1e-3)
+    assert stats["action"]["max"] == np.max([r["targets"] for r in every_row], axis=0).tolist()
+    for name, feature in stats.items():  # one count, the frames', as LeRobot's
+        assert feature["count"] == [len(every_row)], name
     assert stats["index"]["max"] == [info["total_frames"] - 1]
     every_pixel = np.vstack(pixels)
     camera = {key: np.array(value) for key, value in stats[CAMERA].items()}
-    assert camera["mean"].shape == (3, 1, 1) and camera["count"] == [info["total_frames"]]
+    assert camera["mean"].shape == (3, 1, 1)
     assert camera["mean"].ravel() == pytest.approx(every_pixel.mean(axis=0), abs=1e-6)
     assert camera["std"].ravel() == pytest.approx(every_pixel.std(axis=0), abs=1e-6)
     assert camera["min"].ravel() == pytest.approx(every_pixel.min(axis=0), abs=1e-6)
@@ -141,13 +162,14 @@ def test_a_run_without_its_video_is_refused_naming_it_and_a_failed_export_leaves
     assert missing.exit_code == 1 and "runs [999] not found" in missing.output
     assert not out.exists()
 
-    def broken(*_: object) -> None:
-        raise lerobot_export.DatasetError("the disk is full")
+    def disk_full(*_: object) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
 
-    with monkeypatch.context() as patch:  # writing the first video fails
-        patch.setattr(lerobot_export._Stats, "add_image", broken)
+    with monkeypatch.context() as patch:  # the first episode's rows are written, its video not
+        patch.setattr(lerobot_export, "copy_file", disk_full)
         failed = export(client, [run["id"], other["id"]], out)
-    assert failed.exit_code == 1 and "the disk is full" in failed.output
+    assert failed.exit_code == 1 and failed.exception.__class__ is SystemExit, failed.output
+    assert f"cannot write into {out}: No space left on device" in failed.output
     assert list(out.iterdir()) == []
     assert export(client, [run["id"], other["id"]], out).exit_code == 0
     again = export(client, [run["id"]], out)

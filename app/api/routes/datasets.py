@@ -10,7 +10,7 @@ from fastapi.responses import FileResponse
 from starlette.background import BackgroundTask
 
 from app.api.deps import SessionDep, SettingsDep
-from app.api.errors import errors
+from app.api.errors import ErrorOut, errors
 from app.api.schemas import MAX_ID
 from app.service import datasets, scratch
 
@@ -41,7 +41,8 @@ RUN_IDS = f"^{RUN_ID}(,{RUN_ID}){{0,{MAX_DATASET_RUNS - 1}}}$"
     response_class=FileResponse,
     responses={
         200: {"content": {"application/zip": {}}, "description": "the dataset as a zip file"},
-        **errors(404, 409),  # a run is not found; a run LeRobot's layout cannot hold
+        **errors(404),  # a run is not found
+        409: {"model": ErrorOut, "description": "a run LeRobot's layout cannot hold; it is named"},
     },
 )
 def download_dataset(
