@@ -239,10 +239,7 @@ def export_dataset(
     """Write the runs' tables, their videos found in `video_dir` (a run whose video is not
     there goes without) and the manifest into `out`, a new or empty directory (nothing is
     overwritten and no link followed); return the manifest."""
-    runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
-    missing = sorted(set(run_ids) - {run.id for run in runs})
-    if missing:
-        raise RunsNotFound(f"runs {missing} not found")
+    runs = stored_runs(session, run_ids)
     records = [_run_record(run) for run in runs]
     checked = [_checked(RunRecord, record, f"run {record['id']}") for record in records]
     make_empty_directory(out)
@@ -296,6 +293,15 @@ def _export_videos(
         row = {field: getattr(video, field) for field in VIDEO_FIELDS}
         entries.append({"run_id": run.id, **copied[video.path], **row})
     return entries
+
+
+def stored_runs(session: Session, run_ids: Sequence[int]) -> Sequence[Run]:
+    """The runs, in id order; RunsNotFound naming the ids that are not stored."""
+    runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
+    missing = sorted(set(run_ids) - {run.id for run in runs})
+    if missing:
+        raise RunsNotFound(f"runs {missing} not found")
+    return runs
 
 
 def make_empty_directory(out: Path) -> None:

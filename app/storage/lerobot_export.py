@@ -45,10 +45,10 @@ from sqlalchemy.orm import Session
 
 from app.storage.datasets import (
     DatasetError,
-    RunsNotFound,
     copy_file,
     create_file,
     make_empty_directory,
+    stored_runs,
 )
 from app.storage.models import FrameRow, Run, VideoRow
 from app.storage.video import ImagesAtPts, VideoError, read_video
@@ -114,8 +114,8 @@ TASKS_PANDAS_METADATA = {
 
 
 class EpisodeRefused(DatasetError):
-    """A run LeRobot's layout cannot hold (no frames, not its whole video here, another camera):
-    the message names it and says why."""
+    """Runs LeRobot's layout cannot hold (no frames, not the whole video here, another camera, no
+    frame that saw the ball or the patch): the message names them and says why."""
 
 
 @dataclass(frozen=True)
@@ -147,13 +147,10 @@ def export_lerobot(
 
     RunsNotFound for unknown ids; EpisodeRefused before anything is written for a run with no
     frame, without its whole video here, or of another frame period or camera than the first,
-    and while writing for a video that cannot be read or lacks a frame's image; DatasetError for
-    a file that cannot be written. If writing fails, what was written goes."""
-    runs = session.scalars(select(Run).where(Run.id.in_(run_ids)).order_by(Run.id)).all()
-    missing = sorted(set(run_ids) - {run.id for run in runs})
-    if missing:
-        raise RunsNotFound(f"runs {missing} not found")
-    episodes = [_episode(session, run, video_dir) for run in runs]
+    and while writing for a video that cannot be read or lacks a frame's image, or a state
+    dimension no frame saw; DatasetError for a file that cannot be written. If writing fails,
+    what was written goes."""
+    episodes = [_episode(session, run, video_dir) for run in stored_runs(session, run_ids)]
     camera = _common_camera(episodes)
     tasks = sorted({episode.task for episode in episodes})
     make_empty_directory(out)
@@ -340,7 +337,7 @@ class _Stats:
     """Each feature's min, max, mean, std and count over the dataset's frames (NaN, a value not
     seen, left out); the image's per channel, RGB scaled to [0, 1], shaped (3, 1, 1) as
     LeRobot's. The image's are OpenCV's per-image reductions, combined: numpy's over the pixels
-    cost 2 ms a frame, more than the frame's encoding."""
+    cost 2 ms a frame, more than decoding it."""
 
     def __init__(self) -> None:
         self._columns: dict[str, list[np.ndarray]] = {name: [] for name in COLUMNS}
